@@ -1,0 +1,498 @@
+"""Read and write datasets in the visualnav (GNM / ViNT / NoMaD) layout.
+
+The layout is the one used by github.com/robodhruv/visualnav-transformer for RECON, SCAND,
+GoStanford2 and SACSoN::
+
+    ROOT/<traj_name>/0.jpg ... (T-1).jpg
+    ROOT/<traj_name>/traj_data.pkl        {"position": float [T,2] metres, "yaw": float [T] radians}
+    ROOT/<traj_name>/kiterunner.json      kiterunner's extras (absent in public datasets)
+    ROOT/data_splits/<dataset>/{train,test}/traj_names.txt
+    ROOT/data_config.yaml                 {<dataset>: {"metric_waypoint_spacing": ...}, "action_stats": ...}
+
+Safety: ``traj_data.pkl`` is a pickle because the upstream format requires it, and loading a
+pickle can run arbitrary code. Only read datasets you trust.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import pickle
+import shutil
+import warnings
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from PIL import Image
+
+from kiterunner.errors import ConfigError, DatasetError
+
+__all__ = [
+    "Trajectory",
+    "TrajectoryRecord",
+    "VisualNavDataset",
+    "is_complete",
+    "split_names",
+    "write_data_config",
+    "write_splits",
+    "write_trajectory",
+]
+
+TRAJ_DATA = "traj_data.pkl"
+SIDE_FILE = "kiterunner.json"
+SPLITS_DIRNAME = "data_splits"
+DATA_CONFIG = "data_config.yaml"
+PARTIAL_PREFIX = ".partial-"
+SPLITS = ("train", "test")
+# Per-frame keys of the side file: when present they must have one entry per frame.
+_PER_FRAME_EXTRAS = ("timestamps", "gps", "heading")
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def _check_name(name: object, what: str = "trajectory name") -> str:
+    if not isinstance(name, str) or not name:
+        raise DatasetError(f"invalid {what} {name!r}: must be a non-empty string")
+    if "/" in name or "\\" in name or (os.altsep and os.altsep in name) or "\0" in name:
+        raise DatasetError(f"invalid {what} {name!r}: must not contain path separators")
+    if name.startswith("."):
+        raise DatasetError(f"invalid {what} {name!r}: must not start with '.'")
+    if name != name.strip():
+        raise DatasetError(f"invalid {what} {name!r}: must not start or end with whitespace")
+    if what == "trajectory name" and name == SPLITS_DIRNAME:
+        raise DatasetError(f"invalid {what} {name!r}: reserved for the splits folder")
+    return name
+
+
+def _normalise_positions(positions: Any) -> np.ndarray:
+    arr = np.asarray(positions, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"positions must have shape [T,2], got {list(arr.shape)}")
+    return arr
+
+
+def _normalise_yaws(yaws: Any) -> np.ndarray:
+    arr = np.asarray(yaws, dtype=np.float64)
+    if arr.ndim == 2 and arr.shape[1] == 1:
+        arr = arr[:, 0]
+    if arr.ndim != 1:
+        raise ValueError(f"yaw must have shape [T] or [T,1], got {list(arr.shape)}")
+    return np.ascontiguousarray(arr)
+
+
+def _to_jsonable(obj: Any) -> Any:
+    """Numpy arrays/scalars to lists/Python numbers; non-finite floats to None (JSON null)."""
+    if isinstance(obj, np.ndarray):
+        return _to_jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        return _to_jsonable(obj.item())
+    if isinstance(obj, dict):
+        return {str(k): _to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_to_jsonable(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def _check_extras_lengths(extras: dict | None, n: int) -> str | None:
+    if not extras:
+        return None
+    for key in _PER_FRAME_EXTRAS:
+        value = extras.get(key)
+        if value is not None and len(value) != n:
+            return f"extras[{key!r}] has {len(value)} entries, expected {n}"
+    return None
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+# ----------------------------------------------------------------------------- writing
+
+
+@dataclass
+class Trajectory:
+    """One trajectory to write: T positions [T,2] (m), T yaws [T] (rad), T RGB uint8 images."""
+
+    name: str
+    positions: np.ndarray
+    yaws: np.ndarray
+    images: Sequence[np.ndarray]
+    extras: dict | None = None
+
+    def __post_init__(self) -> None:
+        _check_name(self.name)
+        try:
+            self.positions = _normalise_positions(self.positions)
+            self.yaws = _normalise_yaws(self.yaws)
+        except ValueError as exc:
+            raise DatasetError(f"trajectory {self.name!r}: {exc}") from None
+        n = len(self.positions)
+        if len(self.yaws) != n or len(self.images) != n:
+            raise DatasetError(
+                f"trajectory {self.name!r}: lengths disagree: {n} positions, "
+                f"{len(self.yaws)} yaws, {len(self.images)} images"
+            )
+        if n < 2:
+            raise DatasetError(f"trajectory {self.name!r}: needs at least 2 frames, got {n}")
+        if self.extras is not None and not isinstance(self.extras, dict):
+            raise DatasetError(f"trajectory {self.name!r}: extras must be a dict or None")
+        problem = _check_extras_lengths(self.extras, n)
+        if problem:
+            raise DatasetError(f"trajectory {self.name!r}: {problem}")
+
+
+def write_trajectory(root: str | os.PathLike, traj: Trajectory, *, jpeg_quality: int = 95) -> Path:
+    """Write ``traj`` to ``ROOT/<name>/`` atomically (via ``ROOT/.partial-<name>/``); return its path.
+
+    Raises DatasetError if ``ROOT/<name>`` already exists. A leftover ``.partial-`` folder from
+    an interrupted write of the same name is replaced.
+    """
+    if not 1 <= int(jpeg_quality) <= 100:
+        raise ConfigError(f"jpeg_quality must be in 1..100, got {jpeg_quality}")
+    root = Path(root)
+    name = _check_name(traj.name)
+    final = root / name
+    if final.exists():
+        raise DatasetError(f"trajectory {name!r} already exists at {final}; refusing to overwrite")
+    root.mkdir(parents=True, exist_ok=True)
+    partial = root / f"{PARTIAL_PREFIX}{name}"
+    if partial.exists():
+        shutil.rmtree(partial)
+    partial.mkdir()
+    try:
+        _fill_partial(partial, traj, int(jpeg_quality))
+    except Exception:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    try:
+        os.rename(partial, final)
+    except OSError as exc:
+        raise DatasetError(f"trajectory {name!r}: could not move into place at {final}: {exc}") from None
+    return final
+
+
+def _fill_partial(partial: Path, traj: Trajectory, jpeg_quality: int) -> None:
+    name = traj.name
+    for t, img in enumerate(traj.images):
+        arr = np.asarray(img)
+        if arr.dtype != np.uint8 or arr.ndim != 3 or arr.shape[2] != 3:
+            raise DatasetError(
+                f"trajectory {name!r}: image {t} must be HxWx3 uint8, "
+                f"got shape {list(arr.shape)} dtype {arr.dtype}"
+            )
+        Image.fromarray(arr).save(partial / f"{t}.jpg", format="JPEG", quality=jpeg_quality)
+
+    if traj.extras is not None:
+        try:
+            text = json.dumps(_to_jsonable(traj.extras), allow_nan=False)
+        except (TypeError, ValueError) as exc:
+            raise DatasetError(f"trajectory {name!r}: extras are not JSON-serialisable: {exc}") from None
+        (partial / SIDE_FILE).write_text(text, encoding="utf-8")
+
+    data = {"position": traj.positions.astype(np.float64), "yaw": traj.yaws.astype(np.float64)}
+    with open(partial / TRAJ_DATA, "wb") as f:
+        pickle.dump(data, f, protocol=4)
+
+
+def is_complete(root: str | os.PathLike, name: str) -> bool:
+    """True if ``ROOT/<name>/traj_data.pkl`` exists (a finished, non-partial write)."""
+    if not isinstance(name, str) or not name or name.startswith(".") or "/" in name or "\\" in name:
+        return False
+    return (Path(root) / name / TRAJ_DATA).is_file()
+
+
+def write_splits(root: str | os.PathLike, dataset_name: str, train: Sequence[str], test: Sequence[str]) -> None:
+    """Write ``ROOT/data_splits/<dataset_name>/{train,test}/traj_names.txt``."""
+    _check_name(dataset_name, "dataset name")
+    train = [_check_name(n) for n in train]
+    test = [_check_name(n) for n in test]
+    overlap = sorted(set(train) & set(test))
+    if overlap:
+        raise DatasetError(f"dataset {dataset_name!r}: trajectories in both train and test: {overlap[:5]}")
+    base = Path(root) / SPLITS_DIRNAME / dataset_name
+    for split, names in (("train", train), ("test", test)):
+        folder = base / split
+        folder.mkdir(parents=True, exist_ok=True)
+        _atomic_write_text(folder / "traj_names.txt", "".join(f"{n}\n" for n in names))
+
+
+def _read_yaml(path: Path) -> dict:
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = yaml.safe_load(f)
+    except (OSError, yaml.YAMLError) as exc:
+        raise DatasetError(f"cannot read {path}: {exc}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise DatasetError(f"{path} must hold a mapping, got {type(data).__name__}")
+    return data
+
+
+def write_data_config(
+    root: str | os.PathLike,
+    dataset_name: str,
+    metric_waypoint_spacing: float,
+    action_stats: dict | None = None,
+    **extra: Any,
+) -> None:
+    """Set ``dataset_name``'s entry (and optionally ``action_stats``) in ``ROOT/data_config.yaml``.
+
+    Other datasets' entries, and other keys of this dataset's entry, are kept.
+    """
+    _check_name(dataset_name, "dataset name")
+    if dataset_name == "action_stats":
+        raise DatasetError("dataset name 'action_stats' is reserved in data_config.yaml")
+    spacing = float(metric_waypoint_spacing)
+    if not math.isfinite(spacing) or spacing <= 0:
+        raise ConfigError(f"metric_waypoint_spacing must be a positive number, got {metric_waypoint_spacing}")
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    path = root / DATA_CONFIG
+    config = _read_yaml(path) if path.exists() else {}
+    entry = dict(config.get(dataset_name) or {})
+    entry["metric_waypoint_spacing"] = spacing
+    entry.update(_to_jsonable(extra))
+    config[dataset_name] = entry
+    if action_stats is not None:
+        if set(action_stats) != {"min", "max"}:
+            raise ConfigError(f"action_stats must have exactly the keys 'min' and 'max', got {sorted(action_stats)}")
+        config["action_stats"] = {k: [float(v) for v in np.asarray(action_stats[k]).ravel()] for k in ("min", "max")}
+    _atomic_write_text(path, yaml.safe_dump(config, sort_keys=False))
+
+
+# ----------------------------------------------------------------------------- reading
+
+
+@dataclass
+class TrajectoryRecord:
+    """One trajectory as read from disk; images are loaded on demand."""
+
+    name: str
+    path: Path
+    positions: np.ndarray
+    yaws: np.ndarray
+    extras: dict | None
+
+    @property
+    def num_frames(self) -> int:
+        """Number of frames T (= number of positions)."""
+        return len(self.positions)
+
+    def frame_path(self, t: int) -> Path:
+        """Path of frame ``t`` (negative indices count from the end)."""
+        n = self.num_frames
+        if not -n <= t < n:
+            raise IndexError(f"trajectory {self.name!r}: frame {t} out of range 0..{n - 1}")
+        return self.path / f"{t % n}.jpg"
+
+    def load_image(self, t: int) -> np.ndarray:
+        """Frame ``t`` as HxWx3 uint8 RGB; DatasetError if the file is missing or unreadable."""
+        path = self.frame_path(t)
+        try:
+            with Image.open(path) as im:
+                return np.asarray(im.convert("RGB"), dtype=np.uint8)
+        except FileNotFoundError:
+            raise DatasetError(f"trajectory {self.name!r}: frame {t} missing ({path})") from None
+        except OSError as exc:
+            raise DatasetError(f"trajectory {self.name!r}: frame {t} unreadable ({path}): {exc}") from None
+
+    def load_images(self, ts: Sequence[int] | None = None) -> list[np.ndarray]:
+        """Frames ``ts`` (default: all) as a list of HxWx3 uint8 arrays."""
+        if ts is None:
+            ts = range(self.num_frames)
+        return [self.load_image(int(t)) for t in ts]
+
+
+def _load_record(root: Path, name: str) -> TrajectoryRecord:
+    """Load and cheaply validate one trajectory; raise ValueError describing the problem."""
+    folder = root / name
+    if not folder.is_dir():
+        raise ValueError(f"folder {folder} does not exist")
+    try:
+        files = set(os.listdir(folder))
+    except OSError as exc:
+        raise ValueError(f"cannot list {folder}: {exc}") from None
+    if TRAJ_DATA not in files:
+        raise ValueError(f"{TRAJ_DATA} missing")
+    try:
+        with open(folder / TRAJ_DATA, "rb") as f:
+            data = pickle.load(f)
+    except Exception as exc:  # a broken pickle can raise almost anything
+        raise ValueError(f"unreadable {TRAJ_DATA}: {type(exc).__name__}: {exc}") from None
+    if not isinstance(data, dict) or "position" not in data or "yaw" not in data:
+        raise ValueError(f"{TRAJ_DATA} must be a dict with keys 'position' and 'yaw'")
+    positions = _normalise_positions(data["position"])
+    yaws = _normalise_yaws(data["yaw"])
+    n = len(positions)
+    if len(yaws) != n:
+        raise ValueError(f"mismatched lengths: {n} positions, {len(yaws)} yaws")
+    if n < 1:
+        raise ValueError("no frames")
+    missing = [t for t in range(n) if f"{t}.jpg" not in files]
+    if missing:
+        shown = ", ".join(f"{t}.jpg" for t in missing[:5]) + (", ..." if len(missing) > 5 else "")
+        raise ValueError(f"{len(missing)} of {n} frames missing: {shown}")
+    extras = None
+    if SIDE_FILE in files:
+        try:
+            extras = json.loads((folder / SIDE_FILE).read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"unreadable {SIDE_FILE}: {exc}") from None
+        if not isinstance(extras, dict):
+            raise ValueError(f"{SIDE_FILE} must hold a JSON object")
+        try:
+            problem = _check_extras_lengths(extras, n)
+        except TypeError:
+            problem = f"{SIDE_FILE} has a per-frame entry that is not a list"
+        if problem:
+            raise ValueError(problem)
+    return TrajectoryRecord(name=name, path=folder, positions=positions, yaws=yaws, extras=extras)
+
+
+class VisualNavDataset:
+    """A visualnav-layout dataset folder, validated at construction.
+
+    ``split=None`` takes every trajectory folder under ``root``; ``"train"``/``"test"`` reads
+    ``<splits_dir>/<dataset_name>/<split>/traj_names.txt`` (``splits_dir`` defaults to
+    ``ROOT/data_splits``). ``on_error="raise"`` raises DatasetError on the first bad trajectory;
+    ``"skip"`` warns, leaves it out and records it in :attr:`skipped`.
+    """
+
+    def __init__(
+        self,
+        root: str | os.PathLike,
+        *,
+        dataset_name: str | None = None,
+        split: str | None = None,
+        splits_dir: str | os.PathLike | None = None,
+        on_error: str = "raise",
+    ) -> None:
+        if split not in (None, *SPLITS):
+            raise ConfigError(f"split must be None, 'train' or 'test', got {split!r}")
+        if on_error not in ("raise", "skip"):
+            raise ConfigError(f"on_error must be 'raise' or 'skip', got {on_error!r}")
+        self.root = Path(root)
+        if not self.root.is_dir():
+            raise DatasetError(f"dataset folder {self.root} does not exist")
+        self.splits_dir = Path(splits_dir) if splits_dir is not None else self.root / SPLITS_DIRNAME
+        self.split = split
+        self.on_error = on_error
+        config_path = self.root / DATA_CONFIG
+        self._data_config = _read_yaml(config_path) if config_path.is_file() else {}
+
+        if split is not None and dataset_name is None:
+            dataset_name = self._only_split_dataset()
+        self.dataset_name = dataset_name
+
+        if split is None:
+            candidates = sorted(
+                e.name
+                for e in os.scandir(self.root)
+                if e.is_dir() and not e.name.startswith(".") and e.name != SPLITS_DIRNAME
+            )
+        else:
+            candidates = self._read_split_file()
+
+        self.skipped: list[tuple[str, str]] = []
+        self._records: dict[str, TrajectoryRecord] = {}
+        for name in candidates:
+            try:
+                _check_name(name)
+                record = _load_record(self.root, name)
+            except (ValueError, TypeError, DatasetError) as exc:
+                reason = str(exc)
+                if on_error == "raise":
+                    raise DatasetError(f"trajectory {name!r} in {self.root}: {reason}") from None
+                warnings.warn(f"skipping trajectory {name!r} in {self.root}: {reason}", stacklevel=2)
+                self.skipped.append((name, reason))
+                continue
+            self._records[name] = record
+        self._names = list(self._records)
+
+    def _only_split_dataset(self) -> str:
+        if not self.splits_dir.is_dir():
+            raise DatasetError(f"splits folder {self.splits_dir} does not exist")
+        found = sorted(e.name for e in os.scandir(self.splits_dir) if e.is_dir() and not e.name.startswith("."))
+        if len(found) != 1:
+            raise DatasetError(
+                f"dataset_name not given and {self.splits_dir} holds {len(found)} datasets {found}; pass dataset_name"
+            )
+        return found[0]
+
+    def _read_split_file(self) -> list[str]:
+        path = self.splits_dir / str(self.dataset_name) / str(self.split) / "traj_names.txt"
+        try:
+            lines = path.read_text(encoding="utf-8").splitlines()
+        except FileNotFoundError:
+            raise DatasetError(f"split file {path} does not exist") from None
+        except OSError as exc:
+            raise DatasetError(f"cannot read split file {path}: {exc}") from None
+        # Upstream writes one name a line; tolerate blank lines and duplicates.
+        return list(dict.fromkeys(line.strip() for line in lines if line.strip()))
+
+    @property
+    def names(self) -> list[str]:
+        """Names of the (valid) trajectories, in order."""
+        return list(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def __getitem__(self, key: int | str) -> TrajectoryRecord:
+        if isinstance(key, str):
+            try:
+                return self._records[key]
+            except KeyError:
+                raise KeyError(f"no trajectory {key!r} in {self.root}") from None
+        return self._records[self._names[key]]
+
+    def __iter__(self) -> Iterator[TrajectoryRecord]:
+        return (self._records[n] for n in self._names)
+
+    @property
+    def data_config(self) -> dict:
+        """Contents of ``ROOT/data_config.yaml`` (empty dict if absent)."""
+        return self._data_config
+
+    @property
+    def metric_waypoint_spacing(self) -> float | None:
+        """``metric_waypoint_spacing`` of ``dataset_name`` (or of the only dataset in the config)."""
+        name = self.dataset_name
+        if name is None:
+            datasets = [k for k, v in self._data_config.items() if k != "action_stats" and isinstance(v, dict)]
+            if len(datasets) != 1:
+                return None
+            name = datasets[0]
+        entry = self._data_config.get(name)
+        if not isinstance(entry, dict) or entry.get("metric_waypoint_spacing") is None:
+            return None
+        return float(entry["metric_waypoint_spacing"])
+
+
+# ----------------------------------------------------------------------------- splitting
+
+
+def split_names(names: Sequence[str], test_fraction: float = 0.1, seed: int = 0) -> tuple[list[str], list[str]]:
+    """Split ``names`` into (train, test) by hashing each name; adding names never moves old ones."""
+    if not 0.0 <= test_fraction <= 1.0:
+        raise ConfigError(f"test_fraction must be in [0, 1], got {test_fraction}")
+    train: list[str] = []
+    test: list[str] = []
+    for name in dict.fromkeys(names):
+        digest = hashlib.sha1(f"{seed}:{name}".encode()).digest()
+        fraction = int.from_bytes(digest[:8], "big") / 2.0**64
+        (test if fraction < test_fraction else train).append(name)
+    return train, test
