@@ -1,0 +1,136 @@
+"""Rendering of a park: first-person robot camera views and orthographic UAV / satellite images."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import ndimage
+
+import kiterunner.world.gl as gl
+import mujoco
+
+from kiterunner.errors import RendererUnavailable
+from kiterunner.world.park import Park
+from kiterunner.world.scene import AGENT_GROUP, RECENT_GROUP, build_scene, place_agents
+
+TILE_PX = 2048
+
+
+def _quat_yaw_pitch(yaw: float, pitch: float) -> tuple[float, float, float, float]:
+    """Quaternion (w, x, y, z) of a body turned by yaw about z, then pitched by `pitch` (positive looks down)."""
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    # q = q_yaw * q_pitch(about body y)
+    return (cy * cp, -sy * sp, cy * sp, sy * cp)
+
+
+class ParkRenderer:
+    """Renders one park; holds one compiled model and one GL context per image size."""
+
+    def __init__(self, park: Park, width: int = 96, height: int = 96, fovy_deg: float = 70.0) -> None:
+        gl.require_backend()
+        if width < 8 or height < 8:
+            raise ValueError(f"image size must be at least 8x8, got {width}x{height}")
+        self.park = park
+        self.width, self.height = width, height
+        self.scene = build_scene(park, fpv_fovy_deg=fovy_deg, offscreen=max(TILE_PX, width, height))
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._fpv_option = mujoco.MjvOption()
+        self._placed_t: float | None = None
+
+    def _renderer(self, height: int, width: int) -> mujoco.Renderer:
+        key = (height, width)
+        if key not in self._renderers:
+            try:
+                self._renderers[key] = mujoco.Renderer(self.scene.model, height, width)
+            except Exception as exc:  # a missing or broken GL stack surfaces here
+                raise RendererUnavailable(
+                    f"could not open an offscreen OpenGL context ({exc}); install libegl1 libegl-mesa0 "
+                    "libgl1-mesa-dri (EGL) or libosmesa6 and set MUJOCO_GL=osmesa") from exc
+        return self._renderers[key]
+
+    def _place(self, t: float) -> None:
+        if self._placed_t != t:
+            place_agents(self.scene, self.park, t)
+            self._placed_t = t
+
+    def fpv(self, x: float, y: float, yaw: float, t: float = 0.0, camera_height: float = 0.55,
+            pitch_deg: float = -6.0) -> np.ndarray:
+        """The robot camera's RGB view (height x width x 3, uint8) at pose (x, y, yaw) and time t."""
+        sc = self.scene
+        self._place(t)
+        z = self.park.height_at(x, y) + camera_height
+        sc.data.mocap_pos[sc.robot_mocap] = (x, y, z)
+        sc.data.mocap_quat[sc.robot_mocap] = _quat_yaw_pitch(yaw, -math.radians(pitch_deg))
+        mujoco.mj_kinematics(sc.model, sc.data)
+        mujoco.mj_camlight(sc.model, sc.data)  # camera poses are computed here, not in mj_kinematics
+        r = self._renderer(self.height, self.width)
+        r.update_scene(sc.data, camera=sc.fpv_camera, scene_option=self._fpv_option)
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 1
+        return r.render().copy()
+
+    def orthophoto(self, resolution_m: float = 0.1, t: float = 0.0, *, satellite: bool = False) -> np.ndarray:
+        """A north-up orthographic top view of the whole park (rows x cols x 3 uint8), rendered in tiles.
+
+        With satellite=True, objects placed after the satellite date are hidden (moving agents stand where
+        they were at that time); the caller degrades resolution and colour (see render_satellite)."""
+        sc, W = self.scene, self.park.size_m
+        n = int(round(W / resolution_m))
+        out = np.zeros((n, n, 3), np.uint8)
+        self._place(self.park.satellite_time_s if satellite else t)
+        option = mujoco.MjvOption()
+        option.geomgroup[RECENT_GROUP] = 0 if satellite else 1
+        option.geomgroup[AGENT_GROUP] = 1
+        cam = sc.top_camera
+        ztop = float(self.park.elevation.max()) + 60.0
+        for r0 in range(0, n, TILE_PX):
+            for c0 in range(0, n, TILE_PX):
+                h, w = min(TILE_PX, n - r0), min(TILE_PX, n - c0)
+                cx = (c0 + w / 2) * resolution_m
+                cy = W - (r0 + h / 2) * resolution_m
+                sc.model.cam_pos[cam] = (cx, cy, ztop)
+                sc.model.cam_fovy[cam] = h * resolution_m
+                mujoco.mj_kinematics(sc.model, sc.data)
+                mujoco.mj_camlight(sc.model, sc.data)
+                rend = self._renderer(h, w)
+                rend.update_scene(sc.data, camera=cam, scene_option=option)
+                rend.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 0
+                rend.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
+                out[r0:r0 + h, c0:c0 + w] = rend.render()
+        self._placed_t = None
+        return out
+
+    def close(self) -> None:
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
+
+    def __enter__(self) -> ParkRenderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def render_orthophoto(park: Park, resolution_m: float = 0.1, t: float = 0.0) -> np.ndarray:
+    """The UAV orthophoto of a park at capture time t (default 0 s)."""
+    with ParkRenderer(park) as r:
+        return r.orthophoto(resolution_m, t)
+
+
+def degrade_to_satellite(image: np.ndarray, seed: int = 0) -> np.ndarray:
+    """Make a top view look like an older, hazier satellite image: different season tint, haze, slight blur."""
+    img = image.astype(np.float32) / 255.0
+    img = ndimage.gaussian_filter(img, sigma=(0.7, 0.7, 0))
+    tint = np.array([1.06, 1.0, 0.86], np.float32)  # drier season
+    img = img * tint * 0.88 + 0.1  # haze lifts the blacks and lowers contrast
+    rng = np.random.default_rng(seed)
+    img += rng.normal(0, 0.015, img.shape[:2] + (1,)).astype(np.float32)
+    return (np.clip(img, 0, 1) * 255).astype(np.uint8)
+
+
+def render_satellite(park: Park, resolution_m: float = 0.5) -> np.ndarray:
+    """The park as an earlier, coarser satellite image: no recent objects, vehicles elsewhere, hazier."""
+    with ParkRenderer(park) as r:
+        return degrade_to_satellite(r.orthophoto(resolution_m, satellite=True), park.config.seed)
