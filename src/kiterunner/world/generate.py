@@ -301,17 +301,24 @@ class _Generator:
             o.z = float(park.height_at(o.x, o.y))
         return park
 
-    def place_landmarks(self, types: list[str], samplers: dict) -> None:
+    def place_landmarks(self, types: list[str], ways: list[PathLine], special: dict | None = None,
+                        radii: dict | None = None, extra=None) -> None:
+        """Place one landmark of each type beside the ways (or by a type's special samplers first)."""
         placed = [o for o in self.objects if o.category == "landmark"]
+        special, radii = special or {}, radii or {}
+        # Spread landmarks out, less so in small parks; relax the spacing rather than lose a landmark type.
+        spacing = min(self.landmark_spacing, self.W / 7)
         for t in types:
+            r = radii.get(t, 1.5)
+            samplers = special.get(t, []) + [self.beside_path(w, r + 0.7) for w in ways] + ([extra] if extra else [])
             obj = None
-            for sampler in samplers.get(t, []) + samplers["*"]:
-                obj = self.try_place(t, samplers.get("_radius", {}).get(t, 3.0), sampler, spacing_from=placed,
-                                     spacing=self.landmark_spacing)
+            for relax in (1.0, 0.5, 0.25, 0.0):
+                for sampler in samplers:
+                    obj = self.try_place(t, r, sampler, tries=60, spacing_from=placed, spacing=spacing * relax)
+                    if obj is not None:
+                        break
                 if obj is not None:
                     break
-            if obj is None:  # crowded small park: relax the spacing rather than lose a landmark type
-                obj = self.try_place(t, 2.5, samplers["*"][0], tries=2000)
             if obj is None:
                 raise RuntimeError(f"could not place landmark {t!r} in park seed {self.cfg.seed}")
             placed.append(obj)
@@ -377,16 +384,13 @@ class _StructuredGenerator(_Generator):
         gate_path = branches[0] if branches else chords[0]
         self.across_path("gate", gate_path, 0.45)
         types = [t.type for t in landmark_types_for("structured") if t.type not in ("fountain", "red_road_post", "gate")]
-        samplers = {
-            "*": [self.beside_path(ways[i], 2.5) for i in rng.permutation(len(ways))],
-            "parked_car": [self.beside_path(road, 2.0, face_path=False)],
-            "bus_shelter": [self.beside_path(road, 2.2)],
-            "_radius": {"parked_car": 2.4, "bus_shelter": 1.9, "playground_slide": 1.6},
-        }
+        special: dict[str, list] = {"parked_car": [self.beside_path(road, 2.8, face_path=False)],
+                                    "bus_shelter": [self.beside_path(road, 2.4)]}
         for b in branches:  # branch ends are natural spots for a landmark
             end = b.points[-1]
-            samplers.setdefault("statue", []).append(lambda e=end: (e[0] + rng.normal(0, 1.0), e[1] + rng.normal(0, 1.0), 0.0))
-        self.place_landmarks(rng.permutation(types).tolist(), samplers)
+            special.setdefault("statue", []).append(lambda e=end: (e[0] + rng.normal(0, 1.0), e[1] + rng.normal(0, 1.0), 0.0))
+        self.place_landmarks(rng.permutation(types).tolist(), [ways[i] for i in rng.permutation(len(ways))], special,
+                             radii={"parked_car": 2.2, "bus_shelter": 1.8, "kiosk": 1.6, "picnic_table": 1.4})
 
         # Props along the ways.
         for w in ways:
@@ -499,9 +503,8 @@ class _UnstructuredGenerator(_Generator):
         self.across_path("red_road_post", trails[0], float(rng.uniform(0.3, 0.7)))
         self.across_path("gate", trails[-1] if len(trails) > 1 else track, float(rng.uniform(0.3, 0.7)))
         types = [t.type for t in landmark_types_for("unstructured") if t.type not in ("red_road_post", "gate")]
-        samplers = {"*": [self.beside_path(w, float(rng.uniform(3, 8))) for w in ways] + [self.uniform_sampler(10.0)],
-                    "_radius": {"water_tank": 2.0, "wooden_cabin": 3.0, "hay_bale": 2.4}}
-        self.place_landmarks(rng.permutation(types).tolist(), samplers)
+        self.place_landmarks(rng.permutation(types).tolist(), ways, radii={"water_tank": 1.6, "wooden_cabin": 2.6, "hay_bale": 2.2},
+                             extra=self.uniform_sampler(10.0))
 
         # Vegetation: clusters of bushes and trees, scattered rocks; large areas look alike.
         area = (W / 200) ** 2

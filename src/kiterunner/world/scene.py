@@ -47,6 +47,9 @@ def ground_texture(park: Park, max_size: int = MAX_TEXTURE) -> np.ndarray:
     patch = np.zeros(len(Surface), np.float32)
     for s, (rgb, f, p) in SURFACE_LOOK.items():
         base[s], fine[s], patch[s] = rgb, f, p
+    # The works area is drawn as a recent geom over the old ground, so the satellite map (older) can leave it out.
+    old_ground = Surface.MEADOW if park.config.kind == "unstructured" else Surface.LAWN
+    surface = np.where(surface == Surface.WORKS, np.uint8(old_ground), surface)
     img = base[surface]
     # Patchy variation at a few metres' scale: upsampled coarse noise (cheap at any size).
     metres_per_px = park.size_m / rows
@@ -111,6 +114,11 @@ def build_scene(park: Park, fpv_fovy_deg: float = 70.0, offscreen: int = 2048) -
         group = RECENT_GROUP if o.recent else 0
         geoms = "".join(_geom_xml(g, group) for g in o.geoms)
         bodies.append(f'<body pos="{o.x:.4f} {o.y:.4f} {o.z:.4f}" euler="0 0 {o.yaw:.5f}">{geoms}</body>')
+    if park.works_area is not None:
+        x0, y0, x1, y1 = park.works_area
+        z = park.height_at((x0 + x1) / 2, (y0 + y1) / 2)
+        bodies.append(f'<geom type="box" size="{(x1 - x0) / 2} {(y1 - y0) / 2} 0.2" pos="{(x0 + x1) / 2} {(y0 + y1) / 2} {z - 0.17}" '
+                      f'rgba="{_rgba(SURFACE_LOOK[Surface.WORKS][0])}" group="{RECENT_GROUP}" contype="0" conaffinity="0"/>')
     for k, a in enumerate(park.agents):
         if a.kind == "pedestrian":
             body = (f'<geom type="capsule" size="0.22 0.55" pos="0 0 0.8" rgba="{_rgba(a.rgb)}" group="{AGENT_GROUP}" contype="0" conaffinity="0"/>'

@@ -1,0 +1,151 @@
+"""`kiterunner data collect`: drive the scripted expert through many parks and write a visualnav dataset.
+
+Each park seed is one unit of work (a worker builds the park, its renderer and maps once, then drives all of that
+park's trajectories). Trajectory i of park s always uses the same random seed, and finished trajectories are found
+on disk and skipped, so an interrupted collection resumes where it stopped and gives the same data.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from kiterunner.data.visualnav import VisualNavDataset, is_complete, split_names, write_data_config, write_splits, \
+    write_trajectory
+from kiterunner.errors import ConfigError
+from kiterunner.outputs import prepare_output_dir
+from kiterunner.world.park import ParkConfig
+
+PURPOSE = "visualnav dataset"
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    kind: str
+    seeds: tuple[int, ...]
+    per_park: int = 8
+    image_size: int = 96
+    size_m: float = 200.0
+    workers: int = 1
+    test_fraction: float = 0.1
+
+    def __post_init__(self) -> None:
+        ParkConfig(kind=self.kind)  # validates the kind
+        if not self.seeds:
+            raise ConfigError("no park seeds to collect")
+        if self.per_park < 1 or self.workers < 1:
+            raise ConfigError("per_park and workers must be at least 1")
+        if not 16 <= self.image_size <= 512:
+            raise ConfigError(f"image size must be within 16-512 px, got {self.image_size}")
+
+    @property
+    def dataset_name(self) -> str:
+        return f"kiterunner_{self.kind}"
+
+
+def parse_seed_range(text: str) -> tuple[int, ...]:
+    """'0-19' -> 0..19 inclusive, '5' -> (5,), '1,4,9-11' -> (1, 4, 9, 10, 11)."""
+    seeds: list[int] = []
+    for part in str(text).split(","):
+        part = part.strip()
+        try:
+            if "-" in part:
+                a, b = (int(v) for v in part.split("-", 1))
+                if a > b:
+                    raise ConfigError(f"bad seed range {text!r}: {a} is greater than {b}")
+                seeds.extend(range(a, b + 1))
+            else:
+                seeds.append(int(part))
+        except ValueError:
+            raise ConfigError(f"bad seed range {text!r}: expected forms like 0-19, 7 or 1,4,9-11") from None
+    if any(s < 0 for s in seeds):
+        raise ConfigError(f"bad seed range {text!r}: seeds are non-negative")
+    return tuple(dict.fromkeys(seeds))
+
+
+def trajectory_name(kind: str, seed: int, index: int) -> str:
+    return f"{kind}_s{seed:04d}_t{index:03d}"
+
+
+def trajectory_seed(kind: str, seed: int, index: int) -> int:
+    return int(np.random.SeedSequence([seed, index, 0 if kind == "structured" else 1, 99]).generate_state(1)[0])
+
+
+def _collect_park(args: tuple[CollectConfig, int, str]) -> tuple[int, int, int]:
+    """Worker: drive every missing trajectory of one park. Returns (seed, written, failed)."""
+    cfg, seed, out = args
+    todo = [i for i in range(cfg.per_park) if not is_complete(out, trajectory_name(cfg.kind, seed, i))]
+    if not todo:
+        return seed, 0, 0
+    from kiterunner.data.expert import ScriptedExpert  # heavy imports only in workers that have work
+    from kiterunner.world.generate import generate_park
+    from kiterunner.world.render import ParkRenderer
+    from kiterunner.world.traversability import terrain_blocked, traversability_map
+
+    park = generate_park(ParkConfig(kind=cfg.kind, seed=seed, size_m=cfg.size_m))
+    tmap = traversability_map(park)
+    written = failed = 0
+    with ParkRenderer(park, cfg.image_size, cfg.image_size) as renderer:
+        expert = ScriptedExpert(park, tmap, renderer, terrain_blocked=terrain_blocked(park))
+        for i in todo:
+            name = trajectory_name(cfg.kind, seed, i)
+            traj = expert.drive(name, trajectory_seed(cfg.kind, seed, i))
+            if traj is None:
+                failed += 1
+                continue
+            write_trajectory(out, traj)
+            written += 1
+    return seed, written, failed
+
+
+def collect(cfg: CollectConfig, out: str | Path, *, progress: bool = True) -> VisualNavDataset:
+    """Collect (or resume collecting) the dataset and write its splits and data_config; returns the dataset."""
+    out = prepare_output_dir(out, PURPOSE)
+    jobs = [(cfg, s, str(out)) for s in cfg.seeds]
+    total = len(jobs) * cfg.per_park
+    done = sum(is_complete(out, trajectory_name(cfg.kind, s, i)) for s in cfg.seeds for i in range(cfg.per_park))
+    failed = 0
+    bar = tqdm(total=total, initial=done, desc=f"collect {cfg.kind}", unit="traj", disable=not progress)
+    if cfg.workers == 1:
+        results = map(_collect_park, jobs)
+    else:
+        # spawn: every worker opens its own GL context; forking one that holds a context is unsafe.
+        pool = mp.get_context("spawn").Pool(cfg.workers)
+        results = pool.imap_unordered(_collect_park, jobs)
+    try:
+        for _, w, f in results:
+            failed += f
+            bar.update(w + f)
+    finally:
+        bar.close()
+        if cfg.workers > 1:
+            pool.close()
+            pool.join()
+    if failed:
+        warnings.warn(f"{failed} trajectories had no path between their sampled start and goal and were skipped")
+    return finalise_dataset(out, cfg.dataset_name, cfg.kind, cfg.test_fraction)
+
+
+def finalise_dataset(out: Path, dataset_name: str, kind: str, test_fraction: float = 0.1) -> VisualNavDataset:
+    """(Re)write the splits and data_config from every complete trajectory of `kind` in the folder."""
+    ds = VisualNavDataset(out, on_error="skip")
+    names = [n for n in ds.names if n.startswith(f"{kind}_")]
+    train, test = split_names(names, test_fraction)
+    write_splits(out, dataset_name, train, test)
+    spacings, deltas = [], []
+    for n in names:
+        pos = ds[n].positions
+        steps = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+        spacings.append(steps[steps > 1e-3])
+        deltas.append(np.diff(pos, axis=0))
+    spacing = float(np.mean(np.concatenate(spacings))) if spacings else 0.25
+    d = np.concatenate(deltas) if deltas else np.zeros((1, 2))
+    write_data_config(out, dataset_name, max(spacing, 1e-3),
+                      action_stats={"min": d.min(axis=0).tolist(), "max": d.max(axis=0).tolist()})
+    return VisualNavDataset(out, dataset_name=dataset_name, split="train")
+

@@ -1,0 +1,57 @@
+"""Write a park's products to a folder: orthophoto, satellite map, ground truth, first-person views, park.json."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from kiterunner.geo import write_geotiff
+from kiterunner.outputs import save_png
+from kiterunner.world.park import Park, ParkObject
+from kiterunner.world.render import ParkRenderer, degrade_to_satellite
+from kiterunner.world.traversability import TraversabilityMap, traversability_map
+
+
+def landmark_viewpoint(park: Park, tmap: TraversabilityMap, landmark: ParkObject, rng: np.random.Generator,
+                       distance: tuple[float, float] = (5.0, 9.0)) -> tuple[float, float, float] | None:
+    """A free robot pose that looks at `landmark` from a few metres with nothing in between, or None."""
+    reach = max((f.bounding_radius() + math.hypot(f.x - landmark.x, f.y - landmark.y) for f in landmark.footprints),
+                default=0.5)
+    for _ in range(200):
+        ang = float(rng.uniform(-math.pi, math.pi))
+        d = reach + float(rng.uniform(*distance))
+        x, y = landmark.x + d * math.cos(ang), landmark.y + d * math.sin(ang)
+        near = (landmark.x + (reach + 0.6) * math.cos(ang), landmark.y + (reach + 0.6) * math.sin(ang))
+        if tmap.is_free(x, y) and tmap.segment_free((x, y), near):
+            return x, y, math.atan2(landmark.y - y, landmark.x - x)
+    return None
+
+
+def export_world(park: Park, out: str | Path, *, ortho_resolution_m: float = 0.1,
+                 satellite_resolution_m: float = 0.5, fpv_size: tuple[int, int] = (96, 96)) -> dict[str, Path]:
+    """Render and write everything `kiterunner world render` promises; returns the written paths by name."""
+    out = Path(out)
+    fr = park.frame
+    written: dict[str, Path] = {}
+    with ParkRenderer(park, width=fpv_size[0], height=fpv_size[1]) as renderer:
+        ortho = renderer.orthophoto(ortho_resolution_m)
+        sat = degrade_to_satellite(renderer.orthophoto(satellite_resolution_m, satellite=True), park.config.seed)
+        written["ortho.tif"] = write_geotiff(out / "ortho.tif", ortho.transpose(2, 0, 1), fr.transform(ortho_resolution_m),
+                                             fr.crs, band_names=("red", "green", "blue"))
+        written["ortho.png"] = save_png(out / "ortho.png", ortho)
+        written["satellite.tif"] = write_geotiff(out / "satellite.tif", sat.transpose(2, 0, 1),
+                                                 fr.transform(satellite_resolution_m), fr.crs,
+                                                 band_names=("red", "green", "blue"))
+        tmap = traversability_map(park, ortho_resolution_m)
+        written["traversability.tif"] = tmap.to_geotiff(out / "traversability.tif")
+        rng = np.random.default_rng(park.config.seed)
+        for k, lm in enumerate(park.landmarks):
+            pose = landmark_viewpoint(park, tmap, lm, rng)
+            if pose is None:
+                continue
+            name = f"fpv_{k:02d}_{lm.type}.png"
+            written[name] = save_png(out / name, renderer.fpv(*pose, t=0.0))
+    written["park.json"] = park.write_json(out / "park.json")
+    return written

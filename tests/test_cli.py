@@ -1,0 +1,117 @@
+"""The command line: world render, data collect (with resume), and clear errors on bad input."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+import kiterunner.world.gl as gl
+from kiterunner.cli import main
+from kiterunner.data.visualnav import VisualNavDataset
+from kiterunner.errors import RendererUnavailable
+
+
+def test_world_render_writes_everything(tmp_path, capsys):
+    out = tmp_path / "park"
+    assert main(["world", "render", "--kind", "unstructured", "--seed", "4", "--out", str(out), "--size", "60",
+                 "--resolution", "0.25", "--fpv-size", "48"]) == 0
+    for name in ("ortho.tif", "ortho.png", "satellite.tif", "traversability.tif", "park.json"):
+        assert (out / name).exists(), name
+    assert list(out.glob("fpv_*.png"))
+    park = json.loads((out / "park.json").read_text())
+    assert park["config"]["kind"] == "unstructured" and park["georeference"]["crs"].startswith("EPSG:326")
+    for lm in park["landmarks"]:
+        assert {"type", "description", "colour", "size", "x", "y"} <= set(lm)
+    # Re-rendering into its own folder is fine.
+    assert main(["world", "render", "--kind", "unstructured", "--seed", "4", "--out", str(out), "--size", "60",
+                 "--resolution", "0.25", "--fpv-size", "48"]) == 0
+    assert "written to" in capsys.readouterr().out
+
+
+def test_unknown_kind_is_refused(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["world", "render", "--kind", "desert", "--seed", "1", "--out", str(tmp_path / "x")])
+    assert e.value.code == 2
+    assert "invalid choice: 'desert'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("seeds", ["5-3", "a-b", "-1", "1,x"])
+def test_bad_seed_range(tmp_path, capsys, seeds):
+    assert main(["data", "collect", "--kind", "structured", "--seeds", seeds, "--out", str(tmp_path / "d")]) == 2
+    err = capsys.readouterr().err
+    assert "bad seed range" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "d").exists()
+
+
+@pytest.mark.parametrize("command", [
+    ["world", "render", "--kind", "structured", "--seed", "1", "--size", "60"],
+    ["data", "collect", "--kind", "structured", "--seeds", "0", "--size", "60"],
+])
+def test_folder_with_other_content_is_refused(tmp_path, capsys, command):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "thesis.txt").write_text("precious")
+    assert main(command + ["--out", str(out)]) == 2
+    assert "already holds other content" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["thesis.txt"]
+    assert (out / "thesis.txt").read_text() == "precious"
+
+
+def test_folder_of_another_command_is_refused(tmp_path, capsys):
+    out = tmp_path / "d"
+    assert main(["world", "render", "--kind", "structured", "--seed", "1", "--size", "60", "--resolution", "0.5",
+                 "--out", str(out)]) == 0
+    assert main(["data", "collect", "--kind", "structured", "--seeds", "0", "--size", "60", "--out", str(out)]) == 2
+    assert "world render" in capsys.readouterr().err
+
+
+def test_missing_renderer_library_names_the_package(monkeypatch):
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    monkeypatch.setattr(gl, "_available", lambda backend: False)
+    with pytest.raises(RendererUnavailable, match="apt-get install libegl1"):
+        gl.require_backend()
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    with pytest.raises(RendererUnavailable, match="libosmesa6"):
+        gl.require_backend()
+
+
+def test_data_collect_writes_a_readable_dataset_and_resumes(tmp_path):
+    out = tmp_path / "ds"
+    args = ["data", "collect", "--kind", "structured", "--seeds", "0-1", "--per-park", "2", "--size", "60",
+            "--image-size", "32", "--out", str(out)]
+    assert main(args) == 0
+    ds = VisualNavDataset(out)
+    assert len(ds) >= 3
+    rec = ds[0]
+    assert rec.load_image(0).shape == (32, 32, 3)
+    assert rec.extras["park"]["kind"] == "structured" and len(rec.extras["gps"]) == rec.num_frames
+    steps = np.linalg.norm(np.diff(rec.positions, axis=0), axis=1)
+    assert steps.max() < 1.0  # recorded at a fixed rate while driving at walking speed
+    train = VisualNavDataset(out, split="train")
+    test = VisualNavDataset(out, split="test")
+    assert sorted(train.names + test.names) == ds.names
+    assert ds.data_config["kiterunner_structured"]["metric_waypoint_spacing"] > 0
+
+    # Resume: finished trajectories are not redone; a lost one is redone identically.
+    stamps = {n: (out / n / "traj_data.pkl").stat().st_mtime_ns for n in ds.names}
+    victim = ds.names[0]
+    before = ds[victim].positions.copy()
+    shutil.rmtree(out / victim)
+    assert main(args) == 0
+    again = VisualNavDataset(out)
+    assert again.names == ds.names
+    for n in ds.names:
+        if n != victim:
+            assert (out / n / "traj_data.pkl").stat().st_mtime_ns == stamps[n]
+    np.testing.assert_allclose(again[victim].positions, before)
+
+
+def test_data_info(tmp_path, capsys):
+    out = tmp_path / "ds"
+    assert main(["data", "collect", "--kind", "unstructured", "--seeds", "2", "--per-park", "1", "--size", "60",
+                 "--image-size", "24", "--out", str(out)]) == 0
+    assert main(["data", "info", str(out)]) == 0
+    assert "trajectories" in capsys.readouterr().out
