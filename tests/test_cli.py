@@ -94,6 +94,14 @@ def test_data_collect_writes_a_readable_dataset_and_resumes(tmp_path):
     test = VisualNavDataset(out, split="test")
     assert sorted(train.names + test.names) == ds.names
     assert ds.data_config["kiterunner_structured"]["metric_waypoint_spacing"] > 0
+    # Each park's UAV orthophoto and satellite map come with the data; the side file georeferences the positions.
+    from kiterunner.geo import GeoFrame, read_geotiff
+
+    ortho = read_geotiff(out / rec.extras["map"], bands=3)
+    frame = GeoFrame.from_dict(rec.extras["geo_frame"])
+    assert ortho.crs.to_epsg() == frame.utm_epsg and (out / "maps" / "structured_s0000" / "satellite.tif").exists()
+    col, row = ortho.utm_to_pixel(*frame.local_to_utm(*rec.positions[0]))
+    assert 0 <= col < ortho.cols and 0 <= row < ortho.rows
 
     # Resume: finished trajectories are not redone; a lost one is redone identically.
     stamps = {n: (out / n / "traj_data.pkl").stat().st_mtime_ns for n in ds.names}

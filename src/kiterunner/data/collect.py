@@ -76,6 +76,29 @@ def trajectory_seed(kind: str, seed: int, index: int) -> int:
     return int(np.random.SeedSequence([seed, index, 0 if kind == "structured" else 1, 99]).generate_state(1)[0])
 
 
+def map_folder(kind: str, seed: int) -> str:
+    """Where a park's maps live inside a dataset folder (relative path)."""
+    return f"maps/{kind}_s{seed:04d}"
+
+
+def write_park_maps(park, renderer, folder: Path, ortho_resolution_m: float = 0.1,
+                    satellite_resolution_m: float = 0.5) -> None:
+    """The park's UAV orthophoto and older satellite image as GeoTIFFs, as a survey of the area would give them.
+    Trajectory positions are in the park's local frame; `geo_frame` in each side file maps them to the maps' CRS."""
+    from kiterunner.geo import write_geotiff
+    from kiterunner.world.render import degrade_to_satellite
+
+    folder.mkdir(parents=True, exist_ok=True)
+    fr = park.frame
+    for name, res, satellite in (("ortho.tif", ortho_resolution_m, False), ("satellite.tif", satellite_resolution_m, True)):
+        if (folder / name).exists():
+            continue
+        img = renderer.orthophoto(res, satellite=satellite)
+        if satellite:
+            img = degrade_to_satellite(img, park.config.seed)
+        write_geotiff(folder / name, img.transpose(2, 0, 1), fr.transform(res), fr.crs, band_names=("red", "green", "blue"))
+
+
 def _collect_park(args: tuple[CollectConfig, int, str]) -> tuple[int, int, int]:
     """Worker: drive every missing trajectory of one park. Returns (seed, written, failed)."""
     cfg, seed, out = args
@@ -91,6 +114,7 @@ def _collect_park(args: tuple[CollectConfig, int, str]) -> tuple[int, int, int]:
     tmap = traversability_map(park)
     written = failed = 0
     with ParkRenderer(park, cfg.image_size, cfg.image_size) as renderer:
+        write_park_maps(park, renderer, Path(out) / map_folder(cfg.kind, seed))
         expert = ScriptedExpert(park, tmap, renderer, terrain_blocked=terrain_blocked(park))
         for i in todo:
             name = trajectory_name(cfg.kind, seed, i)
@@ -98,6 +122,8 @@ def _collect_park(args: tuple[CollectConfig, int, str]) -> tuple[int, int, int]:
             if traj is None:
                 failed += 1
                 continue
+            traj.extras["geo_frame"] = park.frame.to_dict()
+            traj.extras["map"] = f"{map_folder(cfg.kind, seed)}/ortho.tif"
             write_trajectory(out, traj)
             written += 1
     return seed, written, failed

@@ -47,6 +47,9 @@ __all__ = [
 TRAJ_DATA = "traj_data.pkl"
 SIDE_FILE = "kiterunner.json"
 SPLITS_DIRNAME = "data_splits"
+# Folders of a dataset root that are not trajectories: the splits, and kiterunner's maps of the areas driven.
+MAPS_DIRNAME = "maps"
+RESERVED_DIRNAMES = (SPLITS_DIRNAME, MAPS_DIRNAME)
 DATA_CONFIG = "data_config.yaml"
 PARTIAL_PREFIX = ".partial-"
 SPLITS = ("train", "test")
@@ -66,8 +69,8 @@ def _check_name(name: object, what: str = "trajectory name") -> str:
         raise DatasetError(f"invalid {what} {name!r}: must not start with '.'")
     if name != name.strip():
         raise DatasetError(f"invalid {what} {name!r}: must not start or end with whitespace")
-    if what == "trajectory name" and name == SPLITS_DIRNAME:
-        raise DatasetError(f"invalid {what} {name!r}: reserved for the splits folder")
+    if what == "trajectory name" and name in RESERVED_DIRNAMES:
+        raise DatasetError(f"invalid {what} {name!r}: reserved for the dataset's splits and maps folders")
     return name
 
 
@@ -401,7 +404,7 @@ class VisualNavDataset:
             candidates = sorted(
                 e.name
                 for e in os.scandir(self.root)
-                if e.is_dir() and not e.name.startswith(".") and e.name != SPLITS_DIRNAME
+                if e.is_dir() and not e.name.startswith(".") and e.name not in RESERVED_DIRNAMES
             )
         else:
             candidates = self._read_split_file()
