@@ -10,7 +10,7 @@ import pytest
 
 from kiterunner.geo import read_geotiff
 from kiterunner.world import ParkConfig, ParkRenderer, generate_park, traversability_map
-from kiterunner.world.catalogue import describe, landmark_types, landmark_types_for
+from kiterunner.catalogue import describe, landmark_types, landmark_types_for
 from kiterunner.world.export import export_world, landmark_viewpoint
 from kiterunner.world.park import Surface
 from kiterunner.world.render import degrade_to_satellite

@@ -16,7 +16,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 from scipy import ndimage
 
-from kiterunner.world.catalogue import landmark_types, landmark_types_for, prop_colours
+from kiterunner.catalogue import landmark_types, landmark_types_for, prop_colours
 from kiterunner.world.objects import build_shape, world_footprints
 from kiterunner.world.park import AgentRoute, Park, ParkConfig, ParkObject, PathLine, Surface
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from kiterunner.errors import ConfigError
 from kiterunner.geo import GeoFrame
-from kiterunner.world.catalogue import KINDS, describe
+from kiterunner.catalogue import KINDS, describe
 from kiterunner.world.objects import Footprint, Geom
 
 

@@ -1,4 +1,6 @@
-"""The object catalogue (catalogue.json): landmark types, their names, synonyms and attributes."""
+"""The object catalogue (catalogue.json): landmark types, their names, synonyms and attributes.
+
+Shared by the simulator (what it builds) and the language side (the words for it); it holds no simulator state."""
 
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ class LandmarkType:
 
 @lru_cache(maxsize=1)
 def _raw() -> dict:
-    return json.loads(resources.files("kiterunner.world").joinpath("catalogue.json").read_text())
+    return json.loads(resources.files("kiterunner").joinpath("catalogue.json").read_text())
 
 
 @lru_cache(maxsize=1)
@@ -44,6 +46,11 @@ def landmark_types() -> dict[str, LandmarkType]:
 def landmark_types_for(kind: str) -> list[LandmarkType]:
     """The landmark types that occur in parks of `kind`, in catalogue order."""
     return [t for t in landmark_types().values() if kind in t.kinds]
+
+
+def prop_types() -> list[str]:
+    """Non-landmark object types (trees, benches, ...), in catalogue order."""
+    return list(_raw()["props"])
 
 
 def prop_colours(prop: str) -> dict[str, tuple[float, float, float]]:
