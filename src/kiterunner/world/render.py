@@ -58,6 +58,14 @@ class ParkRenderer:
     def fpv(self, x: float, y: float, yaw: float, t: float = 0.0, camera_height: float = 0.55,
             pitch_deg: float = -6.0) -> np.ndarray:
         """The robot camera's RGB view (height x width x 3, uint8) at pose (x, y, yaw) and time t."""
+        r = self._pose_camera(x, y, yaw, t, camera_height, pitch_deg)
+        r.update_scene(self.scene.data, camera=self.scene.fpv_camera, scene_option=self._fpv_option)
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 1
+        return r.render().copy()
+
+    def _pose_camera(self, x: float, y: float, yaw: float, t: float, camera_height: float,
+                     pitch_deg: float) -> mujoco.Renderer:
+        """Move agents to time t and the robot camera to the pose; returns the first-person renderer."""
         sc = self.scene
         self._place(t)
         z = self.park.height_at(x, y) + camera_height
@@ -65,10 +73,25 @@ class ParkRenderer:
         sc.data.mocap_quat[sc.robot_mocap] = _quat_yaw_pitch(yaw, -math.radians(pitch_deg))
         mujoco.mj_kinematics(sc.model, sc.data)
         mujoco.mj_camlight(sc.model, sc.data)  # camera poses are computed here, not in mj_kinematics
-        r = self._renderer(self.height, self.width)
-        r.update_scene(sc.data, camera=sc.fpv_camera, scene_option=self._fpv_option)
-        r.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 1
-        return r.render().copy()
+        return self._renderer(self.height, self.width)
+
+    def fpv_object_ids(self, x: float, y: float, yaw: float, t: float = 0.0, camera_height: float = 0.55,
+                       pitch_deg: float = -6.0) -> np.ndarray:
+        """Per-pixel index into park.objects of the robot camera's view (height x width int32, -1 for ground,
+        sky and moving agents), for the same pose arguments as fpv()."""
+        sc = self.scene
+        r = self._pose_camera(x, y, yaw, t, camera_height, pitch_deg)
+        r.enable_segmentation_rendering()
+        try:
+            r.update_scene(sc.data, camera=sc.fpv_camera, scene_option=self._fpv_option)
+            seg = r.render()
+        finally:
+            r.disable_segmentation_rendering()
+        geom_ids, obj_types = seg[..., 0], seg[..., 1]
+        is_geom = (obj_types == int(mujoco.mjtObj.mjOBJ_GEOM)) & (geom_ids >= 0)
+        body = np.where(is_geom, sc.model.geom_bodyid[np.clip(geom_ids, 0, None)], 0)
+        # Bodies 1..len(objects) are the park objects in order (scene.build_scene); others are not objects.
+        return np.where((body >= 1) & (body <= len(self.park.objects)), body - 1, -1).astype(np.int32)
 
     def orthophoto(self, resolution_m: float = 0.1, t: float = 0.0, *, satellite: bool = False) -> np.ndarray:
         """A north-up orthographic top view of the whole park (rows x cols x 3 uint8), rendered in tiles.
