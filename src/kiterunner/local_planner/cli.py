@@ -1,7 +1,128 @@
-"""Subcommands of `kiterunner` for this part (filled in by its issue)."""
+"""`kiterunner lp ...`: train, evaluate and visualise the diffusion Local Planner."""
+
+from __future__ import annotations
 
 import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from kiterunner.errors import ConfigError
+
+DEFAULT_WEIGHTS = Path(__file__).resolve().parent.parent / "weights" / "local_planner"
+
+
+def _threads(n: int) -> None:
+    import torch
+
+    if n < 1:
+        raise ConfigError(f"--threads must be at least 1, got {n}")
+    torch.set_num_threads(n)
+
+
+def _cmd_train(args: argparse.Namespace) -> None:
+    from kiterunner.local_planner.config import LocalPlannerConfig
+    from kiterunner.local_planner.model import LocalPlanner
+    from kiterunner.local_planner.train import CURVE_FILE, TrainConfig, train
+    import torch
+
+    _threads(args.threads)
+    model_cfg = LocalPlannerConfig(image_size=args.image_size)
+    train_cfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.lr, seed=args.seed,
+                            time_budget_s=None if args.time_budget_min is None else args.time_budget_min * 60.0)
+    summary = train(args.data, args.out, model_cfg, train_cfg, on_error=args.on_error)
+    for name, reason in summary["skipped"]:
+        print(f"  skipped {name}: {reason}")
+    print(f"trained {summary['steps']} steps on {summary['trajectories']} trajectories ({summary['samples']} samples) "
+          f"in {summary['seconds'] / 60:.1f} min; EMA checkpoint in {Path(args.out).resolve()}")
+    if args.export:
+        export = Path(args.export)
+        LocalPlanner.from_pretrained(args.out).save_pretrained(export, dtype=torch.float16)
+        if (Path(args.out) / CURVE_FILE).exists():
+            shutil.copyfile(Path(args.out) / CURVE_FILE, export / CURVE_FILE)
+        info = {"command": "kiterunner " + " ".join(sys.argv[1:]),
+                "data": str(Path(args.data).resolve()), "split": "train", "parks": summary["parks"],
+                "trajectories": summary["trajectories"],
+                "samples": summary["samples"], "frames": summary["frames"], "steps": summary["steps"],
+                "batch_size": args.batch_size, "threads": args.threads, "minutes": round(summary["seconds"] / 60, 1),
+                "final_losses": summary["losses"], "metric_waypoint_spacing": summary["metric_waypoint_spacing"],
+                "weights_dtype": "float16 (EMA weights)"}
+        (export / "training.json").write_text(json.dumps(info, indent=2))
+        print(f"exported fp16 weights to {export.resolve()}")
+
+
+def _cmd_eval(args: argparse.Namespace) -> None:
+    from kiterunner.evaluation.local_planner import EvalConfig, evaluate, format_table
+    from kiterunner.local_planner.model import LocalPlanner
+
+    _threads(args.threads)
+    model = LocalPlanner.from_pretrained(args.checkpoint)
+    cfg = EvalConfig(frame_stride=args.frame_stride, num_candidates=args.candidates, sampler=args.sampler,
+                     steps=args.steps, node_every=args.node_every, localise_stride=args.localise_stride, seed=args.seed,
+                     max_trajectories=args.max_trajectories)
+    result = evaluate(model, args.data, cfg, split=args.split, on_error=args.on_error)
+    print(format_table(result))
+    print(json.dumps(result))
+
+
+def _cmd_viz(args: argparse.Namespace) -> None:
+    from kiterunner.local_planner.model import LocalPlanner
+    from kiterunner.local_planner.viz import visualise_sample
+
+    _threads(args.threads)
+    model = LocalPlanner.from_pretrained(args.checkpoint)
+    path = visualise_sample(model, args.data, args.trajectory, args.frame, args.goal_steps, args.out,
+                            sampler=args.sampler, steps=args.steps, seed=args.seed, explore=args.explore)
+    print(f"wrote {path}")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this part's subcommands to the top-level parser."""
+    lp = sub.add_parser("lp", help="the diffusion Local Planner").add_subparsers(dest="lp_command", required=True)
+
+    t = lp.add_parser("train", help="train on a visualnav dataset's train split (resumes from --out)")
+    t.add_argument("--data", required=True, help="visualnav dataset folder")
+    t.add_argument("--out", required=True, help="checkpoint folder (EMA model, resume state, loss curve)")
+    t.add_argument("--steps", type=int, default=20000)
+    t.add_argument("--batch-size", type=int, default=64)
+    t.add_argument("--lr", type=float, default=3e-4)
+    t.add_argument("--image-size", type=int, default=64, help="model resolution (frames are resized)")
+    t.add_argument("--time-budget-min", type=float, default=None, help="stop and save after this many minutes")
+    t.add_argument("--threads", type=int, default=1)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--on-error", choices=("skip", "raise"), default="skip",
+                   help="a trajectory missing traj_data.pkl or frames: skip it with a warning, or fail")
+    t.add_argument("--export", default=None, help="also write the EMA weights as fp16 safetensors here")
+    t.set_defaults(func=_cmd_train)
+
+    e = lp.add_parser("eval", help="min-over-N ADE/FDE, obstacle hits, diversity, temporal-distance accuracy")
+    e.add_argument("--data", required=True, help="held-out visualnav dataset (parks never trained on)")
+    e.add_argument("--checkpoint", default=str(DEFAULT_WEIGHTS))
+    e.add_argument("--split", choices=("train", "test", "all"), default="all",
+                   help="which split of --data (default all: the folder holds only held-out parks)")
+    e.add_argument("--frame-stride", type=int, default=10, help="plan at every n-th frame")
+    e.add_argument("--candidates", type=int, default=8)
+    e.add_argument("--sampler", choices=("ddpm", "ddim"), default="ddpm")
+    e.add_argument("--steps", type=int, default=None, help="denoising steps (default: 50 for DDPM, 10 for DDIM)")
+    e.add_argument("--node-every", type=int, default=4, help="route node spacing in frames for localisation")
+    e.add_argument("--localise-stride", type=int, default=3, help="run the localiser at every n-th frame")
+    e.add_argument("--max-trajectories", type=int, default=None)
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--threads", type=int, default=1)
+    e.add_argument("--on-error", choices=("skip", "raise"), default="skip")
+    e.set_defaults(func=_cmd_eval)
+
+    v = lp.add_parser("viz", help="draw the candidates over the first-person image and top-down (PNG)")
+    v.add_argument("--data", required=True)
+    v.add_argument("--trajectory", required=True, help="trajectory folder name")
+    v.add_argument("--frame", type=int, required=True)
+    v.add_argument("--goal-steps", type=int, default=12, help="subgoal this many frames ahead")
+    v.add_argument("--explore", action="store_true", help="mask the goal (exploration mode)")
+    v.add_argument("--checkpoint", default=str(DEFAULT_WEIGHTS))
+    v.add_argument("--out", required=True, help="PNG path")
+    v.add_argument("--sampler", choices=("ddpm", "ddim"), default="ddpm")
+    v.add_argument("--steps", type=int, default=None)
+    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--threads", type=int, default=1)
+    v.set_defaults(func=_cmd_viz)

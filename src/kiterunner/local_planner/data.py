@@ -1,0 +1,238 @@
+"""Training samples for the Local Planner from any visualnav-layout dataset.
+
+A sample at frame t of a trajectory holds: the context (frames t - c*context_stride, c = context_size..0, clamped at
+the first frame), a subgoal frame t + k (k uniform in min_goal_steps..max_goal_steps), the expert's next `horizon`
+waypoints (t + i*waypoint_stride) in the robot frame at t, and the subgoal's localisation features.
+
+Localisation features in training come from the recorded positions plus noise that matches the error of the
+difference of two consumer GPS fixes and two compass readings (kiterunner.world.sensors defaults: 0.8 m white noise
+and 1.5 m slowly wandering bias per fix and axis; compass 3 deg noise, 2 deg bias). For a subgoal recorded seconds
+earlier in the same drive only the white noise remains (about 1.1 m per axis); for a graph node recorded on another
+drive the biases add (about 2.4 m per axis). Each sample draws its noise level uniformly from 0 to that worst case,
+and in a fraction of samples the fix is marked missing (GPS dropouts), so the model learns to weigh the features by
+what the images show.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import torch
+from PIL import Image
+from tqdm import tqdm
+
+from kiterunner.data.visualnav import SPLITS_DIRNAME, TrajectoryRecord, VisualNavDataset
+from kiterunner.errors import DatasetError
+from kiterunner.geo import GeoFrame
+from kiterunner.local_planner.config import LocalPlannerConfig
+from kiterunner.local_planner.model import LOCALISATION_DIM
+
+# Worst-case relative GPS error per axis (m) and relative compass error (rad), see the module docstring.
+GPS_RELATIVE_STD_MAX_M = math.sqrt(2 * 0.8**2 + 2 * 1.5**2)
+COMPASS_RELATIVE_STD_MAX_RAD = math.radians(math.sqrt(2 * 3.0**2 + 2 * 2.0**2))
+
+
+def to_robot_frame(points: np.ndarray, origin: np.ndarray, yaw: float) -> np.ndarray:
+    """World points [..., 2] -> the robot frame at (origin, yaw): x forward, y left."""
+    d = np.asarray(points, float) - np.asarray(origin, float)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+
+
+def to_world_frame(points: np.ndarray, origin: np.ndarray, yaw: float) -> np.ndarray:
+    """Robot-frame points [..., 2] at (origin, yaw) -> world points."""
+    p = np.asarray(points, float)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.stack([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]], axis=-1) + np.asarray(origin, float)
+
+
+def wrap(angle: np.ndarray | float) -> np.ndarray | float:
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def load_dataset(root: str | Path, split: str | None = "train", on_error: str = "skip"
+                 ) -> tuple[list[TrajectoryRecord], list[tuple[str, str]]]:
+    """Trajectories of every dataset in ROOT's splits (e.g. both park kinds), or all folders when split is None
+    or the root has no splits. Bad trajectories are skipped with a warning naming them (and returned with the
+    reason), or raise DatasetError naming them (on_error="raise")."""
+    root = Path(root)
+    splits = root / SPLITS_DIRNAME
+    names = sorted(p.name for p in splits.iterdir() if p.is_dir()) if split and splits.is_dir() else []
+    if split and not names:
+        warnings.warn(f"{root} has no {SPLITS_DIRNAME}: using every trajectory folder", stacklevel=2)
+    datasets = ([VisualNavDataset(root, dataset_name=n, split=split, on_error=on_error) for n in names] if names
+                else [VisualNavDataset(root, on_error=on_error)])
+    records = [r for ds in datasets for r in ds]
+    if not records:
+        raise DatasetError(f"no usable trajectories in {root} (split {split!r})")
+    return records, [s for ds in datasets for s in ds.skipped]
+
+
+def dataset_spacing(root: str | Path, records: Sequence[TrajectoryRecord]) -> float:
+    """metric_waypoint_spacing of the datasets in data_config.yaml (their mean), else the mean moving step."""
+    import yaml
+
+    path = Path(root) / "data_config.yaml"
+    values = []
+    if path.is_file():
+        config = yaml.safe_load(path.read_text()) or {}
+        values = [float(v["metric_waypoint_spacing"]) for k, v in config.items()
+                  if k != "action_stats" and isinstance(v, dict) and v.get("metric_waypoint_spacing")]
+    if values:
+        return float(np.mean(values))
+    steps = np.concatenate([np.linalg.norm(np.diff(r.positions, axis=0), axis=1) for r in records])
+    steps = steps[steps > 1e-3]
+    if not len(steps):
+        raise DatasetError(f"{root}: cannot infer metric_waypoint_spacing (no data_config.yaml and no motion)")
+    return float(steps.mean())
+
+
+@dataclass
+class FrameStore:
+    """Every frame of a set of trajectories, resized to the model resolution and kept in memory as uint8."""
+
+    frames: torch.Tensor  # [N, 3, S, S] uint8
+    offsets: np.ndarray  # first frame index of each trajectory
+    records: list[TrajectoryRecord]
+
+    @classmethod
+    def load(cls, records: Sequence[TrajectoryRecord], size: int, progress: bool = True) -> "FrameStore":
+        total = sum(r.num_frames for r in records)
+        frames = torch.empty((total, 3, size, size), dtype=torch.uint8)
+        offsets = np.zeros(len(records), dtype=np.int64)
+        i = 0
+        for j, r in enumerate(tqdm(records, desc="load frames", unit="traj", disable=not progress)):
+            offsets[j] = i
+            for t in range(r.num_frames):
+                img = r.load_image(t)
+                if img.shape[0] != size or img.shape[1] != size:
+                    img = np.asarray(Image.fromarray(img).resize((size, size), Image.BILINEAR))
+                frames[i] = torch.from_numpy(np.array(img, copy=True)).permute(2, 0, 1)
+                i += 1
+        return cls(frames, offsets, list(records))
+
+    def get(self, traj: np.ndarray, t: np.ndarray) -> torch.Tensor:
+        """Frames of (trajectory index, frame index) pairs as floats in [0, 1]."""
+        return self.frames[torch.from_numpy(self.offsets[traj] + t)].float().div_(255.0)
+
+
+class SampleBuilder:
+    """Draws training batches (with augmentation) from a FrameStore."""
+
+    def __init__(self, store: FrameStore, cfg: LocalPlannerConfig, spacing_scale: Sequence[float] | None = None,
+                 localisation_dropout: float = 0.1, flip_prob: float = 0.5) -> None:
+        self.store = store
+        self.cfg = cfg
+        self.localisation_dropout = localisation_dropout
+        self.flip_prob = flip_prob
+        reach = cfg.horizon * cfg.waypoint_stride
+        self.index = np.array([(j, t) for j, r in enumerate(store.records)
+                               for t in range(max(r.num_frames - reach, 0))], dtype=np.int64).reshape(-1, 2)
+        if not len(self.index):
+            raise DatasetError(f"no trajectory is longer than the prediction reach of {reach} frames")
+        # Per-trajectory factor that brings every dataset's metres to the checkpoint's waypoint spacing.
+        self.spacing_scale = np.ones(len(store.records)) if spacing_scale is None else np.asarray(spacing_scale)
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def future_waypoints(self, j: int, t: int) -> np.ndarray:
+        r = self.store.records[j]
+        steps = t + self.cfg.waypoint_stride * np.arange(1, self.cfg.horizon + 1)
+        return to_robot_frame(r.positions[steps], r.positions[t], float(r.yaws[t])) * self.spacing_scale[j]
+
+    def all_waypoints(self) -> np.ndarray:
+        """Expert waypoints of every sample [N, H, 2] (metres; for the normaliser statistics)."""
+        return np.stack([self.future_waypoints(j, t) for j, t in self.index])
+
+    def batch(self, size: int, rng: np.random.Generator) -> dict[str, torch.Tensor]:
+        cfg = self.cfg
+        picks = self.index[rng.integers(0, len(self.index), size)]
+        traj, t = picks[:, 0], picks[:, 1]
+        lengths = np.array([self.store.records[j].num_frames for j in traj])
+        offsets = cfg.context_stride * np.arange(-cfg.context_size, 1)
+        ctx_t = np.clip(t[:, None] + offsets[None], 0, None)
+        context = self.store.get(np.repeat(traj, len(offsets)), ctx_t.ravel()).view(size, len(offsets), 3,
+                                                                                   cfg.image_size, cfg.image_size)
+        k = rng.integers(cfg.min_goal_steps, cfg.max_goal_steps + 1, size)
+        goal_t = np.minimum(t + k, lengths - 1)
+        # Distance goals: behind or ahead (localisation compares the view with nodes on both sides), some far away.
+        far = rng.random(size) < 0.2
+        span = np.where(far, 2 * cfg.max_distance, cfg.max_distance)
+        dist_t = np.clip(t + rng.integers(-span, span + 1), 0, lengths - 1)
+        waypoints = np.stack([self.future_waypoints(j, tt) for j, tt in zip(traj, t)])
+        loc = self._localisation(traj, t, goal_t, rng)
+        dist_loc = self._localisation(traj, t, dist_t, rng)
+        goal = self.store.get(traj, goal_t)
+        dist_goal = self.store.get(traj, dist_t)
+
+        flip = rng.random(size) < self.flip_prob
+        if flip.any():
+            f = torch.from_numpy(flip)
+            context[f] = context[f].flip(-1)
+            goal[f] = goal[f].flip(-1)
+            dist_goal[f] = dist_goal[f].flip(-1)
+            waypoints[flip, :, 1] *= -1
+            for arr in (loc, dist_loc):
+                arr[flip, 1] *= -1  # dy
+                arr[flip, 3] *= -1  # sin(heading)
+        gain = torch.from_numpy(rng.uniform(0.85, 1.15, (size, 1, 1, 1, 1)).astype(np.float32))
+        context = (context * gain).clamp_(0, 1)
+        goal = (goal * gain[:, 0]).clamp_(0, 1)
+        dist_goal = (dist_goal * gain[:, 0]).clamp_(0, 1)
+        return {
+            "context": context, "goal": goal, "localisation": torch.from_numpy(loc),
+            "goal_mask": torch.from_numpy(rng.random(size) < cfg.goal_mask_prob),
+            "waypoints": torch.from_numpy(waypoints.astype(np.float32)),
+            "distance_goal": dist_goal, "distance_localisation": torch.from_numpy(dist_loc),
+            "distance": torch.from_numpy(np.abs(dist_t - t)),
+        }
+
+    def _localisation(self, traj: np.ndarray, t: np.ndarray, goal_t: np.ndarray, rng: np.random.Generator
+                      ) -> np.ndarray:
+        out = np.zeros((len(t), LOCALISATION_DIM), dtype=np.float32)
+        pos_std = rng.uniform(0, GPS_RELATIVE_STD_MAX_M, len(t))
+        yaw_std = rng.uniform(0, COMPASS_RELATIVE_STD_MAX_RAD, len(t))
+        valid = rng.random(len(t)) >= self.localisation_dropout
+        for i, (j, a, b) in enumerate(zip(traj, t, goal_t)):
+            if not valid[i]:
+                continue
+            r = self.store.records[j]
+            noisy_goal = r.positions[b] + rng.normal(0, pos_std[i], 2)
+            rel = to_robot_frame(noisy_goal, r.positions[a], float(r.yaws[a])) * self.spacing_scale[j]
+            heading = float(r.yaws[b] - r.yaws[a]) + rng.normal(0, yaw_std[i])
+            out[i] = localisation_row(rel[0], rel[1], heading, self.cfg)
+        return out
+
+
+def localisation_row(dx: float, dy: float, heading: float, cfg: LocalPlannerConfig) -> np.ndarray:
+    s = cfg.localisation_scale_m
+    return np.array([dx / s, dy / s, math.cos(heading), math.sin(heading), 1.0], dtype=np.float32)
+
+
+def gps_track(extras: dict, n: int, positions: np.ndarray, yaws: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Local positions from the recorded GPS fixes (last fix held through dropouts), compass headings, validity."""
+    gps = extras.get("gps")
+    frame = extras.get("geo_frame")
+    if gps is None or frame is None:
+        return positions.copy(), yaws.copy(), np.ones(n, bool)
+    arr = np.asarray(gps, float)
+    valid = arr[:, 2] > 0.5
+    x, y = GeoFrame.from_dict(frame).wgs84_to_local(arr[:, 0], arr[:, 1])
+    xy = np.stack([x, y], axis=1)
+    last = None
+    for i in range(n):  # hold the last fix through dropouts; before the first fix, use the first one
+        if valid[i]:
+            last = xy[i].copy()
+        elif last is not None:
+            xy[i] = last
+    if valid.any():
+        xy[: int(np.argmax(valid))] = xy[int(np.argmax(valid))]
+    heading = np.asarray(extras.get("heading", yaws), float)
+    return xy, heading, valid

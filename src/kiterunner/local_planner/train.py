@@ -1,0 +1,181 @@
+"""Training of the Local Planner: AdamW, EMA weights (diffusers' EMAModel), resumable checkpoints, loss curve."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from kiterunner.errors import ConfigError
+from kiterunner.local_planner.config import LocalPlannerConfig
+from kiterunner.local_planner.data import FrameStore, SampleBuilder, dataset_spacing, load_dataset
+from kiterunner.local_planner.model import ActionNormaliser, CheckpointError, LocalPlanner
+from kiterunner.outputs import atomic_write_bytes, prepare_output_dir
+
+PURPOSE = "local planner training"
+STATE_FILE = "training_state.pt"
+LOSSES_FILE = "losses.json"
+CURVE_FILE = "loss_curve.png"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    steps: int = 20000
+    batch_size: int = 64
+    learning_rate: float = 3e-4
+    weight_decay: float = 1e-4
+    warmup_steps: int = 200
+    ema_decay: float = 0.999
+    # Noise levels drawn per encoded observation: the U-Net is cheap next to the image encoder.
+    noise_draws: int = 4
+    checkpoint_every: int = 500
+    log_every: int = 50
+    seed: int = 0
+    # Stop (and save) after this many seconds of training in this run; None = run all steps.
+    time_budget_s: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("steps", "batch_size", "warmup_steps", "noise_draws", "checkpoint_every", "log_every"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise ConfigError(f"TrainConfig.{name} must be a positive integer, got {v!r}")
+        if not (self.learning_rate > 0 and math.isfinite(self.learning_rate)):
+            raise ConfigError(f"learning rate must be positive, got {self.learning_rate}")
+        if not 0.0 <= self.weight_decay < 1.0 or not 0.0 < self.ema_decay < 1.0:
+            raise ConfigError("weight_decay must be in [0, 1) and ema_decay in (0, 1)")
+        if self.time_budget_s is not None and not self.time_budget_s > 0:
+            raise ConfigError(f"time budget must be positive, got {self.time_budget_s}")
+
+
+def _save_curve(path: Path, losses: list[dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    import io
+
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.2))
+    steps = [r["step"] for r in losses]
+    for a, key in zip(ax, ("diffusion", "distance")):
+        a.plot(steps, [r[key] for r in losses])
+        a.set_xlabel("step")
+        a.set_title(f"{key} loss")
+        a.set_yscale("log")
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def park_summary(records) -> dict[str, list[int]]:
+    """Park seeds per park kind of the trajectories (from kiterunner side files; public datasets have none)."""
+    parks: dict[str, set[int]] = {}
+    for r in records:
+        park = (r.extras or {}).get("park")
+        if park:
+            parks.setdefault(str(park["kind"]), set()).add(int(park["seed"]))
+    return {kind: sorted(seeds) for kind, seeds in sorted(parks.items())}
+
+
+def train(data_dir: str | Path, out_dir: str | Path, model_config: LocalPlannerConfig | None = None,
+          train_config: TrainConfig | None = None, *, on_error: str = "skip", progress: bool = True) -> dict:
+    """Train (or resume training) on the train split of a visualnav dataset; the EMA model is saved in out_dir
+    (save_pretrained format) with the resume state, loss history and loss curve. Returns a summary."""
+    model_config = model_config or LocalPlannerConfig()
+    train_config = train_config or TrainConfig()
+    out = prepare_output_dir(out_dir, PURPOSE)
+    state_path = out / STATE_FILE
+    state = None
+    if state_path.exists():
+        try:
+            state = torch.load(state_path, map_location="cpu", weights_only=False)
+        except Exception as exc:  # a truncated file can raise many kinds of errors
+            raise CheckpointError(f"cannot resume: {state_path} is corrupt ({type(exc).__name__})") from None
+        if state.get("model_config") != model_config.to_dict():
+            raise CheckpointError(f"cannot resume from {out}: it was trained with another model configuration "
+                                  f"({state.get('model_config')}); use a new --out folder")
+
+    records, skipped = load_dataset(data_dir, "train", on_error=on_error)
+    spacing = dataset_spacing(data_dir, records)
+    store = FrameStore.load(records, model_config.image_size, progress=progress)
+    builder = SampleBuilder(store, model_config)
+    if state is not None:
+        normaliser = ActionNormaliser.from_dict(state["normaliser"])
+    else:
+        normaliser = ActionNormaliser.fit(builder.all_waypoints(), spacing)
+
+    torch.manual_seed(train_config.seed)
+    model = LocalPlanner(model_config, normaliser)
+    from diffusers.training_utils import EMAModel
+
+    optimiser = torch.optim.AdamW(model.parameters(), lr=train_config.learning_rate,
+                                  weight_decay=train_config.weight_decay)
+    ema = EMAModel(model.parameters(), decay=train_config.ema_decay, use_ema_warmup=True, power=0.75)
+    rng = np.random.default_rng(train_config.seed)
+    generator = torch.Generator().manual_seed(train_config.seed)
+    step, losses = 0, []
+    if state is not None:
+        model.load_state_dict(state["model"])
+        optimiser.load_state_dict(state["optimiser"])
+        ema.load_state_dict(state["ema"])
+        rng.bit_generator.state = state["numpy_rng"]
+        generator.set_state(state["torch_rng"])
+        step, losses = int(state["step"]), list(state["losses"])
+
+    def save() -> None:
+        torch.save({"model_config": model_config.to_dict(), "train_config": asdict(train_config),
+                    "normaliser": normaliser.to_dict(), "model": model.state_dict(),
+                    "optimiser": optimiser.state_dict(), "ema": ema.state_dict(), "numpy_rng": rng.bit_generator.state,
+                    "torch_rng": generator.get_state(), "step": step, "losses": losses}, out / f".{STATE_FILE}.tmp")
+        (out / f".{STATE_FILE}.tmp").replace(state_path)
+        ema_model = LocalPlanner(model_config, normaliser)
+        ema_model.load_state_dict(model.state_dict())
+        ema.copy_to(ema_model.parameters())
+        ema_model.save_pretrained(out)
+        atomic_write_bytes(out / LOSSES_FILE, json.dumps(losses).encode())
+        if losses:
+            _save_curve(out / CURVE_FILE, losses)
+
+    model.train()
+    start = time.monotonic()
+    bar = tqdm(total=train_config.steps, initial=step, desc="train lp", unit="step", disable=not progress)
+    window: list[tuple[float, float]] = []
+    try:
+        while step < train_config.steps:
+            if train_config.time_budget_s is not None and time.monotonic() - start > train_config.time_budget_s:
+                break
+            lr = train_config.learning_rate * min(1.0, (step + 1) / train_config.warmup_steps)
+            for group in optimiser.param_groups:
+                group["lr"] = lr
+            batch = builder.batch(train_config.batch_size, rng)
+            parts = model.losses(batch, generator, train_config.noise_draws)
+            optimiser.zero_grad(set_to_none=True)
+            parts["loss"].backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+            optimiser.step()
+            ema.step(model.parameters())
+            step += 1
+            window.append((parts["diffusion"].item(), parts["distance"].item()))
+            if step % train_config.log_every == 0:
+                d, c = np.mean(window, axis=0)
+                losses.append({"step": step, "diffusion": float(d), "distance": float(c)})
+                window.clear()
+                bar.set_postfix(diffusion=f"{d:.4f}", distance=f"{c:.3f}")
+            if step % train_config.checkpoint_every == 0:
+                save()
+            bar.update(1)
+    finally:
+        bar.close()
+        save()
+    return {"steps": step, "samples": len(builder), "parks": park_summary(records), "trajectories": len(records), "frames": int(len(store.frames)),
+            "skipped": skipped, "metric_waypoint_spacing": spacing, "losses": losses[-1:] if losses else [],
+            "seconds": time.monotonic() - start}
