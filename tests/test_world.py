@@ -172,3 +172,37 @@ def test_satellite_misses_recent_changes():
     assert uav[rows, cols, 0].mean() > old[rows, cols, 0].mean() + 40
     sat = degrade_to_satellite(old)
     assert sat.shape == old.shape and not np.array_equal(sat, old)
+
+
+def test_rendered_objects_match_their_footprints():
+    """A rotated object is drawn where its collision footprint is (angles are radians everywhere)."""
+    from kiterunner.world.objects import build_shape, world_footprints
+    from kiterunner.world.park import ParkObject
+
+    park = generate_park(ParkConfig(kind="structured", seed=1, size_m=60))
+    x, y, yaw = 30.0, 30.0, 0.7
+    shape = build_shape("container", (0.9, 0.1, 0.9), 1.0, np.random.default_rng(0))
+    box = ParkObject(len(park.objects), "container", "prop", x, y, yaw, 0.0, "magenta", "", shape.geoms,
+                     world_footprints(shape, x, y, yaw))
+    scene = dataclasses.replace(park, objects=[o for o in park.objects if math.hypot(o.x - x, o.y - y) > 8] + [box])
+    with ParkRenderer(scene, 16, 16) as r:
+        top = r.orthophoto(0.1)
+
+    def colour_at(d_along: float, d_across: float) -> np.ndarray:
+        px = x + d_along * math.cos(yaw) - d_across * math.sin(yaw)
+        py = y + d_along * math.sin(yaw) + d_across * math.cos(yaw)
+        return top[int((60 - py) / 0.1), int(px / 0.1)].astype(int)
+
+    magenta = np.array([230, 25, 230])
+    for along, across in ((2.7, 0.0), (-2.7, 0.0), (0.0, 1.0), (0.0, -1.0)):  # inside the 6 x 2.4 m footprint
+        assert np.abs(colour_at(along, across) - magenta).sum() < 120
+    for along, across in ((0.0, 2.2), (0.0, -2.2), (3.5, 0.0)):  # outside it
+        assert np.abs(colour_at(along, across) - magenta).sum() > 200
+
+
+def test_boundary_hedge_marks_the_edge():
+    park = generate_park(ParkConfig(kind="unstructured", seed=3, size_m=60))
+    hedges = [o for o in park.objects if o.type == "hedge"]
+    assert len(hedges) == 4 * 12
+    tm = traversability_map(park)
+    assert not tm.is_free(0.7, 30.0) and not tm.is_free(30.0, 59.3)

@@ -294,7 +294,18 @@ class _Generator:
         return int(round(self.cfg.pedestrians_per_hectare * self.W * self.W / 10000.0))
 
     # -- finishing ------------------------------------------------------------------------------------------------
+    def boundary_hedge(self, segment_m: float = 5.0) -> None:
+        """A hedge along the park edge: the band the ground truth blocks there is then visible from above and
+        from the robot. Added last and without random draws, so the rest of the park does not depend on it."""
+        n = max(1, int(round(self.W / segment_m)))
+        half = self.W / n / 2
+        for k in range(n):
+            c = (k + 0.5) * 2 * half
+            for x, y, yaw in ((c, 0.5, 0.0), (c, self.W - 0.5, 0.0), (0.5, c, math.pi / 2), (self.W - 0.5, c, math.pi / 2)):
+                self.add_object("hedge", x, y, yaw, colour="dark green", scale=half, keep=False)
+
     def finish(self) -> Park:
+        self.boundary_hedge()
         surface = np.asarray(self.surface_img, dtype=np.uint8).copy()
         park = Park(self.cfg, self.elevation, surface, self.paths, self.objects, self.agents, self.works_area)
         for o in self.objects:

@@ -294,6 +294,12 @@ def _fence(o, rgb, k, rng):
     o.foot_box(0, 0, k, 0.05)
 
 
+def _hedge(o, rgb, k, rng):
+    # A boundary hedge segment 2k metres long and 1 m deep, buried 0.8 m so it follows sloping ground.
+    o.box((0, 0, 0.2), (k, 0.5, 1.0), rgb)
+    o.foot_box(0, 0, k, 0.5)
+
+
 def _barrier(o, rgb, k, rng):
     o.box((0, 0, 0.5), (1.0, 0.15, 0.5), rgb)
     o.box((0, 0, 0.75), (1.01, 0.16, 0.08), WHITE)
@@ -314,6 +320,7 @@ PROP_BUILDERS = {
     "bush": _bush,
     "rock": _rock,
     "fence": _fence,
+    "hedge": _hedge,
     "barrier": _barrier,
     "container": _container,
 }

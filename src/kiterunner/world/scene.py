@@ -129,6 +129,7 @@ def build_scene(park: Park, fpv_fovy_deg: float = 70.0, offscreen: int = 2048) -
                     f'<geom type="box" size="{a.half_length * 0.55} 0.85 0.35" pos="-0.3 0 1.45" rgba="0.5 0.65 0.75 1" group="{AGENT_GROUP}" contype="0" conaffinity="0"/>')
         bodies.append(f'<body name="agent{k}" mocap="true" pos="0 0 -50">{body}</body>')
     xml = f"""<mujoco model="park">
+<compiler angle="radian"/>
 <visual>
   <global offwidth="{offscreen}" offheight="{offscreen}" fovy="{fpv_fovy_deg}"/>
   <quality shadowsize="0" offsamples="0" numslices="10" numstacks="6"/>
