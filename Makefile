@@ -15,7 +15,7 @@ demo: setup
 	$(VENV)/bin/kiterunner demo
 
 test: setup
-	$(VENV)/bin/python -m pytest -n 2 -q
+	$(VENV)/bin/python -m pytest -n 2
 
 bench: setup
 	$(VENV)/bin/python benchmarks/world.py

@@ -13,7 +13,8 @@ import torch
 from kiterunner.data.visualnav import Trajectory, write_data_config, write_splits, write_trajectory
 from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.local_planner.config import LocalPlannerConfig
-from kiterunner.local_planner.data import FrameStore, SampleBuilder, load_dataset, to_robot_frame, to_world_frame
+from kiterunner.geo import to_robot_frame, to_world_frame
+from kiterunner.local_planner.data import FrameStore, SampleBuilder, load_dataset
 from kiterunner.local_planner.localise import Localiser
 from kiterunner.local_planner.model import (ActionNormaliser, CheckpointError, LocalPlanner, make_scheduler,
                                             prepare_images)

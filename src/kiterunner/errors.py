@@ -19,3 +19,7 @@ class DatasetError(KiterunnerError):
 
 class RendererUnavailable(KiterunnerError):
     """No OpenGL backend could be opened for MuJoCo rendering."""
+
+
+class CheckpointError(KiterunnerError):
+    """A model checkpoint is missing, corrupt, or made for another configuration."""

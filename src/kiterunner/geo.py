@@ -29,6 +29,8 @@ __all__ = [
     "read_geotiff",
     "open_geotiff_info",
     "utm_epsg_for",
+    "to_robot_frame",
+    "to_world_frame",
 ]
 
 ArrayLike = Any  # scalars or array-likes of floats
@@ -439,3 +441,20 @@ def read_geotiff(
         if any(descriptions):
             band_names = tuple(d or "" for d in descriptions)
         return GeoRaster(data=data, transform=transform, crs=src.crs, nodata=src.nodata, band_names=band_names)
+
+
+# --- the robot frame: x forward, y left, at a pose (origin, yaw) in any metric frame ---
+
+
+def to_robot_frame(points: np.ndarray, origin: np.ndarray, yaw: float) -> np.ndarray:
+    """World points [..., 2] -> the robot frame at (origin, yaw): x forward, y left."""
+    d = np.asarray(points, float) - np.asarray(origin, float)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+
+
+def to_world_frame(points: np.ndarray, origin: np.ndarray, yaw: float) -> np.ndarray:
+    """Robot-frame points [..., 2] at (origin, yaw) -> world points."""
+    p = np.asarray(points, float)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.stack([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]], axis=-1) + np.asarray(origin, float)

@@ -32,8 +32,8 @@ from tqdm import tqdm
 
 from kiterunner.data.visualnav import VisualNavDataset
 from kiterunner.errors import ConfigError, DatasetError
-from kiterunner.local_planner.data import FrameStore, gps_track, load_dataset, localisation_row, to_robot_frame, \
-    to_world_frame
+from kiterunner.geo import to_robot_frame, to_world_frame
+from kiterunner.local_planner.data import FrameStore, gps_track, load_dataset, localisation_row
 from kiterunner.local_planner.localise import Localiser
 from kiterunner.local_planner.model import LocalPlanner
 

@@ -17,7 +17,7 @@ from scipy import ndimage
 
 from kiterunner.data.visualnav import TrajectoryRecord, VisualNavDataset
 from kiterunner.errors import DatasetError
-from kiterunner.geo import GeoFrame
+from kiterunner.geo import GeoFrame, to_robot_frame
 from kiterunner.global_planner.config import GlobalPlannerConfig
 from kiterunner.global_planner.raster import model_grid_shape, ortho_info, read_ortho, resample_rgb
 
@@ -105,12 +105,6 @@ def _disc_mask(points: np.ndarray, shape: tuple[int, int], radius_px: float) -> 
     return ndimage.binary_dilation(seeds, structure=(xx**2 + yy**2) <= radius_px**2 + 1e-9)
 
 
-def _robot_frame(points_m: np.ndarray, origin_m: np.ndarray, yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    d = points_m - origin_m
-    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
-
-
 def _event_frames(record: TrajectoryRecord) -> list[tuple[int, np.ndarray]]:
     """(frame index, contact point in local metres) of each bump event."""
     extras = record.extras or {}
@@ -159,7 +153,7 @@ def build_map_sample(map_path: Path, records: list[TrajectoryRecord], config: Gl
             if np.linalg.norm(metres[idx[-1]] - metres[t]) < 0.3:
                 continue  # standing still: not a candidate a planner would propose
             leads_into_bump = bool(((event_frames > t) & (event_frames <= t + span + 2)).any())
-            robot = _robot_frame(metres[idx], metres[t], float(rec.yaws[t]))
+            robot = to_robot_frame(metres[idx], metres[t], float(rec.yaws[t]))
             seg_px.append(pts[idx])
             seg_robot.append(robot)
             seg_label.append(NEGATIVE if leads_into_bump else POSITIVE)
@@ -190,7 +184,7 @@ def build_map_sample(map_path: Path, records: list[TrajectoryRecord], config: Gl
                     continue
                 world = start + np.linspace(0.0, 1.0, n + 1)[1:, None] * (contact_m - start)
                 seg_px.append(mapper.from_utm(world[:, 0], world[:, 1]))
-                seg_robot.append(_robot_frame(world, start, float(rec.yaws[t])))
+                seg_robot.append(to_robot_frame(world, start, float(rec.yaws[t])))
                 seg_label.append(NEGATIVE)
 
     label = np.full(shape, UNLABELLED, dtype=np.int8)

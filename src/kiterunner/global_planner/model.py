@@ -9,16 +9,12 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from kiterunner.errors import ConfigError, KiterunnerError
+from kiterunner.errors import CheckpointError, ConfigError, KiterunnerError
 from kiterunner.global_planner.config import GlobalPlannerConfig
 
 WEIGHTS_FILE = "model.safetensors"
 CONFIG_FILE = "config.json"
 STATS_FILE = "stats.json"
-
-
-class CheckpointError(KiterunnerError):
-    """A Global Planner checkpoint is missing, corrupt, or made for another configuration."""
 
 
 def focal_loss(p: torch.Tensor, target: torch.Tensor, lam: float = 3.0, gamma: float = 2.0) -> torch.Tensor:

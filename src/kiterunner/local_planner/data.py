@@ -28,27 +28,13 @@ from tqdm import tqdm
 
 from kiterunner.data.visualnav import SPLITS_DIRNAME, TrajectoryRecord, VisualNavDataset
 from kiterunner.errors import DatasetError
-from kiterunner.geo import GeoFrame
+from kiterunner.geo import GeoFrame, to_robot_frame
 from kiterunner.local_planner.config import LocalPlannerConfig
 from kiterunner.local_planner.model import LOCALISATION_DIM
 
 # Worst-case relative GPS error per axis (m) and relative compass error (rad), see the module docstring.
 GPS_RELATIVE_STD_MAX_M = math.sqrt(2 * 0.8**2 + 2 * 1.5**2)
 COMPASS_RELATIVE_STD_MAX_RAD = math.radians(math.sqrt(2 * 3.0**2 + 2 * 2.0**2))
-
-
-def to_robot_frame(points: np.ndarray, origin: np.ndarray, yaw: float) -> np.ndarray:
-    """World points [..., 2] -> the robot frame at (origin, yaw): x forward, y left."""
-    d = np.asarray(points, float) - np.asarray(origin, float)
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
-
-
-def to_world_frame(points: np.ndarray, origin: np.ndarray, yaw: float) -> np.ndarray:
-    """Robot-frame points [..., 2] at (origin, yaw) -> world points."""
-    p = np.asarray(points, float)
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.stack([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]], axis=-1) + np.asarray(origin, float)
 
 
 def wrap(angle: np.ndarray | float) -> np.ndarray | float:

@@ -15,7 +15,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from kiterunner.errors import ConfigError, KiterunnerError
+from kiterunner.errors import CheckpointError, ConfigError, KiterunnerError
 from kiterunner.local_planner.config import LocalPlannerConfig
 
 WEIGHTS_FILE = "model.safetensors"
@@ -23,10 +23,6 @@ CONFIG_FILE = "config.json"
 STATS_FILE = "normaliser.json"
 # (dx, dy) of the subgoal in the robot frame (x forward, y left), cos/sin of its relative heading, fix valid flag.
 LOCALISATION_DIM = 5
-
-
-class CheckpointError(KiterunnerError):
-    """A Local Planner checkpoint is missing, corrupt, or made for another configuration."""
 
 
 # ----------------------------------------------------------------------------- normalisation

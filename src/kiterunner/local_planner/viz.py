@@ -10,7 +10,8 @@ from PIL import Image, ImageDraw
 
 from kiterunner.data.visualnav import VisualNavDataset
 from kiterunner.errors import ConfigError, DatasetError
-from kiterunner.local_planner.data import gps_track, to_robot_frame, to_world_frame
+from kiterunner.geo import to_robot_frame, to_world_frame
+from kiterunner.local_planner.data import gps_track
 from kiterunner.local_planner.model import LocalPlanner
 from kiterunner.outputs import save_png
 
