@@ -1,12 +1,16 @@
 """Vision-Language Processor benchmark: landmark-to-node retrieval and ordered routes on held-out parks, and route
-planning time on a 5,000-node graph.
+planning time on a 5,000-node graph; with --tune, the sweep that chooses the route scoring on training parks.
 
-    python benchmarks/vlp.py [--seeds 1000-1001] [--kinds structured unstructured] [--matcher DIR]
-                             [--graphs DIR] [--routes 20] [--beta 0.0002]
+    python benchmarks/vlp.py [--seeds 1000-1003] [--kinds structured unstructured] [--matcher DIR]
+                             [--graphs DIR] [--routes 20] [--beta B] [--scores cosine|zscore|softmax]
+    python benchmarks/vlp.py --tune [--seeds 900-903] [--graphs DIR] [--routes 40]
 
 Targets (issue #5): top-1 node within 10 m of the true landmark >= 90% on parks never trained on; routes that
 visit every landmark in the right order >= 90%; planning on a 5,000-node graph <= 50 ms (median).
-Exploration graphs are cached in --graphs (built on first use). Prints a table and a final JSON line.
+--tune runs only on training-range parks (seeds < 1000; 900-999 are never used for the matcher's views) and prints
+route-order success for every (scores, beta[, temperature]) of the grid, pooled and per kind; the defaults of
+RouteConfig come from that sweep. Exploration graphs are cached in --graphs (built on first use).
+Prints a table and a final JSON line.
 """
 
 from __future__ import annotations
@@ -20,59 +24,123 @@ import numpy as np
 import torch
 
 TARGETS = {"retrieval_top1_10m": 0.90, "route_order_success": 0.90, "plan_5000_ms": 50.0}
+# A first sweep also had beta 3e-3 and temperature 0.03: worse everywhere on the training parks.
+BETAS = (1e-5, 1e-4, 3e-4, 1e-3)
+TEMPERATURES = (0.01,)
+HOPS = (0, 1, 2, 3, 4, 5)
+
+
+def tuning_grid() -> list:
+    from kiterunner.graph.route import RouteConfig
+
+    grid = []
+    for h in HOPS:
+        grid += [RouteConfig(beta=b, scores="cosine", neighbourhood_hops=h) for b in BETAS]
+        # z-scores are in standard deviations (about 10x a cosine difference): the same betas, scaled.
+        grid += [RouteConfig(beta=b * 10, scores="zscore", neighbourhood_hops=h) for b in BETAS]
+        # Probabilities sum to 1 over the nodes: a matched node holds about 0.01-0.5 of it.
+        grid += [RouteConfig(beta=b, scores="softmax", temperature=t, neighbourhood_hops=h)
+                 for t in TEMPERATURES for b in BETAS]
+    return grid
+
+
+def tune(cases: list, routes_per_park: int) -> dict:
+    from kiterunner.evaluation.retrieval import sweep_route_configs
+
+    rows = sweep_route_configs(cases, tuning_grid())
+    kinds = sorted(rows[0]["by_kind"])
+    print(f"{'hops':>4s} {'scores':8s} {'beta':>8s} {'temp':>6s} {'pooled':>7s} " + " ".join(f"{k:>12s}" for k in kinds))
+    for r in rows:
+        t = "" if r["temperature"] is None else f"{r['temperature']:.2f}"
+        print(f"{r['hops']:4d} {r['scores']:8s} {r['beta']:8.0e} {t:>6s} {r['route_order_success']:7.3f} "
+              + " ".join(f"{r['by_kind'][k]:12.3f}" for k in kinds), flush=True)
+    # Ties go to fewer hops, then the paper's cosine score, then the larger beta (shorter routes, same success).
+    best = max(rows, key=lambda r: (r["route_order_success"], -r["hops"], r["scores"] == "cosine", r["beta"]))
+    print(f"best: hops {best['hops']} scores {best['scores']} beta {best['beta']:g}"
+          + ("" if best["temperature"] is None else f" temperature {best['temperature']:g}")
+          + f" -> {best['route_order_success']:.3f} on {best['routes']} training routes")
+    return {"mode": "tune", "parks": [c.park for c in cases], "routes_per_park": routes_per_park, "sweep": rows,
+            "best": best}
 
 
 def main() -> None:
     from kiterunner.data.collect import parse_seed_range
-    from kiterunner.evaluation.retrieval import evaluate_park, synthetic_planning_ms
-    from kiterunner.graph.route import RouteConfig
+    from kiterunner.evaluation.retrieval import (ParkResult, prepare_park, score_retrieval, score_route_retrieval,
+                                                 score_routes, synthetic_planning_ms)
+    from kiterunner.graph.route import SCORES, RouteConfig
     from kiterunner.language.matching import load_matcher
 
+    defaults = RouteConfig()
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--seeds", default="1000-1001")
+    p.add_argument("--tune", action="store_true", help="sweep the route scoring on training parks (seeds < 1000)")
+    p.add_argument("--seeds", help="park seeds (default 1000-1003; with --tune 900-903)")
     p.add_argument("--kinds", nargs="+", default=["structured", "unstructured"])
     p.add_argument("--matcher", help="kite matcher folder (default: the shipped weights)")
     p.add_argument("--graphs", help="folder caching the exploration graphs (default: a temporary folder)")
-    p.add_argument("--routes", type=int, default=20, help="instructions per park")
-    p.add_argument("--beta", type=float, default=0.0002)
+    p.add_argument("--routes", type=int, help="instructions per park (default 20; with --tune 40)")
+    p.add_argument("--beta", type=float, default=defaults.beta)
+    p.add_argument("--scores", choices=SCORES, default=defaults.scores)
+    p.add_argument("--temperature", type=float, default=defaults.temperature)
+    p.add_argument("--hops", type=int, default=defaults.neighbourhood_hops, help="neighbourhood of the matching score")
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
-    seeds = parse_seed_range(args.seeds)
-    if min(seeds) < 1000:
+    seeds = parse_seed_range(args.seeds or ("900-903" if args.tune else "1000-1003"))
+    routes = args.routes or (40 if args.tune else 20)
+    if args.tune and max(seeds) >= 1000:
+        raise SystemExit("tune only on training parks: seeds < 1000 (900-999 are kept out of the matcher's views)")
+    if not args.tune and min(seeds) < 1000:
         raise SystemExit("report only on held-out parks: seeds >= 1000")
     matcher = load_matcher("kite", args.matcher)
     graphs = Path(args.graphs) if args.graphs else Path(tempfile.mkdtemp(prefix="vlp-graphs-"))
     graphs.mkdir(parents=True, exist_ok=True)
+    cases = [prepare_park(kind, seed, matcher, graphs, routes=routes) for kind in args.kinds for seed in seeds]
+    if args.tune:
+        result = tune(cases, routes)
+        print(json.dumps({**result, "matcher": matcher.matcher_id}))
+        return
 
+    route_config = RouteConfig(beta=args.beta, scores=args.scores, temperature=args.temperature,
+                               neighbourhood_hops=args.hops)
     rows = []
-    for kind in args.kinds:
-        for seed in seeds:
-            r = evaluate_park(kind, seed, matcher, graphs, routes=args.routes, route_config=RouteConfig(beta=args.beta))
-            rows.append(r)
-            print(f"{r.park:20s} nodes {r.nodes:5d}  retrieval desc {np.mean(r.retrieval['description']):.2f} "
-                  f"syn {np.mean(r.retrieval['synonym']):.2f}  routes {np.mean(r.routes):.2f}", flush=True)
-    desc = [x for r in rows for x in r.retrieval["description"]]
-    syn = [x for r in rows for x in r.retrieval["synonym"]]
-    by_kind = {k: float(np.mean([x for r in rows if r.park.startswith(k) for x in r.retrieval["description"]]))
-               for k in args.kinds}
-    routes = [x for r in rows for x in r.routes]
-    matched = [x for r in rows for x in r.matched_routes]
-    plan_graph_ms = float(np.median([t for r in rows for t in r.plan_ms]))
-    plan_5000 = synthetic_planning_ms(5000, 5)
+    for case in cases:
+        r = ParkResult(park=case.park, nodes=len(case.positions))
+        r.retrieval, r.failures = score_retrieval(case)
+        r.routes, r.matched_routes, r.plan_ms = score_routes(case, route_config)
+        r.retrieval["route_scores"] = score_route_retrieval(case, route_config)
+        rows.append(r)
+        print(f"{r.park:20s} nodes {r.nodes:5d}  retrieval desc {np.mean(r.retrieval['description']):.2f} "
+              f"syn {np.mean(r.retrieval['synonym']):.2f}  routes {np.mean(r.routes):.2f}", flush=True)
+
+    def pooled(kind: str | None, get) -> float:
+        return float(np.mean([x for r in rows if kind is None or r.park.startswith(kind + "_") for x in get(r)]))
+
+    plan_5000, plan_5000_first = synthetic_planning_ms(5000, 5, route_config)
     result = {
-        "parks": [r.park for r in rows], "matcher": matcher.matcher_id, "beta": args.beta,
-        "retrieval_top1_10m": float(np.mean(desc)), "retrieval_top1_10m_synonym": float(np.mean(syn)),
-        "retrieval_by_kind": by_kind, "landmark_queries": len(desc),
-        "route_order_success": float(np.mean(routes)), "route_matched_nodes_success": float(np.mean(matched)),
-        "routes": len(routes), "plan_park_graph_ms": plan_graph_ms, "plan_5000_ms": plan_5000,
+        "parks": [r.park for r in rows], "matcher": matcher.matcher_id, "beta": args.beta, "scores": args.scores,
+        "temperature": args.temperature if args.scores == "softmax" else None, "hops": args.hops,
+        "retrieval_top1_10m": pooled(None, lambda r: r.retrieval["description"]),
+        "retrieval_top1_10m_synonym": pooled(None, lambda r: r.retrieval["synonym"]),
+        "retrieval_by_kind": {k: pooled(k, lambda r: r.retrieval["description"]) for k in args.kinds},
+        "retrieval_top1_10m_route_scores": pooled(None, lambda r: r.retrieval["route_scores"]),
+        "landmark_queries": sum(len(r.retrieval["description"]) for r in rows),
+        "route_order_success": pooled(None, lambda r: r.routes),
+        "route_order_by_kind": {k: pooled(k, lambda r: r.routes) for k in args.kinds},
+        "route_matched_nodes_success": pooled(None, lambda r: r.matched_routes),
+        "routes": sum(len(r.routes) for r in rows),
+        "plan_park_graph_ms": float(np.median([t for r in rows for t in r.plan_ms])), "plan_5000_ms": plan_5000,
+        "plan_5000_first_query_ms": plan_5000_first,
     }
     print()
     print(f"{'metric':34s} {'value':>8s} {'target':>8s}")
     for name, target in TARGETS.items():
         ok = result[name] <= target if name.endswith("_ms") else result[name] >= target
         print(f"{name:34s} {result[name]:8.3f} {target:8.3f} {'ok' if ok else 'BELOW TARGET'}")
-    for name in ("retrieval_top1_10m_synonym", "route_matched_nodes_success", "plan_park_graph_ms"):
+    for kind in args.kinds:
+        print(f"{'  retrieval ' + kind:34s} {result['retrieval_by_kind'][kind]:8.3f}")
+        print(f"{'  route order ' + kind:34s} {result['route_order_by_kind'][kind]:8.3f}")
+    for name in ("retrieval_top1_10m_synonym", "retrieval_top1_10m_route_scores", "route_matched_nodes_success",
+                 "plan_park_graph_ms", "plan_5000_first_query_ms"):
         print(f"{name:34s} {result[name]:8.3f}")
     for r in rows:
         for f in r.failures:

@@ -224,3 +224,51 @@ def test_shipped_matcher_ranks_the_right_landmark_first(kind):
             sims = m.encode_images(views[:4]) @ txt.T
             hits.append(int(np.argmax(sims.max(axis=0))) == j)
     assert all(hits), [d for d, h in zip(descriptions, hits) if not h]
+
+
+# --- the landmark-views dataset ------------------------------------------------------------------------------
+
+def test_landmark_view_labels_name_only_near_landmarks():
+    from types import SimpleNamespace
+
+    from kiterunner.data.landmark_views import LandmarkViewsConfig, label_view
+    from kiterunner.world import Surface
+
+    kiosk = SimpleNamespace(category="landmark", type="kiosk", x=0.0, y=0.0, colour="red", size="",
+                            description="red kiosk")
+    tree = SimpleNamespace(category="prop", type="tree", x=30.0, y=5.0)
+    park = SimpleNamespace(objects=[kiosk, tree])
+    ids = np.full((20, 20), -1)
+    ids[:10] = 0  # 200 pixels of the kiosk
+    ids[10:19] = 1  # 180 pixels of the tree
+    near_only = LandmarkViewsConfig(seeds=(0,), name_distance_m=14.0)
+    label = label_view(park, ids, int(Surface.LAWN), near_only, camera=(5.0, 0.0))
+    assert label["category"] == "landmark" and label["description"] == "red kiosk" and label["distance_m"] == 5.0
+    far = label_view(park, ids, int(Surface.LAWN), near_only, camera=(20.0, 0.0))
+    assert far["category"] == "background" and far["type"] == "tree"
+    ids[10:19] = -1
+    assert label_view(park, ids, int(Surface.LAWN), near_only, camera=(20.0, 0.0))["type"] == "lawn"
+    # Without a naming distance (the first datasets), any landmark in view names it.
+    assert label_view(park, ids, int(Surface.LAWN), LandmarkViewsConfig(seeds=(0,)), camera=(20.0, 0.0))["type"] == "kiosk"
+    for bad in (dict(seeds=(1000,)), dict(views_per_landmark=0, background_views=0),
+                dict(far_min_distance_m=8.0), dict(name_distance_m=20.0)):
+        with pytest.raises(ConfigError):
+            LandmarkViewsConfig(**{"seeds": (0,), **bad})
+
+
+def test_landmark_views_folder_with_far_views(tmp_path):
+    from kiterunner.data.landmark_views import LandmarkViewsConfig, write_landmark_views
+    from kiterunner.errors import DatasetError
+    from kiterunner.language.matching_train import load_landmark_views
+
+    cfg = LandmarkViewsConfig(kinds=("structured",), seeds=(0,), size_m=60.0, image_size=16, views_per_landmark=1,
+                              background_views=1, far_views_per_landmark=2, name_distance_m=14.0)
+    out = write_landmark_views(cfg, tmp_path / "v", progress=False)
+    images, labels = load_landmark_views(out)
+    assert images.shape[1:] == (16, 16, 3) and len(images) == len(labels) > 2
+    assert all(l["distance_m"] <= 14.0 for l in labels if l["category"] == "landmark")
+    both, both_labels = load_landmark_views([out, out])  # several folders train together
+    assert len(both) == 2 * len(images) and both_labels[len(labels):] == labels
+    with pytest.raises(DatasetError, match="another configuration"):
+        write_landmark_views(LandmarkViewsConfig(kinds=("structured",), seeds=(0,), size_m=60.0, image_size=16),
+                             out, progress=False)

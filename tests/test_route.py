@@ -6,7 +6,7 @@ from scipy import sparse
 from scipy.sparse.csgraph import shortest_path
 
 from kiterunner.errors import ConfigError
-from kiterunner.graph.route import NoRouteError, RouteConfig, plan_route
+from kiterunner.graph.route import NoRouteError, RouteConfig, matching_scores, neighbourhood_mean, plan_route
 
 
 def _random_graph(rng, n):
@@ -32,15 +32,18 @@ def _exhaustive(adj, S, start, beta):
     return best, arg
 
 
-@pytest.mark.parametrize("seed", range(12))
-def test_planner_matches_exhaustive_search(seed):
+@pytest.mark.parametrize("scores,hops", [("cosine", 0), ("zscore", 0), ("softmax", 0), ("cosine", 2), ("zscore", 1)])
+@pytest.mark.parametrize("seed", range(6))
+def test_planner_matches_exhaustive_search(seed, scores, hops):
     rng = np.random.default_rng(seed)
     n, k = int(rng.integers(5, 9)), int(rng.integers(1, 4))
     adj = _random_graph(rng, n)
-    S = rng.uniform(-0.2, 0.9, (n, k))
+    raw = rng.uniform(-0.2, 0.9, (n, k))
     beta = float(rng.choice([0.001, 0.01, 0.05]))
     start = int(rng.integers(n))
-    plan = plan_route(adj, S, start, RouteConfig(beta=beta))
+    cfg = RouteConfig(beta=beta, scores=scores, temperature=0.1, neighbourhood_hops=hops)
+    plan = plan_route(adj, raw, start, cfg)
+    S = matching_scores(raw, cfg, adj)  # Q is maximised over the matching scores M
     best, _ = _exhaustive(adj, S, start, beta)
     assert plan.value == pytest.approx(best, abs=1e-9)
     # The returned sequence achieves that value, and the path is a walk through it in order.
@@ -56,6 +59,73 @@ def test_planner_matches_exhaustive_search(seed):
     pos = 0
     for v in plan.landmark_nodes:  # landmarks are visited in the instruction's order
         pos = plan.path.index(v, pos)
+    assert plan.landmark_scores == [raw[v, j] for j, v in enumerate(plan.landmark_nodes)]
+
+
+def test_matching_scores():
+    rng = np.random.default_rng(0)
+    S = rng.uniform(-0.1, 0.5, (40, 3))
+    S[7, :] = -np.inf  # a node without images
+    np.testing.assert_array_equal(matching_scores(S, RouteConfig(neighbourhood_hops=0)), S)
+    ok = np.isfinite(S[:, 0])
+    z = matching_scores(S, RouteConfig(scores="zscore", neighbourhood_hops=0))
+    np.testing.assert_allclose(z[ok].mean(axis=0), 0, atol=1e-9)
+    np.testing.assert_allclose(z[ok].std(axis=0), 1, atol=1e-9)
+    p = matching_scores(S, RouteConfig(scores="softmax", temperature=0.05, neighbourhood_hops=0))
+    np.testing.assert_allclose(p[ok].sum(axis=0), 1, atol=1e-9)
+    for m in (z, p):
+        assert np.all(m[7] == -np.inf)
+        # A per-landmark rescaling: each landmark's ranking of the nodes is kept.
+        np.testing.assert_array_equal(np.argsort(m[ok], axis=0), np.argsort(S[ok], axis=0))
+    # A lower temperature concentrates the probability on the best node.
+    assert matching_scores(S, RouteConfig(scores="softmax", temperature=0.01, neighbourhood_hops=0))[ok].max(axis=0).min() > p[ok].max(axis=0).min()
+    # z-scores do not depend on a text's typical cosine or spread: an affine change of a column leaves them alone.
+    shifted = S * np.array([1.0, 0.2, 3.0]) + np.array([0.0, 0.3, -0.1])
+    np.testing.assert_allclose(matching_scores(shifted, RouteConfig(scores="zscore", neighbourhood_hops=0))[ok], z[ok],
+                               atol=1e-9)
+
+
+def _chain(n):
+    u = np.arange(n - 1)
+    return sparse.csr_matrix((np.ones(2 * (n - 1)), (np.r_[u, u + 1], np.r_[u + 1, u])), shape=(n, n))
+
+
+def test_neighbourhood_mean():
+    adj = _chain(6)
+    S = np.array([[0.0, 1.0], [1.0, 1.0], [2.0, 1.0], [3.0, 1.0], [-np.inf, -np.inf], [5.0, 1.0]])
+    np.testing.assert_array_equal(neighbourhood_mean(adj, S, 0), S)
+    m1 = neighbourhood_mean(adj, S, 1)
+    # Node 0: {0, 1}; node 3: {2, 3} (node 4 has no images); node 4 itself: {3, 5}.
+    np.testing.assert_allclose(m1[:, 0], [0.5, 1.0, 2.0, 2.5, 4.0, 5.0])
+    np.testing.assert_allclose(m1[:, 1], 1.0)
+    np.testing.assert_allclose(neighbourhood_mean(adj, S, 2)[0, 0], 1.0)  # {0, 1, 2}
+    # The neighbourhood operator is kept per graph content: a changed graph gets its own.
+    longer = _chain(7)
+    assert neighbourhood_mean(longer, np.arange(7.0)[:, None], 1)[5, 0] == pytest.approx(5.0)
+    np.testing.assert_allclose(neighbourhood_mean(adj, S, 1), m1)
+    lonely = sparse.csr_matrix((2, 2))
+    assert np.all(neighbourhood_mean(lonely, np.array([[-np.inf], [0.3]]), 3)[0] == -np.inf)
+    with pytest.raises(ConfigError, match="adjacency"):
+        matching_scores(S, RouteConfig(neighbourhood_hops=1))
+
+
+def test_neighbourhood_prefers_the_landmarks_surroundings_to_a_lone_far_view():
+    # Chain 0..20: nodes 3-7 all see the landmark (node 5 is at it); node 15 alone sees it best, from far.
+    S = np.full((21, 1), 0.1)
+    S[3:8, 0] = [0.3, 0.35, 0.36, 0.35, 0.3]
+    S[15, 0] = 0.4
+    adj = _chain(21)
+    assert plan_route(adj, S, 10, RouteConfig(beta=1e-4, neighbourhood_hops=0)).landmark_nodes == [15]
+    assert plan_route(adj, S, 10, RouteConfig(beta=1e-4, neighbourhood_hops=2)).landmark_nodes == [5]
+
+
+def test_zscore_lets_distinctive_evidence_win_over_a_high_baseline():
+    # Chain 0-1-2 of 1 m edges; one landmark. Node 2 stands out by 0.1 of cosine, 2 m away: at 0.2 per metre the
+    # cosine score stays at the start, while in z-scores (std 0.045 here) the 0.1 is worth 2.2 and wins.
+    adj = sparse.csr_matrix((np.ones(4), (np.array([0, 1, 1, 2]), np.array([1, 0, 2, 1]))), shape=(3, 3))
+    S = np.array([[0.30], [0.31], [0.40]])
+    assert plan_route(adj, S, 0, RouteConfig(beta=0.2, neighbourhood_hops=0)).landmark_nodes == [0]
+    assert plan_route(adj, S, 0, RouteConfig(beta=0.2, scores="zscore", neighbourhood_hops=0)).landmark_nodes == [2]
 
 
 def test_order_is_honoured_against_a_greedy_shortcut():
@@ -66,19 +136,19 @@ def test_order_is_honoured_against_a_greedy_shortcut():
     adj = sparse.csr_matrix((np.r_[w, w], (np.r_[u, v], np.r_[v, u])), shape=(n, n))
     S = np.zeros((n, 2))
     S[4, 0], S[1, 1] = 1.0, 1.0
-    plan = plan_route(adj, S, 0, RouteConfig(beta=0.01))
+    plan = plan_route(adj, S, 0, RouteConfig(beta=0.01, neighbourhood_hops=0))
     assert plan.landmark_nodes == [4, 1]
     assert plan.path == [0, 1, 2, 3, 4, 3, 2, 1]
     assert plan.length_m == pytest.approx(7.0)
     # A large beta makes detours not worth it: the best score within reach wins instead.
-    far = plan_route(adj, S, 0, RouteConfig(beta=10.0))
+    far = plan_route(adj, S, 0, RouteConfig(beta=10.0, neighbourhood_hops=0))
     assert far.length_m < 7.0
 
 
 def test_unreachable_nodes_are_never_matched():
     adj = sparse.csr_matrix((np.array([1.0, 1.0]), (np.array([0, 1]), np.array([1, 0]))), shape=(3, 3))
     S = np.array([[0.0], [0.1], [5.0]])  # node 2 scores best but is not connected
-    plan = plan_route(adj, S, 0)
+    plan = plan_route(adj, S, 0, RouteConfig(neighbourhood_hops=0))
     assert plan.landmark_nodes == [1]
 
 
@@ -86,6 +156,12 @@ def test_errors():
     adj = sparse.csr_matrix(np.array([[0, 1.0], [1.0, 0]]))
     with pytest.raises(ConfigError):
         RouteConfig(beta=0)
+    with pytest.raises(ConfigError, match="scores"):
+        RouteConfig(scores="rank")
+    with pytest.raises(ConfigError, match="temperature"):
+        RouteConfig(scores="softmax", temperature=0.0)
+    with pytest.raises(ConfigError, match="neighbourhood_hops"):
+        RouteConfig(neighbourhood_hops=-1)
     with pytest.raises(ConfigError):
         plan_route(adj, np.zeros((2, 1)), 5)
     with pytest.raises(ConfigError):
@@ -126,3 +202,37 @@ def test_route_cli_end_to_end(tmp_path, capsys):
     assert main(args + ["--instruction", "go past the red road post and stop at the fountain"]) == 0
     assert "route from node 2" in capsys.readouterr().out
     assert main(["route", "--graph", str(tmp_path / "missing"), "--landmarks", "x"]) == 2
+
+
+def _chain_case(S):
+    """A ParkCase on a 1 m chain 0..N-1 along x, one landmark per column at the node where its column peaks."""
+    from kiterunner.evaluation.retrieval import ParkCase
+
+    n = S.shape[0]
+    adj = _chain(n)
+    pos = np.stack([np.arange(n, dtype=float), np.zeros(n)], axis=1)
+    truth = pos[S.argmax(axis=0)]
+    texts = [f"landmark {j}" for j in range(S.shape[1])]
+    return ParkCase(park="structured_s0900", kind="structured", positions=pos, adjacency=adj, truth=truth,
+                    queries={"description": texts}, similarity={"description": S},
+                    instructions=[(np.array([1, 0]), 0), (np.array([0, 1]), 5)])
+
+
+def test_route_scoring_and_sweep():
+    from kiterunner.evaluation.retrieval import score_retrieval, score_routes, sweep_route_configs, visits_in_order
+
+    assert visits_in_order(np.array([[0, 0], [5, 0], [9, 0]]), np.array([[5, 0], [9, 0]]), 1.0)
+    assert not visits_in_order(np.array([[0, 0], [5, 0], [9, 0]]), np.array([[9, 0], [5, 0]]), 1.0)
+    S = np.full((30, 2), 0.2)
+    S[25, 0], S[3, 1] = 0.5, 0.5  # landmark 0 far down the chain, landmark 1 near the start
+    S[2, 0] = 0.45  # a near decoy for landmark 0
+    case = _chain_case(S)
+    retrieval, misses = score_retrieval(case, radius_m=1.0)
+    assert retrieval == {"description": [True, True]} and misses == []
+    raw = RouteConfig(beta=1e-4, neighbourhood_hops=0)
+    ordered, matched, ms = score_routes(case, raw, radius_m=1.0)
+    assert ordered == [True, True] and matched == [True, True] and len(ms) == 2
+    # A beta that makes 23 m worth more than 0.05 of cosine takes the decoy: the sweep shows it.
+    rows = sweep_route_configs([case], [raw, RouteConfig(beta=0.01, neighbourhood_hops=0)], radius_m=1.0)
+    assert [r["route_order_success"] for r in rows] == [1.0, 0.0]
+    assert rows[0]["by_kind"] == {"structured": 1.0} and rows[0]["routes"] == 2

@@ -68,9 +68,13 @@ def _cmd_route(args: argparse.Namespace) -> None:
     S = similarity_matrix(graph, matcher, landmarks, progress=True)
     start = args.start if args.start is not None else 0
     t0 = time.perf_counter()
-    plan = plan_route(graph.adjacency(), S, start, RouteConfig(beta=args.beta))
+    cfg = RouteConfig(**{k: v for k, v in (("beta", args.beta), ("scores", args.scores),
+                                           ("temperature", args.temperature), ("neighbourhood_hops", args.hops))
+                         if v is not None})
+    plan = plan_route(graph.adjacency(), S, start, cfg)
     ms = (time.perf_counter() - t0) * 1000
-    print(f"landmarks: {len(landmarks)} (matcher {matcher.matcher_id}, beta {args.beta})")
+    print(f"landmarks: {len(landmarks)} (matcher {matcher.matcher_id}, scores {cfg.scores}, "
+          f"neighbourhood {cfg.neighbourhood_hops} hops, beta {cfg.beta:g})")
     pos = graph.positions()
     for k, (text, v, s) in enumerate(zip(landmarks, plan.landmark_nodes, plan.landmark_scores)):
         print(f"  {k + 1}. {text!r:40s} -> node {v:5d} at UTM ({pos[v, 0]:.1f}, {pos[v, 1]:.1f})  score {s:.3f}")
@@ -89,7 +93,10 @@ def _cmd_matcher_views(args: argparse.Namespace) -> None:
     from kiterunner.data.landmark_views import LandmarkViewsConfig, write_landmark_views
 
     cfg = LandmarkViewsConfig(kinds=tuple(args.kinds), seeds=parse_seed_range(args.seeds), size_m=args.size,
-                              image_size=args.image_size)
+                              image_size=args.image_size, views_per_landmark=args.views_per_landmark,
+                              background_views=args.background_views, heading_jitter_deg=args.heading_jitter,
+                              max_distance_m=args.max_distance, far_views_per_landmark=args.far_views,
+                              name_distance_m=args.name_distance)
     print(f"landmark views in {write_landmark_views(cfg, args.out)}")
 
 
@@ -138,7 +145,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--landmarks", help="explicit landmarks instead, separated by ';'")
     r.add_argument("--extractor", default="offline", help="landmark extractor (default offline)")
     r.add_argument("--start", type=int, help="start node (default 0)")
-    r.add_argument("--beta", type=float, default=0.0002, help="score given up per metre of route (default 0.0002)")
+    r.add_argument("--beta", type=float, help="matching score given up per metre of route (default: RouteConfig's, "
+                   "tuned on training parks)")
+    r.add_argument("--scores", choices=("cosine", "zscore", "softmax"),
+                   help="matching score made from the cosines S (default: RouteConfig's)")
+    r.add_argument("--temperature", type=float, help="softmax temperature over the nodes (--scores softmax)")
+    r.add_argument("--hops", type=int, help="average each node's S over the nodes this many edges around it "
+                   "(default: RouteConfig's)")
     r.add_argument("--matcher", default="kite", choices=("kite", "hf-clip", "open-clip"))
     r.add_argument("--matcher-path", help="matcher weights (default: the shipped kite matcher)")
     r.add_argument("--model-name", help="open-clip model name, e.g. ViT-B-32")
@@ -154,9 +167,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
     v.add_argument("--size", type=float, default=200.0)
     v.add_argument("--image-size", type=int, default=96)
+    v.add_argument("--views-per-landmark", type=int, default=16, help="views looking at each landmark from near")
+    v.add_argument("--max-distance", type=float, default=12.0, help="farthest of those views, metres")
+    v.add_argument("--heading-jitter", type=float, default=28.0, help="degrees off the landmark those views look")
+    v.add_argument("--background-views", type=int, default=80, help="views from random poses per park")
+    v.add_argument("--far-views", type=int, default=0, help="views of each landmark from 16-30 m")
+    v.add_argument("--name-distance", type=float, default=0.0,
+                   help="a landmark names a view only within this many metres of the camera (0: any distance)")
     v.set_defaults(func=_cmd_matcher_views)
     t = m.add_parser("train", help="train the matcher's image tower on landmark views (resumable)")
-    t.add_argument("--data", required=True, help="folder written by `kiterunner matcher views`")
+    t.add_argument("--data", required=True, nargs="+", help="folder(s) written by `kiterunner matcher views`")
     t.add_argument("--out", required=True)
     t.add_argument("--steps", type=int, default=3000)
     t.add_argument("--batch-size", type=int, default=128)
@@ -166,7 +186,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--threads", type=int, default=1)
     t.set_defaults(func=_cmd_matcher_train)
     x = m.add_parser("export", help="write the matcher of an unfinished training run's last checkpoint")
-    x.add_argument("--data", required=True, help="the landmark-views folder it was trained on")
+    x.add_argument("--data", required=True, nargs="+", help="the landmark-views folder(s) it was trained on")
     x.add_argument("--out", required=True, help="the training folder")
     x.set_defaults(func=_cmd_matcher_export)
 

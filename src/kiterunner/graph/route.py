@@ -1,16 +1,32 @@
 """The route: the paper's improved Dijkstra over the topological graph, honouring the landmarks' order.
 
-Q = sum_j S_{v_j, j} - beta * D(P) is maximised over node sequences v_1..v_n (one node per landmark, in the
+Q = sum_j M_{v_j, j} - beta * D(P) is maximised over node sequences v_1..v_n (one node per landmark, in the
 instruction's order) with P the shortest walk start -> v_1 -> ... -> v_n. As in LM-Nav it is a stage-wise
 programme:  V_0(v) = 0 at the start node, -inf elsewhere;
-            V_j(v) = S_vj + max_u [V_{j-1}(u) - beta d(u, v)],  d = graph shortest-path distance.
+            V_j(v) = M_vj + max_u [V_{j-1}(u) - beta d(u, v)],  d = graph shortest-path distance.
 Each stage is ONE Dijkstra run from a virtual source joined to every u with weight C - V_{j-1}(u)/beta (C makes
 the weights positive): its distance to v is C - max_u[V_{j-1}(u)/beta - d(u, v)], and its predecessor tree gives
 the maximising u and the path. Backtracking the stages from argmax V_n yields P* and the node of each landmark.
+
+M is the semantic matching score of a node, made from the similarity matrix S (cosines, [|V|, n]) in two steps:
+1. neighbourhood (RouteConfig.neighbourhood_hops = k): S'_vj = mean of S_uj over the nodes u within k edges of v
+   (v included; k = 0 keeps the paper's S). A landmark is seen, from every side, by the nodes around it, while a
+   far node that sees a large landmark whole is surrounded by nodes that see less of it: the mean puts the peak
+   where the robot is at the landmark, not where it sees it best;
+2. scale (RouteConfig.scores), per landmark over the graph's nodes:
+   "cosine":  M = S';
+   "zscore":  M_vj = (S'_vj - mean_u S'_uj) / std_u S'_uj, evidence measured against how that text scores
+              everywhere (texts differ in their typical cosine);
+   "softmax": M_vj = exp(S'_vj / tau) / sum_u exp(S'_uj / tau), the probability that node v is landmark j
+              (LM-Nav's matching distribution), summed as in the paper's Q.
+Both steps act on each landmark's column alone, so the objective stays the paper's sum of per-landmark matching
+scores minus beta times the path length, with the landmarks' order honoured.
 """
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,35 +40,109 @@ class NoRouteError(KiterunnerError):
     """No node sequence reachable from the start can match the landmarks."""
 
 
+SCORES = ("cosine", "zscore", "softmax")
+
+
 @dataclass(frozen=True)
 class RouteConfig:
-    # Score given up per metre of route: 0.0002 trades 0.1 of cosine similarity for a 500 m detour. The kite
-    # matcher separates a landmark's views from others by about 0.1, so a larger beta prefers near wrong nodes.
-    beta: float = 0.0002
+    # Score given up per metre of route, in the units of `scores` (1e-4: 0.01 of cosine per 100 m). The defaults
+    # were chosen on training parks (seeds 900-903, `python benchmarks/vlp.py --tune`, with the shipped matcher):
+    # beta up to 1e-4 and the paper's cosine (z-scores and softmax did not do better) with a 2-hop neighbourhood.
+    beta: float = 1e-4
+    scores: str = "cosine"
+    # Softmax temperature over the nodes (a cosine difference of tau is a factor e in probability).
+    temperature: float = 0.01
+    # Edges around a node whose S is averaged into its score (0: the node's own S, the paper's).
+    neighbourhood_hops: int = 2
 
     def __post_init__(self) -> None:
         if not (isinstance(self.beta, (int, float)) and np.isfinite(self.beta) and self.beta > 0):
             raise ConfigError(f"route beta must be a positive number, got {self.beta!r}")
+        if self.scores not in SCORES:
+            raise ConfigError(f"route scores must be one of {SCORES}, got {self.scores!r}")
+        if not (isinstance(self.temperature, (int, float)) and np.isfinite(self.temperature) and self.temperature > 0):
+            raise ConfigError(f"route temperature must be a positive number, got {self.temperature!r}")
+        if not (isinstance(self.neighbourhood_hops, int) and 0 <= self.neighbourhood_hops <= 10):
+            raise ConfigError(f"route neighbourhood_hops must be an integer within 0-10, got {self.neighbourhood_hops!r}")
+
+
+_REACH_CACHE: OrderedDict[tuple, sparse.csr_matrix] = OrderedDict()
+
+
+def _reach(adjacency: sparse.spmatrix, hops: int) -> sparse.csr_matrix:
+    """[N, N] 0/1 matrix: u within `hops` edges of v. It depends on the graph alone, so the last few are kept by
+    the graph's content (a route query on a known graph does not rebuild it)."""
+    adj = sparse.csr_matrix(adjacency)
+    key = (adj.shape, hops, hashlib.sha1(adj.indptr.tobytes() + adj.indices.tobytes()).hexdigest())
+    if key in _REACH_CACHE:
+        _REACH_CACHE.move_to_end(key)
+        return _REACH_CACHE[key]
+    step = (adj != 0).astype(np.float64) + sparse.identity(adj.shape[0], format="csr")
+    reach = step
+    for _ in range(hops - 1):
+        reach = reach @ step
+        reach.data[:] = 1.0
+    _REACH_CACHE[key] = reach.tocsr()
+    while len(_REACH_CACHE) > 4:
+        _REACH_CACHE.popitem(last=False)
+    return _REACH_CACHE[key]
+
+
+def neighbourhood_mean(adjacency: sparse.spmatrix, similarity: np.ndarray, hops: int) -> np.ndarray:
+    """Each node's mean of S over the nodes within `hops` edges (itself included), over those with images."""
+    S = np.asarray(similarity, dtype=np.float64)
+    if hops == 0:
+        return S
+    reach = _reach(adjacency, hops)
+    finite = np.isfinite(S)
+    count = reach @ finite.astype(np.float64)
+    total = reach @ np.where(finite, S, 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / np.maximum(count, 1.0), -np.inf)
+
+
+def matching_scores(similarity: np.ndarray, config: RouteConfig, adjacency: sparse.spmatrix | None = None) -> np.ndarray:
+    """M from S (see the module docstring); nodes without images (-inf in S) stay -inf unless a neighbour has
+    images. `adjacency` is needed when config.neighbourhood_hops > 0."""
+    S = np.asarray(similarity, dtype=np.float64)
+    if config.neighbourhood_hops:
+        if adjacency is None:
+            raise ConfigError("a neighbourhood score needs the graph's adjacency")
+        S = neighbourhood_mean(adjacency, S, config.neighbourhood_hops)
+    if config.scores == "cosine":
+        return S
+    finite = np.isfinite(S)
+    if config.scores == "zscore":
+        n = np.maximum(finite.sum(axis=0), 1)
+        Sf = np.where(finite, S, 0.0)
+        mean = Sf.sum(axis=0) / n
+        std = np.sqrt((np.where(finite, S - mean, 0.0) ** 2).sum(axis=0) / n)
+        return np.where(finite, (S - mean) / np.maximum(std, 1e-9), -np.inf)
+    logits = np.where(finite, S / config.temperature, -np.inf)
+    top = np.max(logits, axis=0, initial=-np.inf, where=finite)
+    e = np.where(finite, np.exp(logits - np.where(np.isfinite(top), top, 0.0)), 0.0)
+    return np.where(finite, e / np.maximum(e.sum(axis=0), 1e-300), -np.inf)
 
 
 @dataclass
 class RoutePlan:
     path: list[int]  # P*: node ids from the start to the last landmark's node
     landmark_nodes: list[int]  # the node matched to each landmark, in order
-    landmark_scores: list[float]  # S at those nodes
-    value: float  # Q = sum of scores - beta * length
+    landmark_scores: list[float]  # S (cosine) at those nodes
+    value: float  # Q = sum of matching scores M - beta * length
     length_m: float
 
 
 def plan_route(adjacency: sparse.spmatrix, similarity: np.ndarray, start: int, config: RouteConfig | None = None) -> RoutePlan:
-    """The optimal route for the landmarks (columns of `similarity`, in order) from node `start`.
+    """The optimal route for the landmarks (columns of `similarity` S, in order) from node `start`.
 
     `adjacency` is the symmetric [N, N] matrix of edge lengths (TopologicalGraph.adjacency())."""
     cfg = config or RouteConfig()
-    S = np.asarray(similarity, dtype=np.float64)
+    raw = np.asarray(similarity, dtype=np.float64)
     n_nodes = adjacency.shape[0]
-    if S.ndim != 2 or S.shape[0] != n_nodes or S.shape[1] == 0:
-        raise ConfigError(f"similarity must be [{n_nodes}, n >= 1], got {S.shape}")
+    if raw.ndim != 2 or raw.shape[0] != n_nodes or raw.shape[1] == 0:
+        raise ConfigError(f"similarity must be [{n_nodes}, n >= 1], got {raw.shape}")
+    S = matching_scores(raw, cfg, adjacency)
     if not 0 <= start < n_nodes:
         raise ConfigError(f"start node {start} is not in the graph (0..{n_nodes - 1})")
     beta = float(cfg.beta)
@@ -93,7 +183,7 @@ def plan_route(adjacency: sparse.spmatrix, similarity: np.ndarray, start: int, c
             landmark_nodes.insert(0, v)
     if path[0] != start:
         path.insert(0, start)
-    scores = [float(S[v, j]) for j, v in enumerate(landmark_nodes)]
+    scores = [float(raw[v, j]) for j, v in enumerate(landmark_nodes)]
     length = float(sum(_edge_length(adj, a, b) for a, b in zip(path[:-1], path[1:])))
     return RoutePlan(path=path, landmark_nodes=landmark_nodes, landmark_scores=scores, value=total, length_m=length)
 

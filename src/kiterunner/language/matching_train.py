@@ -138,8 +138,14 @@ def positive_mask(bank: CaptionBank, images: np.ndarray, texts: np.ndarray) -> n
     return ty & col & size
 
 
-def load_landmark_views(folder: str | Path) -> tuple[np.ndarray, list[dict]]:
-    folder = Path(folder)
+def load_landmark_views(folders: str | Path | list) -> tuple[np.ndarray, list[dict]]:
+    """Images and labels of one landmark-views folder, or of several in order."""
+    if isinstance(folders, (list, tuple)):
+        parts = [load_landmark_views(f) for f in folders]
+        if not parts:
+            raise DatasetError("no landmark-views folder given")
+        return np.concatenate([p[0] for p in parts]), [l for p in parts for l in p[1]]
+    folder = Path(folders)
     meta = folder / "dataset.json"
     if not meta.is_file():
         raise DatasetError(f"{folder} is not a landmark-views dataset (no dataset.json)")
@@ -227,7 +233,7 @@ def evaluate(tower: ImageTower, text_tower: TextTower, images: np.ndarray, label
     return {"val_landmark_top1": correct / len(lm), "val_landmark_views": len(lm)}
 
 
-def train_matcher(data: str | Path, out: str | Path, model_cfg: KiteMatcherConfig | None = None,
+def train_matcher(data: str | Path | list, out: str | Path, model_cfg: KiteMatcherConfig | None = None,
                   train_cfg: TrainConfig | None = None, *, progress: bool = True) -> Path:
     """Train (or resume) the image tower; writes the matcher to `out` with training.json and loss_curve.png."""
     from kiterunner.outputs import prepare_output_dir
@@ -299,10 +305,12 @@ def _write_outputs(out: Path, data, labels: list[dict], bank: CaptionBank, tower
                    evals: list[dict], wall_s: float) -> None:
     KiteMatcher(model_cfg, tower.eval()).save_pretrained(out)
     n_lm = sum(l["category"] == "landmark" for l in labels)
-    info = {"command": f"kiterunner matcher train --data {data} --out {out} --steps {train_cfg.steps} "
-                       f"--batch-size {train_cfg.batch_size} --threads {train_cfg.threads}",
+    data_arg = " ".join(str(d) for d in data) if isinstance(data, (list, tuple)) else str(data)
+    info = {"command": f"kiterunner matcher train --data {data_arg} --out {out} --steps {train_cfg.steps} "
+                       f"--batch-size {train_cfg.batch_size} --lr {train_cfg.lr:g} --image-size {model_cfg.image_size} "
+                       f"--eval-every {train_cfg.eval_every} --threads {train_cfg.threads}",
             "steps_done": step, "finished": step >= train_cfg.steps,
-            "data": {"folder": str(data), "images": len(labels), "landmark_views": n_lm,
+            "data": {"folder": data_arg, "images": len(labels), "landmark_views": n_lm,
                      "parks": sorted({l['park'] for l in labels}), "captions": len(bank.texts)},
             "train_config": asdict(train_cfg), "model_config": asdict(model_cfg), "evaluations": evals,
             "final_temperature": math.exp(-float(tower.log_scale.detach())), "wall_s_this_run": round(wall_s, 1)}
@@ -310,7 +318,7 @@ def _write_outputs(out: Path, data, labels: list[dict], bank: CaptionBank, tower
     _plot_loss(history, out / "loss_curve.png")
 
 
-def export_checkpoint(data: str | Path, out: str | Path) -> Path:
+def export_checkpoint(data: str | Path | list, out: str | Path) -> Path:
     """Write the matcher of an unfinished training run's last checkpoint (`resume.pt`) into its folder;
     training.json records how many of the planned steps were done. A later `train` run still resumes."""
     out = Path(out)
@@ -326,7 +334,8 @@ def export_checkpoint(data: str | Path, out: str | Path) -> Path:
     _write_outputs(out, data, labels, build_caption_bank(labels), tower, model_cfg, train_cfg, int(state["step"]),
                    list(state["history"]), json.loads(state["evals"]), 0.0)
     info = json.loads((out / "training.json").read_text())
-    info["exported_by"] = f"kiterunner matcher export --data {data} --out {out}"
+    data_arg = " ".join(str(d) for d in data) if isinstance(data, (list, tuple)) else str(data)
+    info["exported_by"] = f"kiterunner matcher export --data {data_arg} --out {out}"
     (out / "training.json").write_text(json.dumps(info, indent=1))
     return out
 
