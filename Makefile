@@ -18,7 +18,7 @@ test: setup
 	$(VENV)/bin/python -m pytest -n 2
 
 bench: setup
-	$(VENV)/bin/python benchmarks/world.py
+	for b in world global_planner local_planner language vlp; do $(VENV)/bin/python benchmarks/$$b.py || exit 1; done
 
 clean:
 	rm -rf runs .pytest_cache
