@@ -1,5 +1,8 @@
 """Errors that carry a message meant for the user: the CLI prints them on one line and exits non-zero."""
 
+from dataclasses import fields
+from typing import Any
+
 
 class KiterunnerError(Exception):
     """Base class: bad input or an unusable environment, described in one line."""
@@ -23,3 +26,15 @@ class RendererUnavailable(KiterunnerError):
 
 class CheckpointError(KiterunnerError):
     """A model checkpoint is missing, corrupt, or made for another configuration."""
+
+
+def checked_config_dict(cls: type, d: Any, what: str) -> dict:
+    """`d` itself, after checking it is a mapping whose keys are all fields of the dataclass `cls`: the common
+    guard of every `from_dict` (a config file of another version or configuration is refused by name)."""
+    if not isinstance(d, dict):
+        raise ConfigError(f"{what} must be a mapping, got {type(d).__name__}")
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(d) - known)
+    if unknown:
+        raise ConfigError(f"{what} has unknown keys {unknown}; allowed: {sorted(known)}")
+    return d

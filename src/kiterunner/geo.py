@@ -20,7 +20,7 @@ from rasterio.coords import BoundingBox
 from rasterio.crs import CRS
 from rasterio.windows import Window
 
-from kiterunner.errors import ConfigError, GeoTiffError
+from kiterunner.errors import ConfigError, GeoTiffError, checked_config_dict
 
 __all__ = [
     "GeoFrame",
@@ -184,13 +184,7 @@ class GeoFrame:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> GeoFrame:
         """Inverse of to_dict; missing keys take the defaults, unknown keys are refused."""
-        if not isinstance(d, dict):
-            raise ConfigError(f"GeoFrame.from_dict needs a mapping, got {type(d).__name__}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ConfigError(f"GeoFrame: unknown keys {unknown}; allowed: {sorted(known)}")
-        return cls(**d)
+        return cls(**checked_config_dict(cls, d, "a GeoFrame"))
 
 
 def _check_projected(crs: CRS, what: str) -> None:

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
 
-from kiterunner.errors import ConfigError
+from kiterunner.errors import ConfigError, checked_config_dict
 
 
 def _positive(name: str, value: float) -> None:
@@ -91,13 +91,7 @@ class GlobalPlannerConfig:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> GlobalPlannerConfig:
-        if not isinstance(d, dict):
-            raise ConfigError(f"a Global Planner config must be a mapping, got {type(d).__name__}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ConfigError(f"Global Planner config: unknown keys {unknown}")
-        return cls(**d)
+        return cls(**checked_config_dict(cls, d, "a Global Planner config"))
 
 
 @dataclass(frozen=True)

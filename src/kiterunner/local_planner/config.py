@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 
-from kiterunner.errors import ConfigError
+from kiterunner.errors import ConfigError, checked_config_dict
 
 BETA_SCHEDULES = ("squaredcos_cap_v2", "linear", "scaled_linear")
 
@@ -95,12 +95,7 @@ class LocalPlannerConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> "LocalPlannerConfig":
-        if not isinstance(d, dict):
-            raise ConfigError(f"local planner config must be a JSON object, got {type(d).__name__}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ConfigError(f"local planner config has unknown keys {unknown}: a checkpoint of another configuration?")
+        checked_config_dict(cls, d, "a local planner config (from a checkpoint of another configuration?)")
         try:
             return cls(**d)
         except TypeError as exc:
