@@ -80,7 +80,7 @@ def _robot_up_patch(ortho: np.ndarray, res: float, size_m: float, x: float, y: f
 def run_demo(out: str | Path = "runs/demo", seed: int = 0, instruction: str = INSTRUCTION) -> dict[str, Path]:
     from kiterunner.data.expert import ExpertConfig, ScriptedExpert
     from kiterunner.data.exploration import ExplorationConfig, explore_park
-    from kiterunner.geo import to_robot_frame, write_geotiff
+    from kiterunner.geo import to_robot_frame, write_rgb_geotiff
     from kiterunner.global_planner import ProbabilityMap, load_planner, overlay_png, predict_geotiff, score_candidates
     from kiterunner.graph.draw import draw_graph
     from kiterunner.graph.route import plan_route
@@ -100,8 +100,7 @@ def run_demo(out: str | Path = "runs/demo", seed: int = 0, instruction: str = IN
     written: dict[str, Path] = {}
     with ParkRenderer(park) as renderer:
         ortho = renderer.orthophoto(res)
-        written["orthophoto (GeoTIFF)"] = write_geotiff(out / "ortho.tif", ortho.transpose(2, 0, 1),
-                                                       fr.transform(res), fr.crs, band_names=("red", "green", "blue"))
+        written["orthophoto (GeoTIFF)"] = write_rgb_geotiff(out / "ortho.tif", ortho, fr, res)
         written["orthophoto (PNG)"] = save_png(out / "ortho.png", ortho)
         bar.update()
 

@@ -26,6 +26,7 @@ __all__ = [
     "GeoFrame",
     "GeoRaster",
     "write_geotiff",
+    "write_rgb_geotiff",
     "read_geotiff",
     "open_geotiff_info",
     "utm_epsg_for",
@@ -435,6 +436,12 @@ def read_geotiff(
         if any(descriptions):
             band_names = tuple(d or "" for d in descriptions)
         return GeoRaster(data=data, transform=transform, crs=src.crs, nodata=src.nodata, band_names=band_names)
+
+
+def write_rgb_geotiff(path: str | os.PathLike[str], image: np.ndarray, frame: GeoFrame, resolution_m: float) -> Path:
+    """An RGB image (rows x cols x 3 uint8, north-up) covering `frame` at `resolution_m`, as a 3-band GeoTIFF."""
+    return write_geotiff(path, np.asarray(image).transpose(2, 0, 1), frame.transform(resolution_m), frame.crs,
+                         band_names=("red", "green", "blue"))
 
 
 # --- the robot frame: x forward, y left, at a pose (origin, yaw) in any metric frame ---

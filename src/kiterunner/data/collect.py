@@ -85,18 +85,17 @@ def write_park_maps(park, renderer, folder: Path, ortho_resolution_m: float = 0.
                     satellite_resolution_m: float = 0.5) -> None:
     """The park's UAV orthophoto and older satellite image as GeoTIFFs, as a survey of the area would give them.
     Trajectory positions are in the park's local frame; `geo_frame` in each side file maps them to the maps' CRS."""
-    from kiterunner.geo import write_geotiff
+    from kiterunner.geo import write_rgb_geotiff
     from kiterunner.world.render import degrade_to_satellite
 
     folder.mkdir(parents=True, exist_ok=True)
-    fr = park.frame
     for name, res, satellite in (("ortho.tif", ortho_resolution_m, False), ("satellite.tif", satellite_resolution_m, True)):
         if (folder / name).exists():
             continue
         img = renderer.orthophoto(res, satellite=satellite)
         if satellite:
             img = degrade_to_satellite(img, park.config.seed)
-        write_geotiff(folder / name, img.transpose(2, 0, 1), fr.transform(res), fr.crs, band_names=("red", "green", "blue"))
+        write_rgb_geotiff(folder / name, img, park.frame, res)
 
 
 def _collect_park(args: tuple[CollectConfig, int, str]) -> tuple[int, int, int]:

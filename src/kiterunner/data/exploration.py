@@ -18,7 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from kiterunner.errors import ConfigError
-from kiterunner.geo import write_geotiff
+from kiterunner.geo import write_rgb_geotiff
 from kiterunner.graph.build import GraphBuildConfig, GraphBuilder, Sample
 from kiterunner.graph.graph import TopologicalGraph
 from kiterunner.outputs import prepare_output_dir
@@ -106,8 +106,7 @@ def explore_park(park_config: ParkConfig, out: str | Path, config: ExplorationCo
     headings = [2 * math.pi * k / cfg.views for k in range(cfg.views)]
     with ParkRenderer(park, cfg.image_size, cfg.image_size) as renderer:
         img = renderer.orthophoto(cfg.ortho_resolution_m)
-        write_geotiff(folder / "ortho.tif", img.transpose(2, 0, 1), frame.transform(cfg.ortho_resolution_m),
-                      frame.crs, band_names=("red", "green", "blue"))
+        write_rgb_geotiff(folder / "ortho.tif", img, frame, cfg.ortho_resolution_m)
         meta = {"source": {"kind": "simulated-exploration", "park": asdict(park_config), "exploration": asdict(cfg)},
                 "orthophoto": "ortho.tif"}
         builder = GraphBuilder(frame.utm_epsg, folder, build_cfg, meta)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kiterunner.geo import write_geotiff
+from kiterunner.geo import write_rgb_geotiff
 from kiterunner.outputs import save_png
 from kiterunner.world.park import Park, ParkObject
 from kiterunner.world.render import ParkRenderer, degrade_to_satellite
@@ -38,12 +38,9 @@ def export_world(park: Park, out: str | Path, *, ortho_resolution_m: float = 0.1
     with ParkRenderer(park, width=fpv_size[0], height=fpv_size[1]) as renderer:
         ortho = renderer.orthophoto(ortho_resolution_m)
         sat = degrade_to_satellite(renderer.orthophoto(satellite_resolution_m, satellite=True), park.config.seed)
-        written["ortho.tif"] = write_geotiff(out / "ortho.tif", ortho.transpose(2, 0, 1), fr.transform(ortho_resolution_m),
-                                             fr.crs, band_names=("red", "green", "blue"))
+        written["ortho.tif"] = write_rgb_geotiff(out / "ortho.tif", ortho, fr, ortho_resolution_m)
         written["ortho.png"] = save_png(out / "ortho.png", ortho)
-        written["satellite.tif"] = write_geotiff(out / "satellite.tif", sat.transpose(2, 0, 1),
-                                                 fr.transform(satellite_resolution_m), fr.crs,
-                                                 band_names=("red", "green", "blue"))
+        written["satellite.tif"] = write_rgb_geotiff(out / "satellite.tif", sat, fr, satellite_resolution_m)
         tmap = traversability_map(park, ortho_resolution_m)
         written["traversability.tif"] = tmap.to_geotiff(out / "traversability.tif")
         rng = np.random.default_rng(park.config.seed)

@@ -18,7 +18,7 @@ from scipy import ndimage
 
 from kiterunner.catalogue import landmark_types, landmark_types_for, prop_colours
 from kiterunner.world.objects import build_shape, world_footprints
-from kiterunner.world.park import AgentRoute, Park, ParkConfig, ParkObject, PathLine, Surface
+from kiterunner.world.park import AgentRoute, Park, ParkConfig, ParkObject, PathLine, Surface, resample_polyline
 
 KEEP_RES = 0.5  # metres per cell of the placement keep-out grid
 
@@ -40,15 +40,6 @@ def _chaikin(points: np.ndarray, iterations: int = 3, closed: bool = False) -> n
         mid[0::2], mid[1::2] = q, r
         pts = mid if closed else np.vstack([pts[:1], mid, pts[-1:]])
     return pts
-
-
-def _resample(points: np.ndarray, step: float, closed: bool = False) -> np.ndarray:
-    pts = np.vstack([points, points[:1]]) if closed else np.asarray(points, float)
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    n = max(2, int(cum[-1] / step) + 1)
-    s = np.linspace(0, cum[-1], n, endpoint=not closed)
-    return np.stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])], axis=1)
 
 
 def _point_at(points: np.ndarray, frac: float) -> tuple[np.ndarray, float]:
@@ -129,7 +120,7 @@ class _Generator:
         self.keepout[j0:j1, i0:i1] |= inside  # keepout is [iy, ix], south row first
 
     def _keep_line(self, pts: np.ndarray, half_width: float) -> None:
-        for p in _resample(pts, KEEP_RES):
+        for p in resample_polyline(pts, KEEP_RES):
             self._keep_disc(p[0], p[1], half_width)
 
     def is_clear(self, x: float, y: float, r: float) -> bool:
@@ -244,7 +235,7 @@ class _Generator:
 
     # -- agents ---------------------------------------------------------------------------------------------------
     def pedestrian_along(self, path: PathLine) -> None:
-        pts = _resample(path.points, 2.0, closed=path.closed)
+        pts = resample_polyline(path.points, 2.0, closed=path.closed)
         if len(pts) < 2:
             return
         lateral = float(self.rng.uniform(-0.35, 0.35)) * path.width
@@ -265,7 +256,7 @@ class _Generator:
             b = np.array(self.uniform_sampler(10.0)()[:2])
             if not 25 < np.linalg.norm(b - a) < 90:
                 continue
-            line = _resample(np.stack([a, b]), 1.0)
+            line = resample_polyline(np.stack([a, b]), 1.0)
             if all(self._free_of_objects(x, y, 0.8) for x, y in line):
                 self._add_agent("pedestrian", np.vstack([line, line[-2:0:-1]]), float(self.rng.uniform(0.7, 1.3)), 0.3)
                 return
@@ -275,7 +266,7 @@ class _Generator:
                    if abs(f.x - x) < 10 and abs(f.y - y) < 10)
 
     def vehicle_along(self, points: np.ndarray, lane_offset: float) -> None:
-        pts = _resample(points, 2.0)
+        pts = resample_polyline(points, 2.0)
         d = np.gradient(pts, axis=0)
         nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
         # Drive on the right: out on one side, back on the other.
@@ -483,7 +474,7 @@ class _UnstructuredGenerator(_Generator):
         # Flatten the terrain across trails so they are drivable, then carve ditches that stop short of trails.
         trail_mask = np.zeros((ne, ne), bool)
         for w in ways:
-            for p in _resample(w.points, sp / 2):
+            for p in resample_polyline(w.points, sp / 2):
                 i, j = int(round(p[0] / sp)), int(round(p[1] / sp))
                 trail_mask[max(j - 1, 0):j + 2, max(i - 1, 0):i + 2] = True
         d_trail = ndimage.distance_transform_edt(~trail_mask) * sp
@@ -497,7 +488,7 @@ class _UnstructuredGenerator(_Generator):
             d /= np.linalg.norm(d)
             length = rng.uniform(0.35, 0.6) * W
             pts = np.array([a, a + d * length / 2 + rng.normal(0, 10, 2), a + d * length])
-            pts = np.clip(_resample(_chaikin(pts, 3), sp / 2), 0.0, W)
+            pts = np.clip(resample_polyline(_chaikin(pts, 3), sp / 2), 0.0, W)
             half = rng.uniform(2.0, 2.8)
             dist = np.full_like(elev, np.inf)
             for p in pts:

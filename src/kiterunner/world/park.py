@@ -23,6 +23,16 @@ from kiterunner.catalogue import KINDS, describe
 from kiterunner.world.objects import Footprint, Geom
 
 
+def resample_polyline(points: np.ndarray, step: float, closed: bool = False) -> np.ndarray:
+    """Evenly spaced points (about `step` metres apart, both ends kept) along a polyline."""
+    pts = np.vstack([points, points[:1]]) if closed else np.asarray(points, float)
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    n = max(2, int(cum[-1] / step) + 1)
+    s = np.linspace(0, cum[-1], n, endpoint=not closed)
+    return np.stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])], axis=1)
+
+
 class Surface(IntEnum):
     """Ground classes; values are stored in rasters."""
 

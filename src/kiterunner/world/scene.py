@@ -16,7 +16,7 @@ from scipy import ndimage
 import kiterunner.world.gl  # noqa: F401  (selects the GL backend before mujoco is imported)
 import mujoco
 
-from kiterunner.world.park import Park, Surface
+from kiterunner.world.park import Park, Surface, resample_polyline
 
 RECENT_GROUP = 3
 AGENT_GROUP = 2
@@ -65,9 +65,7 @@ def ground_texture(park: Park, max_size: int = MAX_TEXTURE) -> np.ndarray:
         for line in park.paths:
             if line.surface != Surface.ROAD:
                 continue
-            from kiterunner.world.generate import _resample  # local import: generation helpers, no cycle at load
-
-            pts = _resample(line.points, metres_per_px)
+            pts = resample_polyline(line.points, metres_per_px)
             dash = (np.arange(len(pts)) * metres_per_px) % 6.0 < 3.0
             c = np.clip((pts[dash, 0] / metres_per_px).astype(int), 0, cols - 1)
             r = np.clip(((park.size_m - pts[dash, 1]) / metres_per_px).astype(int), 0, rows - 1)
