@@ -311,3 +311,20 @@ def test_ground_projection_matches_camera_geometry():
     f = 48 / math.tan(math.radians(35))
     expected_v = 48 + f * math.tan(math.atan2(0.55, 2.0) - math.radians(6))
     assert uv[0, 1] == pytest.approx(expected_v, rel=1e-6)
+
+
+def test_samples_through_bump_manoeuvres_are_left_out(tmp_path):
+    cfg = tiny_config()
+    reach = cfg.horizon * cfg.waypoint_stride
+    drive = _drive("bumpy", 0.0, n=48)
+    drive.extras = {"timestamps": (np.arange(48) * 0.2).tolist(), "manoeuvres": [[2.0, 3.0]]}  # frames 10-15
+    write_trajectory(tmp_path, drive)
+    records, _ = load_dataset(tmp_path, split=None)
+    builder = SampleBuilder(FrameStore.load(records, cfg.image_size, progress=False), cfg)
+    starts = set(builder.index[:, 1].tolist())
+    assert starts == {t for t in range(48 - reach) if t + reach < 10 or t > 15}
+    del drive.extras["timestamps"]
+    write_trajectory(tmp_path / "bad", drive)
+    records, _ = load_dataset(tmp_path / "bad", split=None)
+    with pytest.raises(DatasetError, match="timestamps"):
+        SampleBuilder(FrameStore.load(records, cfg.image_size, progress=False), cfg)

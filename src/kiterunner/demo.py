@@ -121,7 +121,8 @@ def run_demo(out: str | Path = "runs/demo", seed: int = 0, instruction: str = IN
         bar.update()
 
         tmap = traversability_map(park)
-        expert = ScriptedExpert(park, tmap, renderer, config=ExpertConfig(bump_probability=0.0),
+        expert = ScriptedExpert(park, tmap, renderer,
+                                config=ExpertConfig(bumps_per_drive=0.0, close_passes_per_drive=0.0),
                                 terrain_blocked=terrain_blocked(park))
         utm = graph.positions()
         stops = [plan.path[0], *plan.landmark_nodes]

@@ -2,9 +2,13 @@
 
 It follows a near-optimal path (the ground-truth planner, weighted to prefer paths and trails and to keep clear of
 obstacles) with a pure-pursuit controller, plus what makes human or teleoperated data realistic: speed and steering
-noise, detours around pedestrians and vehicles, and occasional bumps into obstacles followed by a recovery
-(backing off and replanning). Bumps are recorded as `collision` events, the robot's bumper contacts, and terrain
-refusals (ditch edges, water) as `blocked` events: the negatives that the Global Planner learns from.
+noise, detours around pedestrians and vehicles. Like an operator collecting traversability data it also
+- passes close beside obstacles (via-points next to objects, under tree canopies), so the ground right next to
+  things is driven and labelled, not only the open middle of paths and lawns;
+- deliberately bumps into things (objects, and blocked ground: water, the works area, steep slopes, the park edge)
+  and recovers by backing off and replanning. Bumps are recorded as `collision` events, the robot's bumper
+  contacts, and terrain refusals as `blocked` events: the negatives that the Global Planner learns from. The time
+  spans of these manoeuvres are listed in the side file (`manoeuvres`), so imitation learners can leave them out.
 
 This module drives the simulator and so belongs to data collection, not to any policy.
 """
@@ -25,6 +29,9 @@ from kiterunner.world.sim import ParkSim
 from kiterunner.world.traversability import NoPathError, TraversabilityMap
 
 
+_BACKING_STEPS = 20  # control steps of reversing after a bump
+
+
 @dataclass(frozen=True)
 class ExpertConfig:
     record_hz: float = 5.0  # the recording period must be a whole number of control periods
@@ -34,7 +41,12 @@ class ExpertConfig:
     steer_noise: float = 0.25  # rad/s, Ornstein-Uhlenbeck steering disturbance
     min_distance_m: float = 25.0
     max_distance_m: float = 110.0
-    bump_probability: float = 0.5  # chance per trajectory of one deliberate bump into a nearby obstacle
+    bumps_per_drive: float = 3.0  # Poisson mean of deliberate bumps per drive
+    ground_bump_fraction: float = 0.5  # share of bumps aimed at blocked ground (any blocked pixel) vs an object
+    bump_reach_m: tuple[float, float] = (1.5, 8.0)  # how far away a bump's target may be
+    bump_timeout_s: float = 15.0  # a bump that has not touched anything by then is given up
+    close_passes_per_drive: float = 2.0  # Poisson mean of via-points close beside an object
+    close_pass_gap_m: tuple[float, float] = (0.05, 1.2)  # clearance of such a via-point beyond robot and object
     max_duration_s: float = 360.0
     goal_radius_m: float = 1.0
     avoid_distance_m: float = 4.0
@@ -44,8 +56,16 @@ class ExpertConfig:
             raise ConfigError("record_hz, cruise_speed and lookahead_m must be positive")
         if not 0 < self.min_distance_m < self.max_distance_m:
             raise ConfigError("need 0 < min_distance_m < max_distance_m")
-        if not 0.0 <= self.bump_probability <= 1.0:
-            raise ConfigError("bump_probability must be within 0-1")
+        if not (0.0 <= self.bumps_per_drive <= 50.0 and 0.0 <= self.close_passes_per_drive <= 50.0):
+            raise ConfigError("bumps_per_drive and close_passes_per_drive must be within 0-50")
+        if not 0.0 <= self.ground_bump_fraction <= 1.0:
+            raise ConfigError("ground_bump_fraction must be within 0-1")
+        for name in ("bump_reach_m", "close_pass_gap_m"):
+            lo, hi = getattr(self, name)
+            if not 0.0 <= lo < hi:
+                raise ConfigError(f"{name} must be (low, high) with 0 <= low < high, got {getattr(self, name)}")
+        if self.bump_timeout_s <= 0:
+            raise ConfigError("bump_timeout_s must be positive")
 
 
 def sample_start_goal(tmap: TraversabilityMap, rng: np.random.Generator, min_d: float, max_d: float,
@@ -107,6 +127,7 @@ class ScriptedExpert:
             path = _densify(self.tmap.optimal_path(start, goal, weighted=True).points)
         except (NoPathError, ValueError):
             return None
+        path = self._with_close_passes(path, goal, rng)
         sim = ParkSim(self.park, robot=rob, seed=seed, terrain_blocked=self.terrain_blocked)
         # Start at a random time so moving agents are anywhere on their routes.
         t0 = float(rng.uniform(0, 600))
@@ -116,10 +137,13 @@ class ScriptedExpert:
         except ValueError:
             return None
         speed = cfg.cruise_speed * float(np.clip(1 + rng.normal(0, cfg.speed_jitter), 0.6, 1.3))
-        bump_at = float(rng.uniform(0.2, 0.8)) if rng.random() < cfg.bump_probability else None
+        # Fractions of the planned path at which a deliberate bump starts.
+        bumps_at = sorted(rng.uniform(0.05, 0.95, rng.poisson(cfg.bumps_per_drive)).tolist())
         rec: dict[str, list] = {"pos": [], "yaw": [], "img": [], "t": [], "gps": [], "heading": []}
         events: list[dict] = []
+        manoeuvres: list[list[float]] = []  # [start, end] seconds of each bump and its recovery
         steer_dist, progress, bump_target, backing, last_progress_t = 0.0, 0, None, 0, sim.time
+        bump_started, careful_until, replan = 0.0, 0.0, False
         best_remaining = float(np.linalg.norm(goal - start))
         step = 0
         while sim.time - t0 < cfg.max_duration_s:
@@ -138,23 +162,39 @@ class ScriptedExpert:
             if np.linalg.norm(goal - pos) < cfg.goal_radius_m:
                 break
             frac_done = progress / max(len(path) - 1, 1)
+            if replan:
+                replan = False
+                manoeuvres[-1][1] = sim.time - t0
+                careful_until = sim.time + 5.0
+                try:
+                    path = _densify(self.tmap.optimal_path(pos, goal, weighted=True).points)
+                    progress = 0
+                except (NoPathError, ValueError):
+                    break
+            was_backing = backing > 0
             if backing > 0:  # recovering from a bump: reverse, slightly turning
-                v, w = -0.3, 0.6 * (1 if rng.random() < 0.5 else -1) if backing == 12 else sim.state.w
+                v, w = -0.3, 0.6 * (1 if rng.random() < 0.5 else -1) if backing == _BACKING_STEPS else sim.state.w
                 backing -= 1
-                if backing == 0:
-                    try:
-                        path = _densify(self.tmap.optimal_path(pos, goal, weighted=True).points)
-                        progress = 0
-                    except (NoPathError, ValueError):
-                        break
-            elif bump_at is not None and frac_done >= bump_at and bump_target is None:
-                bump_target = self._nearby_obstacle(pos)
-                bump_at = None
+                replan = backing == 0
+            elif bump_target is None and bumps_at and frac_done >= bumps_at[0]:
+                bumps_at.pop(0)
+                bump_target = self._bump_target(pos, rng)
+                if bump_target is not None:
+                    bump_started = sim.time
+                    manoeuvres.append([sim.time - t0, sim.time - t0])
                 v, w = 0.0, 0.0
             elif bump_target is not None:
-                v, w = self._pursue(s, bump_target, 0.6)
+                if (sim.time - bump_started > cfg.bump_timeout_s
+                        or np.linalg.norm(bump_target - pos) < 0.15):
+                    bump_target, backing = None, _BACKING_STEPS  # it touched nothing: back off, replan
+                    v, w = 0.0, 0.0
+                else:
+                    v, w = self._charge(s, bump_target)
             else:
-                target, progress = _lookahead_point(path, pos, progress, cfg.lookahead_m)
+                # Just after a bump the path is tracked closely: a long look-ahead would cut the corner of the
+                # obstacle that was just hit.
+                lookahead = 0.5 if sim.time < careful_until else cfg.lookahead_m
+                target, progress = _lookahead_point(path, pos, progress, lookahead)
                 target = self._avoid_agents(sim, s, target)
                 v, w = self._pursue(s, target, speed)
                 steer_dist += -steer_dist * 0.2 + rng.normal(0, cfg.steer_noise) * 0.45
@@ -163,27 +203,115 @@ class ScriptedExpert:
                 if self._agent_ahead(sim, s, 1.6):
                     v = 0.0  # someone right in front: wait
             result = sim.step(v, w)
-            if result.collision and v != 0:
+            if result.collision and was_backing:
+                backing, replan = 0, True  # backed into something: stop reversing, replan from here
+            elif result.collision and v != 0:
                 kind = "blocked" if result.collided_with == "terrain" else "collision"
                 if result.collided_with in ("static", "terrain", "boundary"):
-                    c = 1.0 if v > 0 else -1.0
+                    heading = s.yaw if v > 0 else s.yaw + math.pi
+                    contact = self._contact_point(sim, heading)
                     events.append({"type": kind, "t": sim.time - t0, "x": s.x, "y": s.y, "yaw": s.yaw,
-                                   "contact_x": s.x + c * (rob.radius_m + 0.05) * math.cos(s.yaw),
-                                   "contact_y": s.y + c * (rob.radius_m + 0.05) * math.sin(s.yaw),
+                                   "contact_x": float(contact[0]), "contact_y": float(contact[1]),
                                    "with": result.collided_with})
-                    bump_target, backing = None, 12
+                    if bump_target is None:  # an accidental bump starts a recovery manoeuvre too
+                        manoeuvres.append([sim.time - t0, sim.time - t0])
+                    bump_target, backing = None, _BACKING_STEPS
             remaining = float(np.linalg.norm(goal - pos))
             if remaining < best_remaining - 0.5:
                 best_remaining, last_progress_t = remaining, sim.time
-            elif sim.time - last_progress_t > 40.0:
+            elif sim.time - last_progress_t > 40.0 + cfg.bump_timeout_s:
                 break  # stuck: end the drive here, what was recorded is still valid data
         if len(rec["pos"]) < 8:
             return None
+        for m in manoeuvres:
+            m[1] = max(m[1], m[0])
+            if m[1] == m[0]:  # cut off by the end of the drive
+                m[1] = rec["t"][-1]
         extras = {"timestamps": rec["t"], "gps": rec["gps"], "heading": rec["heading"],
                   "park": {"kind": self.park.config.kind, "seed": self.park.config.seed}, "record_hz": cfg.record_hz,
-                  "events": events, "goal": goal.tolist(), "start_time_s": t0,
+                  "events": events, "manoeuvres": manoeuvres, "goal": goal.tolist(), "start_time_s": t0,
                   "reached_goal": bool(np.linalg.norm(goal - rec["pos"][-1]) < cfg.goal_radius_m + 0.6)}
         return Trajectory(name, np.array(rec["pos"]), np.array(rec["yaw"]), rec["img"], extras)
+
+    def _with_close_passes(self, path: np.ndarray, goal: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """The path re-planned through via-points close beside objects near it (see the module docstring)."""
+        cfg = self.config
+        n = rng.poisson(cfg.close_passes_per_drive)
+        if n == 0 or len(path) < 10:
+            return path
+        footprints = [f for o in self.park.objects if o.type != "hedge" for f in o.footprints]
+        if not footprints:
+            return path
+        centres = np.array([[f.x, f.y] for f in footprints])
+        vias: list[tuple[int, np.ndarray]] = []
+        for k in sorted(rng.integers(len(path) // 10, len(path) * 9 // 10, n).tolist()):
+            near = np.flatnonzero(np.linalg.norm(centres - path[k], axis=1) < 10.0)
+            if near.size == 0:
+                continue
+            f = footprints[int(rng.choice(near))]
+            for _ in range(8):
+                ang = rng.uniform(-math.pi, math.pi)
+                d = f.bounding_radius() + self.robot.radius_m + rng.uniform(*cfg.close_pass_gap_m)
+                via = np.array([f.x + d * math.cos(ang), f.y + d * math.sin(ang)])
+                if self.tmap.is_free(*via):
+                    vias.append((k, via))
+                    break
+        if not vias:
+            return path
+        frm, legs = path[0], []
+        for _, via in vias + [(len(path), goal)]:
+            try:
+                legs.append(_densify(self.tmap.optimal_path(frm, via, weighted=True).points))
+                frm = via
+            except (NoPathError, ValueError):
+                continue
+        if not legs or np.linalg.norm(legs[-1][-1] - goal) > 1e-6:
+            return path  # the last leg to the goal failed: keep the plain path
+        return np.concatenate([legs[0]] + [leg[1:] for leg in legs[1:]])
+
+    def _charge(self, s, target: np.ndarray, speed: float = 0.6) -> tuple[float, float]:
+        """Straight at a bump's target: turn on the spot to face it, then drive at it, correcting the heading."""
+        err = math.atan2(target[1] - s.y, target[0] - s.x) - s.yaw
+        err = math.atan2(math.sin(err), math.cos(err))
+        w = float(np.clip(2.0 * err, -self.robot.max_turn_rate, self.robot.max_turn_rate))
+        return (speed if abs(err) < 0.3 else 0.0), w
+
+    def _contact_point(self, sim: ParkSim, heading: float) -> np.ndarray:
+        """Where on the robot's rim the bump happened, as a segmented bumper reports it: of the directions within
+        90 degrees of the motion, the ones in which a short move collides; the contact is on the rim at their
+        mean direction (the motion direction when none does, e.g. a moving agent that has gone)."""
+        s, r = sim.state, self.robot.radius_m
+        offsets = np.radians(np.arange(-90, 91, 15))
+        hits = [o for o in offsets
+                if sim.collides(s.x + 0.06 * math.cos(heading + o), s.y + 0.06 * math.sin(heading + o), sim.time)]
+        ang = heading + (float(np.mean(hits)) if hits else 0.0)
+        return np.array([s.x + (r + 0.05) * math.cos(ang), s.y + (r + 0.05) * math.sin(ang)])
+
+    def _bump_target(self, pos: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
+        """Where to drive into for a bump: a random pixel of blocked ground nearby (water, the works area, slopes,
+        the park edge, inflated objects, each in proportion to its area), or a random nearby object's footprint
+        so that small objects are bumped into too."""
+        cfg = self.config
+        lo, hi = cfg.bump_reach_m
+        if rng.random() < cfg.ground_bump_fraction:
+            tm = self.tmap
+            res = tm.resolution_m
+            c0, r0 = pos[0] / res, (tm.frame.height_m - pos[1]) / res
+            h = int(math.ceil(hi / res))
+            rows = np.arange(max(0, int(r0) - h), min(tm.shape[0], int(r0) + h + 1))
+            cols = np.arange(max(0, int(c0) - h), min(tm.shape[1], int(c0) + h + 1))
+            rr, cc = np.meshgrid(rows, cols, indexing="ij")
+            d = np.hypot((cc + 0.5 - c0) * res, (rr + 0.5 - r0) * res)
+            pick = ~tm.traversable[rr, cc] & (d > lo) & (d < hi)
+            if pick.any():
+                i = int(rng.choice(np.flatnonzero(pick)))
+                r, c = rr.ravel()[i], cc.ravel()[i]
+                return np.array([(c + 0.5) * res, tm.frame.height_m - (r + 0.5) * res])
+        near = [f for o in self.park.objects for f in o.footprints if lo < math.hypot(f.x - pos[0], f.y - pos[1]) < hi]
+        if not near:
+            return None
+        f = near[int(rng.integers(len(near)))]
+        return np.array([f.x, f.y])
 
     def _pursue(self, s, target: np.ndarray, speed: float) -> tuple[float, float]:
         dx, dy = target[0] - s.x, target[1] - s.y
@@ -196,15 +324,6 @@ class ScriptedExpert:
         w = float(np.clip(v * curvature if abs(heading_err) < 1.3 else math.copysign(1.2, heading_err),
                           -self.robot.max_turn_rate, self.robot.max_turn_rate))
         return v, w
-
-    def _nearby_obstacle(self, pos: np.ndarray) -> np.ndarray | None:
-        best, best_d = None, 7.0
-        for o in self.park.objects:
-            for f in o.footprints:
-                d = math.hypot(f.x - pos[0], f.y - pos[1])
-                if 1.5 < d < best_d:
-                    best, best_d = np.array([f.x, f.y]), d
-        return best
 
     def _agents_rel(self, sim: ParkSim, s):
         poses = sim.agent_poses()

@@ -107,6 +107,21 @@ class FrameStore:
         return self.frames[torch.from_numpy(self.offsets[traj] + t)].float().div_(255.0)
 
 
+def _in_manoeuvre(record: TrajectoryRecord) -> np.ndarray:
+    """bool [num_frames]: frames inside a bump manoeuvre listed in the side file (none for other datasets)."""
+    extras = record.extras or {}
+    spans = extras.get("manoeuvres") or []
+    out = np.zeros(record.num_frames, dtype=bool)
+    if not spans:
+        return out
+    if "timestamps" not in extras:  # the reader checks their count when they are present
+        raise DatasetError(f"trajectory {record.name!r} lists manoeuvres but no timestamps, so they cannot be placed")
+    t = np.asarray(extras["timestamps"], float)
+    for a, b in spans:
+        out |= (t >= float(a)) & (t <= float(b))
+    return out
+
+
 class SampleBuilder:
     """Draws training batches (with augmentation) from a FrameStore."""
 
@@ -117,10 +132,16 @@ class SampleBuilder:
         self.localisation_dropout = localisation_dropout
         self.flip_prob = flip_prob
         reach = cfg.horizon * cfg.waypoint_stride
-        self.index = np.array([(j, t) for j, r in enumerate(store.records)
-                               for t in range(max(r.num_frames - reach, 0))], dtype=np.int64).reshape(-1, 2)
+        # Samples whose future runs through a deliberate bump or its recovery are left out: the planner should not
+        # imitate driving into things (the Global Planner learns from those instead).
+        rows = []
+        for j, r in enumerate(store.records):
+            clean = ~_in_manoeuvre(r)
+            ok = np.array([clean[t:t + reach + 1].all() for t in range(max(r.num_frames - reach, 0))], dtype=bool)
+            rows.extend((j, t) for t in np.flatnonzero(ok))
+        self.index = np.array(rows, dtype=np.int64).reshape(-1, 2)
         if not len(self.index):
-            raise DatasetError(f"no trajectory is longer than the prediction reach of {reach} frames")
+            raise DatasetError(f"no trajectory has {reach} frames (the prediction reach) outside bump manoeuvres")
         # Per-trajectory factor that brings every dataset's metres to the checkpoint's waypoint spacing.
         self.spacing_scale = np.ones(len(store.records)) if spacing_scale is None else np.asarray(spacing_scale)
 
