@@ -148,6 +148,8 @@ def main() -> None:
     rows = [
         ("IoU structured (uav, t=0.5)", res["structured_uav"]["iou"], ">=", TARGETS["iou_structured"]),
         ("IoU unstructured (uav, t=0.5)", res["unstructured_uav"]["iou"], ">=", TARGETS["iou_unstructured"]),
+        ("IoU untraversable structured (uav)", res["structured_uav"]["iou_blocked"], "", None),
+        ("IoU untraversable unstructured (uav)", res["unstructured_uav"]["iou_blocked"], "", None),
         ("AUROC structured (uav)", res["structured_uav"]["auroc"], ">=", TARGETS["auroc"]),
         ("AUROC unstructured (uav)", res["unstructured_uav"]["auroc"], ">=", TARGETS["auroc"]),
         ("IoU structured (satellite)", res["structured_satellite"]["iou"], "", None),
@@ -163,14 +165,14 @@ def main() -> None:
         ph = res["path_head"]
         rows += [("path head AUROC, free vs blocked", ph["head_auroc_synthetic_free_vs_blocked"], "", None),
                  ("mean P_m AUROC, free vs blocked", ph["map_auroc_synthetic_free_vs_blocked"], "", None)]
-    print(f"\n{'metric':34s} {'value':>9s}  target")
+    print(f"\n{'metric':38s} {'value':>9s}  target")
     passed = {}
     for name, value, op, target in rows:
         checks = {">=": lambda v, t: v >= t, "<=": lambda v, t: v <= t, "<": lambda v, t: v < t}
         ok = None if target is None else checks[op](value, target)
         if ok is not None:
             passed[name] = bool(ok)
-        print(f"{name:34s} {value:9.3f}  {op} {'' if target is None else target}"
+        print(f"{name:38s} {value:9.3f}  {op} {'' if target is None else target}"
               f"{'' if ok is None else ('  ok' if ok else '  MISSED')}")
     res["targets_met"] = passed
     print(json.dumps(res))

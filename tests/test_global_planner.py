@@ -15,7 +15,7 @@ import torch
 from affine import Affine
 
 from kiterunner.data.visualnav import Trajectory, write_trajectory
-from kiterunner.errors import GeoTiffError
+from kiterunner.errors import ConfigError, GeoTiffError
 from kiterunner.evaluation.global_planner import auroc, iou_f1
 from kiterunner.geo import GeoFrame, read_geotiff, write_geotiff
 from kiterunner.global_planner import (
@@ -133,7 +133,6 @@ def test_nnpu_map_loss_follows_its_formula():
 
 
 def test_config_validation():
-    from kiterunner.errors import ConfigError
 
     with pytest.raises(ConfigError, match="crop_px"):
         GlobalPlannerConfig(crop_px=100)
@@ -194,6 +193,17 @@ def test_crop_augmentation_moves_waypoints_with_the_pixels():
             b = b[:, ::-1] if flip else b
             col, row = _augment_points(np.array([[5.5, 2.5]]), k, flip, size)[0]
             assert b[int(row), int(col)] == 1
+
+
+def test_contact_crops_hold_the_bump_negatives(tmp_path):
+    write_synthetic_dataset(tmp_path)
+    samples = load_training_maps(tmp_path, TINY, progress=False)
+    assert len(samples[0].contacts) == 1
+    cfg = dataclasses.replace(TINY, on_path_crop_fraction=0.0, on_contact_crop_fraction=1.0, batch_size=16)
+    batch = CropSampler(samples, cfg, STATS, seed=0).batch()
+    assert ((batch["label"] == NEGATIVE).flatten(1).any(1)).all()  # every crop holds the contact disc
+    with pytest.raises(ConfigError, match="must not exceed 1"):
+        dataclasses.replace(TINY, on_path_crop_fraction=0.9, on_contact_crop_fraction=0.2)
 
 
 def test_a_few_training_steps_lower_the_loss(tmp_path):

@@ -58,6 +58,7 @@ class ParkResult:
     map_kind: str
     iou: float
     f1: float
+    iou_blocked: float  # IoU of the untraversable class: informative where the ground truth is mostly traversable
     auroc: float
     traversable_fraction: float
     seconds: float
@@ -123,7 +124,8 @@ def evaluate(kind: str, seeds: list[int], map_kind: str = "uav", checkpoint: str
     for seed in seeds:
         prob, truth, seconds = park_prediction(kind, seed, map_kind, model, stats, size_m)
         iou, f1 = iou_f1(prob >= 0.5, truth)
-        r = ParkResult(kind, seed, map_kind, iou, f1, auroc(prob, truth), float(truth.mean()), seconds)
+        iou_blocked = iou_f1(prob < 0.5, ~truth)[0]
+        r = ParkResult(kind, seed, map_kind, iou, f1, iou_blocked, auroc(prob, truth), float(truth.mean()), seconds)
         if threshold is not None:
             r.iou_calibrated = iou_f1(prob >= threshold, truth)[0]
         results.append(r)
@@ -133,6 +135,7 @@ def evaluate(kind: str, seeds: list[int], map_kind: str = "uav", checkpoint: str
     summary = {
         "kind": kind, "map": map_kind, "seeds": seeds,
         "iou": pooled_iou, "f1": float(np.mean([r.f1 for r in results])),
+        "iou_blocked": float(np.mean([r.iou_blocked for r in results])),
         "auroc": auroc(np.concatenate(all_p), np.concatenate(all_t)),
         "auroc_mean": float(np.mean([r.auroc for r in results])),
         "traversable_fraction": float(np.mean([r.traversable_fraction for r in results])),
@@ -156,16 +159,18 @@ def run_eval(kind: str, seeds: str, map_kind: str = "uav", checkpoint: str | Non
     summary = evaluate(kind, parse_seeds(seeds), map_kind, checkpoint,
                        parse_seeds(calibrate_seeds) if calibrate_seeds else None, size_m)
     cal = "iou@cal" if "calibrated_threshold" in summary else ""
-    print(f"{'park':>28s} {'IoU':>6s} {'F1':>6s} {'AUROC':>6s} {'trav%':>6s} {cal:>8s}")
+    print(f"{'park':>28s} {'IoU':>6s} {'F1':>6s} {'IoU-bl':>6s} {'AUROC':>6s} {'trav%':>6s} {cal:>8s}")
     for r in summary["per_park"]:
         extra = f"{r['iou_calibrated']:8.3f}" if r["iou_calibrated"] is not None else ""
         print(f"{r['kind'] + ' ' + str(r['seed']) + ' ' + r['map_kind']:>28s} {r['iou']:6.3f} {r['f1']:6.3f} "
-              f"{r['auroc']:6.3f} {100 * r['traversable_fraction']:6.1f} {extra}")
-    print(f"{'mean':>28s} {summary['iou']:6.3f} {summary['f1']:6.3f} {summary['auroc']:6.3f} "
+              f"{r['iou_blocked']:6.3f} {r['auroc']:6.3f} {100 * r['traversable_fraction']:6.1f} {extra}")
+    print(f"{'mean':>28s} {summary['iou']:6.3f} {summary['f1']:6.3f} {summary['iou_blocked']:6.3f} "
+          f"{summary['auroc']:6.3f} "
           f"{100 * summary['traversable_fraction']:6.1f}"
           + (f" {summary['iou_calibrated']:8.3f} (threshold {summary['calibrated_threshold']:.2f} from training "
              f"parks {summary['calibration_seeds']})" if cal else ""))
-    print("(all-traversable baseline IoU = traversable fraction; AUROC pooled over all pixels of the parks)")
+    print("(IoU/F1 of the traversable class, IoU-bl of the untraversable one, threshold 0.5; all-traversable "
+          "baseline IoU = traversable fraction; AUROC pooled over all pixels of the parks)")
     line = {k: v for k, v in summary.items() if k != "per_park"}
     print(json.dumps(line))
     return summary

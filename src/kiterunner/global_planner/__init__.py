@@ -22,7 +22,10 @@ trains it the same way:
   unlike it (water, fenced works, trunks, the fenced park border next to the map's no-data edge, which training
   crops reach past by `edge_margin_px`, with a valid-data mask as the 4th input channel) carries the negative risk.
   Assumptions: footprints are a fair sample of drivable looks (paths are over-represented, so rarely driven
-  drivable ground such as under tree canopies may come out lower than the ground truth), and pi is about right.
+  drivable ground such as under tree canopies may come out lower than the ground truth; the project's collector
+  therefore also passes close beside objects and under canopies), bumps reach every kind of blocked ground (the
+  collector aims half of them at blocked ground rather than objects), and pi is about right. Because contacts are
+  rare, `on_contact_crop_fraction` of the training crops are centred on one.
 - path-head labels: real future segments (N waypoints every `waypoint_stride` frames) are positive, except those
   that lead into a bump, which are negative, as are straight candidates from the poses before a bump to its
   contact point; each real segment also gets a synthetic twin, the shape of another real segment proposed at its

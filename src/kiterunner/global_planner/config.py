@@ -47,7 +47,8 @@ class GlobalPlannerConfig:
     learning_rate: float = 2e-3
     weight_decay: float = 1e-4
     steps: int = 1500
-    on_path_crop_fraction: float = 0.6  # crops centred on a driven position; the rest anywhere on the map
+    on_path_crop_fraction: float = 0.6  # crops centred on a driven position
+    on_contact_crop_fraction: float = 0.15  # crops centred on a bump contact (negatives are rare); the rest anywhere
     edge_margin_px: int = 64  # the other crops may reach this far past the map edge, so no-data borders are seen
     segments_per_crop: int = 8
     seed: int = 0
@@ -66,6 +67,9 @@ class GlobalPlannerConfig:
         _in_range("path_loss_weight", self.path_loss_weight, 0.0, 10.0)
         _in_range("weight_decay", self.weight_decay, 0.0, 1.0)
         _in_range("on_path_crop_fraction", self.on_path_crop_fraction, 0.0, 1.0)
+        _in_range("on_contact_crop_fraction", self.on_contact_crop_fraction, 0.0, 1.0)
+        if self.on_path_crop_fraction + self.on_contact_crop_fraction > 1.0:
+            raise ConfigError("on_path_crop_fraction + on_contact_crop_fraction must not exceed 1")
         for name, lo, hi in (("in_channels", 4, 4), ("base_channels", 4, 128), ("levels", 2, 6),
                              ("num_waypoints", 1, 64), ("path_hidden", 4, 1024), ("waypoint_stride", 1, 50),
                              ("crop_px", 32, 2048), ("batch_size", 1, 256), ("steps", 1, 10_000_000),

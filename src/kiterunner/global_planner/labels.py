@@ -36,6 +36,7 @@ class MapSample:
     valid: np.ndarray  # bool [H,W]
     label: np.ndarray  # int8 [H,W]
     centres: np.ndarray  # float [M,2] (col,row) of driven positions, where on-path crops are centred
+    contacts: np.ndarray  # float [K,2] (col,row) of bump contacts, where on-contact crops are centred
     seg_px: np.ndarray  # float32 [S,N,2] waypoint (col,row) model pixels
     seg_robot: np.ndarray  # float32 [S,N,2] waypoints in the robot frame at the segment's start (m)
     seg_label: np.ndarray  # int8 [S]
@@ -216,6 +217,7 @@ def build_map_sample(map_path: Path, records: list[TrajectoryRecord], config: Gl
         map_path=str(map_path), kind=str(park.get("kind", "unknown")), seed=park.get("seed"),
         colour=colour_u8, valid=valid, label=label,
         centres=np.concatenate(centres) if centres else np.zeros((0, 2)),
+        contacts=np.concatenate(negatives) if negatives else np.zeros((0, 2)),
         seg_px=seg_px_a, seg_robot=np.asarray(seg_robot, np.float32).reshape(-1, n, 2), seg_label=seg_label_a,
     )
 

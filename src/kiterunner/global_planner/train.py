@@ -76,8 +76,11 @@ class CropSampler:
         for b in range(cfg.batch_size):
             s = self.samples[int(rng.integers(len(self.samples)))]
             h, w = s.label.shape
-            if len(s.centres) and rng.random() < cfg.on_path_crop_fraction:
-                cc, cr = s.centres[int(rng.integers(len(s.centres)))]
+            u = rng.random()
+            near = s.centres if u < cfg.on_path_crop_fraction else (
+                s.contacts if u < cfg.on_path_crop_fraction + cfg.on_contact_crop_fraction else s.centres[:0])
+            if len(near):
+                cc, cr = near[int(rng.integers(len(near)))]
                 c0 = int(cc + rng.uniform(-0.4, 0.4) * size - size / 2)
                 r0 = int(cr + rng.uniform(-0.4, 0.4) * size - size / 2)
             else:
