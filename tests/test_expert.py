@@ -107,3 +107,13 @@ def test_close_passes_drive_next_to_objects(setup):
     close = closest(ExpertConfig(min_distance_m=20, max_distance_m=60, bumps_per_drive=0.0,
                                  close_passes_per_drive=4.0))
     assert close < plain
+
+
+def test_expert_config_refuses_bad_values_by_name():
+    from kiterunner.errors import ConfigError
+
+    for kw, name in (({"bumps_per_drive": -1.0}, "bumps_per_drive"), ({"ground_bump_fraction": 1.5}, "ground_bump"),
+                     ({"bump_reach_m": (8.0, 1.5)}, "bump_reach_m"), ({"close_pass_gap_m": (-1.0, 1.0)}, "close_pass"),
+                     ({"bump_timeout_s": 0.0}, "bump_timeout_s")):
+        with pytest.raises(ConfigError, match=name):
+            ExpertConfig(**kw)
