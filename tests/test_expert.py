@@ -21,6 +21,11 @@ def setup():
         yield park, tmap, r
 
 
+def _drives(expert: ScriptedExpert, seeds) -> list:
+    """The drives of these seeds that found a path."""
+    return [t for t in (expert.drive(f"d{k}", seed=k) for k in seeds) if t is not None]
+
+
 def test_expert_reaches_goals_without_collisions(setup):
     park, tmap, renderer = setup
     expert = ScriptedExpert(park, tmap, renderer, config=ExpertConfig(min_distance_m=15, max_distance_m=50,
@@ -51,16 +56,14 @@ def test_expert_bumps_are_recorded_at_obstacles(setup):
                                                                       bumps_per_drive=3.0),
                             terrain_blocked=terrain_blocked(park))
     events = []
-    for k in range(6):
-        traj = expert.drive(f"b{k}", seed=100 + k)
-        if traj is not None:
-            events += traj.extras["events"]
-            spans = traj.extras["manoeuvres"]
-            t_end = traj.extras["timestamps"][-1]
-            assert all(0 <= a <= b <= t_end + 1e-9 for a, b in spans)
-            # every recorded bump falls inside a manoeuvre span
-            for ev in traj.extras["events"]:
-                assert any(a - 1e-6 <= ev["t"] <= b + 1e-6 for a, b in spans)
+    for traj in _drives(expert, range(100, 106)):
+        events += traj.extras["events"]
+        spans = traj.extras["manoeuvres"]
+        t_end = traj.extras["timestamps"][-1]
+        assert all(0 <= a <= b <= t_end + 1e-9 for a, b in spans)
+        # every recorded bump falls inside a manoeuvre span
+        for ev in traj.extras["events"]:
+            assert any(a - 1e-6 <= ev["t"] <= b + 1e-6 for a, b in spans)
     assert len(events) >= 6, "too few bumps for three a drive"
     for ev in events:
         assert ev["type"] in ("collision", "blocked")
@@ -78,11 +81,7 @@ def test_expert_bumps_into_blocked_ground_not_only_objects():
                                 config=ExpertConfig(min_distance_m=20, max_distance_m=45, bumps_per_drive=4.0,
                                                     ground_bump_fraction=1.0, close_passes_per_drive=0.0),
                                 terrain_blocked=terrain_blocked(park))
-        events = []
-        for k in range(4):
-            traj = expert.drive(f"g{k}", seed=200 + k)
-            if traj is not None:
-                events += traj.extras["events"]
+        events = [ev for traj in _drives(expert, range(200, 204)) for ev in traj.extras["events"]]
     assert {ev["with"] for ev in events} & {"terrain", "boundary"}, events
     assert all(not tmap.is_free(ev["contact_x"], ev["contact_y"]) for ev in events)
 
@@ -94,13 +93,9 @@ def test_close_passes_drive_next_to_objects(setup):
 
     def closest(cfg: ExpertConfig) -> float:
         expert = ScriptedExpert(park, tmap, renderer, config=cfg, terrain_blocked=terrain_blocked(park))
-        ds = []
-        for k in range(4):
-            traj = expert.drive(f"c{k}", seed=300 + k)
-            if traj is not None:
-                d = np.linalg.norm(traj.positions[:, None, :] - centres[None], axis=2).min(axis=1)
-                ds.append(np.percentile(d, 5))
-        return float(np.median(ds))
+        ds = [np.linalg.norm(t.positions[:, None, :] - centres[None], axis=2).min(axis=1)
+              for t in _drives(expert, range(300, 304))]
+        return float(np.median([np.percentile(d, 5) for d in ds]))
 
     plain = closest(ExpertConfig(min_distance_m=20, max_distance_m=60, bumps_per_drive=0.0,
                                  close_passes_per_drive=0.0))

@@ -115,6 +115,10 @@ class ScriptedExpert:
             raise ConfigError(f"record_hz {config.record_hz} is not a whole fraction of the control rate "
                               f"{1 / robot.dt:g} Hz")
         self._record_every = int(round(ratio))
+        # Every object footprint, built once per park: bump targets and close-pass via-points are drawn from them.
+        self._footprints = [f for o in park.objects for f in o.footprints]
+        self._centres = np.array([[f.x, f.y] for f in self._footprints]).reshape(-1, 2)
+        self._passable_beside = np.array([o.type != "hedge" for o in park.objects for _ in o.footprints], bool)
 
     def drive(self, name: str, seed: int, start=None, goal=None) -> Trajectory | None:
         """One recorded drive, or None when no path joins the sampled start and goal."""
@@ -141,7 +145,7 @@ class ScriptedExpert:
         bumps_at = sorted(rng.uniform(0.05, 0.95, rng.poisson(cfg.bumps_per_drive)).tolist())
         rec: dict[str, list] = {"pos": [], "yaw": [], "img": [], "t": [], "gps": [], "heading": []}
         events: list[dict] = []
-        manoeuvres: list[list[float]] = []  # [start, end] seconds of each bump and its recovery
+        manoeuvres: list[list] = []  # [start, end] seconds of each bump and its recovery (end None while on)
         steer_dist, progress, bump_target, backing, last_progress_t = 0.0, 0, None, 0, sim.time
         bump_started, careful_until, replan = 0.0, 0.0, False
         best_remaining = float(np.linalg.norm(goal - start))
@@ -181,7 +185,7 @@ class ScriptedExpert:
                 bump_target = self._bump_target(pos, rng)
                 if bump_target is not None:
                     bump_started = sim.time
-                    manoeuvres.append([sim.time - t0, sim.time - t0])
+                    manoeuvres.append([sim.time - t0, None])
                 v, w = 0.0, 0.0
             elif bump_target is not None:
                 if (sim.time - bump_started > cfg.bump_timeout_s
@@ -214,7 +218,7 @@ class ScriptedExpert:
                                    "contact_x": float(contact[0]), "contact_y": float(contact[1]),
                                    "with": result.collided_with})
                     if bump_target is None:  # an accidental bump starts a recovery manoeuvre too
-                        manoeuvres.append([sim.time - t0, sim.time - t0])
+                        manoeuvres.append([sim.time - t0, None])
                     bump_target, backing = None, _BACKING_STEPS
             remaining = float(np.linalg.norm(goal - pos))
             if remaining < best_remaining - 0.5:
@@ -224,8 +228,7 @@ class ScriptedExpert:
         if len(rec["pos"]) < 8:
             return None
         for m in manoeuvres:
-            m[1] = max(m[1], m[0])
-            if m[1] == m[0]:  # cut off by the end of the drive
+            if m[1] is None:  # cut off by the end of the drive
                 m[1] = rec["t"][-1]
         extras = {"timestamps": rec["t"], "gps": rec["gps"], "heading": rec["heading"],
                   "park": {"kind": self.park.config.kind, "seed": self.park.config.seed}, "record_hz": cfg.record_hz,
@@ -239,32 +242,28 @@ class ScriptedExpert:
         n = rng.poisson(cfg.close_passes_per_drive)
         if n == 0 or len(path) < 10:
             return path
-        footprints = [f for o in self.park.objects if o.type != "hedge" for f in o.footprints]
-        if not footprints:
-            return path
-        centres = np.array([[f.x, f.y] for f in footprints])
-        vias: list[tuple[int, np.ndarray]] = []
+        vias = []
         for k in sorted(rng.integers(len(path) // 10, len(path) * 9 // 10, n).tolist()):
-            near = np.flatnonzero(np.linalg.norm(centres - path[k], axis=1) < 10.0)
+            near = np.flatnonzero(self._passable_beside & (np.linalg.norm(self._centres - path[k], axis=1) < 10.0))
             if near.size == 0:
                 continue
-            f = footprints[int(rng.choice(near))]
+            f = self._footprints[int(rng.choice(near))]
             for _ in range(8):
                 ang = rng.uniform(-math.pi, math.pi)
                 d = f.bounding_radius() + self.robot.radius_m + rng.uniform(*cfg.close_pass_gap_m)
                 via = np.array([f.x + d * math.cos(ang), f.y + d * math.sin(ang)])
                 if self.tmap.is_free(*via):
-                    vias.append((k, via))
+                    vias.append(via)
                     break
         if not vias:
             return path
         frm, legs = path[0], []
-        for _, via in vias + [(len(path), goal)]:
+        for via in vias + [goal]:
             try:
                 legs.append(_densify(self.tmap.optimal_path(frm, via, weighted=True).points))
                 frm = via
             except (NoPathError, ValueError):
-                continue
+                continue  # skip an unreachable via-point
         if not legs or np.linalg.norm(legs[-1][-1] - goal) > 1e-6:
             return path  # the last leg to the goal failed: keep the plain path
         return np.concatenate([legs[0]] + [leg[1:] for leg in legs[1:]])
@@ -295,22 +294,23 @@ class ScriptedExpert:
         lo, hi = cfg.bump_reach_m
         if rng.random() < cfg.ground_bump_fraction:
             tm = self.tmap
-            res = tm.resolution_m
-            c0, r0 = pos[0] / res, (tm.frame.height_m - pos[1]) / res
+            res, frame = tm.resolution_m, tm.frame
+            c0, r0 = frame.local_to_pixel(pos[0], pos[1], res)
             h = int(math.ceil(hi / res))
             rows = np.arange(max(0, int(r0) - h), min(tm.shape[0], int(r0) + h + 1))
             cols = np.arange(max(0, int(c0) - h), min(tm.shape[1], int(c0) + h + 1))
             rr, cc = np.meshgrid(rows, cols, indexing="ij")
-            d = np.hypot((cc + 0.5 - c0) * res, (rr + 0.5 - r0) * res)
-            pick = ~tm.traversable[rr, cc] & (d > lo) & (d < hi)
-            if pick.any():
-                i = int(rng.choice(np.flatnonzero(pick)))
-                r, c = rr.ravel()[i], cc.ravel()[i]
-                return np.array([(c + 0.5) * res, tm.frame.height_m - (r + 0.5) * res])
-        near = [f for o in self.park.objects for f in o.footprints if lo < math.hypot(f.x - pos[0], f.y - pos[1]) < hi]
-        if not near:
+            x, y = frame.pixel_to_local(cc + 0.5, rr + 0.5, res)
+            d = np.hypot(x - pos[0], y - pos[1])
+            pick = np.flatnonzero(~tm.traversable[rr, cc] & (d > lo) & (d < hi))
+            if pick.size:
+                i = int(rng.choice(pick))
+                return np.array([x.ravel()[i], y.ravel()[i]])
+        d = np.linalg.norm(self._centres - pos, axis=1)
+        near = np.flatnonzero((d > lo) & (d < hi))
+        if near.size == 0:
             return None
-        f = near[int(rng.integers(len(near)))]
+        f = self._footprints[int(rng.choice(near))]
         return np.array([f.x, f.y])
 
     def _pursue(self, s, target: np.ndarray, speed: float) -> tuple[float, float]:

@@ -77,8 +77,12 @@ class CropSampler:
             s = self.samples[int(rng.integers(len(self.samples)))]
             h, w = s.label.shape
             u = rng.random()
-            near = s.centres if u < cfg.on_path_crop_fraction else (
-                s.contacts if u < cfg.on_path_crop_fraction + cfg.on_contact_crop_fraction else s.centres[:0])
+            if u < cfg.on_path_crop_fraction:
+                near = s.centres
+            elif u < cfg.on_path_crop_fraction + cfg.on_contact_crop_fraction:
+                near = s.contacts
+            else:
+                near = ()
             if len(near):
                 cc, cr = near[int(rng.integers(len(near)))]
                 c0 = int(cc + rng.uniform(-0.4, 0.4) * size - size / 2)
