@@ -61,3 +61,20 @@ def save_png(path: str | Path, image) -> Path:
     buf = io.BytesIO()
     img.save(buf, format="PNG")
     return atomic_write_bytes(path, buf.getvalue())
+
+
+def read_resume_state(path: str | Path, what: str) -> dict:
+    """A training run's resume state (written with torch.save), read with weights_only=True so that a planted
+    file cannot run code; anything unreadable or not a mapping raises CheckpointError naming the file."""
+    import torch
+
+    from kiterunner.errors import CheckpointError
+
+    try:
+        state = torch.load(Path(path), map_location="cpu", weights_only=True)
+    except Exception as exc:  # truncated, random or hostile bytes raise many kinds of errors
+        raise CheckpointError(f"cannot resume {what}: {path} is corrupt or not a kiterunner resume state "
+                              f"({type(exc).__name__}); delete it to start anew") from None
+    if not isinstance(state, dict):
+        raise CheckpointError(f"cannot resume {what}: {path} does not hold a resume state")
+    return state

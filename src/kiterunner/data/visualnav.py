@@ -9,8 +9,10 @@ GoStanford2 and SACSoN::
     ROOT/data_splits/<dataset>/{train,test}/traj_names.txt
     ROOT/data_config.yaml                 {<dataset>: {"metric_waypoint_spacing": ...}, "action_stats": ...}
 
-Safety: ``traj_data.pkl`` is a pickle because the upstream format requires it, and loading a
-pickle can run arbitrary code. Only read datasets you trust.
+Safety: ``traj_data.pkl`` is a pickle because the upstream format requires it, and a plain pickle load
+runs whatever code the file names. It is therefore read with `load_trajectory_pickle`, a restricted
+unpickler that admits only numpy arrays, numpy scalars and dtypes and builtin containers, and refuses any
+other global by name, so a dataset from anyone can be read without running its code.
 """
 
 from __future__ import annotations
@@ -37,7 +39,9 @@ __all__ = [
     "Trajectory",
     "TrajectoryRecord",
     "VisualNavDataset",
+    "UnsafePickleError",
     "is_complete",
+    "load_trajectory_pickle",
     "split_names",
     "write_data_config",
     "write_splits",
@@ -55,6 +59,53 @@ PARTIAL_PREFIX = ".partial-"
 SPLITS = ("train", "test")
 # Per-frame keys of the side file: when present they must have one entry per frame.
 _PER_FRAME_EXTRAS = ("timestamps", "gps", "heading")
+
+
+# ----------------------------------------------------------------------------- safe pickle reading
+
+# The only globals a trajectory pickle may name: what numpy arrays, scalars and dtypes pickle to (numpy 2 names
+# and the numpy 1 names that public datasets were written with), and a few harmless builtin containers.
+_SAFE_GLOBALS = {
+    **{(m, n): ("numpy._core.multiarray", n) for m in ("numpy.core.multiarray", "numpy._core.multiarray")
+       for n in ("_reconstruct", "scalar")},
+    **{(m, "_frombuffer"): ("numpy._core.numeric", "_frombuffer") for m in ("numpy.core.numeric", "numpy._core.numeric")},
+    ("numpy", "ndarray"): ("numpy", "ndarray"),
+    ("numpy", "dtype"): ("numpy", "dtype"),
+    **{("builtins", n): ("builtins", n) for n in ("set", "frozenset", "complex", "bytearray", "slice")},
+    ("collections", "OrderedDict"): ("collections", "OrderedDict"),
+    ("_codecs", "encode"): ("_codecs", "encode"),  # how protocols 0-2 write bytes (a string -> bytes, no effect)
+}
+_NUMPY_DTYPE_MODULE = "numpy.dtypes"  # numpy 2 pickles dtypes of some kinds as numpy.dtypes.<Name>DType
+
+
+class UnsafePickleError(DatasetError):
+    """A pickle names a global that a trajectory file has no reason to contain (possibly hostile code)."""
+
+
+class _TrajectoryUnpickler(pickle.Unpickler):
+    def find_class(self, module: str, name: str):
+        import importlib
+
+        target = _SAFE_GLOBALS.get((module, name))
+        if target is None and module == _NUMPY_DTYPE_MODULE and name.endswith("DType"):
+            target = (module, name)
+        if target is None:
+            raise UnsafePickleError(f"refused to load {module}.{name}: a trajectory pickle may only hold numpy "
+                                    f"arrays, numbers and builtin containers")
+        module_name, attr = target
+        if module_name.startswith("numpy._core") and not hasattr(np, "_core"):
+            module_name = module_name.replace("numpy._core", "numpy.core")  # numpy 1.x
+        return getattr(importlib.import_module(module_name), attr)
+
+    def persistent_load(self, pid):  # noqa: ARG002 - nothing in a trajectory pickle is a persistent reference
+        raise UnsafePickleError("refused a pickle with persistent references")
+
+
+def load_trajectory_pickle(path: str | os.PathLike) -> Any:
+    """Read a pickle (`traj_data.pkl`) without running code: only numpy arrays, scalars, dtypes and builtin
+    containers are admitted; anything else raises UnsafePickleError naming it."""
+    with open(path, "rb") as f:
+        return _TrajectoryUnpickler(f).load()
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -331,8 +382,9 @@ def _load_record(root: Path, name: str) -> TrajectoryRecord:
     if TRAJ_DATA not in files:
         raise ValueError(f"{TRAJ_DATA} missing")
     try:
-        with open(folder / TRAJ_DATA, "rb") as f:
-            data = pickle.load(f)
+        data = load_trajectory_pickle(folder / TRAJ_DATA)
+    except UnsafePickleError as exc:
+        raise ValueError(f"unsafe {TRAJ_DATA}: {exc}") from None
     except Exception as exc:  # a broken pickle can raise almost anything
         raise ValueError(f"unreadable {TRAJ_DATA}: {type(exc).__name__}: {exc}") from None
     if not isinstance(data, dict) or "position" not in data or "yaw" not in data:

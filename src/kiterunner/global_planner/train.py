@@ -219,7 +219,7 @@ def train(data_dir: str | Path, out_dir: str | Path, config: GlobalPlannerConfig
     from tqdm import tqdm
 
     from kiterunner.global_planner.model import CONFIG_FILE, CheckpointError
-    from kiterunner.outputs import prepare_output_dir
+    from kiterunner.outputs import prepare_output_dir, read_resume_state
 
     torch.set_num_threads(threads)
     out = prepare_output_dir(out_dir, "gp train")
@@ -228,6 +228,8 @@ def train(data_dir: str | Path, out_dir: str | Path, config: GlobalPlannerConfig
         saved = GlobalPlannerConfig.from_dict(json.loads((out / CONFIG_FILE).read_text()))
         if dataclasses.replace(saved, steps=config.steps) != config:  # more steps may be asked of a run
             raise CheckpointError(f"{out} holds a run with another configuration; use a new folder to train anew")
+    # Read the resume state before the (slow) data: a corrupt or planted one is refused at once.
+    state = read_resume_state(state_path, "global planner training") if state_path.exists() else None
     torch.manual_seed(config.seed)
     samples = load_training_maps(data_dir, config, progress=progress)
     stats = colour_stats(samples)
@@ -236,8 +238,7 @@ def train(data_dir: str | Path, out_dir: str | Path, config: GlobalPlannerConfig
     history: list[dict] = []
     step = 0
     elapsed_before = 0.0
-    if state_path.exists():
-        state = torch.load(state_path, weights_only=True)
+    if state is not None:
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         step = int(state["step"])

@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.language.matching_kite import ImageTower, KiteMatcher, KiteMatcherConfig, TextTower
-from kiterunner.outputs import atomic_write_bytes
+from kiterunner.outputs import atomic_write_bytes, read_resume_state
 
 LANDMARK_TEMPLATES = ("{}", "a {}", "the {}", "a photo of the {}", "the {} near the path", "a view of a {}",
                       "go to the {}")
@@ -261,8 +261,8 @@ def train_matcher(data: str | Path | list, out: str | Path, model_cfg: KiteMatch
     ckpt = out / "resume.pt"
     step, history, evals = 0, [], []
     if ckpt.exists():
-        state = torch.load(ckpt, map_location="cpu", weights_only=True)
-        if state["model_cfg"] != json.dumps(asdict(model_cfg)) or state["train_cfg"] != json.dumps(asdict(train_cfg)):
+        state = read_resume_state(ckpt, "matcher training")
+        if state.get("model_cfg") != json.dumps(asdict(model_cfg)) or state["train_cfg"] != json.dumps(asdict(train_cfg)):
             raise ConfigError(f"{ckpt} was made with another configuration; use a new --out folder")
         tower.load_state_dict(state["tower"])
         opt.load_state_dict(state["opt"])
@@ -325,7 +325,7 @@ def export_checkpoint(data: str | Path | list, out: str | Path) -> Path:
     ckpt = out / "resume.pt"
     if not ckpt.exists():
         raise ConfigError(f"{out} holds no training checkpoint (resume.pt)")
-    state = torch.load(ckpt, map_location="cpu", weights_only=True)
+    state = read_resume_state(ckpt, "matcher export")
     model_cfg = KiteMatcherConfig.from_dict(json.loads(state["model_cfg"]))
     train_cfg = TrainConfig(**json.loads(state["train_cfg"]))
     tower = ImageTower(model_cfg)

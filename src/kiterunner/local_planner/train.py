@@ -16,7 +16,7 @@ from kiterunner.errors import ConfigError
 from kiterunner.local_planner.config import LocalPlannerConfig
 from kiterunner.local_planner.data import FrameStore, SampleBuilder, dataset_spacing, load_dataset
 from kiterunner.local_planner.model import ActionNormaliser, CheckpointError, LocalPlanner
-from kiterunner.outputs import atomic_write_bytes, prepare_output_dir
+from kiterunner.outputs import atomic_write_bytes, prepare_output_dir, read_resume_state
 
 PURPOSE = "local planner training"
 STATE_FILE = "training_state.pt"
@@ -96,10 +96,7 @@ def train(data_dir: str | Path, out_dir: str | Path, model_config: LocalPlannerC
     state_path = out / STATE_FILE
     state = None
     if state_path.exists():
-        try:
-            state = torch.load(state_path, map_location="cpu", weights_only=False)
-        except Exception as exc:  # a truncated file can raise many kinds of errors
-            raise CheckpointError(f"cannot resume: {state_path} is corrupt ({type(exc).__name__})") from None
+        state = read_resume_state(state_path, "local planner training")
         if state.get("model_config") != model_config.to_dict():
             raise CheckpointError(f"cannot resume from {out}: it was trained with another model configuration "
                                   f"({state.get('model_config')}); use a new --out folder")
