@@ -1,10 +1,15 @@
-"""Local Planner targets: planning-call latency on 2 threads, and (with --data) quality on held-out parks.
+"""Local Planner targets: planning-call latency on 2 threads, and (with --quality) quality on held-out parks.
 
     python benchmarks/local_planner.py [--checkpoint DIR] [--threads 2] [--repeats 21]
-    python benchmarks/local_planner.py --data /work/data/sim_test      # also ADE ratio, obstacle hits, localisation
+    python benchmarks/local_planner.py --quality        # also ADE ratio, obstacle hits, localisation (~10-15 min)
+    python benchmarks/local_planner.py --data DIR       # the same on an existing held-out collection
 
-A planning call = encode the context and subgoal once, then denoise 8 candidates as one batch. Prints a table and
-a final JSON line; timings are medians (the machine is shared, so also look at the spread).
+A planning call = encode the context and subgoal once, then denoise 8 candidates as one batch. Timings are
+medians (the machine is shared, so also look at the spread).
+--quality collects its own held-out data first: `--per-park` expert drives in each park of `--seeds` (>= 1000,
+never trained on) of both kinds, with kiterunner.data.collect, into `--data-dir` (default under runs/, named by
+the settings). The collection resumes and is reused once complete. Then `kiterunner lp eval`'s evaluation runs on
+it. Prints a table of the targets, the evaluation's full table and a final JSON line.
 """
 
 from __future__ import annotations
@@ -13,14 +18,18 @@ import argparse
 import json
 import statistics
 import time
+from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import torch
 
-from kiterunner.local_planner.cli import DEFAULT_WEIGHTS
+from kiterunner.errors import ConfigError, KiterunnerError
+from kiterunner.local_planner import default_weights
 from kiterunner.local_planner.model import LocalPlanner
 
 TARGETS_MS = {"ddpm": (50, 300.0), "ddim": (10, 60.0)}
+RUNS = Path(__file__).resolve().parent.parent / "runs" / "benchmarks"
 
 
 def time_planning(model: LocalPlanner, sampler: str, steps: int, repeats: int, candidates: int = 8) -> list[float]:
@@ -37,15 +46,62 @@ def time_planning(model: LocalPlanner, sampler: str, steps: int, repeats: int, c
     return times
 
 
+def held_out_seeds(text: str) -> tuple[int, ...]:
+    from kiterunner.data.collect import parse_seed_range
+    from kiterunner.evaluation.local_planner import HELD_OUT_MIN_SEED
+
+    seeds = parse_seed_range(text)
+    if min(seeds) < HELD_OUT_MIN_SEED:
+        raise ConfigError(f"--seeds must be held-out parks (>= {HELD_OUT_MIN_SEED}), got {min(seeds)}")
+    return seeds
+
+
+def held_out_collection(out: Path, seeds: tuple[int, ...], per_park: int, workers: int) -> dict:
+    """Collect (or finish collecting) the held-out drives of both kinds into OUT; refuse a folder holding others."""
+    from kiterunner.catalogue import KINDS
+    from kiterunner.data.collect import CollectConfig, collect, trajectory_name
+    from kiterunner.data.visualnav import VisualNavDataset
+
+    for kind in KINDS:
+        collect(CollectConfig(kind=kind, seeds=seeds, per_park=per_park, workers=workers), out)
+    wanted = {trajectory_name(k, s, i) for k in KINDS for s in seeds for i in range(per_park)}
+    present = set(VisualNavDataset(out, on_error="skip").names)
+    if present - wanted:
+        raise ConfigError(f"{out} also holds other drives ({sorted(present - wanted)[:3]}...): the figures would "
+                          "not be the requested set; give another --data-dir")
+    return {"kinds": list(KINDS), "seeds": list(seeds), "per_park": per_park, "drives": len(present)}
+
+
+def _row(name: str, value: float | None, text: Callable[[float], str], goal: str,
+         ok: Callable[[float], bool] | None) -> tuple[str, str, str, str]:
+    """A target row; value None (nothing to measure) reads n/a and fails its target; ok None: no target."""
+    if value is None:
+        return name, "n/a", goal, "NO"
+    return name, text(value), goal, "-" if ok is None else ("yes" if ok(value) else "NO")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--checkpoint", default=str(DEFAULT_WEIGHTS))
+    p.add_argument("--checkpoint", default=str(default_weights()))
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--repeats", type=int, default=21)
-    p.add_argument("--data", default=None, help="held-out visualnav dataset for the quality targets")
-    p.add_argument("--frame-stride", type=int, default=10)
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--quality", action="store_true", help="collect held-out drives and measure the quality targets")
+    src.add_argument("--data", default=None, help="measure the quality targets on this existing held-out dataset")
+    p.add_argument("--data-dir", default=None, help="--quality: cache folder of the collection "
+                   "(default runs/benchmarks/local_planner_heldout_<seeds>_x<per-park>)")
+    p.add_argument("--seeds", default="1000-1002", help="--quality: held-out park seeds of each kind")
+    p.add_argument("--per-park", type=int, default=4, help="--quality: expert drives per park (default 4)")
+    p.add_argument("--workers", type=int, default=1, help="--quality: collection worker processes")
+    p.add_argument("--frame-stride", type=int, default=20, help="plan at every n-th frame (default 20)")
     p.add_argument("--max-trajectories", type=int, default=None)
+    p.add_argument("--include-manoeuvres", action="store_true",
+                   help="also score planning calls whose future overlaps a deliberate bump")
     args = p.parse_args()
+    try:
+        seeds = held_out_seeds(args.seeds) if args.quality else ()
+    except ConfigError as exc:
+        p.error(str(exc))
     torch.set_num_threads(args.threads)
     model = LocalPlanner.from_pretrained(args.checkpoint)
     result: dict = {"threads": args.threads, "parameters": sum(q.numel() for q in model.parameters())}
@@ -55,28 +111,46 @@ def main() -> None:
         med = statistics.median(times)
         result[f"{sampler}{steps}_median_ms"] = med
         result[f"{sampler}{steps}_ok"] = med <= target
-        rows.append((f"{sampler.upper()} {steps} steps, 8 candidates", f"{med:.1f} ms median "
-                     f"({min(times):.1f}-{max(times):.1f})", f"<= {target:.0f} ms", med <= target))
-    if args.data:
-        from kiterunner.evaluation.local_planner import EvalConfig, evaluate
+        rows.append(_row(f"{sampler.upper()} {steps} steps, 8 candidates", med,
+                         lambda v, times=times: f"{v:.1f} ms median ({min(times):.1f}-{max(times):.1f})",
+                         f"<= {target:.0f} ms", lambda v, target=target: v <= target))
+    table = None
+    if args.quality or args.data:
+        from kiterunner.evaluation.local_planner import EvalConfig, evaluate, format_table
 
-        q = evaluate(model, args.data, EvalConfig(frame_stride=args.frame_stride,
-                                                  max_trajectories=args.max_trajectories))
-        result["quality"] = q
+        data = args.data
+        if args.quality:
+            data = args.data_dir or str(RUNS / f"local_planner_heldout_{args.seeds}_x{args.per_park}")
+            t0 = time.perf_counter()
+            try:
+                result["collection"] = held_out_collection(Path(data), seeds, args.per_park, args.workers)
+            except KiterunnerError as exc:
+                p.error(str(exc))
+            result["collect_minutes"] = (time.perf_counter() - t0) / 60
+        t0 = time.perf_counter()
+        q = evaluate(model, data, EvalConfig(frame_stride=args.frame_stride, max_trajectories=args.max_trajectories,
+                                             include_manoeuvres=args.include_manoeuvres))
+        result.update({"data": str(Path(data).resolve()), "eval_minutes": (time.perf_counter() - t0) / 60,
+                       "held_out_seeds": q["park_seeds"], "quality": q})
+        table = format_table(q)
+        ratio, hits = q["ade_ratio_to_baseline"], q["candidate_hit_rate"]
+        explored, own = q["localisation_exploration_views_accuracy"], q["localisation_own_frames_accuracy"]
         rows += [
-            ("min-over-8 ADE / straight-line ADE", f"{q['ade_ratio_to_baseline']:.3f} "
-             f"({q['min_ade_m']:.3f} / {q['baseline_ade_m']:.3f} m)", "<= 0.5", q["ade_ratio_to_baseline"] <= 0.5),
-            ("candidates hitting obstacles", f"{100 * q['candidate_hit_rate']:.2f}%", "<= 5%",
-             q["candidate_hit_rate"] <= 0.05),
-            ("true nearest node chosen", f"{100 * q['localisation_accuracy']:.1f}%", ">= 90%",
-             q["localisation_accuracy"] >= 0.9),
+            _row("min-over-8 ADE / straight line to the GPS subgoal", ratio,
+                 lambda v: f"{v:.3f} ({q['min_ade_m']:.3f} / {q['baseline_ade_m']:.3f} m)", "<= 0.5",
+                 lambda v: v <= 0.5),
+            _row("candidates leaving free ground", hits, lambda v: f"{100 * v:.2f}%", "<= 5%", lambda v: v <= 0.05),
+            _row("nearest node chosen, separate exploration's views", explored, lambda v: f"{100 * v:.1f}%",
+                 ">= 90%", lambda v: v >= 0.9),
+            _row("nearest node chosen, drive's own frames (easier)", own, lambda v: f"{100 * v:.1f}%", "-", None),
         ]
-        result["held_out_seeds"] = q["park_seeds"]
     w = max(len(r[0]) for r in rows)
     print(f"{'target':<{w}}  {'measured':<28}  {'goal':<8}  ok")
     for name, value, goal, ok in rows:
-        print(f"{name:<{w}}  {value:<28}  {goal:<8}  {'yes' if ok else 'NO'}")
-    print(json.dumps(result))
+        print(f"{name:<{w}}  {value:<28}  {goal:<8}  {ok}")
+    if table:
+        print(f"\n{table}")
+    print(json.dumps(result, allow_nan=False))
 
 
 if __name__ == "__main__":

@@ -328,3 +328,73 @@ def test_samples_through_bump_manoeuvres_are_left_out(tmp_path):
     records, _ = load_dataset(tmp_path / "bad", split=None)
     with pytest.raises(DatasetError, match="timestamps"):
         SampleBuilder(FrameStore.load(records, cfg.image_size, progress=False), cfg)
+
+
+def _park_drive(name: str, n: int = 48, **extras) -> Trajectory:
+    """A straight synthetic drive through the middle of held-out park 1000 (50 m), for the evaluation."""
+    from kiterunner.world import ParkConfig
+
+    drive = _drive(name, 0.0, n=n)
+    drive.positions = drive.positions + 20.0
+    drive.extras = {"park": {"kind": "structured", "seed": 1000},
+                    "geo_frame": ParkConfig(kind="structured", seed=1000, size_m=50.0).frame.to_dict(), **extras}
+    return drive
+
+
+def test_eval_leaves_out_calls_through_manoeuvres_and_writes_no_nan(tmp_path):
+    from kiterunner.evaluation.local_planner import EvalConfig, evaluate, format_table
+
+    cfg = tiny_config()
+    reach = cfg.horizon * cfg.waypoint_stride
+    # Frames 10-15 are a deliberate bump; no GPS fix is valid, so the GPS baseline has no calls to score.
+    write_trajectory(tmp_path, _park_drive("bumpy", timestamps=(np.arange(48) * 0.25).tolist(),
+                                           manoeuvres=[[2.5, 3.75]], gps=[[0.0, 0.0, 0]] * 48))
+    ecfg = EvalConfig(frame_stride=2, num_candidates=2, localise_stride=8)
+    calls = range(0, 48 - reach, 2)
+    overlapping = sum(t + reach >= 10 and t <= 15 for t in calls)
+    assert overlapping == 7
+    result = evaluate(tiny_model(), str(tmp_path), ecfg, progress=False)
+    assert result["planning_calls"] == len(calls) - overlapping
+    assert result["calls_in_manoeuvres"] == result["calls_in_manoeuvres_skipped"] == overlapping
+    assert result["baseline_ade_m"] is None and result["ade_ratio_to_baseline"] is None
+    json.dumps(result, allow_nan=False)
+    table = format_table(result)
+    assert f"{overlapping} left out" in table and "n/a" in table
+    included = evaluate(tiny_model(), str(tmp_path), EvalConfig(**{**ecfg.__dict__, "include_manoeuvres": True}),
+                        progress=False)
+    assert included["planning_calls"] == len(calls) and included["calls_in_manoeuvres_skipped"] == 0
+    assert f"{overlapping} scored" in format_table(included)
+
+
+def test_localisation_against_separate_exploration_views(tmp_path):
+    from kiterunner.data.collect import CollectConfig, collect
+    from kiterunner.evaluation.local_planner import EvalConfig, evaluate, exploration_views, format_table
+    from kiterunner.graph.build import subsample_by_travel
+    from kiterunner.world import ParkConfig, ParkRenderer, generate_park, traversability_map
+
+    collect(CollectConfig(kind="structured", seeds=(1000,), per_park=1, image_size=32, size_m=50.0), tmp_path,
+            progress=False)
+    (record,) = load_dataset(tmp_path, split=None)[0]
+    ecfg = EvalConfig(frame_stride=40, num_candidates=2, localise_stride=6)
+    travel = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(record.positions, axis=0), axis=1))])
+    places = subsample_by_travel(travel, ecfg.view_spacing_m)
+    park = generate_park(ParkConfig(kind="structured", seed=1000, size_m=50.0))
+    with ParkRenderer(park, 32, 32) as renderer:
+        xy, views = exploration_views(renderer, traversability_map(park), record.positions, record.yaws, ecfg,
+                                      np.random.default_rng(0))
+    # Rendered views near the drive's places, each a little off them, not the drive's own frames.
+    assert len(views) == len(xy) == len(places) >= 3 and views[0].shape == (32, 32, 3)
+    offsets = np.linalg.norm(xy - record.positions[places], axis=1)
+    assert offsets.max() < 4 * ecfg.view_offset_m and offsets.mean() > 0.05
+    assert not any(np.array_equal(v, record.load_image(i)) for v, i in zip(views, places))
+
+    result = evaluate(tiny_model(), str(tmp_path), ecfg, progress=False)
+    assert result["localisation_exploration_views_nodes"] == len(places)
+    assert result["localisation_exploration_views_calls"] == len(range(0, record.num_frames, 6))
+    assert result["localisation_own_frames_nodes"] == len(range(0, record.num_frames, ecfg.node_every))
+    for key in ("exploration_views", "own_frames"):
+        assert 0.0 <= result[f"localisation_{key}_accuracy"] <= 1.0
+    table = format_table(result)
+    assert "localisation against a separate exploration's views" in table
+    assert "localisation against the drive's own frames (easier)" in table
+    json.dumps(result, allow_nan=False)

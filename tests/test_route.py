@@ -195,6 +195,11 @@ def test_route_cli_end_to_end(tmp_path, capsys):
     KiteMatcher(KiteMatcherConfig(image_size=16, channels=(4, 8))).save_pretrained(tmp_path / "m")
     args = ["route", "--graph", str(tmp_path / "g"), "--matcher-path", str(tmp_path / "m"), "--start", "2",
             "--png", str(tmp_path / "route.png")]
+    # An untrained matcher scores every node low: by default the route is refused, naming the landmarks.
+    assert main(args + ["--landmarks", "a red road post; a fountain"]) == 2
+    err = capsys.readouterr().err
+    assert "no node of the graph matches 'a red road post'" in err and "threshold" in err
+    args += ["--min-score", "-1"]
     assert main(args + ["--landmarks", "a red road post; a fountain"]) == 0
     out = capsys.readouterr().out
     assert "'a red road post'" in out and "'a fountain'" in out and "route from node 2" in out

@@ -1,13 +1,14 @@
-"""`kiterunner demo`: KiteRunner's three parts on the default structured park, end to end.
+"""`kiterunner demo`: KiteRunner driving itself through the default structured park, end to end.
 
-1. the park and its UAV orthophoto (GeoTIFF + PNG);
+1. the park's exploration drive: its topological graph (node images + GPS) and the UAV orthophoto (GeoTIFF + PNG);
 2. Global Planner: the traversability probability map of the orthophoto (shipped weights);
-3. Vision-Language Processor: an exploration graph of the park, the instruction's landmarks, their matched nodes
-   and the route that visits them in order (shipped matcher);
-4. Local Planner + Global Planner: at moments of a drive along that route, the 8 diffusion candidates and the one
-   the Global Planner scores best, over the camera image and the map (the paper's Fig. 2);
-5. the drive as a GIF. The drive itself is the scripted expert visiting the route's landmark nodes in order:
-   closing the loop with KiteRunner's own control is the navigation milestone that follows.
+3. Vision-Language Processor: the instruction's landmarks, their matched nodes and the route that visits them in
+   order (the one instruction -> route seam the policy uses too);
+4. the closed-loop drive: KiteRunner (Local Planner candidates scored on the Global Planner's map) drives from the
+   start, with pedestrians and vehicles about, measured by the navigation harness (interventions, path
+   efficiency against the ground-truth optimal path, execution time);
+5. report.html: one self-contained page with the route, the driven path against the optimal one, a GIF of the camera
+   view with the candidates (the chosen one in green), interventions marked, and the metrics.
 """
 
 from __future__ import annotations
@@ -15,176 +16,124 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageDraw
 from tqdm import tqdm
 
 from kiterunner.outputs import prepare_output_dir, save_png
-from kiterunner.viz import draw_marker, draw_robot, draw_route, frame_strip, save_gif
 
 INSTRUCTION = "Pass the red road post, then go to the fountain, and stop at the gate."
-STEPS = ("park and orthophoto", "global planner", "exploration graph", "route", "drive", "local planner", "pictures")
+STEPS = ("exploration and orthophoto", "global planner", "route", "drive", "pictures and report")
 
 
-def _free_near(tmap, x: float, y: float, reach: float = 4.0) -> tuple[float, float]:
-    """The nearest traversable point to (x, y) on a small spiral, for graph positions that came from GPS."""
-    for r in np.arange(0.0, reach, 0.25):
-        for a in np.linspace(0, 2 * np.pi, max(1, int(8 * r) + 1), endpoint=False):
-            px, py = x + r * np.cos(a), y + r * np.sin(a)
-            if tmap.is_free(px, py):
-                return float(px), float(py)
-    raise RuntimeError(f"no free ground near ({x:.1f}, {y:.1f})")
+def run_demo(out: str | Path = "runs/demo", seed: int = 0, instruction: str = INSTRUCTION,
+             sampler: str = "ddim") -> dict[str, Path]:
+    import torch
 
-
-def _candidates_picture(frame: np.ndarray, candidates: np.ndarray, scores: np.ndarray, ortho_patch: Image.Image,
-                        patch_m: float) -> Image.Image:
-    """Camera view with the candidates (the best in green) beside a top-down patch centred on the robot."""
-    from kiterunner.local_planner.viz import project_ground_points
-
-    scale = 4
-    size = frame.shape[0]
-    view = Image.fromarray(frame).resize((size * scale, size * scale), Image.BILINEAR)
-    d = ImageDraw.Draw(view)
-    best = int(np.argmax(scores))
-    order = [k for k in range(len(candidates)) if k != best] + [best]
-    for k in order:
-        uv = project_ground_points(np.vstack([np.zeros((1, 2)), candidates[k]]), size) * scale
-        pts = [tuple(p) for p in uv if np.isfinite(p).all()]
-        if len(pts) > 1:
-            d.line(pts, fill=(40, 230, 40) if k == best else (240, 70, 60), width=5 if k == best else 2)
-    top = ortho_patch.resize((size * scale, size * scale), Image.BILINEAR)
-    dt = ImageDraw.Draw(top)
-    px_per_m = top.width / patch_m
-    for k in order:
-        # Robot at the centre facing up: x forward -> up, y left -> left.
-        pts = [(top.width / 2 - y * px_per_m, top.height / 2 - x * px_per_m)
-               for x, y in np.vstack([np.zeros((1, 2)), candidates[k]])]
-        dt.line(pts, fill=(40, 230, 40) if k == best else (240, 70, 60), width=5 if k == best else 2)
-    canvas = Image.new("RGB", (view.width * 2 + 6, view.height), (255, 255, 255))
-    canvas.paste(view, (0, 0))
-    canvas.paste(top, (view.width + 6, 0))
-    return canvas
-
-
-def _robot_up_patch(ortho: np.ndarray, res: float, size_m: float, x: float, y: float, yaw: float,
-                    patch_m: float) -> Image.Image:
-    """A square orthophoto patch around (x, y), rotated so that the robot's heading points up."""
-    half = int(patch_m / res)
-    r, c = int((size_m - y) / res), int(x / res)
-    pad = np.pad(ortho, ((half, half), (half, half), (0, 0)))
-    crop = Image.fromarray(pad[r:r + 2 * half, c:c + 2 * half])
-    crop = crop.rotate(90.0 - np.degrees(yaw), resample=Image.BILINEAR)
-    q = half // 2
-    return crop.crop((q, q, 3 * q, 3 * q))
-
-
-def run_demo(out: str | Path = "runs/demo", seed: int = 0, instruction: str = INSTRUCTION) -> dict[str, Path]:
-    from kiterunner.data.expert import ExpertConfig, ScriptedExpert
     from kiterunner.data.exploration import ExplorationConfig, explore_park
-    from kiterunner.geo import to_robot_frame, write_rgb_geotiff
-    from kiterunner.global_planner import ProbabilityMap, load_planner, overlay_png, predict_geotiff, score_candidates
+    from kiterunner.evaluation.drive_viz import candidates_sheet, drive_gif
+    from kiterunner.evaluation.figures import paths_on_map
+    from kiterunner.evaluation.navigation import HarnessConfig, ParkAssets, run_trials
+    from kiterunner.evaluation.report import ReportSection, write_report
+    from kiterunner.evaluation.tasks import task_for_instruction
+    from kiterunner.global_planner import load_planner, overlay_png, predict_geotiff
     from kiterunner.graph.draw import draw_graph
-    from kiterunner.graph.route import plan_route
-    from kiterunner.graph.similarity import similarity_matrix
+    from kiterunner.graph.graph import TopologicalGraph
     from kiterunner.language import make_extractor
-    from kiterunner.language.matching import load_matcher
-    from kiterunner.local_planner.cli import DEFAULT_WEIGHTS
-    from kiterunner.local_planner.model import LocalPlanner
-    from kiterunner.world import ParkConfig, ParkRenderer, generate_park, traversability_map
-    from kiterunner.world.traversability import terrain_blocked
+    from kiterunner.navigation.route import plan_instruction_route
+    from kiterunner.viz import frame_strip
+    from kiterunner.world import ParkConfig, generate_park, traversability_map
 
+    # One thread: on a small shared machine, oversubscribed intra-op threads are many times slower.
+    torch.set_num_threads(1)
     out = prepare_output_dir(out, "demo")
     bar = tqdm(total=len(STEPS), desc="demo", unit="step")
     config = ParkConfig(kind="structured", seed=seed)
     park = generate_park(config)
-    fr, res = park.frame, 0.1
+    tmap = traversability_map(park)
     written: dict[str, Path] = {}
-    with ParkRenderer(park) as renderer:
-        ortho = renderer.orthophoto(res)
-        written["orthophoto (GeoTIFF)"] = write_rgb_geotiff(out / "ortho.tif", ortho, fr, res)
-        written["orthophoto (PNG)"] = save_png(out / "ortho.png", ortho)
-        bar.update()
 
-        gp_model, gp_stats = load_planner()
-        prob_tif = predict_geotiff(gp_model, gp_stats, out / "ortho.tif", out / "traversability.tif", progress=False)
-        written["traversability map (GeoTIFF)"] = prob_tif
-        written["traversability overlay"] = overlay_png(out / "ortho.tif", prob_tif, out / "traversability.png")
-        prob_map = ProbabilityMap.from_geotiff(prob_tif).in_local_frame(fr)
-        bar.update()
+    graph_dir = out / "graph"
+    if (graph_dir / "graph.json").is_file():
+        graph = TopologicalGraph.load(graph_dir)
+    else:
+        graph = explore_park(config, graph_dir, ExplorationConfig(lane_spacing_m=12.0), progress=False)
+    ortho_tif = graph_dir / "ortho.tif"
+    from kiterunner.geo import read_geotiff
 
-        graph = explore_park(config, out / "graph", ExplorationConfig(lane_spacing_m=12.0), progress=False)
-        bar.update()
-        landmarks = make_extractor("offline").extract(instruction)
-        S = similarity_matrix(graph, load_matcher("kite"), landmarks)
-        plan = plan_route(graph.adjacency(), S, start=0)
-        written["route on the orthophoto"] = draw_graph(graph, out / "ortho.tif", out / "route.png", route=plan.path,
-                                                       landmark_nodes=plan.landmark_nodes, labels=landmarks)
-        bar.update()
-
-        tmap = traversability_map(park)
-        expert = ScriptedExpert(park, tmap, renderer,
-                                config=ExpertConfig(bumps_per_drive=0.0, close_passes_per_drive=0.0),
-                                terrain_blocked=terrain_blocked(park))
-        utm = graph.positions()
-        stops = [plan.path[0], *plan.landmark_nodes]
-        local = [fr.utm_to_local(*utm[v]) for v in stops]
-        here = _free_near(tmap, float(local[0][0]), float(local[0][1]))
-        frames, positions, yaws = [], [], []
-        for k, (lx, ly) in enumerate(local[1:]):
-            goal = _free_near(tmap, float(lx), float(ly))
-            leg = expert.drive(f"leg{k}", seed * 100 + k, start=here, goal=goal)
-            if leg is None:
-                raise RuntimeError(f"the expert found no path to the node of {landmarks[k]!r}")
-            frames += list(leg.images)
-            positions.append(leg.positions)
-            yaws.append(leg.yaws)
-            here = tuple(leg.positions[-1])
-        positions, yaws = np.vstack(positions), np.concatenate(yaws)
-        bar.update()
-
-    import torch
-
-    # One thread: on a small shared machine, oversubscribed intra-op threads are many times slower.
-    torch.set_num_threads(1)
-    lp = LocalPlanner.from_pretrained(DEFAULT_WEIGHTS)
-    cfg = lp.config
-    span = cfg.context_frames * cfg.context_stride
-    moments = np.linspace(span, len(frames) - 12, 4).astype(int)
-    pictures = []
-    for t in moments:
-        context = [frames[t - cfg.context_stride * i] for i in reversed(range(cfg.context_frames))]
-        k = min(10, len(frames) - 1 - t)
-        rel = to_robot_frame(positions[t + k], positions[t], yaws[t])
-        heading = float(yaws[t + k] - yaws[t])
-        cands = lp.plan(context, frames[t + k], (float(rel[0]), float(rel[1]), heading), seed=int(t))
-        goal = positions[min(len(positions) - 1, t + 30)]
-        scores = score_candidates(prob_map, cands, (positions[t, 0], positions[t, 1], yaws[t]), goal)
-        patch = _robot_up_patch(ortho, res, park.size_m, positions[t, 0], positions[t, 1], yaws[t], 8.0)
-        pictures.append(_candidates_picture(frames[t], cands, scores, patch, 8.0))
-    sheet = Image.new("RGB", (pictures[0].width, sum(p.height + 6 for p in pictures)), (255, 255, 255))
-    for i, p in enumerate(pictures):
-        sheet.paste(p, (0, i * (p.height + 6)))
-    written["local planner candidates"] = save_png(out / "candidates.png", sheet)
+    raster = read_geotiff(ortho_tif, bands=3)
+    ortho = np.ascontiguousarray(np.moveaxis(raster.data[:3], 0, -1))
+    written["orthophoto (GeoTIFF)"] = ortho_tif
+    written["orthophoto (PNG)"] = save_png(out / "ortho.png", ortho)
     bar.update()
 
-    written["first-person strip"] = save_png(out / "fpv_strip.png", frame_strip(frames, 8, 2))
-    base = Image.fromarray(ortho).resize((256, 256), Image.BILINEAR)
-    gif_frames = []
-    for i in range(0, len(frames), 3):
-        m = base.copy()
-        draw_route(m, positions[: i + 1], park.size_m, colour=(255, 60, 60), width=2)
-        for (lx, ly), name in zip(local[1:], landmarks):
-            draw_marker(m, float(lx), float(ly), park.size_m, (60, 220, 60), 3)
-        draw_robot(m, positions[i, 0], positions[i, 1], yaws[i], park.size_m)
-        view = Image.fromarray(frames[i]).resize((256, 256), Image.NEAREST)
-        canvas = Image.new("RGB", (512, 256))
-        canvas.paste(view, (0, 0))
-        canvas.paste(m, (256, 0))
-        gif_frames.append(canvas)
-    written["drive (GIF)"] = save_gif(out / "drive.gif", gif_frames, fps=6)
+    gp_model, gp_stats = load_planner()
+    prob_tif = predict_geotiff(gp_model, gp_stats, ortho_tif, out / "traversability.tif", progress=False)
+    written["traversability map (GeoTIFF)"] = prob_tif
+    written["traversability overlay"] = overlay_png(ortho_tif, prob_tif, out / "traversability.png")
+    bar.update()
+
+    spec = task_for_instruction(park, tmap, instruction, make_extractor("offline").extract(instruction))
+    sx, sy, _ = spec.start
+    e, n = park.frame.local_to_utm(sx, sy)
+    route = plan_instruction_route(graph, instruction, start=graph.nearest_node(float(e), float(n)))
+    written["route on the orthophoto"] = draw_graph(graph, ortho_tif, out / "route.png", route=route.path,
+                                                   landmark_nodes=route.landmark_nodes, labels=route.landmarks)
+    bar.update()
+
+    cfg = HarnessConfig(kind="structured", park_seed=seed, allow_training_seeds=True, methods=("kiterunner",),
+                        trials=1, tasks=1, policy={"sampler": sampler})
+    assets = ParkAssets(out, graph_dir, ortho_tif, [spec])
+    (record,) = run_trials(cfg, assets, "kiterunner", [0], record_frames=True, progress=False)
+    frames = record.pop("frames")
+    bar.update()
+
+    extent = park.size_m
+    stops = [(float(x), float(y), f"{k + 1}. {p}") for k, ((x, y), p) in enumerate(zip(spec.landmark_xy, spec.phrases))]
+    written["driven path vs optimal"] = paths_on_map(
+        ortho, extent, out / "paths.png", reference=spec.optimal.points, paths={"KiteRunner": [np.asarray(record["path"])]},
+        landmarks=stops, interventions=[(ev["x"], ev["y"]) for ev in record["intervention_events"]], start=spec.start)
+    written["drive (GIF)"] = drive_gif(frames, ortho, extent, out / "drive.gif", route=spec.optimal.points,
+                                       landmarks=stops)
+    written["local planner candidates"] = candidates_sheet(frames, out / "candidates.png")
+    written["first-person strip"] = save_png(out / "fpv_strip.png", frame_strip([f.rgb for f in frames[::10]], 8, 2))
+    metrics = {
+        "success": "yes" if record["success"] else f"no ({record['ended']})",
+        "interventions (IC)": str(record["interventions"]),
+        "path efficiency (PE)": "-" if record["pe"] is None else f"{record['pe']:.3f}",
+        "execution time (ET)": f"{record['execution_time_s']:.0f} s",
+        "driven / optimal length": f"{record['path_length_m']:.0f} m / {record['optimal_length_m']:.0f} m",
+        "landmarks reached in order": f"{record['landmarks_reached']} of {record['landmarks']}",
+        "planning cycle (median)": f"{record['compute_ms_per_cycle']} ms ({record['planning_cycles']} cycles, "
+                                   f"Local Planner {sampler.upper()})",
+    }
+    events = [[f"{ev['t']:.0f} s", ev["kind"], f"({ev['x']:.0f}, {ev['y']:.0f})"] for ev in record["intervention_events"]]
+    sections = [
+        ReportSection("The instruction", paragraphs=[
+            f"“{instruction}”",
+            "Landmarks extracted (offline parser): " + "; ".join(route.landmarks) + ".",
+            f"Route over the exploration graph: {len(route.path)} nodes, {route.plan.length_m:.0f} m; best node "
+            "scores " + ", ".join(f"{s:.2f}" for s in route.best_scores) + "."],
+            images=[(written["route on the orthophoto"], "The exploration graph and the route (Vision-Language Processor)"),
+                    (written["traversability overlay"], "The Global Planner's traversability map (red 0 to green 1)")]),
+        ReportSection("The drive", metrics=metrics,
+                      paragraphs=["The robot is KiteRunner itself, closed loop: each cycle the Local Planner proposes "
+                                  "8 trajectories from the camera, the next subgoal image and its GPS offset; the "
+                                  "Global Planner scores them on its map; the best is driven. Interventions (a "
+                                  "collision, leaving the route corridor, no progress) put the robot back on the "
+                                  "route and are counted."],
+                      tables=[(["time", "intervention", "where (m)"], events)] if events else [],
+                      images=[(written["driven path vs optimal"], "Driven path (colour) against the ground-truth "
+                                                                   "optimal path (dashed), interventions as crosses"),
+                              (written["drive (GIF)"], "Camera view with the candidates (chosen in green) and the map"),
+                              (written["local planner candidates"], "Local Planner candidates at four moments")]),
+        ReportSection("What the policy reported", paragraphs=record["policy_status"] or ["nothing unusual"]),
+    ]
+    written["report"] = write_report(out / "report.html", "KiteRunner demo", sections,
+                                     subtitle=f"structured park, seed {seed}")
     bar.update()
     bar.close()
-    length = float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum())
     print(f"instruction: {instruction!r}")
-    print(f"landmarks: {', '.join(landmarks)}; route {plan.length_m:.0f} m over {len(plan.path)} graph nodes; "
-          f"drove {length:.0f} m")
+    print(f"landmarks: {', '.join(route.landmarks)}; route {route.plan.length_m:.0f} m over {len(route.path)} graph "
+          f"nodes; drove {record['path_length_m']:.0f} m (optimal {record['optimal_length_m']:.0f} m) in "
+          f"{record['execution_time_s']:.0f} s, {record['interventions']} intervention(s), "
+          f"{'success' if record['success'] else 'not reached: ' + record['ended']}")
     return written

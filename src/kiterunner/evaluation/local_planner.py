@@ -13,31 +13,42 @@ frames ahead, goal-conditioned mode):
   leaves the ground-truth traversable area of the park (kiterunner.world's traversability map, inflated by the
   robot radius); the expert's own future is scored the same way for reference;
 - diversity: mean pairwise distance between candidates (mean over waypoints), metres.
-Localisation: route nodes every `node_every` frames of each trajectory; a Localiser (window, hysteresis) is run
-over the frames in order; it is right when it picks a node whose frame is (one of) the closest in time to the
-current frame. The raw argmin over the same window without hysteresis and the flicker count are reported too.
+Calls whose future (the prediction reach) overlaps a deliberate bump or its recovery (the side file's `manoeuvres`)
+are left out unless `include_manoeuvres`: the planner is not trained to imitate them. Their count is reported.
+
+Localisation, two ways; a Localiser (window, hysteresis) is run over the drive's frames in order, and the raw argmin
+over the same window without hysteresis and the flicker count are reported too:
+- against a separate exploration's views (what the robot faces: a graph recorded on another drive): a route node
+  every `view_spacing_m` of the drive's travel, rendered from that place with a small pose offset (N(0,
+  `view_offset_m`) per axis, kept only on free ground; N(0, `view_heading_deg`) in heading) at a random time, so
+  the pedestrians are elsewhere. It is right when it picks the node nearest to the robot's true position;
+- against the drive's own frames (easier: some query frames are node images): a node every `node_every` frames;
+  right when it picks a node whose frame is (one of) the closest in time to the current frame.
 
 Only this evaluation code reads the simulator's ground truth; the planner itself sees dataset files.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections import defaultdict
+from collections import Counter, defaultdict
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
-from kiterunner.data.visualnav import VisualNavDataset
+from kiterunner.data.visualnav import TrajectoryRecord, VisualNavDataset
 from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.geo import to_robot_frame, to_world_frame
-from kiterunner.local_planner.data import FrameStore, gps_track, load_dataset, localisation_row
+from kiterunner.graph.build import subsample_by_travel
+from kiterunner.local_planner.data import FrameStore, gps_track, in_manoeuvre, load_dataset, localisation_row
 from kiterunner.local_planner.localise import Localiser
 from kiterunner.local_planner.model import LocalPlanner
 
 HELD_OUT_MIN_SEED = 1000
+VIEW_TIME_SPAN_S = 600.0  # exploration views are rendered at a random time in 0..this (drives start in it too)
 
 
 @dataclass(frozen=True)
@@ -47,11 +58,15 @@ class EvalConfig:
     sampler: str = "ddpm"
     steps: int | None = None
     batch_calls: int = 16
+    include_manoeuvres: bool = False
     node_every: int = 4
     localise_stride: int = 3
     window: int = 3
     margin: float = 1.0
     patience: int = 1
+    view_spacing_m: float = 4.0
+    view_offset_m: float = 0.5
+    view_heading_deg: float = 10.0
     seed: int = 0
     max_trajectories: int | None = None
 
@@ -64,34 +79,71 @@ class EvalConfig:
             raise ConfigError(f"sampler must be 'ddpm' or 'ddim', got {self.sampler!r}")
         if self.max_trajectories is not None and self.max_trajectories < 1:
             raise ConfigError("max_trajectories must be at least 1")
+        if not (math.isfinite(self.view_spacing_m) and self.view_spacing_m > 0):
+            raise ConfigError(f"EvalConfig.view_spacing_m must be positive, got {self.view_spacing_m}")
+        for name in ("view_offset_m", "view_heading_deg"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ConfigError(f"EvalConfig.{name} must be a non-negative number, got {getattr(self, name)}")
 
     @property
     def denoising_steps(self) -> int | None:
         return self.steps if self.steps is not None else (10 if self.sampler == "ddim" else None)
 
 
-def _park_maps(records) -> dict:
+def _park_key(r: TrajectoryRecord) -> tuple:
+    park = (r.extras or {}).get("park")
+    if not park:
+        raise DatasetError(f"trajectory {r.name!r} has no park kind/seed in its side file: cannot score obstacles")
+    return park["kind"], int(park["seed"]), float((r.extras.get("geo_frame") or {}).get("width_m", 200.0))
+
+
+def _parks(records: list[TrajectoryRecord]) -> dict:
+    """(park, traversability map) of every park the records drive in, by _park_key."""
     from kiterunner.world import ParkConfig, generate_park, traversability_map
 
-    maps = {}
-    for r in records:
-        park = (r.extras or {}).get("park")
-        if not park:
-            raise DatasetError(f"trajectory {r.name!r} has no park kind/seed in its side file: cannot score obstacles")
-        size = float((r.extras.get("geo_frame") or {}).get("width_m", 200.0))
-        key = (park["kind"], int(park["seed"]), size)
-        if key not in maps:
-            maps[key] = traversability_map(generate_park(ParkConfig(kind=key[0], seed=key[1], size_m=size)))
-    return maps
+    out = {}
+    for key in dict.fromkeys(_park_key(r) for r in records):
+        park = generate_park(ParkConfig(kind=key[0], seed=key[1], size_m=key[2]))
+        out[key] = park, traversability_map(park)
+    return out
 
 
-def _park_key(r) -> tuple:
-    p = r.extras["park"]
-    return p["kind"], int(p["seed"]), float((r.extras.get("geo_frame") or {}).get("width_m", 200.0))
+def exploration_views(renderer, tmap, positions: np.ndarray, yaws: np.ndarray, cfg: EvalConfig,
+                      rng: np.random.Generator) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Route nodes along a drive as a separate exploration would have recorded them (see the module docstring):
+    their positions [M, 2] (local metres) and first-person views."""
+    travel = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(positions, axis=0), axis=1))])
+    idx = subsample_by_travel(travel, cfg.view_spacing_m)
+    xy = positions[idx] + rng.normal(0.0, cfg.view_offset_m, (len(idx), 2))
+    off = ~np.asarray(tmap.is_free(xy[:, 0], xy[:, 1]), bool)
+    xy[off] = positions[idx][off]
+    yaw = yaws[idx] + rng.normal(0.0, math.radians(cfg.view_heading_deg), len(idx))
+    times = rng.uniform(0.0, VIEW_TIME_SPAN_S, len(idx))
+    return xy, [renderer.fpv(float(x), float(y), float(a), t=float(t)) for (x, y), a, t in zip(xy, yaw, times)]
+
+
+def _localise(localiser: Localiser, store: FrameStore, offsets: np.ndarray, stride: int, node_cost: np.ndarray,
+              tally: Counter) -> None:
+    """Run the localiser over a drive's frames in order; a pick at frame t is right when its node_cost[t] (an
+    array [num_frames, nodes], lower is nearer the truth) is the lowest."""
+    history: list[int] = []
+    for t in range(0, len(node_cost), stride):
+        node = localiser.update(store.get(np.zeros(len(offsets), int), np.clip(t + offsets, 0, None)))
+        cost = node_cost[t]
+        raw = min(localiser.last_distances, key=localiser.last_distances.get)
+        tally["right"] += int(cost[node] == cost.min())
+        tally["raw_right"] += int(cost[raw] == cost.min())
+        tally["calls"] += 1
+        if len(history) >= 2 and node != history[-1] and node == history[-2]:
+            tally["flickers"] += 1
+        if not history or node != history[-1]:
+            history.append(node)
 
 
 def evaluate(model: LocalPlanner, data_dir: str, cfg: EvalConfig | None = None, split: str = "all",
              on_error: str = "skip", progress: bool = True) -> dict:
+    from kiterunner.world import ParkRenderer
+
     cfg = cfg or EvalConfig()
     mcfg = model.config
     if split == "all":
@@ -102,76 +154,107 @@ def evaluate(model: LocalPlanner, data_dir: str, cfg: EvalConfig | None = None, 
     else:
         records, _ = load_dataset(data_dir, split, on_error=on_error)
     records = sorted(records, key=lambda r: r.name)[: cfg.max_trajectories]
-    maps = _park_maps(records)
+    parks = _parks(records)
     rng = np.random.default_rng(cfg.seed)
+    view_rng = np.random.default_rng([cfg.seed, 1])  # its own stream: the planning calls draw the same subgoals
     generator = torch.Generator().manual_seed(cfg.seed)
     model.eval()
     reach = mcfg.horizon * mcfg.waypoint_stride
     offsets = mcfg.context_stride * np.arange(-mcfg.context_size, 1)
     per_call = defaultdict(list)
-    loc_right = loc_raw_right = loc_calls = flicker = 0
-    for r in tqdm(records, desc="eval lp", unit="traj", disable=not progress):
-        store = FrameStore.load([r], mcfg.image_size, progress=False)
-        tmap = maps[_park_key(r)]
-        gps_xy, compass, valid = gps_track(r.extras or {}, r.num_frames, r.positions, r.yaws)
-        calls = list(range(0, r.num_frames - reach, cfg.frame_stride))
-        for start in range(0, len(calls), cfg.batch_calls):
-            ts = np.array(calls[start:start + cfg.batch_calls])
-            ks = np.minimum(rng.integers(mcfg.min_goal_steps, mcfg.max_goal_steps + 1, len(ts)), r.num_frames - 1 - ts)
-            ctx = store.get(np.zeros(len(ts) * len(offsets), int), np.clip(ts[:, None] + offsets, 0, None).ravel())
-            ctx = ctx.view(len(ts), len(offsets), 3, mcfg.image_size, mcfg.image_size)
-            goal = store.get(np.zeros(len(ts), int), ts + ks)
-            loc = np.zeros((len(ts), 5), np.float32)
-            gps_goal = np.zeros((len(ts), 2))
-            fix_ok = np.zeros(len(ts), bool)
-            for i, (t, k) in enumerate(zip(ts, ks)):
-                rel = to_robot_frame(gps_xy[t + k], gps_xy[t], float(compass[t]))
-                gps_goal[i] = rel
-                fix_ok[i] = valid[t] and valid[t + k]
-                if fix_ok[i]:
-                    loc[i] = localisation_row(rel[0], rel[1], float(compass[t + k] - compass[t]), mcfg)
-            enc = model.encode(ctx, goal, torch.from_numpy(loc), torch.zeros(len(ts), dtype=torch.bool))
-            cands = model.sample(enc, cfg.num_candidates, cfg.sampler, cfg.denoising_steps, generator).numpy()
-            for i, (t, k) in enumerate(zip(ts, ks)):
-                _score_call(per_call, cands[i], r, int(t), int(k), gps_goal[i], bool(fix_ok[i]), tmap, mcfg)
-        # Localisation along this trajectory's own route.
-        nodes = np.arange(0, r.num_frames, cfg.node_every)
-        node_imgs = store.frames[torch.from_numpy(nodes)].permute(0, 2, 3, 1).numpy()
-        localiser = Localiser(model, list(node_imgs), window=cfg.window, margin=cfg.margin, patience=cfg.patience)
-        history = []
-        for t in range(0, r.num_frames, cfg.localise_stride):
-            ctx = store.get(np.zeros(len(offsets), int), np.clip(t + offsets, 0, None))
-            node = localiser.update(ctx)
-            gap = np.abs(nodes - t)
-            best = gap.min()
-            loc_right += int(gap[node] == best)
-            raw = min(localiser.last_distances, key=localiser.last_distances.get)
-            loc_raw_right += int(gap[raw] == best)
-            loc_calls += 1
-            if len(history) >= 2 and node != history[-1] and node == history[-2]:
-                flicker += 1
-            if not history or node != history[-1]:
-                history.append(node)
-    seeds = sorted({s for (_, s, _) in maps})
+    in_manoeuvres = 0
+    own, explored = Counter(), Counter()
+    bar = tqdm(total=len(records), desc="eval lp", unit="traj", disable=not progress)
+    for key, group in itertools.groupby(sorted(records, key=_park_key), key=_park_key):  # one renderer per park
+        park, tmap = parks[key]
+        group = list(group)
+        height, width = group[0].load_image(0).shape[:2]
+        with ParkRenderer(park, width, height) as renderer:
+            for r in group:
+                store = FrameStore.load([r], mcfg.image_size, progress=False)
+                gps_xy, compass, valid = gps_track(r.extras or {}, r.num_frames, r.positions, r.yaws)
+                bumpy = in_manoeuvre(r)
+                calls = []
+                for t in range(0, r.num_frames - reach, cfg.frame_stride):
+                    overlaps = bool(bumpy[t:t + reach + 1].any())
+                    in_manoeuvres += overlaps
+                    if cfg.include_manoeuvres or not overlaps:
+                        calls.append(t)
+                for start in range(0, len(calls), cfg.batch_calls):
+                    ts = np.array(calls[start:start + cfg.batch_calls])
+                    ks = np.minimum(rng.integers(mcfg.min_goal_steps, mcfg.max_goal_steps + 1, len(ts)),
+                                    r.num_frames - 1 - ts)
+                    ctx = store.get(np.zeros(len(ts) * len(offsets), int),
+                                    np.clip(ts[:, None] + offsets, 0, None).ravel())
+                    ctx = ctx.view(len(ts), len(offsets), 3, mcfg.image_size, mcfg.image_size)
+                    goal = store.get(np.zeros(len(ts), int), ts + ks)
+                    loc = np.zeros((len(ts), 5), np.float32)
+                    gps_goal = np.zeros((len(ts), 2))
+                    fix_ok = np.zeros(len(ts), bool)
+                    for i, (t, k) in enumerate(zip(ts, ks)):
+                        rel = to_robot_frame(gps_xy[t + k], gps_xy[t], float(compass[t]))
+                        gps_goal[i] = rel
+                        fix_ok[i] = valid[t] and valid[t + k]
+                        if fix_ok[i]:
+                            loc[i] = localisation_row(rel[0], rel[1], float(compass[t + k] - compass[t]), mcfg)
+                    enc = model.encode(ctx, goal, torch.from_numpy(loc), torch.zeros(len(ts), dtype=torch.bool))
+                    cands = model.sample(enc, cfg.num_candidates, cfg.sampler, cfg.denoising_steps, generator).numpy()
+                    for i, (t, k) in enumerate(zip(ts, ks)):
+                        _score_call(per_call, cands[i], r, int(t), int(k), gps_goal[i], bool(fix_ok[i]), tmap, mcfg)
+                # Localisation against a separate exploration's views of the places along this drive.
+                node_xy, node_imgs = exploration_views(renderer, tmap, r.positions, r.yaws, cfg, view_rng)
+                localiser = Localiser(model, node_imgs, window=cfg.window, margin=cfg.margin, patience=cfg.patience)
+                _localise(localiser, store, offsets, cfg.localise_stride,
+                          np.linalg.norm(r.positions[:, None] - node_xy[None], axis=-1), explored)
+                explored["nodes"] += len(node_xy)
+                # Localisation against nodes taken from this drive's own frames.
+                nodes = np.arange(0, r.num_frames, cfg.node_every)
+                node_imgs = list(store.frames[torch.from_numpy(nodes)].permute(0, 2, 3, 1).numpy())
+                localiser = Localiser(model, node_imgs, window=cfg.window, margin=cfg.margin, patience=cfg.patience)
+                _localise(localiser, store, offsets, cfg.localise_stride,
+                          np.abs(np.arange(r.num_frames)[:, None] - nodes[None]), own)
+                own["nodes"] += len(nodes)
+                bar.update()
+    bar.close()
+    seeds = sorted({s for (_, s, _) in parks})
     n = len(per_call["ade"])
     if n == 0:
-        raise DatasetError(f"no trajectory in {data_dir} is longer than the prediction reach of {reach} frames")
-    mean = {k: float(np.mean(v)) for k, v in per_call.items()}
-    return {
-        "trajectories": len(records), "planning_calls": n, "park_seeds": seeds,
-        "held_out": all(s >= HELD_OUT_MIN_SEED for s in seeds), "candidates": cfg.num_candidates,
-        "sampler": cfg.sampler, "steps": cfg.denoising_steps or mcfg.diffusion_train_steps,
+        raise DatasetError(f"no trajectory in {data_dir} has {reach} frames (the prediction reach) to score"
+                           + ("" if cfg.include_manoeuvres else " outside bump manoeuvres"))
+    mean = {k: _mean(per_call[k]) for k in ("ade", "fde", "baseline_ade", "baseline_fde", "oracle_ade", "ade_with_fix",
+                                            "hit", "expert_hit", "baseline_hit", "diversity")}
+    result = {
+        "trajectories": len(records), "planning_calls": n, "calls_in_manoeuvres": in_manoeuvres,
+        "calls_in_manoeuvres_skipped": 0 if cfg.include_manoeuvres else in_manoeuvres,
+        "manoeuvres_included": cfg.include_manoeuvres,
+        "park_seeds": seeds, "held_out": all(s >= HELD_OUT_MIN_SEED for s in seeds),
+        "candidates": cfg.num_candidates, "sampler": cfg.sampler,
+        "steps": cfg.denoising_steps or mcfg.diffusion_train_steps,
         "min_ade_m": mean["ade"], "min_fde_m": mean["fde"], "baseline_ade_m": mean["baseline_ade"],
         "baseline_fde_m": mean["baseline_fde"], "oracle_baseline_ade_m": mean["oracle_ade"],
         "calls_with_fix": len(per_call["baseline_ade"]),
-        "ade_ratio_to_baseline": mean["ade_with_fix"] / max(mean["baseline_ade"], 1e-9),
-        "ade_ratio_to_oracle_baseline": mean["ade"] / max(mean["oracle_ade"], 1e-9),
+        "ade_ratio_to_baseline": _ratio(mean["ade_with_fix"], mean["baseline_ade"]),
+        "ade_ratio_to_oracle_baseline": _ratio(mean["ade"], mean["oracle_ade"]),
         "candidate_hit_rate": mean["hit"], "expert_hit_rate": mean["expert_hit"],
         "baseline_hit_rate": mean["baseline_hit"], "diversity_m": mean["diversity"],
-        "localisation_accuracy": loc_right / max(loc_calls, 1),
-        "localisation_raw_accuracy": loc_raw_right / max(loc_calls, 1), "localisation_calls": loc_calls,
-        "localisation_flickers": flicker,
     }
+    for name, tally in (("exploration_views", explored), ("own_frames", own)):
+        result.update({
+            f"localisation_{name}_accuracy": _ratio(tally["right"], tally["calls"]),
+            f"localisation_{name}_raw_accuracy": _ratio(tally["raw_right"], tally["calls"]),
+            f"localisation_{name}_calls": tally["calls"], f"localisation_{name}_nodes": tally["nodes"],
+            f"localisation_{name}_flickers": tally["flickers"],
+        })
+    return result
+
+
+def _mean(values: list) -> float | None:
+    return float(np.mean(values)) if len(values) else None
+
+
+def _ratio(a: float | None, b: float | None) -> float | None:
+    """a / b, or None (JSON null) when either is missing or b is 0."""
+    return None if a is None or not b else float(a) / float(b)
 
 
 def _score_call(out: dict, cands: np.ndarray, r, t: int, k: int, gps_goal: np.ndarray, fix_ok: bool, tmap, mcfg
@@ -211,23 +294,41 @@ def _score_call(out: dict, cands: np.ndarray, r, t: int, k: int, gps_goal: np.nd
         out["diversity"].append(0.0)
 
 
+def _fmt(value: float | None, spec: str, scale: float = 1.0, unit: str = "") -> str:
+    return "n/a" if value is None else f"{scale * value:{spec}}{unit}"
+
+
 def format_table(result: dict) -> str:
+    """The figures of evaluate() as a two-column table, each labelled with what it measures."""
+    r, n = result, result["candidates"]
+    bumpy = (f"{r['calls_in_manoeuvres']} scored (included on request)" if r["manoeuvres_included"]
+             else f"{r['calls_in_manoeuvres_skipped']} left out")
     rows = [
-        ("trajectories / planning calls", f"{result['trajectories']} / {result['planning_calls']}"),
-        ("park seeds (held out)", f"{result['park_seeds']} ({result['held_out']})"),
-        ("sampler", f"{result['sampler']} {result['steps']} steps, {result['candidates']} candidates"),
-        (f"min-over-{result['candidates']} ADE / FDE (m)", f"{result['min_ade_m']:.3f} / {result['min_fde_m']:.3f}"),
-        ("straight line, GPS subgoal: ADE / FDE (m)", f"{result['baseline_ade_m']:.3f} / {result['baseline_fde_m']:.3f}"),
-        ("straight line, true subgoal: ADE (m)", f"{result['oracle_baseline_ade_m']:.3f}"),
-        ("ADE ratio vs baseline (target <= 0.5)", f"{result['ade_ratio_to_baseline']:.3f}"),
-        ("ADE ratio vs true-subgoal baseline", f"{result['ade_ratio_to_oracle_baseline']:.3f}"),
-        ("candidates hitting obstacles (target <= 5%)", f"{100 * result['candidate_hit_rate']:.2f}%"),
-        ("expert / baseline hitting (reference)",
-         f"{100 * result['expert_hit_rate']:.2f}% / {100 * result['baseline_hit_rate']:.2f}%"),
-        ("candidate diversity (m)", f"{result['diversity_m']:.3f}"),
-        ("nearest node chosen (target >= 90%)", f"{100 * result['localisation_accuracy']:.1f}%"),
-        ("  without hysteresis / flickers",
-         f"{100 * result['localisation_raw_accuracy']:.1f}% / {result['localisation_flickers']}"),
+        ("trajectories / planning calls scored", f"{r['trajectories']} / {r['planning_calls']}"),
+        ("planning calls whose future overlaps a deliberate bump", bumpy),
+        ("park seeds (all held out)", f"{r['park_seeds']} ({'yes' if r['held_out'] else 'NO'})"),
+        ("sampler", f"{r['sampler']} {r['steps']} steps, {n} candidates"),
+        (f"min-over-{n} ADE / FDE to the expert (m)", f"{_fmt(r['min_ade_m'], '.3f')} / {_fmt(r['min_fde_m'], '.3f')}"),
+        ("straight line to the GPS subgoal: ADE / FDE (m)",
+         f"{_fmt(r['baseline_ade_m'], '.3f')} / {_fmt(r['baseline_fde_m'], '.3f')} ({r['calls_with_fix']} calls "
+         "with both fixes)"),
+        ("straight line to the true subgoal: ADE (m)", _fmt(r["oracle_baseline_ade_m"], ".3f")),
+        ("ADE ratio to the GPS straight line (target <= 0.5)", _fmt(r["ade_ratio_to_baseline"], ".3f")),
+        ("ADE ratio to the true-subgoal straight line", _fmt(r["ade_ratio_to_oracle_baseline"], ".3f")),
+        ("candidates leaving free ground (target <= 5%)", _fmt(r["candidate_hit_rate"], ".2f", 100, "%")),
+        ("expert / GPS straight line leaving free ground (reference)",
+         f"{_fmt(r['expert_hit_rate'], '.2f', 100, '%')} / {_fmt(r['baseline_hit_rate'], '.2f', 100, '%')}"),
+        ("candidate diversity: mean pairwise distance (m)", _fmt(r["diversity_m"], ".3f")),
     ]
+    for name, label, target in (("exploration_views", "localisation against a separate exploration's views",
+                                 " (target >= 90%)"),
+                                ("own_frames", "localisation against the drive's own frames (easier)", "")):
+        key = f"localisation_{name}"
+        rows += [
+            (f"{label}: nearest node chosen{target}", _fmt(r[f"{key}_accuracy"], ".1f", 100, "%")),
+            ("  without hysteresis / flickers / calls / nodes",
+             f"{_fmt(r[f'{key}_raw_accuracy'], '.1f', 100, '%')} / {r[f'{key}_flickers']} / {r[f'{key}_calls']} / "
+             f"{r[f'{key}_nodes']}"),
+        ]
     w = max(len(a) for a, _ in rows)
     return "\n".join(f"{a:<{w}}  {b}" for a, b in rows)

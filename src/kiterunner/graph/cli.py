@@ -45,46 +45,42 @@ def _cmd_graph_draw(args: argparse.Namespace) -> None:
     print(draw_graph(graph, orthophoto_path(graph, args.ortho), args.png))
 
 
-def _landmarks_from(args: argparse.Namespace) -> list[str]:
-    if args.landmarks:
-        return [s.strip() for s in args.landmarks.split(";") if s.strip()]
-    from kiterunner.language import make_extractor
-
-    return make_extractor(args.extractor).extract(args.instruction)
-
-
 def _cmd_route(args: argparse.Namespace) -> None:
     from kiterunner.errors import ConfigError
     from kiterunner.graph.graph import TopologicalGraph
-    from kiterunner.graph.route import RouteConfig, plan_route
-    from kiterunner.graph.similarity import similarity_matrix
+    from kiterunner.graph.route import RouteConfig
+    from kiterunner.language import make_extractor
     from kiterunner.language.matching import load_matcher
+    from kiterunner.navigation.route import DEFAULT_MIN_MATCH_SCORE, plan_instruction_route
 
     if not args.instruction and not args.landmarks:
         raise ConfigError("give --instruction TEXT (or --landmarks 'a; b; c')")
     graph = TopologicalGraph.load(args.graph)
-    landmarks = _landmarks_from(args)
+    landmarks = [s.strip() for s in args.landmarks.split(";") if s.strip()] if args.landmarks else None
     matcher = load_matcher(args.matcher, args.matcher_path, model_name=args.model_name)
-    S = similarity_matrix(graph, matcher, landmarks, progress=True)
     start = args.start if args.start is not None else 0
-    t0 = time.perf_counter()
     cfg = RouteConfig(**{k: v for k, v in (("beta", args.beta), ("scores", args.scores),
                                            ("temperature", args.temperature), ("neighbourhood_hops", args.hops))
                          if v is not None})
-    plan = plan_route(graph.adjacency(), S, start, cfg)
+    threshold = DEFAULT_MIN_MATCH_SCORE if args.min_score is None else (None if args.min_score < 0 else args.min_score)
+    t0 = time.perf_counter()
+    route = plan_instruction_route(graph, args.instruction, landmarks=landmarks,
+                                   extractor=None if landmarks else make_extractor(args.extractor), matcher=matcher,
+                                   start=start, config=cfg, min_match_score=threshold, progress=True)
     ms = (time.perf_counter() - t0) * 1000
-    print(f"landmarks: {len(landmarks)} (matcher {matcher.matcher_id}, scores {cfg.scores}, "
+    plan = route.plan
+    print(f"landmarks: {len(route.landmarks)} (matcher {matcher.matcher_id}, scores {cfg.scores}, "
           f"neighbourhood {cfg.neighbourhood_hops} hops, beta {cfg.beta:g})")
     pos = graph.positions()
-    for k, (text, v, s) in enumerate(zip(landmarks, plan.landmark_nodes, plan.landmark_scores)):
+    for k, (text, v, s) in enumerate(zip(route.landmarks, plan.landmark_nodes, plan.landmark_scores)):
         print(f"  {k + 1}. {text!r:40s} -> node {v:5d} at UTM ({pos[v, 0]:.1f}, {pos[v, 1]:.1f})  score {s:.3f}")
     print(f"route from node {start}: {len(plan.path)} nodes, {plan.length_m:.1f} m, Q = {plan.value:.3f} "
-          f"(planned in {ms:.1f} ms)")
+          f"(matched and planned in {ms:.0f} ms)")
     if args.png:
         from kiterunner.graph.draw import draw_graph, orthophoto_path
 
         out = draw_graph(graph, orthophoto_path(graph, args.ortho), args.png, route=plan.path,
-                         landmark_nodes=plan.landmark_nodes, labels=landmarks)
+                         landmark_nodes=plan.landmark_nodes, labels=route.landmarks)
         print(f"route drawn on the orthophoto: {out}")
 
 
@@ -155,6 +151,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--matcher", default="kite", choices=("kite", "hf-clip", "open-clip"))
     r.add_argument("--matcher-path", help="matcher weights (default: the shipped kite matcher)")
     r.add_argument("--model-name", help="open-clip model name, e.g. ViT-B-32")
+    r.add_argument("--min-score", type=float, help="refuse a landmark whose best node scores below this cosine "
+                   "(default: the calibrated threshold; a negative value turns the check off)")
     r.add_argument("--png", help="draw the route on the orthophoto into this PNG")
     r.add_argument("--ortho", help="orthophoto GeoTIFF (default: the one recorded in the graph)")
     r.set_defaults(func=_cmd_route)

@@ -108,6 +108,17 @@ class TopologicalGraph:
             raise GraphError("this graph has no folder, so no images")
         return [(i, self.folder / rel) for i in range(len(self)) for rel in self.node(i).images]
 
+    def image_headings(self, i: int) -> list[float]:
+        """The compass heading (radians, counter-clockwise from east on the map grid) each image of node i looks
+        along. A simulated exploration takes its views at fixed headings 2 pi k / views; a graph built from drives
+        keeps frames of the drive, which look along the node's travel direction."""
+        node = self.node(i)
+        source = self.meta.get("source") or {}
+        if source.get("kind") == "simulated-exploration":
+            views = int((source.get("exploration") or {}).get("views", len(node.images)) or 1)
+            return [2.0 * math.pi * (k % views) / views for k in range(len(node.images))]
+        return [node.yaw] * len(node.images)
+
     def load_images(self, i: int) -> list[np.ndarray]:
         return [np.asarray(Image.open(self.folder / rel).convert("RGB")) for rel in self.node(i).images]
 

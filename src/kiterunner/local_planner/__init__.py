@@ -1,0 +1,9 @@
+"""The Local Planner (LP): a goal-masked diffusion policy that turns the recent camera frames, a subgoal image and
+the subgoal's offset from the robot into candidate trajectories, with a temporal-distance head for localisation."""
+
+from pathlib import Path
+
+
+def default_weights() -> Path:
+    """Folder of the shipped checkpoint."""
+    return Path(__file__).resolve().parent.parent / "weights" / "local_planner"

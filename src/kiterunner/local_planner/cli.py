@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 
 from kiterunner.errors import ConfigError
+from kiterunner.local_planner import default_weights
 
-DEFAULT_WEIGHTS = Path(__file__).resolve().parent.parent / "weights" / "local_planner"
 
 
 def _threads(n: int) -> None:
@@ -59,11 +59,12 @@ def _cmd_eval(args: argparse.Namespace) -> None:
     _threads(args.threads)
     model = LocalPlanner.from_pretrained(args.checkpoint)
     cfg = EvalConfig(frame_stride=args.frame_stride, num_candidates=args.candidates, sampler=args.sampler,
-                     steps=args.steps, node_every=args.node_every, localise_stride=args.localise_stride, seed=args.seed,
+                     steps=args.steps, include_manoeuvres=args.include_manoeuvres, node_every=args.node_every,
+                     localise_stride=args.localise_stride, view_spacing_m=args.view_spacing, seed=args.seed,
                      max_trajectories=args.max_trajectories)
     result = evaluate(model, args.data, cfg, split=args.split, on_error=args.on_error)
     print(format_table(result))
-    print(json.dumps(result))
+    print(json.dumps(result, allow_nan=False))
 
 
 def _cmd_viz(args: argparse.Namespace) -> None:
@@ -96,16 +97,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--export", default=None, help="also write the EMA weights as fp16 safetensors here")
     t.set_defaults(func=_cmd_train)
 
-    e = lp.add_parser("eval", help="min-over-N ADE/FDE, obstacle hits, diversity, temporal-distance accuracy")
+    e = lp.add_parser("eval", help="min-over-N ADE/FDE, obstacle hits, diversity, localisation accuracy")
     e.add_argument("--data", required=True, help="held-out visualnav dataset (parks never trained on)")
-    e.add_argument("--checkpoint", default=str(DEFAULT_WEIGHTS))
+    e.add_argument("--checkpoint", default=str(default_weights()))
     e.add_argument("--split", choices=("train", "test", "all"), default="all",
                    help="which split of --data (default all: the folder holds only held-out parks)")
     e.add_argument("--frame-stride", type=int, default=10, help="plan at every n-th frame")
     e.add_argument("--candidates", type=int, default=8)
     e.add_argument("--sampler", choices=("ddpm", "ddim"), default="ddpm")
     e.add_argument("--steps", type=int, default=None, help="denoising steps (default: 50 for DDPM, 10 for DDIM)")
-    e.add_argument("--node-every", type=int, default=4, help="route node spacing in frames for localisation")
+    e.add_argument("--include-manoeuvres", action="store_true",
+                   help="also score planning calls whose future overlaps a deliberate bump (left out by default)")
+    e.add_argument("--view-spacing", type=float, default=4.0,
+                   help="metres between the separate exploration's route nodes rendered along each drive")
+    e.add_argument("--node-every", type=int, default=4,
+                   help="node spacing in frames for localisation against the drive's own frames")
     e.add_argument("--localise-stride", type=int, default=3, help="run the localiser at every n-th frame")
     e.add_argument("--max-trajectories", type=int, default=None)
     e.add_argument("--seed", type=int, default=0)
@@ -119,7 +125,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--frame", type=int, required=True)
     v.add_argument("--goal-steps", type=int, default=12, help="subgoal this many frames ahead")
     v.add_argument("--explore", action="store_true", help="mask the goal (exploration mode)")
-    v.add_argument("--checkpoint", default=str(DEFAULT_WEIGHTS))
+    v.add_argument("--checkpoint", default=str(default_weights()))
     v.add_argument("--out", required=True, help="PNG path")
     v.add_argument("--sampler", choices=("ddpm", "ddim"), default="ddpm")
     v.add_argument("--steps", type=int, default=None)

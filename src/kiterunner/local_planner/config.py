@@ -19,7 +19,8 @@ def _check_positive_int(name: str, value: object) -> None:
 class LocalPlannerConfig:
     """Sizes and sampling settings of the diffusion Local Planner.
 
-    Time is counted in dataset frames (5 Hz in kiterunner's sim data). The context is `context_size` past frames
+    Time is counted in dataset frames, recorded at `frame_rate_hz` (5 Hz in kiterunner's sim data): a policy must
+    feed the planner frames at that rate whatever its control rate, so it is part of the checkpoint. The context is `context_size` past frames
     spaced `context_stride` frames apart plus the current one; the prediction is `horizon` waypoints spaced
     `waypoint_stride` frames apart; subgoals lie `min_goal_steps`..`max_goal_steps` frames ahead (NoMaD's 1..20).
     """
@@ -46,6 +47,8 @@ class LocalPlannerConfig:
     goal_mask_prob: float = 0.5
     # Localisation features are divided by this many metres so that typical subgoal offsets are about 1.
     localisation_scale_m: float = 5.0
+    # Rate of the training frames (the dataset's recording rate); context and waypoint strides count these frames.
+    frame_rate_hz: float = 5.0
 
     def __post_init__(self) -> None:
         for name in ("context_size", "context_stride", "horizon", "waypoint_stride", "min_goal_steps",
@@ -81,6 +84,14 @@ class LocalPlannerConfig:
             raise ConfigError(f"goal_mask_prob must be within [0, 1], got {self.goal_mask_prob}")
         if not (math.isfinite(self.localisation_scale_m) and self.localisation_scale_m > 0):
             raise ConfigError(f"localisation_scale_m must be positive, got {self.localisation_scale_m}")
+        if not (isinstance(self.frame_rate_hz, (int, float)) and math.isfinite(self.frame_rate_hz)
+                and 0.1 <= self.frame_rate_hz <= 100.0):
+            raise ConfigError(f"LocalPlannerConfig.frame_rate_hz must be within 0.1-100 Hz, got {self.frame_rate_hz!r}")
+
+    @property
+    def frame_period_s(self) -> float:
+        """Seconds between two of the planner's frames."""
+        return 1.0 / self.frame_rate_hz
 
     @property
     def context_frames(self) -> int:

@@ -107,7 +107,7 @@ class FrameStore:
         return self.frames[torch.from_numpy(self.offsets[traj] + t)].float().div_(255.0)
 
 
-def _in_manoeuvre(record: TrajectoryRecord) -> np.ndarray:
+def in_manoeuvre(record: TrajectoryRecord) -> np.ndarray:
     """bool [num_frames]: frames inside a bump manoeuvre listed in the side file (none for other datasets)."""
     extras = record.extras or {}
     spans = extras.get("manoeuvres") or []
@@ -136,7 +136,7 @@ class SampleBuilder:
         # imitate driving into things (the Global Planner learns from those instead).
         rows = []
         for j, r in enumerate(store.records):
-            clean = ~_in_manoeuvre(r)
+            clean = ~in_manoeuvre(r)
             ok = np.array([clean[t:t + reach + 1].all() for t in range(max(r.num_frames - reach, 0))], dtype=bool)
             rows.extend((j, t) for t in np.flatnonzero(ok))
         self.index = np.array(rows, dtype=np.int64).reshape(-1, 2)

@@ -5,14 +5,14 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
-from kiterunner.errors import ConfigError
+from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.local_planner.config import LocalPlannerConfig
 from kiterunner.local_planner.data import FrameStore, SampleBuilder, dataset_spacing, load_dataset
 from kiterunner.local_planner.model import ActionNormaliser, CheckpointError, LocalPlanner
@@ -86,6 +86,16 @@ def park_summary(records) -> dict[str, list[int]]:
     return {kind: sorted(seeds) for kind, seeds in sorted(parks.items())}
 
 
+def with_dataset_frame_rate(config: LocalPlannerConfig, records) -> LocalPlannerConfig:
+    """The config with the frame rate the trajectories were recorded at (their side files' record_hz), so the
+    checkpoint tells a policy at which rate to feed it frames; datasets without it keep the config's rate."""
+    rates = {float(r.extras["record_hz"]) for r in records if r.extras and r.extras.get("record_hz")}
+    if len(rates) > 1:
+        raise DatasetError(f"the trajectories were recorded at different rates {sorted(rates)} Hz; the context and "
+                           "waypoint strides count frames, so train on one rate (or resample the datasets)")
+    return replace(config, frame_rate_hz=rates.pop()) if rates else config
+
+
 def train(data_dir: str | Path, out_dir: str | Path, model_config: LocalPlannerConfig | None = None,
           train_config: TrainConfig | None = None, *, on_error: str = "skip", progress: bool = True) -> dict:
     """Train (or resume training) on the train split of a visualnav dataset; the EMA model is saved in out_dir
@@ -97,11 +107,12 @@ def train(data_dir: str | Path, out_dir: str | Path, model_config: LocalPlannerC
     state = None
     if state_path.exists():
         state = read_resume_state(state_path, "local planner training")
-        if state.get("model_config") != model_config.to_dict():
-            raise CheckpointError(f"cannot resume from {out}: it was trained with another model configuration "
-                                  f"({state.get('model_config')}); use a new --out folder")
 
     records, skipped = load_dataset(data_dir, "train", on_error=on_error)
+    model_config = with_dataset_frame_rate(model_config, records)
+    if state is not None and state.get("model_config") != model_config.to_dict():
+        raise CheckpointError(f"cannot resume from {out}: it was trained with another model configuration "
+                              f"({state.get('model_config')}); use a new --out folder")
     spacing = dataset_spacing(data_dir, records)
     store = FrameStore.load(records, model_config.image_size, progress=progress)
     builder = SampleBuilder(store, model_config)

@@ -19,10 +19,11 @@ from PIL import Image, ImageDraw
 from scipy import ndimage
 
 from kiterunner.errors import ConfigError
-from kiterunner.world.park import ParkConfig
+from kiterunner.world.park import Park, ParkConfig
 from kiterunner.world.robot import RobotConfig
 from kiterunner.world.sensors import CompassConfig, GpsConfig
 from kiterunner.world.sim import ParkSim, StepResult
+from kiterunner.world.traversability import TraversabilityMap
 
 ENV_ID = "kiterunner/Park-v0"
 WAYPOINT_RANGE_M = 5.0
@@ -58,7 +59,8 @@ class ParkEnv(gymnasium.Env):
                  size_m: float | None = None, image_size: tuple[int, int] = (96, 96),
                  action_mode: str = "velocity", max_steps: int = 3000, goal_radius_m: float = 1.5,
                  render_mode: str | None = None, robot: RobotConfig = RobotConfig(), gps: GpsConfig = GpsConfig(),
-                 compass: CompassConfig = CompassConfig()) -> None:
+                 compass: CompassConfig = CompassConfig(), camera_hz: float | None = None,
+                 park: Park | None = None, traversability: TraversabilityMap | None = None) -> None:
         from kiterunner.world.generate import generate_park
         from kiterunner.world.traversability import TraversabilityConfig, traversability_map
 
@@ -76,7 +78,11 @@ class ParkEnv(gymnasium.Env):
             raise ConfigError(f"max_steps must be >= 1, got {max_steps}")
         if not goal_radius_m > 0:
             raise ConfigError(f"goal radius must be > 0, got {goal_radius_m}")
-        if park_config is None:
+        if camera_hz is not None and not (isinstance(camera_hz, (int, float)) and 0 < camera_hz <= 1.0 / robot.dt):
+            raise ConfigError(f"camera_hz must be within (0, {1.0 / robot.dt:g}] (the control rate), got {camera_hz!r}")
+        if park is not None:
+            park_config = park.config
+        elif park_config is None:
             park_config = ParkConfig(kind=kind, seed=int(seed), **({} if size_m is None else {"size_m": float(size_m)}))
         self.park_config = park_config
         self.image_size = (h, w)
@@ -87,9 +93,15 @@ class ParkEnv(gymnasium.Env):
         self.robot = robot
         self._init_seed = int(seed)
 
-        self.park = generate_park(park_config)
+        # A park and its ground truth may be shared by many environments (trials run side by side).
+        self.park = park if park is not None else generate_park(park_config)
         # Where the robot centre may be placed (footprints inflated by the robot radius, the edge band, ...).
-        self.traversability = traversability_map(self.park, config=TraversabilityConfig(robot_radius_m=robot.radius_m))
+        self.traversability = traversability if traversability is not None else traversability_map(
+            self.park, config=TraversabilityConfig(robot_radius_m=robot.radius_m))
+        # The camera's frame rate: between its frames the observation repeats the last image (None: every step).
+        self.camera_period_s = None if camera_hz is None else 1.0 / float(camera_hz)
+        self._frame: np.ndarray | None = None
+        self._frame_t = -math.inf
         self._labels, _ = ndimage.label(self.traversability.traversable)
         self.sim = ParkSim(self.park, robot=robot, gps=gps, compass=compass, seed=int(seed))
 
@@ -163,7 +175,9 @@ class ParkEnv(gymnasium.Env):
         super().reset(seed=seed)
         rng = self.np_random
         options = dict(options or {})
-        t0 = 0.0
+        t0 = float(options.get("time", 0.0))  # start time: where the pedestrians and vehicles are
+        if not (math.isfinite(t0) and t0 >= 0):
+            raise ConfigError(f"reset option 'time' must be a non-negative number, got {options.get('time')!r}")
         if options.get("start") is not None:
             sx, sy, syaw = (float(v) for v in options["start"])
         else:
@@ -174,6 +188,7 @@ class ParkEnv(gymnasium.Env):
         else:
             gx, gy = self._sample_goal(rng, (sx, sy))
         self.sim.reset(sx, sy, syaw, t0, seed=int(rng.integers(2 ** 63 - 1)))
+        self._frame, self._frame_t = None, -math.inf
         self.goal = (gx, gy)
         self._steps = 0
         self._trail = [(sx, sy)]
@@ -223,7 +238,29 @@ class ParkEnv(gymnasium.Env):
             "time": np.array([self.sim.time], dtype=np.float32),
         }
 
+    def teleport(self, x: float, y: float, yaw: float) -> None:
+        """Put the robot at rest at (x, y, yaw) without touching time or sensors: what a person does in an
+        intervention. Raises ValueError if that pose is in collision."""
+        from kiterunner.world.robot import RobotState
+
+        hit = self.sim.collides(float(x), float(y), self.sim.time)
+        if hit is not None:
+            raise ValueError(f"cannot put the robot at ({x:.2f}, {y:.2f}): it would collide ({hit})")
+        self.sim.state = RobotState(float(x), float(y), float(yaw))
+        if len(self._trail) >= TRAIL_MAX:
+            self._trail = self._trail[::2]
+        self._trail.append((float(x), float(y)))
+
     def _fpv(self) -> np.ndarray:
+        if self.camera_period_s is not None:
+            if self._frame is not None and self.sim.time - self._frame_t < self.camera_period_s - 1e-6:
+                return self._frame
+            self._frame_t = self.sim.time
+            self._frame = self._render_fpv()
+            return self._frame
+        return self._render_fpv()
+
+    def _render_fpv(self) -> np.ndarray:
         if self._renderer is None:
             from kiterunner.world.render import ParkRenderer
 

@@ -1,0 +1,281 @@
+"""Following a route of graph nodes on what the robot senses: a GPS/compass pose estimate, localisation along the
+route (the temporal-distance head with hysteresis, helped by GPS), subgoals, relocalising and replanning when
+lost, and arrival. Every route-following method (KiteRunner, its ablations, the baselines) shares it.
+
+Pose: GPS fixes are converted to the map CRS and smoothed by an alpha-beta (constant-velocity) filter, which also
+carries the estimate through dropouts; the heading is the compass reading.
+Localisation: a `Localiser` over the route's node images (window and hysteresis as in NoMaD) is given each node's
+offset from the GPS estimate as its localisation features; a method without a distance head localises by GPS
+alone (the nearest route node within the window, with a metric hysteresis margin).
+Lost: when the estimate is more than `relocalise_m` from the localised node, the node nearest to the estimate on the
+whole route is taken (relocalised); when the estimate is more than `replan_m` from every route node, the route is
+planned anew from the nearest graph node through the landmarks not yet passed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+import torch
+from pyproj import Transformer
+
+from kiterunner.errors import ConfigError
+from kiterunner.geo import to_robot_frame
+from kiterunner.graph.graph import TopologicalGraph
+from kiterunner.graph.route import RouteConfig
+from kiterunner.navigation.route import InstructionRoute, route_for_landmarks
+
+
+@dataclass(frozen=True)
+class FollowerConfig:
+    """Route following; distances in metres, times in seconds."""
+
+    window: int = 3  # route nodes either side of the current one searched by the localiser
+    margin_frames: float = 1.0  # hysteresis of the temporal-distance localiser
+    margin_m: float = 1.0  # hysteresis of GPS-only localisation
+    gps_alpha: float = 0.35  # alpha-beta filter gains (per fix)
+    gps_beta: float = 0.05
+    gps_timeout_s: float = 5.0  # without a fix for longer, the GPS offsets are not given to the planner
+    relocalise_m: float = 10.0
+    replan_m: float = 18.0
+    subgoal_ahead: int = 1  # the subgoal is this many route nodes past the localised one
+    goal_ahead_m: float = 8.0  # the scoring goal lies this far along the route
+    arrive_m: float = 3.0  # arrived: on the last node and this close to it by GPS
+    arrive_frames: float = 2.0  # ... or the distance head puts it this few frames away
+    turn_in_place_deg: float = 100.0  # a subgoal further off the heading is turned towards on the spot
+
+    def __post_init__(self) -> None:
+        for name in ("window", "subgoal_ahead"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise ConfigError(f"FollowerConfig.{name} must be a positive integer, got {v!r}")
+        for name in ("margin_frames", "margin_m", "gps_timeout_s", "relocalise_m", "replan_m", "goal_ahead_m",
+                     "arrive_m", "arrive_frames", "turn_in_place_deg"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ConfigError(f"FollowerConfig.{name} must be a non-negative number, got {v!r}")
+        if not (0 < self.gps_alpha <= 1 and 0 <= self.gps_beta <= 1):
+            raise ConfigError("FollowerConfig.gps_alpha must be within (0, 1] and gps_beta within [0, 1]")
+        if self.replan_m < self.relocalise_m:
+            raise ConfigError("FollowerConfig.replan_m must be at least relocalise_m")
+
+
+class PoseFilter:
+    """Alpha-beta filter of GPS positions (map CRS) with the compass heading; predicts through dropouts."""
+
+    def __init__(self, alpha: float, beta: float) -> None:
+        self.alpha, self.beta = alpha, beta
+        self.xy: np.ndarray | None = None
+        self.v = np.zeros(2)
+        self.t: float | None = None
+        self.last_fix_t: float | None = None
+        self.yaw = 0.0
+
+    def update(self, xy: np.ndarray | None, yaw: float, t: float) -> None:
+        self.yaw = float(yaw)
+        if self.xy is None:
+            if xy is not None:
+                self.xy, self.t, self.last_fix_t = np.asarray(xy, float).copy(), t, t
+            return
+        dt = max(0.0, t - (self.t or t))
+        self.t = t
+        pred = self.xy + self.v * dt
+        if xy is None:
+            self.xy = pred
+            self.v *= 0.98  # without fixes, trust the old velocity less and less
+            return
+        r = np.asarray(xy, float) - pred
+        self.xy = pred + self.alpha * r
+        if dt > 0:
+            self.v = self.v + self.beta / dt * r
+        self.last_fix_t = t
+
+    @property
+    def pose(self) -> tuple[float, float, float] | None:
+        return None if self.xy is None else (float(self.xy[0]), float(self.xy[1]), self.yaw)
+
+    def fix_age(self, t: float) -> float:
+        return math.inf if self.last_fix_t is None else t - self.last_fix_t
+
+
+@dataclass
+class RouteState:
+    """The route being followed, in the map CRS."""
+
+    nodes: list[int]  # graph node ids, start first
+    positions: np.ndarray  # [M, 2]
+    headings: list[float]  # compass heading of the chosen image of each node
+    images: torch.Tensor  # [M, 3, S, S] the chosen image of each node, prepared for the network
+    landmark_index: list[int]  # route index of each remaining landmark's node
+    landmarks: list[str]
+    cumulative: np.ndarray = field(init=False)  # arc length along the route at each node
+
+    def __post_init__(self) -> None:
+        seg = np.linalg.norm(np.diff(self.positions, axis=0), axis=1) if len(self.positions) > 1 else np.zeros(0)
+        self.cumulative = np.concatenate([[0.0], np.cumsum(seg)])
+
+
+DistanceFn = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
+
+
+class RouteFollower:
+    """Route planning, localisation along it and subgoals for one trial.
+
+    graph: the exploration graph; landmarks and similarity: the instruction's landmarks and their S [N, n];
+    to_map: node UTM -> map CRS (identity when they agree); image_size: side the network sees; distance_fn:
+    (context [1,C,3,S,S], goals [K,3,S,S], localisation [K,5]) -> expected temporal distance [K] in frames, or None
+    for GPS-only localisation; localisation_row: (dx, dy, heading) -> the network's localisation features."""
+
+    def __init__(self, graph: TopologicalGraph, landmarks: Sequence[str], similarity: np.ndarray,
+                 node_positions: np.ndarray, prepare: Callable[[list[np.ndarray]], torch.Tensor],
+                 config: FollowerConfig, route_config: RouteConfig | None = None,
+                 min_match_score: float | None = None, distance_fn: DistanceFn | None = None,
+                 localisation_features: Callable[[Sequence[Sequence[float] | None]], torch.Tensor] | None = None
+                 ) -> None:
+        self.graph = graph
+        self.landmarks = list(landmarks)
+        self.similarity = np.asarray(similarity)
+        self.node_positions = np.asarray(node_positions, dtype=float)
+        self.prepare = prepare
+        self.config = config
+        self.route_config = route_config
+        self.min_match_score = min_match_score
+        self.distance_fn = distance_fn
+        self.localisation_features = localisation_features
+        self.route: RouteState | None = None
+        self.current = 0
+        self._candidate: int | None = None
+        self.passed = 0  # landmarks passed so far (of self.landmarks)
+        self.events: list[str] = []
+        self.plans = 0
+        self.last_route: InstructionRoute | None = None
+
+    # --- planning ------------------------------------------------------------------------------------------
+
+    def plan(self, xy: np.ndarray, t: float) -> None:
+        """(Re)plan from the graph node nearest to xy through the landmarks not passed yet."""
+        start = int(np.argmin(np.hypot(*(self.node_positions - xy).T)))
+        todo = list(range(self.passed, len(self.landmarks)))
+        ir = route_for_landmarks(self.graph, [self.landmarks[j] for j in todo], self.similarity[:, todo], start,
+                                 self.route_config, self.min_match_score)
+        self.last_route = ir
+        path = ir.plan.path
+        pos = self.node_positions[path]
+        headings, images = [], []
+        for k, node in enumerate(path):
+            travel = pos[min(k + 1, len(path) - 1)] - pos[max(k - 1, 0)] if len(path) > 1 else np.array([1.0, 0.0])
+            want = math.atan2(travel[1], travel[0])
+            views = self.graph.image_headings(node)
+            if not views:
+                raise ConfigError(f"route node {node} has no image to steer by")
+            best = int(np.argmin([abs(_wrap(h - want)) for h in views]))
+            headings.append(views[best])
+            images.append(self.graph.load_images(node)[best])
+        # The route index of each landmark's node: the first occurrence after the previous landmark's.
+        index, k = [], 0
+        for v in ir.plan.landmark_nodes:
+            k = path.index(v, k)
+            index.append(k)
+        self.route = RouteState(list(path), pos, headings, self.prepare(images), index,
+                                [self.landmarks[j] for j in todo])
+        self.current = 0
+        self._candidate = None
+        self.plans += 1
+        if self.plans > 1:
+            self.events.append(f"t={t:.0f}s: lost the route, replanned from node {start} through "
+                               f"{len(todo)} remaining landmark(s)")
+
+    # --- localisation --------------------------------------------------------------------------------------
+
+    def node_offsets(self, ids: Sequence[int], pose: tuple[float, float, float], fix_ok: bool
+                     ) -> list[tuple[float, float, float] | None]:
+        """(dx, dy, heading) of route nodes relative to the robot (robot frame), or None without a usable fix."""
+        if not fix_ok:
+            return [None] * len(ids)
+        r = self.route
+        rel = to_robot_frame(r.positions[list(ids)], np.array(pose[:2]), pose[2])
+        return [(float(a), float(b), _wrap(r.headings[i] - pose[2])) for (a, b), i in zip(rel, ids)]
+
+    def localise(self, context: torch.Tensor | None, pose: tuple[float, float, float], fix_ok: bool, t: float) -> int:
+        """Update and return the route index of the robot's node. context: [C,3,S,S] (None: GPS only)."""
+        r, cfg = self.route, self.config
+        xy = np.array(pose[:2])
+        lo, hi = max(0, self.current - cfg.window), min(len(r.nodes), self.current + cfg.window + 1)
+        ids = list(range(lo, hi))
+        if self.distance_fn is not None and context is not None:
+            loc = self.localisation_features(self.node_offsets(ids, pose, fix_ok))
+            dist = self.distance_fn(context[None], r.images[lo:hi], loc).numpy()
+            margin = cfg.margin_frames
+        else:
+            dist = np.hypot(*(r.positions[lo:hi] - xy).T)
+            margin = cfg.margin_m
+        self.last_distances = dict(zip(ids, dist.tolist()))
+        best = ids[int(np.argmin(dist))]
+        here = self.last_distances[self.current]
+        if best != self.current and self.last_distances[best] + margin <= here:
+            self.current = best
+        # GPS keeps the image localisation honest: far from the localised node, relocalise by position.
+        if fix_ok and np.hypot(*(r.positions[self.current] - xy)) > cfg.relocalise_m:
+            d_all = np.hypot(*(r.positions - xy).T)
+            nearest = int(np.argmin(d_all))
+            if d_all[nearest] > cfg.replan_m:
+                self.plan(xy, t)
+                return self.current
+            if nearest != self.current:
+                self.events.append(f"t={t:.0f}s: relocalised from route node {self.current} to {nearest} by GPS")
+                self.current = nearest
+        while self.route.landmark_index and self.current >= self.route.landmark_index[0] and \
+                len(self.route.landmark_index) > 1:
+            self.route.landmark_index.pop(0)
+            self.passed += 1
+        return self.current
+
+    # --- goals ---------------------------------------------------------------------------------------------
+
+    @property
+    def last_index(self) -> int:
+        return len(self.route.nodes) - 1
+
+    def subgoal_index(self) -> int:
+        return min(self.current + self.config.subgoal_ahead, self.last_index)
+
+    def point_ahead(self, metres: float) -> np.ndarray:
+        """The route point `metres` of route past the localised node (the last node at most)."""
+        r = self.route
+        s = min(r.cumulative[self.current] + metres, r.cumulative[-1])
+        k = int(np.searchsorted(r.cumulative, s, side="right") - 1)
+        if k >= self.last_index:
+            return r.positions[-1].copy()
+        f = (s - r.cumulative[k]) / max(r.cumulative[k + 1] - r.cumulative[k], 1e-9)
+        return r.positions[k] + f * (r.positions[k + 1] - r.positions[k])
+
+    def arrived(self, pose: tuple[float, float, float]) -> bool:
+        if self.current != self.last_index:
+            return False
+        near = np.hypot(*(self.route.positions[-1] - np.array(pose[:2]))) <= self.config.arrive_m
+        frames = getattr(self, "last_distances", {}).get(self.last_index, math.inf)
+        return bool(near or (self.distance_fn is not None and frames <= self.config.arrive_frames))
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def crs_transformer(src_epsg: int, dst_crs) -> Callable[[np.ndarray], np.ndarray]:
+    """points [N,2] in EPSG:src -> the map CRS (identity when they are the same)."""
+    from rasterio.crs import CRS
+
+    dst = CRS.from_user_input(dst_crs)
+    if dst.to_epsg() == int(src_epsg):
+        return lambda p: np.asarray(p, dtype=float).reshape(-1, 2)
+    tr = Transformer.from_crs(f"EPSG:{int(src_epsg)}", dst.to_wkt(), always_xy=True)
+
+    def convert(p: np.ndarray) -> np.ndarray:
+        p = np.asarray(p, dtype=float).reshape(-1, 2)
+        x, y = tr.transform(p[:, 0], p[:, 1])
+        return np.stack([x, y], axis=1)
+
+    return convert

@@ -1,0 +1,102 @@
+"""The one seam from an instruction to a route over the topological graph: instruction -> ordered landmarks
+(language) -> image-landmark similarity S (matcher) -> the route that visits them in order (graph). The policy,
+`kiterunner route`, the demo and the retrieval benchmark all go through here.
+
+A landmark that matches nothing in the graph well is not silently routed through random nodes: when the best
+node's similarity for it is below `min_match_score`, `plan_instruction_route` raises `UnmatchedLandmarkError`
+naming it (the score of the best node is in the message).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from kiterunner.errors import KiterunnerError
+from kiterunner.graph.graph import TopologicalGraph
+from kiterunner.graph.route import RouteConfig, RoutePlan, plan_route
+from kiterunner.graph.similarity import similarity_matrix
+from kiterunner.language.extractor import LandmarkExtractor
+from kiterunner.language.matching import ImageTextMatcher
+
+# Below this cosine no node of a graph looks like the landmark. Calibrated with the shipped matcher on the
+# exploration graphs of training parks 900-901 of both kinds (`python benchmarks/vlp.py --calibrate`): the best
+# node of each landmark a park has scored 0.27 or more (38 landmarks), while 68% of the catalogue landmarks a park
+# lacks scored below 0.22 (the rest overlap the present ones and cannot be told apart by this matcher).
+DEFAULT_MIN_MATCH_SCORE = 0.22
+
+
+class UnmatchedLandmarkError(KiterunnerError):
+    """A landmark of the instruction matches no node of the graph well enough to route to it."""
+
+    def __init__(self, unmatched: Sequence[tuple[str, float]], threshold: float) -> None:
+        self.unmatched = list(unmatched)
+        names = ", ".join(f"{name!r} (best node score {score:.2f})" for name, score in self.unmatched)
+        super().__init__(f"no node of the graph matches {names}; the calibrated threshold is {threshold:.2f}: "
+                         "check the instruction, or explore the area where that landmark is")
+
+
+@dataclass
+class InstructionRoute:
+    """The route of an instruction over a graph, with what it was made from."""
+
+    landmarks: list[str]
+    similarity: np.ndarray  # S [N, n]: per node, the max over its images of the cosine with each landmark
+    plan: RoutePlan
+    best_scores: list[float]  # per landmark, the best node's S
+
+    @property
+    def path(self) -> list[int]:
+        return self.plan.path
+
+    @property
+    def landmark_nodes(self) -> list[int]:
+        return self.plan.landmark_nodes
+
+
+def unmatched_landmarks(landmarks: Sequence[str], similarity: np.ndarray, threshold: float) -> list[tuple[str, float]]:
+    """(landmark, best node score) of every landmark whose best node scores below `threshold`."""
+    S = np.asarray(similarity, dtype=np.float64)
+    best = np.max(np.where(np.isfinite(S), S, -np.inf), axis=0, initial=-np.inf)
+    return [(name, float(b)) for name, b in zip(landmarks, best) if not b >= threshold]
+
+
+def route_for_landmarks(graph: TopologicalGraph, landmarks: Sequence[str], similarity: np.ndarray, start: int,
+                        config: RouteConfig | None = None,
+                        min_match_score: float | None = DEFAULT_MIN_MATCH_SCORE) -> InstructionRoute:
+    """The route for landmarks whose similarity S is known (columns in the landmarks' order)."""
+    S = np.asarray(similarity)
+    if min_match_score is not None:
+        bad = unmatched_landmarks(landmarks, S, min_match_score)
+        if bad:
+            raise UnmatchedLandmarkError(bad, min_match_score)
+    plan = plan_route(graph.adjacency(), S, start, config)
+    best = np.max(np.where(np.isfinite(S), S, -np.inf), axis=0, initial=-np.inf)
+    return InstructionRoute(list(landmarks), S, plan, [float(b) for b in best])
+
+
+def plan_instruction_route(graph: TopologicalGraph, instruction: str | None = None, *,
+                           landmarks: Sequence[str] | None = None, extractor: LandmarkExtractor | None = None,
+                           matcher: ImageTextMatcher | None = None, start: int = 0,
+                           config: RouteConfig | None = None,
+                           min_match_score: float | None = DEFAULT_MIN_MATCH_SCORE,
+                           progress: bool = False) -> InstructionRoute:
+    """Instruction (or explicit landmarks) -> landmarks -> S -> route from node `start`.
+
+    extractor defaults to the offline parser and matcher to the shipped kite matcher."""
+    if landmarks is None:
+        if not instruction:
+            raise KiterunnerError("give an instruction or the landmarks to route through")
+        if extractor is None:
+            from kiterunner.language import make_extractor
+
+            extractor = make_extractor("offline")
+        landmarks = extractor.extract(instruction)
+    if matcher is None:
+        from kiterunner.language.matching import load_matcher
+
+        matcher = load_matcher("kite")
+    S = similarity_matrix(graph, matcher, list(landmarks), progress=progress)
+    return route_for_landmarks(graph, list(landmarks), S, start, config, min_match_score)

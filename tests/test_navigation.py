@@ -1,0 +1,198 @@
+"""The navigation policy interface, every registered method through one contract, the instruction -> route seam,
+faults the policy must survive, and short closed-loop trials through the harness on a small park."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from kiterunner.errors import ConfigError, KiterunnerError
+from kiterunner.evaluation.navigation import (
+    HarnessConfig,
+    RecordWriter,
+    prepare_park,
+    read_records,
+    run_evaluation,
+    run_trials,
+)
+from kiterunner.navigation import Action, NavigationPolicy, NavigationTask, Observation, make_policy, policy_names
+from kiterunner.navigation.route import UnmatchedLandmarkError, plan_instruction_route
+
+# Fast settings for tests: DDIM with 2 steps (the paper's DDPM-50 is the default and is measured by the benchmark).
+FAST = {"sampler": "ddim", "denoising_steps": 2}
+
+
+def small_config(**kw) -> HarnessConfig:
+    base = dict(kind="structured", park_seed=3, size_m=70.0, trials=1, tasks=1, task_length_m=60.0,
+                allow_training_seeds=True, methods=("gp-only",), policy=FAST, time_factor=1.5, time_margin_s=30.0)
+    base.update(kw)
+    return HarnessConfig(**base)
+
+
+@pytest.fixture(scope="module")
+def small_park(tmp_path_factory):
+    """A 70 m park with its exploration graph, orthophoto and one ~60 m task (made once for the module)."""
+    from kiterunner.outputs import prepare_output_dir
+
+    out = prepare_output_dir(tmp_path_factory.mktemp("eval"), "navigation eval")
+    cfg = small_config()
+    return cfg, out, prepare_park(cfg, out, progress=False)
+
+
+@pytest.fixture(scope="module")
+def env_and_task(small_park):
+    from kiterunner.world import ParkConfig, ParkEnv
+
+    cfg, _, assets = small_park
+    spec = assets.tasks[0]
+    env = ParkEnv(park_config=ParkConfig(kind=cfg.kind, seed=cfg.park_seed, size_m=cfg.size_m),
+                  action_mode="waypoint", camera_hz=5.0)
+    obs, _ = env.reset(seed=0, options={"start": spec.start})
+    task = NavigationTask(spec.instruction, assets.graph_dir, assets.orthophoto)
+    yield env, obs, task
+    env.close()
+
+
+def test_harness_refuses_training_seeds():
+    with pytest.raises(ConfigError, match="training seed"):
+        HarnessConfig(park_seed=12)
+    with pytest.raises(ConfigError, match="unknown methods"):
+        HarnessConfig(methods=("nope",))
+
+
+def test_registry_builds_every_method_and_refuses_unknown_ones():
+    assert {"kiterunner", "lp-only", "gp-only"} <= set(policy_names())
+    with pytest.raises(ConfigError, match="unknown navigation method"):
+        make_policy("does-not-exist")
+    with pytest.raises(ConfigError, match="cannot be overridden"):
+        make_policy("gp-only", candidates="local_planner")
+
+
+@pytest.mark.parametrize("name", policy_names())
+def test_every_policy_meets_the_contract(name, env_and_task):
+    """Builds, resets on a task, acts on real observations (alone and batched), and plans deterministically."""
+    env, obs, task = env_and_task
+    policy = make_policy(name, seed=7, **FAST)
+    assert isinstance(policy, NavigationPolicy) and policy.name == name
+    with pytest.raises(KiterunnerError):
+        policy.act(Observation.from_env(obs))  # before reset
+    policy.reset(task)
+    o = Observation.from_env(obs)
+    action = policy.act(o)
+    assert isinstance(action, Action) and len(action.waypoint) == 2
+    assert all(math.isfinite(v) for v in action.waypoint) and not action.done
+    twin, other = make_policy(name, seed=7, **FAST), make_policy(name, seed=8, **FAST)
+    twin.reset(task)
+    other.reset(task)
+    assert np.allclose(type(policy).act_batch([twin], [o])[0].waypoint, action.waypoint)  # same seed, same plan
+    third = make_policy(name, seed=9, **FAST)
+    third.reset(task)
+    both = type(policy).act_batch([third, other], [o, o])  # two trials in lockstep: one batched planner call
+    assert len(both) == 2 and all(math.isfinite(v) for a in both for v in a.waypoint)
+    # A second step within the planning period holds the plan.
+    later = Observation(o.rgb, o.gps, o.heading, o.time + 0.1)
+    assert np.allclose(policy.act(later).waypoint, action.waypoint)
+
+
+@pytest.mark.parametrize("name", [n for n in policy_names() if n != "gp-only"])
+def test_checkpoints_round_trip_to_identical_actions(name, env_and_task, tmp_path):
+    """The policy built from re-saved copies of its checkpoints acts exactly as the one from the shipped ones."""
+    from kiterunner.global_planner import load_planner
+    from kiterunner.local_planner import default_weights
+    from kiterunner.local_planner.model import LocalPlanner
+
+    env, obs, task = env_and_task
+    LocalPlanner.from_pretrained(default_weights()).save_pretrained(tmp_path / "lp")
+    model, stats = load_planner()
+    model.save_pretrained(tmp_path / "gp", stats)
+    a = make_policy(name, seed=3, **FAST)
+    b = make_policy(name, seed=3, local_planner=str(tmp_path / "lp"), global_planner=str(tmp_path / "gp"), **FAST)
+    o = Observation.from_env(obs)
+    for p in (a, b):
+        p.reset(task)
+    assert np.allclose(a.act(o).waypoint, b.act(o).waypoint, atol=1e-4)
+
+
+def test_route_seam_names_a_landmark_that_matches_nothing(small_park):
+    from kiterunner.graph.graph import TopologicalGraph
+
+    _, _, assets = small_park
+    graph = TopologicalGraph.load(assets.graph_dir)
+    route = plan_instruction_route(graph, assets.tasks[0].instruction, start=0)
+    assert len(route.landmarks) == len(assets.tasks[0].phrases)
+    assert route.path[0] == 0 and route.path[-1] == route.landmark_nodes[-1]
+    assert all(s >= 0.22 for s in route.best_scores)
+    with pytest.raises(UnmatchedLandmarkError, match="'zebra crossing'"):
+        plan_instruction_route(graph, landmarks=["zebra crossing"], start=0)
+
+
+def test_policy_reports_a_black_camera_and_gps_dropouts(env_and_task):
+    env, obs, task = env_and_task
+    policy = make_policy("kiterunner", seed=0, **FAST)
+    policy.reset(task)
+    o = Observation.from_env(obs)
+    first = policy.act(o)
+    assert not first.done
+    black = Observation(np.zeros_like(o.rgb), np.array([0.0, 0.0, 0.0]), o.heading, o.time + 1.0)
+    action = policy.act(black)
+    assert all(math.isfinite(v) for v in action.waypoint)
+    messages = " ".join(policy.status())
+    assert "camera frame is black" in messages and "no GPS fix" in messages
+
+
+def test_policy_refuses_a_map_that_does_not_overlap_the_graph(env_and_task, tmp_path):
+    from kiterunner.geo import GeoFrame, write_rgb_geotiff
+
+    _, _, task = env_and_task
+    far = GeoFrame(52.52, 13.40, 50.0, 50.0)  # Berlin, not the park
+    ortho = write_rgb_geotiff(tmp_path / "elsewhere.tif", np.full((100, 100, 3), 100, np.uint8), far, 0.5)
+    policy = make_policy("kiterunner", **FAST)
+    with pytest.raises(KiterunnerError, match="do not overlap"):
+        policy.reset(NavigationTask(task.instruction, task.graph_dir, ortho))
+
+
+def test_short_trials_of_every_method_end_to_end(small_park):
+    cfg, out, assets = small_park
+    for name in policy_names():
+        records = run_trials(small_config(methods=(name,), time_factor=0.3, time_margin_s=8.0), assets, name, [0],
+                             progress=False)
+        (r,) = records
+        assert r["status"] == "ok", r.get("traceback")
+        assert r["method"] == name and r["planning_cycles"] > 0 and r["path_length_m"] >= 0
+        assert r["execution_time_s"] > 0 and len(r["path"]) >= 2 and r["landmarks"] == len(assets.tasks[0].phrases)
+
+
+def test_an_unmatched_instruction_is_recorded_as_a_crashed_trial(small_park):
+    cfg, out, assets = small_park
+    bad = assets.tasks[0]
+    assets_bad = type(assets)(assets.folder, assets.graph_dir, assets.orthophoto,
+                              [type(bad)(**{**bad.__dict__, "instruction": "Drive to the helicopter pad."})])
+    (r,) = run_trials(small_config(), assets_bad, "gp-only", [0], progress=False)
+    assert r["status"] == "crashed" and "helicopter pad" in r["reason"] and not r["success"]
+
+
+def test_evaluation_resumes_without_repeating_a_trial(small_park):
+    cfg, out, _ = small_park
+    run_evaluation(small_config(trials=1, time_factor=0.2, time_margin_s=5.0), out, progress=False)
+    first = read_records(out)
+    assert len(first) == 1
+    # An interrupted writer left half a line behind: it is ignored and the next record stands alone.
+    with open(out / "trials.jsonl", "a") as f:
+        f.write('{"method": "gp-only", "kind": "struct')
+    run_evaluation(small_config(trials=2, time_factor=0.2, time_margin_s=5.0), out, progress=False)
+    records = read_records(out)
+    assert [r["trial"] for r in records] == [0, 1]
+    assert records[0] == first[0]
+    assert (out / "table1.md").is_file() and (out / "table2.md").is_file() and (out / "box_plots.png").is_file()
+    assert json.loads((out / "summary.json").read_text())
+
+
+def test_record_writer_survives_a_torn_line(tmp_path):
+    path = tmp_path / "trials.jsonl"
+    path.write_text('{"a": 1}\n{"b"')
+    RecordWriter(path).write({"method": "m", "kind": "k", "park_seed": 1, "task": 0, "trial": 0})
+    lines = path.read_text().splitlines()
+    assert lines[-1].startswith('{"method"') and lines[1] == '{"b"'
