@@ -8,8 +8,9 @@ A planning call = encode the context and subgoal once, then denoise 8 candidates
 medians (the machine is shared, so also look at the spread).
 --quality collects its own held-out data first: `--per-park` expert drives in each park of `--seeds` (>= 1000,
 never trained on) of both kinds, with kiterunner.data.collect, into `--data-dir` (default under runs/, named by
-the settings). The collection resumes and is reused once complete. Then `kiterunner lp eval`'s evaluation runs on
-it. Prints a table of the targets, the evaluation's full table and a final JSON line.
+the settings). The collection resumes and is reused once complete. Then the evaluation of `kiterunner lp eval` runs
+on it (on 1 thread, that command's default). Prints a table of the targets, the evaluation's full table and a final
+JSON line.
 """
 
 from __future__ import annotations
@@ -83,7 +84,7 @@ def _row(name: str, value: float | None, text: Callable[[float], str], goal: str
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--checkpoint", default=str(default_weights()))
-    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--threads", type=int, default=2, help="torch threads for the timings (the evaluation uses 1)")
     p.add_argument("--repeats", type=int, default=21)
     src = p.add_mutually_exclusive_group()
     src.add_argument("--quality", action="store_true", help="collect held-out drives and measure the quality targets")
@@ -91,7 +92,7 @@ def main() -> None:
     p.add_argument("--data-dir", default=None, help="--quality: cache folder of the collection "
                    "(default runs/benchmarks/local_planner_heldout_<seeds>_x<per-park>)")
     p.add_argument("--seeds", default="1000-1002", help="--quality: held-out park seeds of each kind")
-    p.add_argument("--per-park", type=int, default=4, help="--quality: expert drives per park (default 4)")
+    p.add_argument("--per-park", type=int, default=16, help="--quality: expert drives per park (default 16)")
     p.add_argument("--workers", type=int, default=1, help="--quality: collection worker processes")
     p.add_argument("--frame-stride", type=int, default=20, help="plan at every n-th frame (default 20)")
     p.add_argument("--max-trajectories", type=int, default=None)
@@ -127,6 +128,7 @@ def main() -> None:
             except KiterunnerError as exc:
                 p.error(str(exc))
             result["collect_minutes"] = (time.perf_counter() - t0) / 60
+        torch.set_num_threads(1)  # as `kiterunner lp eval` runs by default; on a shared machine 2 threads thrash
         t0 = time.perf_counter()
         q = evaluate(model, data, EvalConfig(frame_stride=args.frame_stride, max_trajectories=args.max_trajectories,
                                              include_manoeuvres=args.include_manoeuvres))

@@ -74,6 +74,17 @@ class GlobalMap:
         col, row = self.probability_map.world_to_pixel(p[:, 0], p[:, 1])
         return sample_bilinear(self.probability_map.probs, col, row)[0]
 
+    def min_probability(self, candidates: np.ndarray, pose) -> np.ndarray:
+        """[K] the lowest P_m along each robot-frame candidate [K,N,2] (its waypoints and the midpoints between them,
+        from the robot on), for a robot at pose (x, y, yaw) in the raster CRS."""
+        cand = np.asarray(candidates, dtype=np.float64)
+        pts = np.concatenate([np.zeros((len(cand), 1, 2)), cand], axis=1)
+        dense = np.concatenate([pts[:, 1:], 0.5 * (pts[:, 1:] + pts[:, :-1])], axis=1)
+        x, y, yaw = (float(v) for v in pose)
+        c, s = math.cos(yaw), math.sin(yaw)
+        world = np.stack([x + c * dense[..., 0] - s * dense[..., 1], y + s * dense[..., 0] + c * dense[..., 1]], -1)
+        return self.probability_at(world.reshape(-1, 2)).reshape(dense.shape[:2]).min(axis=1)
+
     def score(self, candidates: np.ndarray, pose, goal, config: ScoreConfig | None = None, *,
               use_map: bool = True, use_path_head: bool = False) -> np.ndarray:
         """Scores [K] of robot-frame candidates [K,N,2] for a robot at pose (x, y, yaw) going to goal (x, y), both in

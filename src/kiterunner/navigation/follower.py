@@ -22,7 +22,7 @@ import numpy as np
 import torch
 from pyproj import Transformer
 
-from kiterunner.errors import ConfigError
+from kiterunner.errors import ConfigError, KiterunnerError
 from kiterunner.geo import to_robot_frame
 from kiterunner.graph.graph import TopologicalGraph
 from kiterunner.graph.route import RouteConfig
@@ -152,6 +152,7 @@ class RouteFollower:
         self.events: list[str] = []
         self.plans = 0
         self.last_route: InstructionRoute | None = None
+        self.blocked: set[tuple[int, int]] = set()
 
     # --- planning ------------------------------------------------------------------------------------------
 
@@ -160,7 +161,7 @@ class RouteFollower:
         start = int(np.argmin(np.hypot(*(self.node_positions - xy).T)))
         todo = list(range(self.passed, len(self.landmarks)))
         ir = route_for_landmarks(self.graph, [self.landmarks[j] for j in todo], self.similarity[:, todo], start,
-                                 self.route_config, self.min_match_score)
+                                 self.route_config, self.min_match_score, sorted(self.blocked))
         self.last_route = ir
         path = ir.plan.path
         pos = self.node_positions[path]
@@ -187,6 +188,20 @@ class RouteFollower:
         if self.plans > 1:
             self.events.append(f"t={t:.0f}s: lost the route, replanned from node {start} through "
                                f"{len(todo)} remaining landmark(s)")
+
+    def block_ahead(self, xy: np.ndarray, t: float) -> None:
+        """The robot is stuck on its way to the next route node: that edge (and the one after it) cannot be driven
+        as the graph suggested; plan the route again without them."""
+        r = self.route
+        for k in (self.current, self.current + 1):
+            if k + 1 < len(r.nodes):
+                self.blocked.add(tuple(sorted((r.nodes[k], r.nodes[k + 1]))))
+        self.events.append(f"t={t:.0f}s: stuck between route nodes {r.nodes[self.current]} and "
+                           f"{r.nodes[min(self.current + 1, self.last_index)]}; planning around them")
+        try:
+            self.plan(xy, t)
+        except KiterunnerError:  # no way round: keep the route (the blocked edges stay blocked)
+            self.events.append(f"t={t:.0f}s: no route around the blocked edges; keeping the route")
 
     # --- localisation --------------------------------------------------------------------------------------
 

@@ -56,6 +56,13 @@ class KiteRunnerConfig:
     lattice_max_curvature: float = 1.5  # 1/m
     lattice_step_m: float = 0.34  # waypoint spacing: the Local Planner's typical speed x its waypoint period
     lattice_waypoints: int = 8
+    # Safety gate of the map score: candidates passing a waypoint whose P_m is below this are dropped while any
+    # candidate stays above it everywhere (0 turns the gate off: the paper's plain sum).
+    min_traversability: float = 0.3
+    # Stuck: the camera's last frames barely change while the plan drives forward. Then turn on the spot.
+    stuck_frames: int = 5
+    stuck_change: float = 0.004  # mean absolute change of the planner's frames (0-1) that counts as standing still
+    stuck_turn_s: float = 1.2
     local_planner: str | None = None  # checkpoint folders (None: the shipped weights)
     global_planner: str | None = None
     matcher: str = "kite"
@@ -83,7 +90,12 @@ class KiteRunnerConfig:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ConfigError(f"KiteRunnerConfig.{name} must be a positive integer, got {v!r}")
-        for name in ("plan_period_s", "track_m", "lattice_max_curvature", "lattice_step_m"):
+        if not (isinstance(self.min_traversability, (int, float)) and 0.0 <= self.min_traversability < 1.0):
+            raise ConfigError(f"KiteRunnerConfig.min_traversability must be within [0, 1), got {self.min_traversability!r}")
+        if not (isinstance(self.stuck_frames, int) and self.stuck_frames >= 2):
+            raise ConfigError(f"KiteRunnerConfig.stuck_frames must be an integer >= 2, got {self.stuck_frames!r}")
+        for name in ("plan_period_s", "track_m", "lattice_max_curvature", "lattice_step_m", "stuck_change",
+                     "stuck_turn_s"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ConfigError(f"KiteRunnerConfig.{name} must be a positive number, got {v!r}")
@@ -244,7 +256,11 @@ class KiteRunnerPolicy(NavigationPolicy):
             distance_fn=(lambda c, g, loc: lp.predict_distance(c, g, loc)) if lp else None,
             localisation_features=(lambda feats: _localisation(feats, lp.config)) if lp else None)
         self.pose = PoseFilter(cfg.follower.gps_alpha, cfg.follower.gps_beta)
-        self.frames: deque = deque(maxlen=(lp.config.context_size * lp.config.context_stride + 1) if lp else 1)
+        span = lp.config.context_size * lp.config.context_stride + 1 if lp else 1
+        self.frames: deque = deque(maxlen=max(span, cfg.stuck_frames))
+        self._recent: deque = deque(maxlen=cfg.stuck_frames)  # small grey frames for the stuck test, every method
+        self._turn_until = -math.inf
+        self._turn_side = 1.0
         self._last_frame_t = -math.inf
         self._last_plan_t = -math.inf
         self._waypoint: tuple[float, float] = (0.0, 0.0)
@@ -311,8 +327,11 @@ class KiteRunnerPolicy(NavigationPolicy):
             self._note(f"gps{int(o.time // 10)}", f"t={o.time:.0f}s: no GPS fix; carrying the pose estimate")
         self.pose.update(fix, o.heading, o.time)
         blind = camera_blind(o.rgb)
-        if self.lp is not None and not blind and o.time - self._last_frame_t >= self.lp.config.frame_period_s - 1e-6:
-            self.frames.append(_prepare([np.asarray(o.rgb)], self.lp.config.image_size)[0])
+        period = self.lp.config.frame_period_s if self.lp is not None else 0.2
+        if not blind and o.time - self._last_frame_t >= period - 1e-6:
+            if self.lp is not None:
+                self.frames.append(_prepare([np.asarray(o.rgb)], self.lp.config.image_size)[0])
+            self._recent.append(np.asarray(o.rgb, dtype=np.float32)[::4, ::4].mean(axis=2) / 255.0)
             self._last_frame_t = o.time
         if self._done:
             return Action.stop(done=True), None
@@ -322,6 +341,19 @@ class KiteRunnerPolicy(NavigationPolicy):
             return Action.stop(status="waiting for a GPS fix"), None
         if f.route is None:
             f.plan(np.array(pose[:2]), o.time)
+        if o.time < self._turn_until:
+            return self._hold(status="stuck: turning away"), None
+        if self._stuck():
+            # Pushing against something the planners did not see: turn on the spot, towards the subgoal's side.
+            self._note(f"stuck{int(o.time // 10)}", f"t={o.time:.0f}s: the view has not changed while driving "
+                       "forward (stuck against something); turning away")
+            rel = _to_robot(f.route.positions[f.subgoal_index()], pose)
+            self._turn_side = 1.0 if rel[1] >= 0 else -1.0
+            self._turn_until = o.time + cfg.stuck_turn_s
+            self._waypoint, self._trajectory = (-1.0, 0.5 * self._turn_side), None
+            self._recent.clear()
+            f.block_ahead(np.array(pose[:2]), o.time)
+            return self._hold(status="stuck: turning away"), None
         if o.time - self._last_plan_t < cfg.plan_period_s - 1e-6:
             return self._hold(), None
         self._last_plan_t = o.time
@@ -354,6 +386,14 @@ class KiteRunnerPolicy(NavigationPolicy):
         offsets = f.node_offsets([sub], pose, fix_ok)[0]
         return None, _PlanRequest(self._context(), f.route.images[sub], _localisation([offsets], self.lp.config)[0])
 
+    def _stuck(self) -> bool:
+        """The last `stuck_frames` camera frames are all but identical while the plan drives forward."""
+        cfg = self.config
+        if len(self._recent) < cfg.stuck_frames or self._waypoint[0] < 0.3:
+            return False
+        frames = np.stack(self._recent)
+        return float(np.abs(np.diff(frames, axis=0)).mean()) < cfg.stuck_change
+
     def _context(self) -> torch.Tensor:
         """The planner's context [C,3,S,S]: every `context_stride`-th kept frame, oldest first, the first frame
         repeated until enough have been seen (as in training, where indices are clamped at the drive's start)."""
@@ -381,6 +421,10 @@ class KiteRunnerPolicy(NavigationPolicy):
         if self.uses_map:
             scores = self.map.score(candidates, pose, goal, cfg.score,
                                     use_path_head=cfg.scoring == "map+path_head")
+            if cfg.min_traversability > 0:
+                safe = self.map.min_probability(candidates, pose) >= cfg.min_traversability
+                if safe.any():
+                    scores = np.where(safe, scores, -np.inf)
         else:
             from kiterunner.global_planner.runtime import goal_weight_scores
 

@@ -65,14 +65,20 @@ def unmatched_landmarks(landmarks: Sequence[str], similarity: np.ndarray, thresh
 
 def route_for_landmarks(graph: TopologicalGraph, landmarks: Sequence[str], similarity: np.ndarray, start: int,
                         config: RouteConfig | None = None,
-                        min_match_score: float | None = DEFAULT_MIN_MATCH_SCORE) -> InstructionRoute:
-    """The route for landmarks whose similarity S is known (columns in the landmarks' order)."""
+                        min_match_score: float | None = DEFAULT_MIN_MATCH_SCORE,
+                        blocked_edges: Sequence[tuple[int, int]] = ()) -> InstructionRoute:
+    """The route for landmarks whose similarity S is known (columns in the landmarks' order), not using
+    `blocked_edges` (edges the robot found it cannot drive)."""
     S = np.asarray(similarity)
     if min_match_score is not None:
         bad = unmatched_landmarks(landmarks, S, min_match_score)
         if bad:
             raise UnmatchedLandmarkError(bad, min_match_score)
-    plan = plan_route(graph.adjacency(), S, start, config)
+    adjacency = graph.adjacency().tolil()
+    for u, v in blocked_edges:
+        adjacency[u, v] = 0
+        adjacency[v, u] = 0
+    plan = plan_route(adjacency.tocsr(), S, start, config)
     best = np.max(np.where(np.isfinite(S), S, -np.inf), axis=0, initial=-np.inf)
     return InstructionRoute(list(landmarks), S, plan, [float(b) for b in best])
 
