@@ -4,12 +4,16 @@ planning time on a 5,000-node graph; with --tune, the sweep that chooses the rou
     python benchmarks/vlp.py [--seeds 1000-1003] [--kinds structured unstructured] [--matcher DIR]
                              [--graphs DIR] [--routes 20] [--beta B] [--scores cosine|zscore|softmax]
     python benchmarks/vlp.py --tune [--seeds 900-903] [--graphs DIR] [--routes 40]
+    python benchmarks/vlp.py --calibrate [--seeds 900-901] [--graphs DIR]
 
 Targets (issue #5): top-1 node within 10 m of the true landmark >= 90% on parks never trained on; routes that
 visit every landmark in the right order >= 90%; planning on a 5,000-node graph <= 50 ms (median).
 --tune runs only on training-range parks (seeds < 1000; 900-999 are never used for the matcher's views) and prints
 route-order success for every (scores, beta[, temperature]) of the grid, pooled and per kind; the defaults of
-RouteConfig come from that sweep. Exploration graphs are cached in --graphs (built on first use).
+RouteConfig come from that sweep. --calibrate (training parks too) prints the best-node similarity of the landmarks
+each park has against that of catalogue landmarks it lacks: the no-match threshold of the route seam
+(kiterunner.navigation.route.DEFAULT_MIN_MATCH_SCORE) is chosen between them. Exploration graphs are cached in
+--graphs (built on first use).
 Prints a table and a final JSON line.
 """
 
@@ -63,6 +67,28 @@ def tune(cases: list, routes_per_park: int) -> dict:
             "best": best}
 
 
+def calibrate(kinds: list[str], seeds: list[int], matcher, graphs: Path) -> None:
+    from kiterunner.evaluation.retrieval import best_match_scores
+    from kiterunner.navigation.route import DEFAULT_MIN_MATCH_SCORE
+
+    present, absent = [], []
+    for kind in kinds:
+        for seed in seeds:
+            p, a = best_match_scores(kind, seed, matcher, graphs)
+            present += p.tolist()
+            absent += a.tolist()
+            print(f"{kind}_s{seed:04d}: present min {p.min():.3f}, absent max {a.max():.3f}", flush=True)
+    present, absent = np.array(present), np.array(absent)
+    t = DEFAULT_MIN_MATCH_SCORE
+    result = {"mode": "calibrate", "present": len(present), "absent": len(absent),
+              "present_min": float(present.min()), "present_p5": float(np.percentile(present, 5)),
+              "absent_max": float(absent.max()), "absent_p50": float(np.median(absent)), "threshold": t,
+              "present_refused": float((present < t).mean()), "absent_refused": float((absent < t).mean())}
+    print(f"threshold {t}: refuses {100 * result['present_refused']:.1f}% of present landmarks and "
+          f"{100 * result['absent_refused']:.1f}% of absent ones")
+    print(json.dumps(result))
+
+
 def main() -> None:
     from kiterunner.data.collect import parse_seed_range
     from kiterunner.evaluation.retrieval import (ParkResult, prepare_park, score_retrieval, score_route_retrieval,
@@ -73,7 +99,9 @@ def main() -> None:
     defaults = RouteConfig()
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tune", action="store_true", help="sweep the route scoring on training parks (seeds < 1000)")
-    p.add_argument("--seeds", help="park seeds (default 1000-1003; with --tune 900-903)")
+    p.add_argument("--calibrate", action="store_true",
+                   help="the no-match threshold's calibration on training parks (seeds < 1000)")
+    p.add_argument("--seeds", help="park seeds (default 1000-1003; with --tune 900-903, --calibrate 900-901)")
     p.add_argument("--kinds", nargs="+", default=["structured", "unstructured"])
     p.add_argument("--matcher", help="kite matcher folder (default: the shipped weights)")
     p.add_argument("--graphs", help="folder caching the exploration graphs (default: a temporary folder)")
@@ -85,8 +113,14 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
-    seeds = parse_seed_range(args.seeds or ("900-903" if args.tune else "1000-1003"))
+    seeds = parse_seed_range(args.seeds or ("900-903" if args.tune else "900-901" if args.calibrate else "1000-1003"))
     routes = args.routes or (40 if args.tune else 20)
+    if args.calibrate:
+        if max(seeds) >= 1000:
+            raise SystemExit("calibrate only on training parks: seeds < 1000")
+        calibrate(args.kinds, seeds, load_matcher("kite", args.matcher), Path(args.graphs) if args.graphs else
+                  Path(tempfile.mkdtemp(prefix="vlp-graphs-")))
+        return
     if args.tune and max(seeds) >= 1000:
         raise SystemExit("tune only on training parks: seeds < 1000 (900-999 are kept out of the matcher's views)")
     if not args.tune and min(seeds) < 1000:

@@ -123,3 +123,18 @@ def test_data_info(tmp_path, capsys):
                  "--image-size", "24", "--out", str(out)]) == 0
     assert main(["data", "info", str(out)]) == 0
     assert "trajectories" in capsys.readouterr().out
+
+
+def test_an_unexpected_error_is_one_line_and_the_traceback_only_under_debug(monkeypatch, capsys):
+    import kiterunner.cli as cli
+
+    def boom(args):
+        raise ZeroDivisionError("division by zero in a place nobody checked")
+
+    monkeypatch.setattr(cli, "_cmd_data_info", boom)  # the parser is built by main, after this
+    assert cli.main(["data", "info", "nowhere"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "kiterunner data info" in err[0] and "ZeroDivisionError" in err[0]
+    assert "--debug" in err[0] and "Traceback" not in err[0]
+    with pytest.raises(ZeroDivisionError):
+        cli.main(["--debug", "data", "info", "nowhere"])

@@ -6,15 +6,14 @@ import argparse
 import sys
 from pathlib import Path
 
+from kiterunner.catalogue import KINDS
 from kiterunner.errors import KiterunnerError
-
-KINDS = ("structured", "unstructured")
 
 
 def _cmd_demo(args: argparse.Namespace) -> None:
     from kiterunner.demo import run_demo
 
-    written = run_demo(args.out, seed=args.seed)
+    written = run_demo(args.out, seed=args.seed, sampler=args.sampler)
     print(f"demo outputs in {Path(args.out).resolve()}:")
     for what, path in written.items():
         print(f"  {what:26s} {path}")
@@ -62,11 +61,14 @@ def _cmd_data_info(args: argparse.Namespace) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="kiterunner", description="KiteRunner language-driven outdoor navigation")
+    p.add_argument("--debug", action="store_true", help="show the full traceback of an unexpected error")
     sub = p.add_subparsers(dest="command", required=True)
 
-    d = sub.add_parser("demo", help="generate a park, render its orthophoto and a drive through it")
+    d = sub.add_parser("demo", help="KiteRunner drives itself through a park: the route, the drive, report.html")
     d.add_argument("--out", default="runs/demo")
     d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--sampler", choices=("ddim", "ddpm"), default="ddim",
+                   help="Local Planner sampler (default DDIM-10, to keep the demo short; the paper's is DDPM-50)")
     d.set_defaults(func=_cmd_demo)
 
     world = sub.add_parser("world", help="simulated parks").add_subparsers(dest="world_command", required=True)
@@ -116,6 +118,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("kiterunner: interrupted; finished work is kept and a re-run resumes", file=sys.stderr)
         return 130
+    except Exception as exc:  # noqa: BLE001 - the last resort: one line, the traceback only when asked
+        if args.debug:
+            raise
+        command = " ".join(a for a in (args.command, *(getattr(args, k, None) for k in vars(args)
+                                                       if k.endswith("_command"))) if a)
+        print(f"kiterunner {command}: unexpected error {type(exc).__name__}: {exc} (this is a bug: please report "
+              f"it on the project's issue tracker with the command; --debug shows the traceback)", file=sys.stderr)
+        return 3
     return 0
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 
-KINDS = ("structured", "unstructured")
+from kiterunner.catalogue import KINDS
 
 
 def _methods(text: str) -> tuple[str, ...]:

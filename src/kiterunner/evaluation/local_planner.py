@@ -172,7 +172,6 @@ def evaluate(model: LocalPlanner, data_dir: str, cfg: EvalConfig | None = None, 
         with ParkRenderer(park, width, height) as renderer:
             for r in group:
                 store = FrameStore.load([r], mcfg.image_size, progress=False)
-                gps_xy, compass, valid = gps_track(r.extras or {}, r.num_frames, r.positions, r.yaws)
                 bumpy = in_manoeuvre(r)
                 calls = []
                 for t in range(0, r.num_frames - reach, cfg.frame_stride):
@@ -180,27 +179,7 @@ def evaluate(model: LocalPlanner, data_dir: str, cfg: EvalConfig | None = None, 
                     in_manoeuvres += overlaps
                     if cfg.include_manoeuvres or not overlaps:
                         calls.append(t)
-                for start in range(0, len(calls), cfg.batch_calls):
-                    ts = np.array(calls[start:start + cfg.batch_calls])
-                    ks = np.minimum(rng.integers(mcfg.min_goal_steps, mcfg.max_goal_steps + 1, len(ts)),
-                                    r.num_frames - 1 - ts)
-                    ctx = store.get(np.zeros(len(ts) * len(offsets), int),
-                                    np.clip(ts[:, None] + offsets, 0, None).ravel())
-                    ctx = ctx.view(len(ts), len(offsets), 3, mcfg.image_size, mcfg.image_size)
-                    goal = store.get(np.zeros(len(ts), int), ts + ks)
-                    loc = np.zeros((len(ts), 5), np.float32)
-                    gps_goal = np.zeros((len(ts), 2))
-                    fix_ok = np.zeros(len(ts), bool)
-                    for i, (t, k) in enumerate(zip(ts, ks)):
-                        rel = to_robot_frame(gps_xy[t + k], gps_xy[t], float(compass[t]))
-                        gps_goal[i] = rel
-                        fix_ok[i] = valid[t] and valid[t + k]
-                        if fix_ok[i]:
-                            loc[i] = localisation_row(rel[0], rel[1], float(compass[t + k] - compass[t]), mcfg)
-                    enc = model.encode(ctx, goal, torch.from_numpy(loc), torch.zeros(len(ts), dtype=torch.bool))
-                    cands = model.sample(enc, cfg.num_candidates, cfg.sampler, cfg.denoising_steps, generator).numpy()
-                    for i, (t, k) in enumerate(zip(ts, ks)):
-                        _score_call(per_call, cands[i], r, int(t), int(k), gps_goal[i], bool(fix_ok[i]), tmap, mcfg)
+                _plan_and_score(model, store, r, calls, tmap, cfg, rng, generator, per_call)
                 # Localisation against a separate exploration's views of the places along this drive.
                 node_xy, node_imgs = exploration_views(renderer, tmap, r.positions, r.yaws, cfg, view_rng)
                 localiser = Localiser(model, node_imgs, window=cfg.window, margin=cfg.margin, patience=cfg.patience)
@@ -246,6 +225,33 @@ def evaluate(model: LocalPlanner, data_dir: str, cfg: EvalConfig | None = None, 
             f"localisation_{name}_flickers": tally["flickers"],
         })
     return result
+
+
+def _plan_and_score(model: LocalPlanner, store: FrameStore, r: TrajectoryRecord, calls: list[int], tmap,
+                    cfg: EvalConfig, rng: np.random.Generator, generator: torch.Generator, per_call: dict) -> None:
+    """Plan at the frames `calls` of drive r (in batches, subgoals drawn from rng) and score every call."""
+    mcfg = model.config
+    offsets = mcfg.context_stride * np.arange(-mcfg.context_size, 1)
+    gps_xy, compass, valid = gps_track(r.extras or {}, r.num_frames, r.positions, r.yaws)
+    for start in range(0, len(calls), cfg.batch_calls):
+        ts = np.array(calls[start:start + cfg.batch_calls])
+        ks = np.minimum(rng.integers(mcfg.min_goal_steps, mcfg.max_goal_steps + 1, len(ts)), r.num_frames - 1 - ts)
+        ctx = store.get(np.zeros(len(ts) * len(offsets), int), np.clip(ts[:, None] + offsets, 0, None).ravel())
+        ctx = ctx.view(len(ts), len(offsets), 3, mcfg.image_size, mcfg.image_size)
+        goal = store.get(np.zeros(len(ts), int), ts + ks)
+        loc = np.zeros((len(ts), 5), np.float32)
+        gps_goal = np.zeros((len(ts), 2))
+        fix_ok = np.zeros(len(ts), bool)
+        for i, (t, k) in enumerate(zip(ts, ks)):
+            rel = to_robot_frame(gps_xy[t + k], gps_xy[t], float(compass[t]))
+            gps_goal[i] = rel
+            fix_ok[i] = valid[t] and valid[t + k]
+            if fix_ok[i]:
+                loc[i] = localisation_row(rel[0], rel[1], float(compass[t + k] - compass[t]), mcfg)
+        enc = model.encode(ctx, goal, torch.from_numpy(loc), torch.zeros(len(ts), dtype=torch.bool))
+        cands = model.sample(enc, cfg.num_candidates, cfg.sampler, cfg.denoising_steps, generator).numpy()
+        for i, (t, k) in enumerate(zip(ts, ks)):
+            _score_call(per_call, cands[i], r, int(t), int(k), gps_goal[i], bool(fix_ok[i]), tmap, mcfg)
 
 
 def _mean(values: list) -> float | None:

@@ -33,12 +33,12 @@ from typing import Sequence
 
 import numpy as np
 
+from kiterunner.catalogue import KINDS
 from kiterunner.errors import ConfigError
 from kiterunner.evaluation.metrics import InterventionConfig, InterventionMonitor, path_efficiency, spl
 from kiterunner.evaluation.tasks import CostToGo
 
 HELD_OUT_MIN_SEED = 1000
-KINDS = ("structured", "unstructured")
 TRIALS_GLOB = "trials*.jsonl"
 PATH_EVERY_S = 1.0  # driven positions kept in a record every this many seconds
 

@@ -187,3 +187,21 @@ def synthetic_planning_ms(nodes: int = 5000, landmarks: int = 5, route_config: R
         plan_route(adj, S, int(rng.integers(nodes)), route_config)
         times.append((time.perf_counter() - t0) * 1000)
     return float(np.median(times)), times[0]
+
+
+def best_match_scores(kind: str, seed: int, matcher: ImageTextMatcher, graph_dir: Path, *, size_m: float = 200.0,
+                      progress: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """(best-node S of each landmark the park has, best-node S of each catalogue landmark it lacks, in every colour
+    the catalogue gives it): the two distributions that the no-match threshold of the route seam separates."""
+    from kiterunner.catalogue import describe
+
+    park_cfg = ParkConfig(kind=kind, seed=seed, size_m=size_m)
+    folder = Path(graph_dir) / f"{kind}_s{seed:04d}"
+    graph = TopologicalGraph.load(folder) if (folder / "graph.json").exists() else explore_park(
+        park_cfg, folder, progress=progress)
+    park = generate_park(park_cfg)
+    have = {o.type for o in park.landmarks}
+    present = [o.description for o in park.landmarks]
+    absent = [describe(t.type, c, "") for t in landmark_types().values() if t.type not in have for c in t.colours]
+    best = similarity_matrix(graph, matcher, present + absent).max(axis=0)
+    return best[:len(present)], best[len(present):]

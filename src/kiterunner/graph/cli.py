@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import time
 
-KINDS = ("structured", "unstructured")
+from kiterunner.catalogue import KINDS
 
 
 def _cmd_graph_build(args: argparse.Namespace) -> None:

@@ -23,7 +23,7 @@ from kiterunner.language.matching import ImageTextMatcher
 
 # Below this cosine no node of a graph looks like the landmark. Calibrated with the shipped matcher on the
 # exploration graphs of training parks 900-901 of both kinds (`python benchmarks/vlp.py --calibrate`): the best
-# node of each landmark a park has scored 0.27 or more (38 landmarks), while 68% of the catalogue landmarks a park
+# node of each landmark a park has scored 0.27 or more (38 landmarks), while 72% of the catalogue landmarks a park
 # lacks scored below 0.22 (the rest overlap the present ones and cannot be told apart by this matcher).
 DEFAULT_MIN_MATCH_SCORE = 0.22
 
