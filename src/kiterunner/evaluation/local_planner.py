@@ -34,6 +34,7 @@ import itertools
 import math
 from collections import Counter, defaultdict
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -43,9 +44,13 @@ from kiterunner.data.visualnav import TrajectoryRecord, VisualNavDataset
 from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.geo import to_robot_frame, to_world_frame
 from kiterunner.graph.build import subsample_by_travel
+from kiterunner.local_planner.config import LocalPlannerConfig
 from kiterunner.local_planner.data import FrameStore, gps_track, in_manoeuvre, load_dataset, localisation_row
 from kiterunner.local_planner.localise import Localiser
 from kiterunner.local_planner.model import LocalPlanner
+
+if TYPE_CHECKING:
+    from kiterunner.world import ParkRenderer, TraversabilityMap
 
 HELD_OUT_MIN_SEED = 1000
 VIEW_TIME_SPAN_S = 600.0  # exploration views are rendered at a random time in 0..this (drives start in it too)
@@ -53,6 +58,8 @@ VIEW_TIME_SPAN_S = 600.0  # exploration views are rendered at a random time in 0
 
 @dataclass(frozen=True)
 class EvalConfig:
+    """Settings of the evaluation (see the module docstring); node spacings in frames or metres as named."""
+
     frame_stride: int = 10
     num_candidates: int = 8
     sampler: str = "ddpm"
@@ -108,8 +115,8 @@ def _parks(records: list[TrajectoryRecord]) -> dict:
     return out
 
 
-def exploration_views(renderer, tmap, positions: np.ndarray, yaws: np.ndarray, cfg: EvalConfig,
-                      rng: np.random.Generator) -> tuple[np.ndarray, list[np.ndarray]]:
+def exploration_views(renderer: ParkRenderer, tmap: TraversabilityMap, positions: np.ndarray, yaws: np.ndarray,
+                      cfg: EvalConfig, rng: np.random.Generator) -> tuple[np.ndarray, list[np.ndarray]]:
     """Route nodes along a drive as a separate exploration would have recorded them (see the module docstring):
     their positions [M, 2] (local metres) and first-person views."""
     travel = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(positions, axis=0), axis=1))])
@@ -122,13 +129,22 @@ def exploration_views(renderer, tmap, positions: np.ndarray, yaws: np.ndarray, c
     return xy, [renderer.fpv(float(x), float(y), float(a), t=float(t)) for (x, y), a, t in zip(xy, yaw, times)]
 
 
-def _localise(localiser: Localiser, store: FrameStore, offsets: np.ndarray, stride: int, node_cost: np.ndarray,
-              tally: Counter) -> None:
-    """Run the localiser over a drive's frames in order; a pick at frame t is right when its node_cost[t] (an
-    array [num_frames, nodes], lower is nearer the truth) is the lowest."""
+def _contexts(store: FrameStore, mcfg: LocalPlannerConfig, ts: np.ndarray) -> torch.Tensor:
+    """The model's context frames (oldest first) ending at each frame of ts, of a one-drive store: [T, C, 3, S, S]."""
+    offsets = mcfg.context_stride * np.arange(-mcfg.context_size, 1)
+    frames = store.get(np.zeros(len(ts) * len(offsets), int), np.clip(ts[:, None] + offsets, 0, None).ravel())
+    return frames.view(len(ts), len(offsets), 3, mcfg.image_size, mcfg.image_size)
+
+
+def _localise(model: LocalPlanner, node_images: list[np.ndarray], store: FrameStore, node_cost: np.ndarray,
+              cfg: EvalConfig, tally: Counter) -> None:
+    """Run a Localiser over the route `node_images` along a drive's frames in order (every localise_stride-th);
+    a pick at frame t is right when its node_cost[t] ([num_frames, nodes], lower is nearer the truth) is lowest."""
+    localiser = Localiser(model, node_images, window=cfg.window, margin=cfg.margin, patience=cfg.patience)
+    tally["nodes"] += len(node_images)
     history: list[int] = []
-    for t in range(0, len(node_cost), stride):
-        node = localiser.update(store.get(np.zeros(len(offsets), int), np.clip(t + offsets, 0, None)))
+    for t in range(0, len(node_cost), cfg.localise_stride):
+        node = localiser.update(_contexts(store, model.config, np.array([t]))[0])
         cost = node_cost[t]
         raw = min(localiser.last_distances, key=localiser.last_distances.get)
         tally["right"] += int(cost[node] == cost.min())
@@ -142,6 +158,8 @@ def _localise(localiser: Localiser, store: FrameStore, offsets: np.ndarray, stri
 
 def evaluate(model: LocalPlanner, data_dir: str, cfg: EvalConfig | None = None, split: str = "all",
              on_error: str = "skip", progress: bool = True) -> dict:
+    """The figures of the module docstring over the trajectories of data_dir (JSON-ready: null where nothing was
+    measured)."""
     from kiterunner.world import ParkRenderer
 
     cfg = cfg or EvalConfig()
@@ -160,7 +178,6 @@ def evaluate(model: LocalPlanner, data_dir: str, cfg: EvalConfig | None = None, 
     generator = torch.Generator().manual_seed(cfg.seed)
     model.eval()
     reach = mcfg.horizon * mcfg.waypoint_stride
-    offsets = mcfg.context_stride * np.arange(-mcfg.context_size, 1)
     per_call = defaultdict(list)
     in_manoeuvres = 0
     own, explored = Counter(), Counter()
@@ -180,19 +197,14 @@ def evaluate(model: LocalPlanner, data_dir: str, cfg: EvalConfig | None = None, 
                     if cfg.include_manoeuvres or not overlaps:
                         calls.append(t)
                 _plan_and_score(model, store, r, calls, tmap, cfg, rng, generator, per_call)
-                # Localisation against a separate exploration's views of the places along this drive.
-                node_xy, node_imgs = exploration_views(renderer, tmap, r.positions, r.yaws, cfg, view_rng)
-                localiser = Localiser(model, node_imgs, window=cfg.window, margin=cfg.margin, patience=cfg.patience)
-                _localise(localiser, store, offsets, cfg.localise_stride,
-                          np.linalg.norm(r.positions[:, None] - node_xy[None], axis=-1), explored)
-                explored["nodes"] += len(node_xy)
-                # Localisation against nodes taken from this drive's own frames.
+                # Localisation against a separate exploration's views of the places along this drive ...
+                node_xy, views = exploration_views(renderer, tmap, r.positions, r.yaws, cfg, view_rng)
+                _localise(model, views, store, np.linalg.norm(r.positions[:, None] - node_xy[None], axis=-1), cfg,
+                          explored)
+                # ... and against nodes taken from this drive's own frames.
                 nodes = np.arange(0, r.num_frames, cfg.node_every)
-                node_imgs = list(store.frames[torch.from_numpy(nodes)].permute(0, 2, 3, 1).numpy())
-                localiser = Localiser(model, node_imgs, window=cfg.window, margin=cfg.margin, patience=cfg.patience)
-                _localise(localiser, store, offsets, cfg.localise_stride,
-                          np.abs(np.arange(r.num_frames)[:, None] - nodes[None]), own)
-                own["nodes"] += len(nodes)
+                _localise(model, list(store.frames[torch.from_numpy(nodes)].permute(0, 2, 3, 1).numpy()), store,
+                          np.abs(np.arange(r.num_frames)[:, None] - nodes[None]), cfg, own)
                 bar.update()
     bar.close()
     seeds = sorted({s for (_, s, _) in parks})
@@ -227,17 +239,16 @@ def evaluate(model: LocalPlanner, data_dir: str, cfg: EvalConfig | None = None, 
     return result
 
 
-def _plan_and_score(model: LocalPlanner, store: FrameStore, r: TrajectoryRecord, calls: list[int], tmap,
-                    cfg: EvalConfig, rng: np.random.Generator, generator: torch.Generator, per_call: dict) -> None:
+def _plan_and_score(model: LocalPlanner, store: FrameStore, r: TrajectoryRecord, calls: list[int],
+                    tmap: TraversabilityMap, cfg: EvalConfig, rng: np.random.Generator, generator: torch.Generator,
+                    per_call: dict) -> None:
     """Plan at the frames `calls` of drive r (in batches, subgoals drawn from rng) and score every call."""
     mcfg = model.config
-    offsets = mcfg.context_stride * np.arange(-mcfg.context_size, 1)
     gps_xy, compass, valid = gps_track(r.extras or {}, r.num_frames, r.positions, r.yaws)
     for start in range(0, len(calls), cfg.batch_calls):
         ts = np.array(calls[start:start + cfg.batch_calls])
         ks = np.minimum(rng.integers(mcfg.min_goal_steps, mcfg.max_goal_steps + 1, len(ts)), r.num_frames - 1 - ts)
-        ctx = store.get(np.zeros(len(ts) * len(offsets), int), np.clip(ts[:, None] + offsets, 0, None).ravel())
-        ctx = ctx.view(len(ts), len(offsets), 3, mcfg.image_size, mcfg.image_size)
+        ctx = _contexts(store, mcfg, ts)
         goal = store.get(np.zeros(len(ts), int), ts + ks)
         loc = np.zeros((len(ts), 5), np.float32)
         gps_goal = np.zeros((len(ts), 2))

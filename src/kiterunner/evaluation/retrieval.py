@@ -21,6 +21,7 @@ from scipy import sparse
 from kiterunner.data.exploration import ExplorationConfig, explore_park
 from kiterunner.graph.graph import TopologicalGraph
 from kiterunner.graph.route import RouteConfig, matching_scores, plan_route
+from kiterunner.navigation.route import route_for_landmarks
 from kiterunner.graph.similarity import similarity_matrix
 from kiterunner.language.matching import ImageTextMatcher
 from kiterunner.world import ParkConfig, generate_park
@@ -39,6 +40,7 @@ class ParkCase:
     queries: dict[str, list[str]]  # query style -> one text per landmark
     similarity: dict[str, np.ndarray]  # query style -> S [N, L]
     instructions: list[tuple[np.ndarray, int]]  # (landmark indices in travel order, start node)
+    graph: TopologicalGraph | None = None  # the graph itself (routes need only its adjacency)
 
 
 @dataclass
@@ -94,7 +96,7 @@ def prepare_park(kind: str, seed: int, matcher: ImageTextMatcher, graph_dir: Pat
         k = int(rng.integers(3, 6))
         order = rng.choice(len(lms), size=min(k, len(lms)), replace=False)
         instructions.append((order, int(rng.integers(len(graph)))))
-    return ParkCase(park=folder.name, kind=kind, positions=graph.positions(), adjacency=graph.adjacency(),
+    return ParkCase(park=folder.name, kind=kind, graph=graph, positions=graph.positions(), adjacency=graph.adjacency(),
                     truth=truth, queries=queries, similarity=similarity, instructions=instructions)
 
 
@@ -125,7 +127,9 @@ def score_routes(case: ParkCase, route_config: RouteConfig | None = None,
     ordered, matched, ms = [], [], []
     for order, start in case.instructions:
         t0 = time.perf_counter()
-        plan = plan_route(case.adjacency, M[:, order], start, on_scores)
+        # The policy's own seam, on the precomputed scores (the no-match check is the calibration's business).
+        plan = route_for_landmarks(case.graph, [case.queries["description"][j] for j in order], M[:, order], start,
+                                   on_scores, min_match_score=None, adjacency=case.adjacency).plan
         ms.append((time.perf_counter() - t0) * 1000 + scoring_ms)
         ordered.append(visits_in_order(case.positions[plan.path], case.truth[order], radius_m))
         matched.append(bool((np.hypot(*(case.positions[plan.landmark_nodes] - case.truth[order]).T) <= radius_m).all()))

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+from scipy import sparse
 
 from kiterunner.errors import KiterunnerError
 from kiterunner.graph.graph import TopologicalGraph
@@ -63,22 +64,27 @@ def unmatched_landmarks(landmarks: Sequence[str], similarity: np.ndarray, thresh
     return [(name, float(b)) for name, b in zip(landmarks, best) if not b >= threshold]
 
 
-def route_for_landmarks(graph: TopologicalGraph, landmarks: Sequence[str], similarity: np.ndarray, start: int,
+def route_for_landmarks(graph: TopologicalGraph | None, landmarks: Sequence[str], similarity: np.ndarray, start: int,
                         config: RouteConfig | None = None,
                         min_match_score: float | None = DEFAULT_MIN_MATCH_SCORE,
-                        blocked_edges: Sequence[tuple[int, int]] = ()) -> InstructionRoute:
+                        blocked_edges: Sequence[tuple[int, int]] = (),
+                        adjacency: sparse.spmatrix | None = None) -> InstructionRoute:
     """The route for landmarks whose similarity S is known (columns in the landmarks' order), not using
-    `blocked_edges` (edges the robot found it cannot drive)."""
+    `blocked_edges` (edges the robot found it cannot drive). `adjacency` is the graph's, when already at hand (the
+    graph itself is then not needed)."""
     S = np.asarray(similarity)
     if min_match_score is not None:
         bad = unmatched_landmarks(landmarks, S, min_match_score)
         if bad:
             raise UnmatchedLandmarkError(bad, min_match_score)
-    adjacency = graph.adjacency().tolil()
-    for u, v in blocked_edges:
-        adjacency[u, v] = 0
-        adjacency[v, u] = 0
-    plan = plan_route(adjacency.tocsr(), S, start, config)
+    adjacency = graph.adjacency() if adjacency is None else adjacency
+    if blocked_edges:
+        adjacency = adjacency.tolil()
+        for u, v in blocked_edges:
+            adjacency[u, v] = 0
+            adjacency[v, u] = 0
+        adjacency = adjacency.tocsr()
+    plan = plan_route(adjacency, S, start, config)
     best = np.max(np.where(np.isfinite(S), S, -np.inf), axis=0, initial=-np.inf)
     return InstructionRoute(list(landmarks), S, plan, [float(b) for b in best])
 
