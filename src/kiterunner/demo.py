@@ -71,7 +71,10 @@ def run_demo(out: str | Path = "runs/demo", seed: int = 0, instruction: str = IN
     written["traversability overlay"] = overlay_png(ortho_tif, prob_tif, out / "traversability.png")
     bar.update()
 
-    spec = task_for_instruction(park, tmap, instruction, make_extractor("offline").extract(instruction))
+    cfg = HarnessConfig(kind="structured", park_seed=seed, allow_training_seeds=True, methods=("kiterunner",),
+                        trials=1, tasks=1, policy={"sampler": sampler})
+    spec = task_for_instruction(park, tmap, instruction, make_extractor("offline").extract(instruction),
+                                reach_m=cfg.reach_m)
     sx, sy, _ = spec.start
     e, n = park.frame.local_to_utm(sx, sy)
     route = plan_instruction_route(graph, instruction, start=graph.nearest_node(float(e), float(n)))
@@ -79,8 +82,6 @@ def run_demo(out: str | Path = "runs/demo", seed: int = 0, instruction: str = IN
                                                    landmark_nodes=route.landmark_nodes, labels=route.landmarks)
     bar.update()
 
-    cfg = HarnessConfig(kind="structured", park_seed=seed, allow_training_seeds=True, methods=("kiterunner",),
-                        trials=1, tasks=1, policy={"sampler": sampler})
     assets = ParkAssets(out, graph_dir, ortho_tif, [spec])
     (record,) = run_trials(cfg, assets, "kiterunner", [0], record_frames=True, progress=False)
     frames = record.pop("frames")

@@ -52,7 +52,9 @@ class HarnessConfig:
     trials: int = 20
     tasks: int = 4
     task_length_m: float | None = None  # None: the paper's 405 m (structured) / 430 m (unstructured)
-    reach_m: float = 6.0
+    # A landmark counts as visited within this of its centre: graph nodes lie on lanes 8 m apart, GPS is off by
+    # about 1.5 m per axis, and the VLP's own retrieval counts a node within 10 m of a landmark as a match.
+    reach_m: float = 8.0
     camera_hz: float = 5.0
     time_factor: float = 3.0
     time_margin_s: float = 120.0
@@ -348,6 +350,7 @@ def _finish(cfg: HarnessConfig, t: _Trial, writer: RecordWriter | None, crashed:
         "spl": round(spl(success, optimal, driven), 4),
         "execution_time_s": round(sim.time - t.t_start, 2), "landmarks": len(spec.landmark_xy),
         "landmarks_reached": int(t.reached), "stopped_at_goal": bool(t.done and at_goal),
+        "stop_distance_m": round(math.hypot(x - lx, y - ly), 2),  # from the last landmark, to judge other radii
         "ended": ("crashed" if crashed is not None else "arrived" if t.done else
                   "intervention cap" if t.monitor.exhausted else "time limit"),
         "compute_ms_per_cycle": round(float(np.median(compute)), 2) if compute else None,

@@ -21,6 +21,7 @@ from typing import Callable, Sequence
 import numpy as np
 import torch
 from pyproj import Transformer
+from scipy import sparse
 
 from kiterunner.errors import ConfigError, KiterunnerError
 from kiterunner.geo import to_robot_frame
@@ -125,16 +126,17 @@ class RouteFollower:
     """Route planning, localisation along it and subgoals for one trial.
 
     graph: the exploration graph; landmarks and similarity: the instruction's landmarks and their S [N, n];
-    to_map: node UTM -> map CRS (identity when they agree); image_size: side the network sees; distance_fn:
-    (context [1,C,3,S,S], goals [K,3,S,S], localisation [K,5]) -> expected temporal distance [K] in frames, or None
-    for GPS-only localisation; localisation_row: (dx, dy, heading) -> the network's localisation features."""
+    node_positions: the nodes in the map CRS; prepare: images -> the network's input; distance_fn: (context
+    [1,C,3,S,S], goals [K,3,S,S], localisation [K,5]) -> expected temporal distance [K] in frames, or None for
+    GPS-only localisation; localisation_features: (dx, dy, heading) rows -> the network's localisation input;
+    adjacency: the graph's edge lengths to route on (default: the graph's own; a method with a map may add edges)."""
 
     def __init__(self, graph: TopologicalGraph, landmarks: Sequence[str], similarity: np.ndarray,
                  node_positions: np.ndarray, prepare: Callable[[list[np.ndarray]], torch.Tensor],
                  config: FollowerConfig, route_config: RouteConfig | None = None,
                  min_match_score: float | None = None, distance_fn: DistanceFn | None = None,
-                 localisation_features: Callable[[Sequence[Sequence[float] | None]], torch.Tensor] | None = None
-                 ) -> None:
+                 localisation_features: Callable[[Sequence[Sequence[float] | None]], torch.Tensor] | None = None,
+                 adjacency: sparse.spmatrix | None = None) -> None:
         self.graph = graph
         self.landmarks = list(landmarks)
         self.similarity = np.asarray(similarity)
@@ -153,6 +155,7 @@ class RouteFollower:
         self.plans = 0
         self.last_route: InstructionRoute | None = None
         self.blocked: set[tuple[int, int]] = set()
+        self.adjacency = graph.adjacency() if adjacency is None else sparse.csr_matrix(adjacency)
 
     # --- planning ------------------------------------------------------------------------------------------
 
@@ -161,7 +164,7 @@ class RouteFollower:
         start = int(np.argmin(np.hypot(*(self.node_positions - xy).T)))
         todo = list(range(self.passed, len(self.landmarks)))
         ir = route_for_landmarks(self.graph, [self.landmarks[j] for j in todo], self.similarity[:, todo], start,
-                                 self.route_config, self.min_match_score, sorted(self.blocked))
+                                 self.route_config, self.min_match_score, sorted(self.blocked), self.adjacency)
         self.last_route = ir
         path = ir.plan.path
         pos = self.node_positions[path]

@@ -59,6 +59,11 @@ class KiteRunnerConfig:
     # Safety gate of the map score: candidates passing a waypoint whose P_m is below this are dropped while any
     # candidate stays above it everywhere (0 turns the gate off: the paper's plain sum).
     min_traversability: float = 0.3
+    # Graph edges the map adds: node pairs closer than this whose straight segment the Global Planner's map rates
+    # drivable (P_m >= map_edge_probability all along) are joined, so routes need not follow the exploration's
+    # lanes in a staircase (0: route on the exploration's edges only, as the paper does).
+    map_edge_radius_m: float = 9.0
+    map_edge_probability: float = 0.6
     # Stuck: the camera's last frames barely change while the plan drives forward. Then turn on the spot.
     stuck_frames: int = 5
     stuck_change: float = 0.004  # mean absolute change of the planner's frames (0-1) that counts as standing still
@@ -92,6 +97,11 @@ class KiteRunnerConfig:
                 raise ConfigError(f"KiteRunnerConfig.{name} must be a positive integer, got {v!r}")
         if not (isinstance(self.min_traversability, (int, float)) and 0.0 <= self.min_traversability < 1.0):
             raise ConfigError(f"KiteRunnerConfig.min_traversability must be within [0, 1), got {self.min_traversability!r}")
+        if not (isinstance(self.map_edge_radius_m, (int, float)) and 0.0 <= self.map_edge_radius_m <= 50.0):
+            raise ConfigError(f"KiteRunnerConfig.map_edge_radius_m must be within 0-50 m, got {self.map_edge_radius_m!r}")
+        if not (isinstance(self.map_edge_probability, (int, float)) and 0.0 < self.map_edge_probability < 1.0):
+            raise ConfigError("KiteRunnerConfig.map_edge_probability must be within (0, 1), got "
+                              f"{self.map_edge_probability!r}")
         if not (isinstance(self.stuck_frames, int) and self.stuck_frames >= 2):
             raise ConfigError(f"KiteRunnerConfig.stuck_frames must be an integer >= 2, got {self.stuck_frames!r}")
         for name in ("plan_period_s", "track_m", "lattice_max_curvature", "lattice_step_m", "stuck_change",
@@ -157,6 +167,36 @@ def _similarity(folder: str, mtime_ns: int, matcher: str, matcher_path: str | No
     from kiterunner.graph.similarity import similarity_matrix
 
     return similarity_matrix(_graph(folder, mtime_ns), _matcher(matcher, matcher_path), list(landmarks))
+
+
+_MAP_ADJACENCY: dict = {}
+
+
+def _map_adjacency(folder: str, mtime_ns: int, graph: TopologicalGraph, nodes: np.ndarray, global_map, radius_m: float,
+                   min_probability: float):
+    """The graph's adjacency plus the edges the map vouches for (see KiteRunnerConfig.map_edge_radius_m); kept per
+    graph and map, as every trial of a park asks for the same."""
+    key = (folder, mtime_ns, id(global_map), radius_m, min_probability)
+    if key not in _MAP_ADJACENCY:
+        from scipy import sparse
+        from scipy.spatial import cKDTree
+
+        known = {tuple(sorted(e)) for e in graph.nx.edges()}
+        pairs = np.array([p for p in sorted(cKDTree(nodes).query_pairs(radius_m)) if p not in known],
+                         dtype=np.int64).reshape(-1, 2)
+        adj = graph.adjacency()
+        if len(pairs):
+            a, b = nodes[pairs[:, 0]], nodes[pairs[:, 1]]
+            length = np.maximum(np.linalg.norm(b - a, axis=1), 1e-3)
+            t = np.linspace(0.0, 1.0, int(np.ceil(radius_m / 0.25)) + 1)
+            pts = a[:, None] + t[None, :, None] * (b - a)[:, None]
+            ok = global_map.probability_at(pts.reshape(-1, 2)).reshape(len(pairs), -1).min(axis=1) >= min_probability
+            u, v, d = pairs[ok, 0], pairs[ok, 1], length[ok]
+            extra = sparse.csr_matrix((np.r_[d, d], (np.r_[u, v], np.r_[v, u])), shape=adj.shape)
+            adj = (adj + extra).tocsr()
+        _MAP_ADJACENCY.clear()  # one park at a time is plenty
+        _MAP_ADJACENCY[key] = adj
+    return _MAP_ADJACENCY[key]
 
 
 def arc_lattice(curvatures: int, max_curvature: float, step_m: float, waypoints: int) -> np.ndarray:
@@ -251,10 +291,15 @@ class KiteRunnerPolicy(NavigationPolicy):
         self._gps_to_map = Transformer.from_crs("EPSG:4326", CRS.from_user_input(map_crs).to_wkt(), always_xy=True)
         lp = self.lp
         prepare = (lambda ims: _prepare(ims, lp.config.image_size)) if lp else (lambda ims: torch.zeros(len(ims), 1))
+        adjacency = None
+        if self.map is not None and cfg.map_edge_radius_m > 0:
+            adjacency = _map_adjacency(str(graph_dir.resolve()), gjson.stat().st_mtime_ns, self.graph, nodes, self.map,
+                                       cfg.map_edge_radius_m, cfg.map_edge_probability)
         self.follower = RouteFollower(
             self.graph, self.landmarks, S, nodes, prepare, cfg.follower, cfg.route, cfg.min_match_score,
             distance_fn=(lambda c, g, loc: lp.predict_distance(c, g, loc)) if lp else None,
-            localisation_features=(lambda feats: _localisation(feats, lp.config)) if lp else None)
+            localisation_features=(lambda feats: _localisation(feats, lp.config)) if lp else None,
+            adjacency=adjacency)
         self.pose = PoseFilter(cfg.follower.gps_alpha, cfg.follower.gps_beta)
         span = lp.config.context_size * lp.config.context_stride + 1 if lp else 1
         self.frames: deque = deque(maxlen=max(span, cfg.stuck_frames))
