@@ -108,3 +108,14 @@ def test_report_as_a_browser_shows_it(tmp_path, images):
     for colour in (PNG_COLOUR, GIF_COLOUR):
         covered = (np.abs(pixels - colour).max(axis=-1) <= 6).sum()
         assert covered >= 0.9 * BLOCK[0] * BLOCK[1], (colour, covered)
+
+
+def test_large_pictures_are_shrunk_to_the_page_in_the_report(tmp_path):
+    from kiterunner.evaluation.report import MAX_IMAGE_PX
+
+    big = tmp_path / "big.png"
+    Image.fromarray(np.full((300, 2400, 3), 90, np.uint8)).save(big)
+    out = write_report(tmp_path / "r.html", "t", [ReportSection("s", images=[(big, "wide")])])
+    uri = re.search(r'src="data:image/png;base64,([^"]+)"', out.read_text()).group(1)
+    shown = Image.open(io.BytesIO(base64.b64decode(uri)))
+    assert shown.size == (MAX_IMAGE_PX, 150) and Image.open(big).size == (2400, 300)

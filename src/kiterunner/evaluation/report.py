@@ -13,6 +13,7 @@ from kiterunner.errors import ConfigError
 from kiterunner.outputs import atomic_write_bytes
 
 _MIME = {".png": "image/png", ".gif": "image/gif"}
+MAX_IMAGE_PX = 1200  # the page is 1100 px wide
 _CSS = """
 body { font-family: system-ui, -apple-system, "Segoe UI", Roboto, "DejaVu Sans", sans-serif; line-height: 1.45;
        color: #222; max-width: 1100px; margin: 2em auto; padding: 0 1em; }
@@ -47,7 +48,27 @@ def _data_uri(path: Path) -> str:
         raise ConfigError(f"report image {path} must be a .png or .gif file")
     if not path.is_file():
         raise ConfigError(f"report image {path} does not exist")
-    return f"data:{mime};base64," + base64.b64encode(path.read_bytes()).decode("ascii")
+    data = path.read_bytes()
+    if mime == "image/png":
+        data = _fit_png(data)
+    return f"data:{mime};base64," + base64.b64encode(data).decode("ascii")
+
+
+def _fit_png(data: bytes) -> bytes:
+    """A PNG larger than the page needs (MAX_IMAGE_PX) is shrunk for the report, which keeps it a few MB; the file
+    beside the report keeps its full resolution."""
+    import io
+
+    from PIL import Image
+
+    img = Image.open(io.BytesIO(data))
+    if max(img.size) <= MAX_IMAGE_PX:
+        return data
+    k = MAX_IMAGE_PX / max(img.size)
+    small = img.convert("RGB").resize((max(1, round(img.width * k)), max(1, round(img.height * k))), Image.LANCZOS)
+    buf = io.BytesIO()
+    small.save(buf, format="PNG", optimize=True)
+    return buf.getvalue()
 
 
 def _table(header: list[str], rows: list[list[str]]) -> str:
