@@ -2,15 +2,15 @@
 
     python benchmarks/local_planner.py [--checkpoint DIR] [--threads 2] [--repeats 21]
     python benchmarks/local_planner.py --quality        # also ADE ratio, obstacle hits, localisation (~10-15 min)
-    python benchmarks/local_planner.py --data DIR       # the same on an existing held-out collection
+    python benchmarks/local_planner.py --data DIR...    # the same on existing held-out dataset folders
 
 A planning call = encode the context and subgoal once, then denoise 8 candidates as one batch. Timings are
 medians (the machine is shared, so also look at the spread).
 --quality collects its own held-out data first: `--per-park` expert drives in each park of `--seeds` (>= 1000,
-never trained on) of both kinds, with kiterunner.data.collect, into `--data-dir` (default under runs/, named by
-the settings). The collection resumes and is reused once complete. Then the evaluation of `kiterunner lp eval` runs
-on it (on 1 thread, that command's default). Prints a table of the targets, the evaluation's full table and a final
-JSON line.
+never trained on) of both kinds, with kiterunner.data.collect, into `--data-dir`/<kind> (default under runs/,
+named by the settings). The collection resumes and is reused once complete. Then the evaluation of
+`kiterunner lp eval` runs on it (on 1 thread, that command's default). Prints a table of the targets, the
+evaluation's full table and a final JSON line.
 """
 
 from __future__ import annotations
@@ -57,20 +57,24 @@ def held_out_seeds(text: str) -> tuple[int, ...]:
     return seeds
 
 
-def held_out_collection(out: Path, seeds: tuple[int, ...], per_park: int, workers: int) -> dict:
-    """Collect (or finish collecting) the held-out drives of both kinds into OUT; refuse a folder holding others."""
+def held_out_collection(out: Path, seeds: tuple[int, ...], per_park: int, workers: int) -> list[Path]:
+    """Collect (or finish collecting) the held-out drives of each kind into OUT/<kind>; returns those folders.
+    A folder holding other drives is refused: the figures would not be of the requested set."""
     from kiterunner.catalogue import KINDS
     from kiterunner.data.collect import CollectConfig, collect, trajectory_name
     from kiterunner.data.visualnav import VisualNavDataset
 
+    folders = []
     for kind in KINDS:
-        collect(CollectConfig(kind=kind, seeds=seeds, per_park=per_park, workers=workers), out)
-    wanted = {trajectory_name(k, s, i) for k in KINDS for s in seeds for i in range(per_park)}
-    present = set(VisualNavDataset(out, on_error="skip").names)
-    if present - wanted:
-        raise ConfigError(f"{out} also holds other drives ({sorted(present - wanted)[:3]}...): the figures would "
-                          "not be the requested set; give another --data-dir")
-    return {"kinds": list(KINDS), "seeds": list(seeds), "per_park": per_park, "drives": len(present)}
+        folder = out / kind
+        collect(CollectConfig(kind=kind, seeds=seeds, per_park=per_park, workers=workers), folder)
+        names = VisualNavDataset(folder, on_error="skip").names
+        extra = sorted(set(names) - {trajectory_name(kind, s, i) for s in seeds for i in range(per_park)})
+        if extra:
+            raise ConfigError(f"{folder} also holds other drives ({', '.join(extra[:3])}, ...); give another "
+                              "--data-dir")
+        folders.append(folder)
+    return folders
 
 
 def _row(name: str, value: float | None, text: Callable[[float], str], goal: str,
@@ -88,7 +92,8 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=21)
     src = p.add_mutually_exclusive_group()
     src.add_argument("--quality", action="store_true", help="collect held-out drives and measure the quality targets")
-    src.add_argument("--data", default=None, help="measure the quality targets on this existing held-out dataset")
+    src.add_argument("--data", nargs="+", default=None,
+                     help="measure the quality targets on these existing held-out dataset folders")
     p.add_argument("--data-dir", default=None, help="--quality: cache folder of the collection "
                    "(default runs/benchmarks/local_planner_heldout_<seeds>_x<per-park>)")
     p.add_argument("--seeds", default="1000-1002", help="--quality: held-out park seeds of each kind")
@@ -121,18 +126,19 @@ def main() -> None:
 
         data = args.data
         if args.quality:
-            data = args.data_dir or str(RUNS / f"local_planner_heldout_{args.seeds}_x{args.per_park}")
+            out = Path(args.data_dir or RUNS / f"local_planner_heldout_{args.seeds}_x{args.per_park}")
             t0 = time.perf_counter()
             try:
-                result["collection"] = held_out_collection(Path(data), seeds, args.per_park, args.workers)
+                data = held_out_collection(out, seeds, args.per_park, args.workers)
             except KiterunnerError as exc:
                 p.error(str(exc))
-            result["collect_minutes"] = (time.perf_counter() - t0) / 60
+            result.update({"collect_minutes": (time.perf_counter() - t0) / 60, "seeds": list(seeds),
+                           "per_park": args.per_park})
         torch.set_num_threads(1)  # as `kiterunner lp eval` runs by default; on a shared machine 2 threads thrash
         t0 = time.perf_counter()
         q = evaluate(model, data, EvalConfig(frame_stride=args.frame_stride, max_trajectories=args.max_trajectories,
                                              include_manoeuvres=args.include_manoeuvres))
-        result.update({"data": str(Path(data).resolve()), "eval_minutes": (time.perf_counter() - t0) / 60,
+        result.update({"data": [str(Path(d).resolve()) for d in data], "eval_minutes": (time.perf_counter() - t0) / 60,
                        "held_out_seeds": q["park_seeds"], "quality": q})
         table = format_table(q)
         ratio, hits = q["ade_ratio_to_baseline"], q["candidate_hit_rate"]
@@ -146,10 +152,10 @@ def main() -> None:
                  ">= 90%", lambda v: v >= 0.9),
             _row("nearest node chosen, drive's own frames (easier)", own, lambda v: f"{100 * v:.1f}%", "-", None),
         ]
-    w = max(len(r[0]) for r in rows)
-    print(f"{'target':<{w}}  {'measured':<28}  {'goal':<8}  ok")
+    w, v = max(len(r[0]) for r in rows), max(len(r[1]) for r in rows)
+    print(f"{'target':<{w}}  {'measured':<{v}}  {'goal':<9}  ok")
     for name, value, goal, ok in rows:
-        print(f"{name:<{w}}  {value:<28}  {goal:<8}  {ok}")
+        print(f"{name:<{w}}  {value:<{v}}  {goal:<9}  {ok}")
     if table:
         print(f"\n{table}")
     print(json.dumps(result, allow_nan=False))

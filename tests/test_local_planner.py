@@ -360,8 +360,8 @@ def test_eval_leaves_out_calls_through_manoeuvres_and_writes_no_nan(tmp_path):
     json.dumps(result, allow_nan=False)
     table = format_table(result)
     assert f"{overlapping} left out" in table and "n/a" in table
-    included = evaluate(tiny_model(), str(tmp_path), EvalConfig(**{**ecfg.__dict__, "include_manoeuvres": True}),
-                        progress=False)
+    included = evaluate(tiny_model(), [tmp_path], EvalConfig(**{**ecfg.__dict__, "include_manoeuvres": True}),
+                        progress=False)  # a list of folders works too
     assert included["planning_calls"] == len(calls) and included["calls_in_manoeuvres_skipped"] == 0
     assert f"{overlapping} scored" in format_table(included)
 

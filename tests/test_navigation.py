@@ -196,3 +196,19 @@ def test_record_writer_survives_a_torn_line(tmp_path):
     RecordWriter(path).write({"method": "m", "kind": "k", "park_seed": 1, "task": 0, "trial": 0})
     lines = path.read_text().splitlines()
     assert lines[-1].startswith('{"method"') and lines[1] == '{"b"'
+
+
+def test_trials_run_as_ray_tasks_on_a_local_ray(small_park, tmp_path):
+    """`--ray-address local`: the lockstep groups run as Ray tasks and their records land in the driver's folder."""
+    pytest.importorskip("ray", reason="Ray is not installed (pip install 'kiterunner[ray]')")
+    import shutil
+
+    from kiterunner.outputs import prepare_output_dir
+
+    _, src, _ = small_park
+    out = prepare_output_dir(tmp_path / "ray", "navigation eval")
+    shutil.copytree(src / "parks", out / "parks")  # the park's assets are made once (a worker would rebuild them)
+    cfg = small_config(trials=2, workers=2, time_factor=0.2, time_margin_s=5.0)
+    records = run_evaluation(cfg, out, ray_address="local", progress=False)
+    assert sorted(r["trial"] for r in records) == [0, 1] and all(r["status"] == "ok" for r in records)
+    assert len(read_records(out)) == 2

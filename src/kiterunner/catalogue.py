@@ -10,6 +10,8 @@ from functools import lru_cache
 from importlib import resources
 
 KINDS = ("structured", "unstructured")
+# Parks with seeds from here on are held out: never trained on, only evaluated.
+HELD_OUT_MIN_SEED = 1000
 
 
 @dataclass(frozen=True)

@@ -22,9 +22,10 @@ def _cmd_demo(args: argparse.Namespace) -> None:
 def _cmd_world_render(args: argparse.Namespace) -> None:
     from kiterunner.outputs import prepare_output_dir
     from kiterunner.world import ParkConfig, generate_park
-    from kiterunner.world.export import export_world
+    from kiterunner.world.export import check_export_options, export_world
 
     config = ParkConfig(kind=args.kind, seed=args.seed, size_m=args.size)
+    check_export_options(config.size_m, args.resolution, args.satellite_resolution, (args.fpv_size, args.fpv_size))
     out = prepare_output_dir(args.out, "world render")
     park = generate_park(config)
     written = export_world(park, out, ortho_resolution_m=args.resolution, satellite_resolution_m=args.satellite_resolution,

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import warnings
 from dataclasses import dataclass, fields
 from functools import cached_property, lru_cache
@@ -21,6 +20,7 @@ from rasterio.crs import CRS
 from rasterio.windows import Window
 
 from kiterunner.errors import ConfigError, GeoTiffError, checked_config_dict
+from kiterunner.outputs import atomic_output
 
 __all__ = [
     "GeoFrame",
@@ -338,23 +338,14 @@ def write_geotiff(
         profile["photometric"] = "RGB"
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    # A temp file in the same folder keeps os.replace atomic (same filesystem).
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp.tif", dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
     try:
-        with rasterio.open(tmp, "w", **profile) as dst:
+        with atomic_output(path, suffix=".tmp.tif") as tmp, rasterio.open(tmp, "w", **profile) as dst:
             dst.write(arr)
             if band_names is not None:
                 for i, name in enumerate(band_names, start=1):
                     dst.set_band_description(i, str(name))
-        os.replace(tmp, path)
     except rasterio.errors.RasterioError as exc:
-        tmp.unlink(missing_ok=True)
         raise GeoTiffError(f"{path}: could not write GeoTIFF ({_one_line(exc)})") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return path
 
 

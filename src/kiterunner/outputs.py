@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
-from kiterunner.errors import KiterunnerError
+from kiterunner.errors import CheckpointError, KiterunnerError
 
 MARKER = ".kiterunner-output"
 
@@ -16,11 +18,9 @@ class OutputDirError(KiterunnerError):
     """The output folder holds content that kiterunner did not write for this purpose."""
 
 
-def prepare_output_dir(path: str | Path, purpose: str) -> Path:
-    """Create `path`, or accept it if it is empty or was made by kiterunner for the same `purpose`.
-
-    A marker file records the purpose, so re-running a command (or resuming it) reuses its folder, while a folder
-    with unrelated files is refused before anything in it is touched."""
+def check_output_dir(path: str | Path, purpose: str) -> Path:
+    """Refuse `path` as an output folder for `purpose` unless it is new, empty or was made by kiterunner for that
+    purpose; creates nothing (prepare_output_dir does both)."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise OutputDirError(f"output path {path} exists and is not a folder")
@@ -28,26 +28,67 @@ def prepare_output_dir(path: str | Path, purpose: str) -> Path:
     if path.exists() and any(path.iterdir()):
         if not marker.exists():
             raise OutputDirError(f"output folder {path} already holds other content; choose an empty or new folder")
-        found = json.loads(marker.read_text()).get("purpose")
+        try:
+            found = json.loads(marker.read_text()).get("purpose")
+        except (OSError, UnicodeDecodeError, ValueError, AttributeError):
+            raise OutputDirError(f"output folder {path} has an unreadable {MARKER}; choose another folder") from None
         if found != purpose:
             raise OutputDirError(f"output folder {path} holds output of '{found}', not '{purpose}'; choose another folder")
+    return path
+
+
+def prepare_output_dir(path: str | Path, purpose: str) -> Path:
+    """Create `path`, or accept it if it is empty or was made by kiterunner for the same `purpose`.
+
+    A marker file records the purpose, so re-running a command (or resuming it) reuses its folder, while a folder
+    with unrelated files is refused before anything in it is touched."""
+    path = check_output_dir(path, purpose)
+    marker = path / MARKER
     path.mkdir(parents=True, exist_ok=True)
     if not marker.exists():
         marker.write_text(json.dumps({"purpose": purpose}))
     return path
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+@contextlib.contextmanager
+def atomic_output(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
+    """A temp file beside `path` (same filesystem, so the final rename is atomic) for the caller to write; on
+    success it gets mode 0644 (mkstemp makes files private; outputs are ordinary files) and replaces `path`, on
+    any error it is removed and `path` is left as it was."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+    os.close(fd)
+    tmp = Path(name)
     try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o644)  # mkstemp makes files private; outputs are ordinary files
+        yield tmp
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    path = Path(path)
+    with atomic_output(path) as tmp:
+        tmp.write_bytes(data)
+    return path
+
+
+def check_output_file(path: str | Path, *, overwrite: bool, inputs: tuple[str | Path, ...] = (),
+                      option: str = "--out") -> Path:
+    """Refuse an output file path before any work: one that is one of the `inputs` (however spelled), an existing
+    folder, one under a missing folder, or (unless `overwrite`) an existing file."""
+    path = Path(path)
+    for src in inputs:
+        if path.resolve() == Path(src).resolve():
+            raise OutputDirError(f"{option} {path} is the input {src}; choose another output path")
+    if path.is_dir():
+        raise OutputDirError(f"{option} {path} is a folder; give a file path")
+    if not path.parent.is_dir():
+        raise OutputDirError(f"{option} {path}: folder {path.parent} does not exist")
+    if path.exists() and not overwrite:
+        raise OutputDirError(f"{option} {path} already exists; pass --overwrite to replace it")
     return path
 
 
@@ -68,8 +109,6 @@ def read_resume_state(path: str | Path, what: str) -> dict:
     file cannot run code; anything unreadable or not a mapping raises CheckpointError naming the file."""
     import torch
 
-    from kiterunner.errors import CheckpointError
-
     try:
         state = torch.load(Path(path), map_location="cpu", weights_only=True)
     except Exception as exc:  # truncated, random or hostile bytes raise many kinds of errors
@@ -77,4 +116,22 @@ def read_resume_state(path: str | Path, what: str) -> dict:
                               f"({type(exc).__name__}); delete it to start anew") from None
     if not isinstance(state, dict):
         raise CheckpointError(f"cannot resume {what}: {path} does not hold a resume state")
+    return state
+
+
+def load_weights(path: str | Path, error: type[KiterunnerError] = CheckpointError) -> dict:
+    """The tensors of a safetensors weights file; `error` (naming the file) when it is unreadable or when a
+    floating-point tensor holds NaN or infinite values (a diverged or tampered checkpoint would only give garbage)."""
+    import torch
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
+    try:
+        state = load_file(str(path))
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise error(f"{path} is corrupt: not a readable safetensors file ({exc})") from None
+    bad = sorted(k for k, v in state.items() if v.is_floating_point() and not bool(torch.isfinite(v).all()))
+    if bad:
+        raise error(f"{path} holds NaN or infinite weights ({len(bad)} tensor(s), e.g. {bad[0]}); the checkpoint "
+                    "is unusable")
     return state

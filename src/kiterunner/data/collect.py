@@ -7,6 +7,7 @@ on disk and skipped, so an interrupted collection resumes where it stopped and g
 
 from __future__ import annotations
 
+import json
 import multiprocessing as mp
 import warnings
 from dataclasses import dataclass
@@ -17,11 +18,12 @@ from tqdm import tqdm
 
 from kiterunner.data.visualnav import VisualNavDataset, is_complete, split_names, write_data_config, write_splits, \
     write_trajectory
-from kiterunner.errors import ConfigError
-from kiterunner.outputs import prepare_output_dir
+from kiterunner.errors import ConfigError, DatasetError
+from kiterunner.outputs import atomic_write_bytes, prepare_output_dir
 from kiterunner.world.park import ParkConfig
 
 PURPOSE = "visualnav dataset"
+SETTINGS_FILE = "collection.json"
 
 
 @dataclass(frozen=True)
@@ -43,29 +45,37 @@ class CollectConfig:
         if not 16 <= self.image_size <= 512:
             raise ConfigError(f"image size must be within 16-512 px, got {self.image_size}")
 
+    def settings(self) -> dict:
+        """What shapes every trajectory of a collection, and so must not change when it is resumed."""
+        return {"kind": self.kind, "size_m": float(self.size_m), "image_size": self.image_size,
+                "per_park": self.per_park}
+
     @property
     def dataset_name(self) -> str:
         return f"kiterunner_{self.kind}"
 
 
+MAX_SEEDS = 100_000  # more parks than any collection or evaluation needs; guards against typos like 0-400000000
+
+
 def parse_seed_range(text: str) -> tuple[int, ...]:
-    """'0-19' -> 0..19 inclusive, '5' -> (5,), '1,4,9-11' -> (1, 4, 9, 10, 11)."""
-    seeds: list[int] = []
+    """'0-19' -> 0..19 inclusive, '5' -> (5,), '1,4,9-11' -> (1, 4, 9, 10, 11); at most MAX_SEEDS seeds."""
+    spans: list[tuple[int, int]] = []
     for part in str(text).split(","):
         part = part.strip()
         try:
-            if "-" in part:
-                a, b = (int(v) for v in part.split("-", 1))
-                if a > b:
-                    raise ConfigError(f"bad seed range {text!r}: {a} is greater than {b}")
-                seeds.extend(range(a, b + 1))
-            else:
-                seeds.append(int(part))
+            a, b = (int(v) for v in part.split("-", 1)) if "-" in part else (int(part),) * 2
         except ValueError:
             raise ConfigError(f"bad seed range {text!r}: expected forms like 0-19, 7 or 1,4,9-11") from None
-    if any(s < 0 for s in seeds):
-        raise ConfigError(f"bad seed range {text!r}: seeds are non-negative")
-    return tuple(dict.fromkeys(seeds))
+        if a > b:
+            raise ConfigError(f"bad seed range {text!r}: {a} is greater than {b}")
+        if a < 0:
+            raise ConfigError(f"bad seed range {text!r}: seeds are non-negative")
+        spans.append((a, b))
+    count = sum(b - a + 1 for a, b in spans)
+    if count > MAX_SEEDS:
+        raise ConfigError(f"seed range {text!r} names {count} parks; at most {MAX_SEEDS} are allowed")
+    return tuple(dict.fromkeys(s for a, b in spans for s in range(a, b + 1)))
 
 
 def trajectory_name(kind: str, seed: int, index: int) -> str:
@@ -128,9 +138,31 @@ def _collect_park(args: tuple[CollectConfig, int, str]) -> tuple[int, int, int]:
     return seed, written, failed
 
 
+def check_settings(cfg: CollectConfig, out: Path) -> None:
+    """Refuse to resume a collection in `out` made with other settings (the trajectories would not mix)."""
+    path = out / SETTINGS_FILE
+    if not path.is_file():
+        return
+    try:
+        saved = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise DatasetError(f"{path} is unreadable ({exc}); it records how the dataset in {out} was "
+                           "collected") from None
+    if not isinstance(saved, dict):
+        raise DatasetError(f"{path} does not hold collection settings")
+    diff = [f"{k} {saved.get(k)!r} there, {v!r} now" for k, v in cfg.settings().items() if saved.get(k) != v]
+    if diff:
+        raise DatasetError(f"{out} was collected with other settings ({'; '.join(diff)}); resume with the same "
+                           "settings or collect into a new folder")
+
+
 def collect(cfg: CollectConfig, out: str | Path, *, progress: bool = True) -> VisualNavDataset:
-    """Collect (or resume collecting) the dataset and write its splits and data_config; returns the dataset."""
+    """Collect (or resume collecting) the dataset and write its splits and data_config; returns the dataset.
+    The first run records the settings that shape the data (SETTINGS_FILE); a resume must use the same ones."""
+    check_settings(cfg, Path(out))
     out = prepare_output_dir(out, PURPOSE)
+    if not (out / SETTINGS_FILE).exists():
+        atomic_write_bytes(out / SETTINGS_FILE, json.dumps(cfg.settings(), indent=2).encode())
     jobs = [(cfg, s, str(out)) for s in cfg.seeds]
     total = len(jobs) * cfg.per_park
     done = sum(is_complete(out, trajectory_name(cfg.kind, s, i)) for s in cfg.seeds for i in range(cfg.per_park))

@@ -125,20 +125,36 @@ def _check_name(name: object, what: str = "trajectory name") -> str:
     return name
 
 
-def _normalise_positions(positions: Any) -> np.ndarray:
-    arr = np.asarray(positions, dtype=np.float64)
-    if arr.ndim != 2 or arr.shape[1] != 2:
-        raise ValueError(f"positions must have shape [T,2], got {list(arr.shape)}")
+def _float_array(values: Any, what: str) -> np.ndarray:
+    try:
+        return np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be an array of numbers") from None
+
+
+def _check_finite(arr: np.ndarray, what: str) -> np.ndarray:
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        rows = np.flatnonzero(bad.reshape(len(arr), -1).any(axis=1))
+        raise ValueError(f"{what} must be finite: {len(rows)} of {len(arr)} frames hold NaN or infinite values "
+                         f"(first at frame {rows[0]})")
     return arr
 
 
+def _normalise_positions(positions: Any) -> np.ndarray:
+    arr = _float_array(positions, "positions")
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"positions must have shape [T,2], got {list(arr.shape)}")
+    return _check_finite(arr, "positions")
+
+
 def _normalise_yaws(yaws: Any) -> np.ndarray:
-    arr = np.asarray(yaws, dtype=np.float64)
+    arr = _float_array(yaws, "yaw")
     if arr.ndim == 2 and arr.shape[1] == 1:
         arr = arr[:, 0]
     if arr.ndim != 1:
         raise ValueError(f"yaw must have shape [T] or [T,1], got {list(arr.shape)}")
-    return np.ascontiguousarray(arr)
+    return _check_finite(np.ascontiguousarray(arr), "yaw")
 
 
 def _to_jsonable(obj: Any) -> Any:
@@ -412,6 +428,9 @@ def _load_record(root: Path, name: str) -> TrajectoryRecord:
             problem = _check_extras_lengths(extras, n)
         except TypeError:
             problem = f"{SIDE_FILE} has a per-frame entry that is not a list"
+        events = extras.get("events")
+        if events is not None and not (isinstance(events, list) and all(isinstance(e, dict) for e in events)):
+            problem = f"{SIDE_FILE}: 'events' must be a list of objects, got {type(events).__name__}"
         if problem:
             raise ValueError(problem)
     return TrajectoryRecord(name=name, path=folder, positions=positions, yaws=yaws, extras=extras)

@@ -23,7 +23,7 @@ def _cmd_eval(args: argparse.Namespace) -> None:
         policy["plan_period_s"] = args.plan_period
     cfg = HarnessConfig(kind=args.kind, park_seed=args.park_seed, size_m=args.size, methods=_methods(args.methods),
                         trials=args.trials, tasks=args.tasks, workers=args.workers, policy=policy)
-    records = run_evaluation(cfg, args.out)
+    records = run_evaluation(cfg, args.out, ray_address=args.ray_address)
     print((args.out.rstrip("/") + "/table1.md") + ":")
     print(open(f"{args.out}/table1.md").read())
     print(json.dumps({"eval": cfg.park_name, "methods": summary_line(records)}))
@@ -41,7 +41,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--tasks", type=int, default=4, help="distinct tasks the trials cycle through")
     e.add_argument("--size", type=float, default=200.0, help="park side in metres")
     e.add_argument("--out", required=True, help="output folder (a re-run resumes it)")
-    e.add_argument("--workers", type=int, default=1, help="processes splitting the trials")
+    e.add_argument("--workers", type=int, default=1, help="processes (or Ray tasks) splitting each method's trials")
+    e.add_argument("--ray-address", help="run the trials on Ray: 'local' starts one here, 'auto' joins the running "
+                   "cluster, else the cluster's address (needs pip install 'kiterunner[ray]')")
     e.add_argument("--sampler", choices=("ddpm", "ddim"), help="Local Planner sampler (default DDPM 50 steps)")
     e.add_argument("--plan-period", type=float, help="seconds between planning cycles (default 0.4)")
     e.set_defaults(func=_cmd_eval)

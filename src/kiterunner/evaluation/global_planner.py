@@ -10,9 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kiterunner.catalogue import HELD_OUT_MIN_SEED
 from kiterunner.errors import ConfigError
-
-HELD_OUT_MIN_SEED = 1000
 
 
 def auroc(scores: np.ndarray, labels: np.ndarray) -> float:

@@ -34,7 +34,8 @@ import itertools
 import math
 from collections import Counter, defaultdict
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 import torch
@@ -156,21 +157,25 @@ def _localise(model: LocalPlanner, node_images: list[np.ndarray], store: FrameSt
             history.append(node)
 
 
-def evaluate(model: LocalPlanner, data_dir: str, cfg: EvalConfig | None = None, split: str = "all",
-             on_error: str = "skip", progress: bool = True) -> dict:
-    """The figures of the module docstring over the trajectories of data_dir (JSON-ready: null where nothing was
-    measured)."""
+def _records(root: str | Path, split: str, on_error: str) -> list[TrajectoryRecord]:
+    if split != "all":
+        return load_dataset(root, split, on_error=on_error)[0]
+    records = list(VisualNavDataset(root, on_error=on_error))
+    if not records:
+        raise DatasetError(f"no usable trajectories in {root}")
+    return records
+
+
+def evaluate(model: LocalPlanner, data: str | Path | Sequence[str | Path], cfg: EvalConfig | None = None,
+             split: str = "all", on_error: str = "skip", progress: bool = True) -> dict:
+    """The figures of the module docstring over the trajectories of one dataset folder or several (e.g. one per
+    park kind); JSON-ready, with null where nothing was measured."""
     from kiterunner.world import ParkRenderer
 
     cfg = cfg or EvalConfig()
     mcfg = model.config
-    if split == "all":
-        ds = VisualNavDataset(data_dir, on_error=on_error)
-        records = list(ds)
-        if not records:
-            raise DatasetError(f"no usable trajectories in {data_dir}")
-    else:
-        records, _ = load_dataset(data_dir, split, on_error=on_error)
+    roots = [data] if isinstance(data, (str, Path)) else list(data)
+    records = [r for root in roots for r in _records(root, split, on_error)]
     records = sorted(records, key=lambda r: r.name)[: cfg.max_trajectories]
     parks = _parks(records)
     rng = np.random.default_rng(cfg.seed)
@@ -210,8 +215,8 @@ def evaluate(model: LocalPlanner, data_dir: str, cfg: EvalConfig | None = None, 
     seeds = sorted({s for (_, s, _) in parks})
     n = len(per_call["ade"])
     if n == 0:
-        raise DatasetError(f"no trajectory in {data_dir} has {reach} frames (the prediction reach) to score"
-                           + ("" if cfg.include_manoeuvres else " outside bump manoeuvres"))
+        raise DatasetError(f"no trajectory in {', '.join(map(str, roots))} has {reach} frames (the prediction reach) "
+                           "to score" + ("" if cfg.include_manoeuvres else " outside bump manoeuvres"))
     mean = {k: _mean(per_call[k]) for k in ("ade", "fde", "baseline_ade", "baseline_fde", "oracle_ade", "ade_with_fix",
                                             "hit", "expert_hit", "baseline_hit", "diversity")}
     result = {

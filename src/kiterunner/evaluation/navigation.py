@@ -394,30 +394,64 @@ def _worker(args) -> int:
     return len(trials)
 
 
-def run_evaluation(cfg: HarnessConfig, out: str | Path, *, progress: bool = True) -> list[dict]:
+def _ray_group(cfg: HarnessConfig, out: str, method: str, trials: list[int]) -> list[dict]:
+    """One lockstep group on a Ray worker: the park's assets are made where it runs (deterministically, so a machine
+    without the driver's folder builds the same ones), and the records go back to the driver, which writes them."""
+    import torch
+
+    torch.set_num_threads(1)
+    return run_trials(cfg, prepare_park(cfg, Path(out), progress=False), method, trials, progress=False)
+
+
+def _run_on_ray(jobs: list, address: str, writer: RecordWriter, progress: bool) -> None:
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError("--ray-address needs Ray: pip install 'kiterunner[ray]'") from None
+    from tqdm import tqdm
+
+    started = not ray.is_initialized()
+    if started:
+        ray.init(address=None if address == "local" else address, include_dashboard=False, log_to_driver=False)
+    try:
+        remote = ray.remote(num_cpus=1)(_ray_group)
+        pending = [remote.remote(cfg, str(out), method, part) for cfg, out, method, part, _ in jobs]
+        with tqdm(total=sum(len(j[3]) for j in jobs), desc="eval (ray)", unit="trial", disable=not progress) as bar:
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                for record in ray.get(done[0]):
+                    writer.write(record)
+                    bar.update(1)
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def run_evaluation(cfg: HarnessConfig, out: str | Path, *, ray_address: str | None = None,
+                   progress: bool = True) -> list[dict]:
     """Every trial of every method of the config into `out` (resuming), then tables and figures; returns the
-    records of this park."""
+    records of this park. With `ray_address` ("local" starts a Ray instance on this machine, "auto" joins the
+    running cluster, else its address) the lockstep groups run as Ray tasks, `workers` groups per method."""
     from kiterunner.outputs import prepare_output_dir
 
     out = prepare_output_dir(out, "navigation eval")
     assets = prepare_park(cfg, out, progress=progress)
     todo = pending_trials(cfg, read_records(out))
-    if cfg.workers == 1:
+    # Each method's trials split into `workers` lockstep groups (every k-th trial), one process or Ray task each.
+    jobs = [(cfg, out, m, trials[k::cfg.workers], f"{m}.{k}") for m, trials in todo.items()
+            for k in range(cfg.workers) if trials[k::cfg.workers]]
+    if ray_address is not None and jobs:
+        _run_on_ray(jobs, ray_address, RecordWriter(out / "trials.jsonl"), progress)
+    elif cfg.workers == 1:
         import torch
 
         torch.set_num_threads(1)
         writer = RecordWriter(out / "trials.jsonl")
         for method, trials in todo.items():
             run_trials(cfg, assets, method, trials, writer=writer, progress=progress)
-    elif todo:
+    elif jobs:
         import multiprocessing as mp
 
-        jobs = []
-        for method, trials in todo.items():
-            for k in range(cfg.workers):
-                part = trials[k::cfg.workers]
-                if part:
-                    jobs.append((cfg, out, method, part, f"{method}.{k}"))
         with mp.get_context("spawn").Pool(cfg.workers) as pool:
             from tqdm import tqdm
 

@@ -10,6 +10,12 @@ import sys
 from kiterunner.errors import ConfigError
 
 
+def _threads(args: argparse.Namespace) -> int:
+    if args.threads < 1:
+        raise ConfigError(f"--threads must be at least 1, got {args.threads}")
+    return args.threads
+
+
 def _cmd_train(args: argparse.Namespace) -> None:
     from kiterunner.global_planner.config import GlobalPlannerConfig
     from kiterunner.global_planner.train import train
@@ -31,7 +37,7 @@ def _cmd_train(args: argparse.Namespace) -> None:
     if args.steps is not None:
         overrides["steps"] = args.steps
     config = dataclasses.replace(base, **overrides)
-    out = train(args.data, args.out, config, threads=args.threads, command="kiterunner " + " ".join(sys.argv[1:]),
+    out = train(args.data, args.out, config, threads=_threads(args), command="kiterunner " + " ".join(sys.argv[1:]),
                 max_minutes=args.max_minutes)
     print(f"checkpoint in {out} (loss curve {out / 'loss_curve.png'})")
 
@@ -41,10 +47,15 @@ def _cmd_predict(args: argparse.Namespace) -> None:
 
     from kiterunner.global_planner import load_planner
     from kiterunner.global_planner.inference import overlay_png, predict_geotiff
+    from kiterunner.outputs import check_output_file
 
-    torch.set_num_threads(args.threads)
+    threads = _threads(args)
+    out = check_output_file(args.out, overwrite=args.overwrite, inputs=(args.ortho,))
+    if args.png:
+        check_output_file(args.png, overwrite=args.overwrite, inputs=(args.ortho, args.out), option="--png")
+    torch.set_num_threads(threads)
     model, stats = load_planner(args.checkpoint)
-    out = predict_geotiff(model, stats, args.ortho, args.out)
+    out = predict_geotiff(model, stats, args.ortho, out)
     print(f"probability map {out}")
     if args.png:
         print(f"overlay {overlay_png(args.ortho, out, args.png)}")
@@ -54,7 +65,7 @@ def _cmd_eval(args: argparse.Namespace) -> None:
     from kiterunner.evaluation.global_planner import run_eval
 
     run_eval(kind=args.kind, seeds=args.seeds, map_kind=args.map, checkpoint=args.checkpoint,
-             calibrate_seeds=args.calibrate_seeds, size_m=args.size, threads=args.threads)
+             calibrate_seeds=args.calibrate_seeds, size_m=args.size, threads=_threads(args))
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -75,6 +86,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("ortho", help="orthophoto GeoTIFF (RGB or RGBA, projected CRS)")
     p.add_argument("--out", required=True)
     p.add_argument("--png", default=None, help="also write an overlay PNG")
+    p.add_argument("--overwrite", action="store_true", help="replace --out (and --png) if they exist")
     p.add_argument("--checkpoint", default=None, help="checkpoint folder (default: the shipped one)")
     p.add_argument("--threads", type=int, default=2)
     p.set_defaults(func=_cmd_predict)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import warnings
 from pathlib import Path
 
@@ -16,7 +15,8 @@ from rasterio.windows import Window
 
 from kiterunner.errors import GeoTiffError
 from kiterunner.global_planner.model import TraversabilityUNet
-from kiterunner.global_planner.raster import model_grid_shape, ortho_info, read_ortho, to_model_input
+from kiterunner.global_planner.raster import model_grid_shape, ortho_info, read_ortho, to_model_input, to_uint8
+from kiterunner.outputs import atomic_output
 
 
 def _tile_starts(length: int, tile: int, overlap: int) -> list[int]:
@@ -94,8 +94,8 @@ def predict_geotiff(model: TraversabilityUNet, stats: dict, ortho_path: str | os
     whatever the raster size. No-data pixels get probability 0 (unknown ground counts as untraversable)."""
     from tqdm import tqdm
 
-    info = ortho_info(ortho_path)
     cfg = model.config
+    info = ortho_info(ortho_path, cfg.resolution_m)
     block = block_px or cfg.block_px
     factor = cfg.resolution_m / info.resolution_m  # input pixels per model pixel
     halo = int(math.ceil(cfg.tile_overlap_px * factor))
@@ -105,12 +105,9 @@ def predict_geotiff(model: TraversabilityUNet, stats: dict, ortho_path: str | os
                "crs": info.crs, "transform": info.transform, "compress": "deflate", "BIGTIFF": "IF_SAFER"}
     if info.rows >= 256 and info.cols >= 256:
         profile.update(tiled=True, blockxsize=256, blockysize=256)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{out_path.name}.", suffix=".tmp.tif", dir=out_path.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
     blocks = [(r, c) for r in range(0, info.rows, block) for c in range(0, info.cols, block)]
     any_valid = False
-    try:
+    with atomic_output(out_path, suffix=".tmp.tif") as tmp:
         with rasterio.open(tmp, "w", **profile) as dst:
             dst.set_band_description(1, "traversable_probability")
             for r, c in tqdm(blocks, desc="gp predict", unit="block", disable=not progress or len(blocks) < 2):
@@ -127,10 +124,6 @@ def predict_geotiff(model: TraversabilityUNet, stats: dict, ortho_path: str | os
                 dst.write(prob[None], window=Window(c, r, w, h))
         if not any_valid:
             raise GeoTiffError(f"{ortho_path}: every pixel is no-data; there is nothing to map")
-        os.replace(tmp, out_path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return out_path
 
 
@@ -151,8 +144,7 @@ def overlay_png(ortho_path: str | os.PathLike, prob_path: str | os.PathLike, png
             rgb = src.read((1, 2, 3), out_shape=(3, out_h, out_w), resampling=Resampling.average)
         with rasterio.open(prob_path) as src:
             prob = src.read(1, out_shape=(out_h, out_w), resampling=Resampling.bilinear)
-    if rgb.dtype != np.uint8:
-        rgb = np.clip(rgb.astype(np.float32) / max(float(rgb.max()), 1.0) * 255, 0, 255).astype(np.uint8)
+    rgb = to_uint8(rgb, ortho_path)
     colours = colormaps["RdYlGn"](np.clip(prob, 0, 1))[..., :3] * 255.0
     img = (1 - alpha) * np.moveaxis(rgb, 0, -1).astype(np.float32) + alpha * colours
     return save_png(png_path, np.clip(img, 0, 255).astype(np.uint8))

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
+from kiterunner.catalogue import HELD_OUT_MIN_SEED
 from kiterunner.data.visualnav import TrajectoryRecord, VisualNavDataset
 from kiterunner.errors import DatasetError
 from kiterunner.geo import GeoFrame, to_robot_frame
@@ -123,7 +124,7 @@ def _event_frames(record: TrajectoryRecord) -> list[tuple[int, np.ndarray]]:
 def build_map_sample(map_path: Path, records: list[TrajectoryRecord], config: GlobalPlannerConfig,
                      rng: np.random.Generator) -> MapSample:
     """Labels of one orthophoto from the trajectories driven on it."""
-    info = ortho_info(map_path)
+    info = ortho_info(map_path, config.resolution_m)
     rgb, valid_in, transform = read_ortho(map_path)
     shape = model_grid_shape(info.rows, info.cols, info.resolution_m, config.resolution_m)
     colour, valid = resample_rgb(rgb, valid_in, shape)
@@ -222,20 +223,39 @@ def build_map_sample(map_path: Path, records: list[TrajectoryRecord], config: Gl
     )
 
 
-def load_training_maps(data_dir: str | Path, config: GlobalPlannerConfig, progress: bool = True) -> list[MapSample]:
-    """Every orthophoto referenced by the trajectories' side files ('map'), labelled from those trajectories."""
-    from tqdm import tqdm
-
+def map_trajectories(data_dir: str | Path) -> dict[str, list[TrajectoryRecord]]:
+    """The dataset's trajectories grouped by the orthophoto their side file names ('map'), without reading a map;
+    a trajectory driven in a held-out park (seed >= HELD_OUT_MIN_SEED) is refused: those parks are for evaluation."""
     data_dir = Path(data_dir)
     ds = VisualNavDataset(data_dir, on_error="skip")
     by_map: dict[str, list[TrajectoryRecord]] = {}
+    held_out = []
     for rec in ds:
-        rel = (rec.extras or {}).get("map")
+        extras = rec.extras or {}
+        seed = (extras.get("park") or {}).get("seed")
+        if isinstance(seed, int) and seed >= HELD_OUT_MIN_SEED:
+            held_out.append(rec.name)
+        rel = extras.get("map")
         if rel:
             by_map.setdefault(rel, []).append(rec)
+    if held_out:
+        raise DatasetError(f"{data_dir}: {len(held_out)} trajectories (e.g. {held_out[0]}) were driven in held-out "
+                           f"parks (seed >= {HELD_OUT_MIN_SEED}), which are kept for evaluation; train on parks "
+                           f"with seeds below {HELD_OUT_MIN_SEED}")
     if not by_map:
         raise DatasetError(f"{data_dir}: no trajectory names an orthophoto ('map' in {'kiterunner.json'}); the "
                            "Global Planner learns from trajectories driven on a georeferenced map")
+    return by_map
+
+
+def load_training_maps(data_dir: str | Path, config: GlobalPlannerConfig, progress: bool = True, *,
+                       by_map: dict[str, list[TrajectoryRecord]] | None = None) -> list[MapSample]:
+    """Every orthophoto referenced by the trajectories' side files ('map'), labelled from those trajectories
+    (`by_map`: the result of map_trajectories(data_dir), when the caller already has it)."""
+    from tqdm import tqdm
+
+    data_dir = Path(data_dir)
+    by_map = map_trajectories(data_dir) if by_map is None else by_map
     rng = np.random.default_rng(config.seed)
     samples = []
     for rel in tqdm(sorted(by_map), desc="label maps", unit="map", disable=not progress):

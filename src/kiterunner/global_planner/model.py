@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import torch
@@ -33,6 +34,21 @@ def focal_loss_logits(logits: torch.Tensor, target: torch.Tensor, lam: float, ga
     pos = -lam * (1.0 - p) ** gamma * F.logsigmoid(logits)
     neg = -lam * p ** gamma * F.logsigmoid(-logits)
     return torch.where(target > 0.5, pos, neg)
+
+
+def checked_input_stats(stats: object) -> dict:
+    """`stats` itself, after checking it holds the input normalisation: 'mean' and 'std' of the three colour
+    bands, finite, std > 0 (a zero or non-finite std would turn every input into NaN or infinity)."""
+    if not isinstance(stats, dict) or not {"mean", "std"} <= set(stats):
+        raise ConfigError("the input stats need the colour normalisation 'mean' and 'std'")
+    for name in ("mean", "std"):
+        value = stats[name]
+        if not isinstance(value, list) or len(value) != 3 or any(
+                isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in value):
+            raise ConfigError(f"input stats '{name}' must be 3 finite numbers (one per colour band), got {value!r}")
+    if any(v <= 0 for v in stats["std"]):
+        raise ConfigError(f"input stats 'std' must be > 0, got {stats['std']!r}")
+    return stats
 
 
 class _ConvBlock(nn.Sequential):
@@ -132,8 +148,7 @@ class TraversabilityUNet(nn.Module):
     def from_pretrained(cls, directory: str | Path,
                         expect: GlobalPlannerConfig | None = None) -> tuple[TraversabilityUNet, dict]:
         """Load (model in eval mode, stats). `expect`: refuse a checkpoint whose architecture differs from it."""
-        from safetensors import SafetensorError
-        from safetensors.torch import load_file
+        from kiterunner.outputs import load_weights
 
         directory = Path(directory)
         for name in (CONFIG_FILE, WEIGHTS_FILE, STATS_FILE):
@@ -144,16 +159,15 @@ class TraversabilityUNet(nn.Module):
             stats = json.loads((directory / STATS_FILE).read_text())
         except (ValueError, ConfigError) as exc:
             raise CheckpointError(f"{directory}: unreadable checkpoint config ({exc})") from None
-        if not isinstance(stats, dict) or not {"mean", "std"} <= set(stats):
-            raise CheckpointError(f"{directory / STATS_FILE}: needs the input normalisation 'mean' and 'std'")
+        try:
+            stats = checked_input_stats(stats)
+        except ConfigError as exc:
+            raise CheckpointError(f"{directory / STATS_FILE}: {exc}") from None
         if expect is not None:
             diff = [k for k in GlobalPlannerConfig.ARCHITECTURE if getattr(expect, k) != getattr(config, k)]
             if diff:
                 raise CheckpointError(f"{directory} was made for another configuration: {', '.join(diff)} differ")
-        try:
-            state = load_file(str(directory / WEIGHTS_FILE))
-        except (SafetensorError, OSError, ValueError) as exc:
-            raise CheckpointError(f"{directory / WEIGHTS_FILE}: corrupt weights file ({exc})") from None
+        state = load_weights(directory / WEIGHTS_FILE)
         model = cls(config)
         own = model.state_dict()
         missing = sorted(set(own) - set(state))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 
@@ -34,8 +35,14 @@ class OrthoInfo:
         return abs(self.transform.a)
 
 
-def ortho_info(path: str | os.PathLike) -> OrthoInfo:
-    """Validate an orthophoto: a GeoTIFF with a projected (metric) CRS, 3 or 4 bands, north-up square pixels."""
+# An input this many times coarser than the model grid is upsampled to it: 10 m/px to 0.2 m/px would ask for
+# 2500 model pixels per input pixel (19 GB for a modest raster) and see nothing the model was trained on.
+MAX_UPSAMPLE = 8.0
+
+
+def ortho_info(path: str | os.PathLike, model_res_m: float | None = None) -> OrthoInfo:
+    """Validate an orthophoto: a GeoTIFF with a projected (metric) CRS, 3 or 4 bands, north-up square pixels;
+    with `model_res_m`, also pixels at most MAX_UPSAMPLE times coarser than the model's."""
     bands, rows, cols, transform, crs = open_geotiff_info(path)
     if crs.is_geographic or not crs.is_projected:
         raise GeoTiffError(f"{path} is in a geographic CRS ({crs.to_string()}); the orthophoto needs a projected "
@@ -45,9 +52,26 @@ def ortho_info(path: str | os.PathLike) -> OrthoInfo:
     if transform.b != 0 or transform.d != 0:
         raise GeoTiffError(f"{path}: rotated rasters are not supported (north-up only)")
     a, e = abs(transform.a), abs(transform.e)
-    if abs(a - e) > 1e-6 * max(a, e):
+    if not (math.isfinite(a) and a > 0) or abs(a - e) > 1e-6 * max(a, e):
         raise GeoTiffError(f"{path}: pixels are not square ({a} x {e})")
+    if model_res_m is not None and a > MAX_UPSAMPLE * model_res_m:
+        raise GeoTiffError(f"{path}: {a:g} m per pixel is too coarse for the Global Planner, whose model works at "
+                           f"{model_res_m:g} m per pixel; give a map of at most {MAX_UPSAMPLE * model_res_m:g} m "
+                           "per pixel")
     return OrthoInfo(str(path), bands, rows, cols, transform, crs)
+
+
+def to_uint8(data: np.ndarray, path: str | os.PathLike) -> np.ndarray:
+    """Orthophoto bands of any numeric type as uint8: 16-bit ones scaled from 0..65535, float ones from 0..their
+    largest finite value; NaN and infinite values become 0."""
+    if data.dtype == np.uint8:
+        return data
+    if data.dtype.kind not in "uif":
+        raise GeoTiffError(f"{path}: unsupported pixel type {data.dtype}")
+    finite = data[np.isfinite(data)]
+    hi = 65535.0 if data.dtype == np.uint16 else max(float(finite.max()) if finite.size else 1.0, 1.0)
+    scaled = np.nan_to_num(data.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0) / hi * 255.0
+    return np.clip(scaled, 0, 255).astype(np.uint8)
 
 
 def read_ortho(path: str | os.PathLike, window: Window | None = None) -> tuple[np.ndarray, np.ndarray, Affine]:
@@ -55,18 +79,12 @@ def read_ortho(path: str | os.PathLike, window: Window | None = None) -> tuple[n
 
     A pixel is invalid where the alpha band is 0 (RGBA) or all three bands equal the file's no-data value."""
     raster = read_geotiff(path, bands=ORTHO_BANDS, window=window)
-    data = raster.data
-    if data.dtype != np.uint8:
-        if data.dtype.kind not in "uif":
-            raise GeoTiffError(f"{path}: unsupported pixel type {data.dtype}")
-        # 16-bit or float orthophotos: scale their range to 8 bits per band
-        hi = 65535.0 if data.dtype == np.uint16 else max(float(np.nanmax(data[:3])), 1.0)
-        data = np.clip(np.nan_to_num(data.astype(np.float32)) / hi * 255.0, 0, 255).astype(np.uint8)
+    # A NaN or infinite colour (float orthophotos) is no-data.
+    valid = np.isfinite(raster.data[:3]).all(axis=0)
+    data = to_uint8(raster.data, path)
     rgb = data[:3]
     if raster.bands == 4:
-        valid = data[3] > 0
-    else:
-        valid = np.ones(rgb.shape[1:], dtype=bool)
+        valid &= data[3] > 0
     if raster.nodata is not None and np.isfinite(raster.nodata):
         valid &= ~np.all(raster.data[:3] == raster.nodata, axis=0)
     return np.ascontiguousarray(rgb), valid, raster.transform

@@ -33,7 +33,7 @@ class GlobalMap:
 
     def __init__(self, model: TraversabilityUNet, stats: dict, orthophoto: str | os.PathLike, *,
                  path_head: bool = False) -> None:
-        info = ortho_info(orthophoto)
+        info = ortho_info(orthophoto, model.config.resolution_m)
         rgb, valid, _ = read_ortho(orthophoto)
         if not valid.any():
             raise GeoTiffError(f"{orthophoto}: every pixel is no-data; there is nothing to plan on")

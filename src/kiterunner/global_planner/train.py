@@ -14,8 +14,9 @@ import torch
 
 from kiterunner.errors import ConfigError
 from kiterunner.global_planner.config import GlobalPlannerConfig
-from kiterunner.global_planner.labels import NEGATIVE, NO_DATA, POSITIVE, UNLABELLED, MapSample, load_training_maps
-from kiterunner.global_planner.model import TraversabilityUNet, focal_loss_logits
+from kiterunner.global_planner.labels import NEGATIVE, NO_DATA, POSITIVE, UNLABELLED, MapSample, load_training_maps, \
+    map_trajectories
+from kiterunner.global_planner.model import TraversabilityUNet, checked_input_stats, focal_loss_logits
 from kiterunner.global_planner.raster import normalise
 
 STATE_FILE = "train_state.pt"
@@ -219,19 +220,26 @@ def train(data_dir: str | Path, out_dir: str | Path, config: GlobalPlannerConfig
     from tqdm import tqdm
 
     from kiterunner.global_planner.model import CONFIG_FILE, CheckpointError
-    from kiterunner.outputs import prepare_output_dir, read_resume_state
+    from kiterunner.outputs import check_output_dir, prepare_output_dir, read_resume_state
 
-    torch.set_num_threads(threads)
-    out = prepare_output_dir(out_dir, "gp train")
+    # Everything is checked before the folder is made: the folder, the run it holds, then the data.
+    out = check_output_dir(out_dir, "gp train")
     state_path = out / STATE_FILE
     if (out / CONFIG_FILE).exists():
-        saved = GlobalPlannerConfig.from_dict(json.loads((out / CONFIG_FILE).read_text()))
+        try:
+            saved = GlobalPlannerConfig.from_dict(json.loads((out / CONFIG_FILE).read_text()))
+        except (ValueError, UnicodeDecodeError) as exc:  # ConfigError is a ValueError too
+            raise CheckpointError(f"cannot resume global planner training: {out / CONFIG_FILE} is corrupt ({exc}); "
+                                  "delete the folder to train anew") from None
         if dataclasses.replace(saved, steps=config.steps) != config:  # more steps may be asked of a run
             raise CheckpointError(f"{out} holds a run with another configuration; use a new folder to train anew")
     # Read the resume state before the (slow) data: a corrupt or planted one is refused at once.
     state = read_resume_state(state_path, "global planner training") if state_path.exists() else None
+    by_map = map_trajectories(data_dir)  # refuses a dataset without maps, or with held-out parks
+    torch.set_num_threads(threads)
+    prepare_output_dir(out, "gp train")
     torch.manual_seed(config.seed)
-    samples = load_training_maps(data_dir, config, progress=progress)
+    samples = load_training_maps(data_dir, config, progress=progress, by_map=by_map)
     stats = colour_stats(samples)
     model = TraversabilityUNet(config).to(memory_format=torch.channels_last)  # faster CPU convolutions
     opt = torch.optim.AdamW(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
@@ -244,7 +252,11 @@ def train(data_dir: str | Path, out_dir: str | Path, config: GlobalPlannerConfig
         step = int(state["step"])
         elapsed_before = float(state.get("elapsed_s", 0.0))
         history = json.loads((out / HISTORY_FILE).read_text()) if (out / HISTORY_FILE).exists() else []
-        stats = state["stats"] if isinstance(state.get("stats"), dict) else stats
+        if "stats" in state:
+            try:
+                stats = checked_input_stats(state["stats"])
+            except ConfigError as exc:
+                raise CheckpointError(f"cannot resume global planner training: {state_path}: {exc}") from None
     sampler = CropSampler(samples, config, stats, seed=config.seed + step)
     n_pos = int(sum((s.label == POSITIVE).sum() for s in samples))
     n_neg = int(sum((s.label == NEGATIVE).sum() for s in samples))

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Callable, Iterable, Sequence
+from typing import Callable, Iterable
 
 import numpy as np
 from pyproj import Transformer
@@ -120,8 +120,8 @@ def build_from_visualnav(data: str | Path, out: str | Path, config: GraphBuildCo
     records = [r for r in ds if (r.extras or {}).get("gps")]
     if not records:
         raise DatasetError(f"{data}: no trajectory has GPS fixes in its side file; the graph needs GPS positions")
-    first = _first_fix(records[0].extras["gps"])
-    epsg = utm_epsg_for(*first)
+    fixes = [_gps_fixes(r) for r in records]  # every trajectory's fixes are checked before the folder is made
+    epsg = utm_epsg_for(*_first_fix(fixes[0]))
     to_utm = Transformer.from_crs("EPSG:4326", f"EPSG:{epsg}", always_xy=True)
     folder = prepare_output_dir(out, "graph build")
     maps = sorted({r.extras["map"] for r in records if r.extras.get("map")})
@@ -129,20 +129,36 @@ def build_from_visualnav(data: str | Path, out: str | Path, config: GraphBuildCo
     if len(maps) == 1:
         meta["orthophoto"] = str((Path(data) / maps[0]).resolve())
     builder = GraphBuilder(epsg, folder, config, meta)
-    for pass_id, rec in enumerate(tqdm(records, desc="graph build", unit="traj", disable=not progress)):
-        builder.add_pass(_dataset_samples(rec, to_utm, config), pass_id)
+    for pass_id, (rec, gps) in enumerate(tqdm(list(zip(records, fixes)), desc="graph build", unit="traj",
+                                              disable=not progress)):
+        builder.add_pass(_dataset_samples(rec, gps, to_utm, config), pass_id)
     return builder.finish()
 
 
-def _first_fix(gps: Sequence[Sequence[float]]) -> tuple[float, float]:
+def _gps_fixes(rec) -> np.ndarray:
+    """[T, 3] (lat, lon, valid) of a trajectory's side file, refused by name unless rows of 3 numbers with the
+    valid fixes finite and on the globe."""
+    what = f"trajectory {rec.name!r}: 'gps' in {rec.path / 'kiterunner.json'}"
+    try:
+        gps = np.asarray(rec.extras["gps"], dtype=float)
+    except (TypeError, ValueError):
+        raise DatasetError(f"{what} must be rows of numbers [lat, lon, valid]") from None
+    if gps.ndim != 2 or gps.shape[1] != 3:
+        raise DatasetError(f"{what} must be rows of 3 numbers [lat, lon, valid], got shape {list(gps.shape)}")
+    fix = gps[gps[:, 2] > 0]
+    if not np.isfinite(fix).all() or (np.abs(fix[:, 0]) > 90).any() or (np.abs(fix[:, 1]) > 180).any():
+        raise DatasetError(f"{what} has valid fixes that are not finite latitudes and longitudes")
+    return gps
+
+
+def _first_fix(gps: np.ndarray) -> tuple[float, float]:
     for lat, lon, valid in gps:
         if valid:
             return float(lat), float(lon)
     raise DatasetError("a trajectory's side file has no valid GPS fix")
 
 
-def _dataset_samples(rec, to_utm: Transformer, cfg: GraphBuildConfig) -> list[Sample]:
-    gps = np.asarray(rec.extras["gps"], dtype=float).reshape(-1, 3)
+def _dataset_samples(rec, gps: np.ndarray, to_utm: Transformer, cfg: GraphBuildConfig) -> list[Sample]:
     n = min(len(gps), rec.num_frames)
     if n == 0:
         return []

@@ -11,9 +11,12 @@ from kiterunner.catalogue import KINDS
 def _cmd_graph_build(args: argparse.Namespace) -> None:
     from kiterunner.errors import ConfigError
     from kiterunner.graph.build import GraphBuildConfig, build_from_visualnav
+    from kiterunner.outputs import check_output_file
 
     if (args.data is None) == (args.kind is None):
         raise ConfigError("give either --data DIR (a visualnav dataset with GPS) or --kind K --seed N (a simulated park)")
+    if args.png:
+        check_output_file(args.png, overwrite=True, option="--png")
     if args.data is not None:
         cfg = GraphBuildConfig(node_spacing_m=args.node_spacing, merge_radius_m=args.merge_radius,
                                proximity_radius_m=args.proximity_radius)

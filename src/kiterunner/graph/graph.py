@@ -120,7 +120,7 @@ class TopologicalGraph:
         return [node.yaw] * len(node.images)
 
     def load_images(self, i: int) -> list[np.ndarray]:
-        return [np.asarray(Image.open(self.folder / rel).convert("RGB")) for rel in self.node(i).images]
+        return [read_node_image(self.folder / rel) for rel in self.node(i).images]
 
     def adjacency(self) -> sparse.csr_matrix:
         """Symmetric [N, N] matrix of edge lengths in metres."""
@@ -190,8 +190,8 @@ class TopologicalGraph:
                 if int(nd["id"]) != k:
                     raise ValueError(f"node ids must be 0..N-1 in order; entry {k} has id {nd['id']}")
                 gps = nd.get("gps")
-                g.add_node(tuple(nd["utm"]), None if gps is None else tuple(gps), float(nd["yaw"]),
-                           [str(p) for p in nd["images"]])
+                g.add_node(_point(nd["utm"], f"node {k} utm"), None if gps is None else _point(gps, f"node {k} gps"),
+                           _finite(nd["yaw"], f"node {k} yaw"), [_image_path(folder, p, k) for p in nd["images"]])
             n = len(g)
             for ed in raw["edges"]:
                 u, v = int(ed["u"]), int(ed["v"])
@@ -204,3 +204,38 @@ class TopologicalGraph:
         except (KeyError, TypeError, ValueError) as exc:
             raise GraphError(f"{path} is malformed: {exc}") from None
         return g
+
+
+def read_node_image(path: Path) -> np.ndarray:
+    """A node image as RGB uint8 [H, W, 3]; GraphError naming the file when it is missing or unreadable."""
+    try:
+        with Image.open(path) as im:
+            return np.asarray(im.convert("RGB"))
+    except FileNotFoundError:
+        raise GraphError(f"node image {path} is missing; the graph folder is incomplete (rebuild it with "
+                         "`kiterunner graph build`)") from None
+    except (OSError, ValueError, Image.DecompressionBombError) as exc:
+        raise GraphError(f"node image {path} is unreadable ({exc})") from None
+
+
+def _finite(value: object, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{what} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _point(value: object, what: str) -> tuple[float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise ValueError(f"{what} must be 2 numbers, got {value!r}")
+    return _finite(value[0], what), _finite(value[1], what)
+
+
+def _image_path(folder: Path, rel: object, node: int) -> str:
+    """A node image path as stored: relative, and inside the graph folder (a planted graph.json must not make us
+    read files elsewhere)."""
+    if not isinstance(rel, str) or not rel:
+        raise ValueError(f"node {node} has an image path that is not a non-empty string: {rel!r}")
+    root = folder.resolve()
+    if Path(rel).is_absolute() or not (root / rel).resolve().is_relative_to(root):
+        raise ValueError(f"node {node} image path {rel!r} points outside the graph folder")
+    return rel

@@ -10,10 +10,9 @@ import io
 from typing import Sequence
 
 import numpy as np
-from PIL import Image
 from tqdm import tqdm
 
-from kiterunner.graph.graph import GraphError, TopologicalGraph
+from kiterunner.graph.graph import GraphError, TopologicalGraph, read_node_image
 from kiterunner.language.matching import ImageTextMatcher
 from kiterunner.outputs import atomic_write_bytes
 
@@ -32,9 +31,13 @@ def image_embeddings(graph: TopologicalGraph, matcher: ImageTextMatcher, *, prog
         with np.load(cache, allow_pickle=False) as z:
             if z["keys"].shape == keys.shape and np.array_equal(z["keys"], keys):
                 return node_of, z["embeddings"].astype(np.float32)
+    missing = [p for _, p in paths if not p.is_file()]
+    if missing:
+        raise GraphError(f"{len(missing)} of {len(paths)} node images of the graph in {graph.folder} are missing "
+                         f"(e.g. {missing[0]}); rebuild the graph with `kiterunner graph build`")
     rows = []
     for s in tqdm(range(0, len(paths), _CHUNK), desc="embed graph images", disable=not progress):
-        ims = [np.asarray(Image.open(p).convert("RGB")) for _, p in paths[s:s + _CHUNK]]
+        ims = [read_node_image(p) for _, p in paths[s:s + _CHUNK]]
         rows.append(matcher.encode_images(ims))
     emb = np.concatenate(rows).astype(np.float32)
     cache.parent.mkdir(exist_ok=True)

@@ -169,8 +169,7 @@ class KiteMatcher(ImageTextMatcher):
 
     @classmethod
     def from_pretrained(cls, folder: str | Path, device: str = "cpu") -> KiteMatcher:
-        from safetensors import SafetensorError
-        from safetensors.torch import load_file
+        from kiterunner.outputs import load_weights
 
         folder = Path(folder)
         cfg_path, w_path = folder / CONFIG_FILE, folder / WEIGHTS_FILE
@@ -187,10 +186,7 @@ class KiteMatcher(ImageTextMatcher):
             config = KiteMatcherConfig.from_dict(raw)
         except ConfigError as exc:
             raise MatcherError(f"{cfg_path}: {exc}") from None
-        try:
-            state = load_file(str(w_path))
-        except (SafetensorError, OSError) as exc:
-            raise MatcherError(f"{w_path} is not a readable safetensors file: {exc}") from None
+        state = load_weights(w_path, MatcherError)
         tower = ImageTower(config)
         expected = {k: v for k, v in tower.state_dict().items() if v.is_floating_point()}
         if set(state) != set(expected) or any(state[k].shape != v.shape for k, v in expected.items()):

@@ -98,7 +98,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.set_defaults(func=_cmd_train)
 
     e = lp.add_parser("eval", help="min-over-N ADE/FDE, obstacle hits, diversity, localisation accuracy")
-    e.add_argument("--data", required=True, help="held-out visualnav dataset (parks never trained on)")
+    e.add_argument("--data", required=True, nargs="+",
+                   help="held-out visualnav dataset folder(s), e.g. one per park kind (parks never trained on)")
     e.add_argument("--checkpoint", default=str(default_weights()))
     e.add_argument("--split", choices=("train", "test", "all"), default="all",
                    help="which split of --data (default all: the folder holds only held-out parks)")

@@ -401,8 +401,7 @@ class LocalPlanner(nn.Module):
     def from_pretrained(cls, directory: str | Path, expected_config: LocalPlannerConfig | None = None
                         ) -> "LocalPlanner":
         """Load a checkpoint folder; refuse one made for another configuration, or with missing/corrupt files."""
-        from safetensors import SafetensorError
-        from safetensors.torch import load_file
+        from kiterunner.outputs import load_weights
 
         directory = Path(directory)
         for name in (WEIGHTS_FILE, CONFIG_FILE, STATS_FILE):
@@ -423,10 +422,7 @@ class LocalPlanner(nn.Module):
             raise CheckpointError(f"local planner checkpoint {directory} was made for another configuration "
                                   f"(checkpoint vs expected: {diff})")
         model = cls(config, ActionNormaliser.from_dict(stats))
-        try:
-            tensors = load_file(str(directory / WEIGHTS_FILE))
-        except (SafetensorError, OSError, ValueError) as exc:
-            raise CheckpointError(f"local planner checkpoint {directory}: corrupt {WEIGHTS_FILE} ({exc})") from None
+        tensors = load_weights(directory / WEIGHTS_FILE)
         own = model.state_dict()
         missing = sorted(set(own) - set(tensors))
         unexpected = sorted(set(tensors) - set(own))

@@ -254,6 +254,8 @@ class KiteRunnerPolicy(NavigationPolicy):
                                    cfg.lattice_waypoints)
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.task: NavigationTask | None = None
+        self._events: list[str] = []
+        self.compute_ms: list[float] = []
 
     # --- episode ---------------------------------------------------------------------------------------------
 
@@ -261,7 +263,7 @@ class KiteRunnerPolicy(NavigationPolicy):
         from kiterunner.language import make_extractor
 
         cfg = self.config
-        self.task = task
+        self.task = None  # set once everything below has worked
         graph_dir = Path(task.graph_dir)
         gjson = graph_dir / "graph.json"
         if not gjson.is_file():
@@ -314,7 +316,8 @@ class KiteRunnerPolicy(NavigationPolicy):
         self._events: list[str] = []
         self._flags: set[str] = set()
         self._info: dict = {}
-        self.compute_ms: list[float] = []
+        self.compute_ms = []
+        self.task = task
 
     def status(self) -> list[str]:
         return self._events + (self.follower.events if self.task is not None else [])

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from kiterunner.errors import ConfigError
 from kiterunner.geo import write_rgb_geotiff
 from kiterunner.outputs import save_png
 from kiterunner.world.park import Park, ParkObject
@@ -29,9 +30,30 @@ def landmark_viewpoint(park: Park, tmap: TraversabilityMap, landmark: ParkObject
     return None
 
 
+MAX_RASTER_SIDE_PX = 20_000  # an orthophoto side beyond this (e.g. 200 m at 1 cm) would not fit in memory
+FPV_SIZE_PX = (8, 2048)
+
+
+def check_export_options(size_m: float, ortho_resolution_m: float, satellite_resolution_m: float,
+                         fpv_size: tuple[int, int]) -> None:
+    """Refuse export options that cannot give a park's products, naming the command-line option, before any
+    rendering or output."""
+    for option, res in (("--resolution", ortho_resolution_m), ("--satellite-resolution", satellite_resolution_m)):
+        if not (math.isfinite(res) and res > 0):
+            raise ConfigError(f"{option} must be a positive number of metres per pixel, got {res}")
+        side = math.ceil(size_m / res)
+        if side > MAX_RASTER_SIDE_PX:
+            raise ConfigError(f"{option} {res:g} gives a {side} px wide raster of a {size_m:g} m park; at most "
+                              f"{MAX_RASTER_SIDE_PX} px (choose at least {size_m / MAX_RASTER_SIDE_PX:g} m per pixel)")
+    lo, hi = FPV_SIZE_PX
+    if not all(lo <= v <= hi for v in fpv_size):
+        raise ConfigError(f"--fpv-size must be within {lo}-{hi} px, got {fpv_size[0]}")
+
+
 def export_world(park: Park, out: str | Path, *, ortho_resolution_m: float = 0.1,
                  satellite_resolution_m: float = 0.5, fpv_size: tuple[int, int] = (96, 96)) -> dict[str, Path]:
     """Render and write everything `kiterunner world render` promises; returns the written paths by name."""
+    check_export_options(park.size_m, ortho_resolution_m, satellite_resolution_m, fpv_size)
     out = Path(out)
     fr = park.frame
     written: dict[str, Path] = {}

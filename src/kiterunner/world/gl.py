@@ -19,11 +19,19 @@ def _available(backend: str) -> bool:
     return ctypes.util.find_library(_LIBS[backend]) is not None
 
 
+# Offscreen backends MuJoCo accepts on Linux; it refuses any other MUJOCO_GL value with a traceback at import.
+_VALID = ("egl", "osmesa", "glx", "glfw")
+
+
 def select_backend() -> str | None:
-    """Set MUJOCO_GL (unless the user did) to the first backend whose library is installed."""
+    """Set MUJOCO_GL (unless the user did) to the first backend whose library is installed; a value set by the user
+    that MuJoCo would refuse raises RendererUnavailable naming it."""
     chosen = os.environ.get("MUJOCO_GL")
     if chosen:
-        return chosen
+        if chosen.lower().strip() not in _VALID:
+            raise RendererUnavailable(f"MUJOCO_GL={chosen!r} is not an OpenGL backend MuJoCo knows; use one of "
+                                      f"{', '.join(_VALID)} (or leave it unset to choose automatically)")
+        return chosen.lower().strip()
     for backend in ("egl", "osmesa"):
         if _available(backend):
             os.environ["MUJOCO_GL"] = backend
@@ -35,7 +43,7 @@ def select_backend() -> str | None:
 
 def require_backend() -> str:
     """The backend in use, or a RendererUnavailable error that says what to install."""
-    backend = os.environ.get("MUJOCO_GL") or select_backend()
+    backend = select_backend()
     if backend in _LIBS and not _available(backend):
         raise RendererUnavailable(
             f"MuJoCo rendering needs the {_LIBS[backend]} library (MUJOCO_GL={backend}): "
