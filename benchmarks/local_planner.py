@@ -48,6 +48,7 @@ def time_planning(model: LocalPlanner, sampler: str, steps: int, repeats: int, c
 
 
 def held_out_seeds(text: str) -> tuple[int, ...]:
+    """The park seeds of --seeds; refused unless all are held out."""
     from kiterunner.data.collect import parse_seed_range
     from kiterunner.evaluation.local_planner import HELD_OUT_MIN_SEED
 

@@ -158,7 +158,7 @@ def _train_resume(t: Path, config_text: str) -> list[str]:
 
 def _collected(folder: Path, **settings) -> Path:
     _marked(folder, "visualnav dataset")
-    saved = {"kind": "structured", "size_m": 200.0, "image_size": 96, "per_park": 8, **settings}
+    saved = {"structured": {"size_m": 200.0, "image_size": 96, "per_park": 8, **settings}}
     (folder / "collection.json").write_text(json.dumps(saved))
     return folder
 
@@ -171,9 +171,12 @@ CASES: dict[str, Case] = {
     "predict png is the input": lambda t: (_predict(t, "--out", str(t / "p.tif"), "--png", str(t / "ortho.tif"),
                                                     "--overwrite"), "is the input"),
     "collect resume, other settings": lambda t: (
-        ["data", "collect", "--kind", "unstructured", "--seeds", "0", "--out", str(_collected(t / "ds")),
+        ["data", "collect", "--kind", "structured", "--seeds", "0", "--out", str(_collected(t / "ds")),
          "--image-size", "64", "--per-park", "2"],
-        "kind 'structured' there, 'unstructured' now; image_size 96 there, 64 now; per_park 8 there, 2 now"),
+        "image_size 96 there, 64 now; per_park 8 there, 2 now"),
+    "collect other kind, other image size": lambda t: (
+        ["data", "collect", "--kind", "unstructured", "--seeds", "0", "--out", str(_collected(t / "ds")),
+         "--image-size", "64"], "image_size 96 there, 64 now"),
     # tracebacks
     "render resolution 0": lambda t: (["world", "render", "--kind", "structured", "--seed", "0", "--out",
                                        str(t / "w"), "--resolution", "0"], "--resolution must be a positive"),
@@ -205,6 +208,9 @@ CASES: dict[str, Case] = {
         _route(t, _edit_graph(_graph(t / "g"), _set_node("images", ["../../etc/passwd"]))), "outside the graph"),
     "route absolute image path": lambda t: (
         _route(t, _edit_graph(_graph(t / "g"), _set_node("images", ["/etc/passwd"]))), "outside the graph"),
+    "route png under missing folder": lambda t: (_route(t, _graph(t / "g")) + ["--png", str(t / "no" / "r.png")],
+                                                 "does not exist"),
+    "graph draw png on a folder": lambda t: (["graph", "draw", str(_graph(t / "g")), "--png", str(t)], "is a folder"),
     "collect seeds 0-400000000": lambda t: (["data", "collect", "--kind", "structured", "--seeds", "0-400000000",
                                              "--out", str(t / "ds")], "at most 100000"),
     # garbage accepted

@@ -138,3 +138,13 @@ def test_an_unexpected_error_is_one_line_and_the_traceback_only_under_debug(monk
     assert "--debug" in err[0] and "Traceback" not in err[0]
     with pytest.raises(ZeroDivisionError):
         cli.main(["--debug", "data", "info", "nowhere"])
+
+
+def test_a_collection_folder_may_hold_both_kinds_with_the_same_sizes(tmp_path):
+    from kiterunner.data.collect import SETTINGS_FILE, CollectConfig, check_settings
+
+    (tmp_path / SETTINGS_FILE).write_text(json.dumps({"structured": {"size_m": 200.0, "image_size": 96,
+                                                                      "per_park": 8}}))
+    check_settings(CollectConfig(kind="unstructured", seeds=(0,), per_park=3), tmp_path)  # the other kind: fine
+    with pytest.raises(Exception, match="per_park 8 there, 3 now"):
+        check_settings(CollectConfig(kind="structured", seeds=(0,), per_park=3), tmp_path)

@@ -46,9 +46,9 @@ class CollectConfig:
             raise ConfigError(f"image size must be within 16-512 px, got {self.image_size}")
 
     def settings(self) -> dict:
-        """What shapes every trajectory of a collection, and so must not change when it is resumed."""
-        return {"kind": self.kind, "size_m": float(self.size_m), "image_size": self.image_size,
-                "per_park": self.per_park}
+        """What shapes every trajectory of a collection of this kind, and so must not change when it is resumed.
+        A folder may hold both park kinds (each its own dataset); they must share the park size and image size."""
+        return {"size_m": float(self.size_m), "image_size": self.image_size, "per_park": self.per_park}
 
     @property
     def dataset_name(self) -> str:
@@ -148,9 +148,15 @@ def check_settings(cfg: CollectConfig, out: Path) -> None:
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise DatasetError(f"{path} is unreadable ({exc}); it records how the dataset in {out} was "
                            "collected") from None
-    if not isinstance(saved, dict):
+    if not isinstance(saved, dict) or not all(isinstance(v, dict) for v in saved.values()):
         raise DatasetError(f"{path} does not hold collection settings")
-    diff = [f"{k} {saved.get(k)!r} there, {v!r} now" for k, v in cfg.settings().items() if saved.get(k) != v]
+    want = cfg.settings()
+    mine = saved.get(cfg.kind)
+    # The kind's own settings, and the shared ones against the folder's other kind.
+    others = [v for k, v in saved.items() if k != cfg.kind]
+    diff = ([f"{k} {mine.get(k)!r} there, {v!r} now" for k, v in want.items() if mine.get(k) != v] if mine else [])
+    diff += [f"{k} {o.get(k)!r} there, {want[k]!r} now" for o in others for k in ("size_m", "image_size")
+             if o.get(k) != want[k]]
     if diff:
         raise DatasetError(f"{out} was collected with other settings ({'; '.join(diff)}); resume with the same "
                            "settings or collect into a new folder")
@@ -161,8 +167,10 @@ def collect(cfg: CollectConfig, out: str | Path, *, progress: bool = True) -> Vi
     The first run records the settings that shape the data (SETTINGS_FILE); a resume must use the same ones."""
     check_settings(cfg, Path(out))
     out = prepare_output_dir(out, PURPOSE)
-    if not (out / SETTINGS_FILE).exists():
-        atomic_write_bytes(out / SETTINGS_FILE, json.dumps(cfg.settings(), indent=2).encode())
+    saved = json.loads((out / SETTINGS_FILE).read_text()) if (out / SETTINGS_FILE).exists() else {}
+    if cfg.kind not in saved:
+        saved[cfg.kind] = cfg.settings()
+        atomic_write_bytes(out / SETTINGS_FILE, json.dumps(saved, indent=2).encode())
     jobs = [(cfg, s, str(out)) for s in cfg.seeds]
     total = len(jobs) * cfg.per_park
     done = sum(is_complete(out, trajectory_name(cfg.kind, s, i)) for s in cfg.seeds for i in range(cfg.per_park))

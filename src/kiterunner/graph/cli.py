@@ -43,7 +43,9 @@ def _cmd_graph_build(args: argparse.Namespace) -> None:
 def _cmd_graph_draw(args: argparse.Namespace) -> None:
     from kiterunner.graph.draw import draw_graph, orthophoto_path
     from kiterunner.graph.graph import TopologicalGraph
+    from kiterunner.outputs import check_output_file
 
+    check_output_file(args.png, overwrite=True, option="--png")
     graph = TopologicalGraph.load(args.graph)
     print(draw_graph(graph, orthophoto_path(graph, args.ortho), args.png))
 
@@ -55,9 +57,12 @@ def _cmd_route(args: argparse.Namespace) -> None:
     from kiterunner.language import make_extractor
     from kiterunner.language.matching import load_matcher
     from kiterunner.navigation.route import DEFAULT_MIN_MATCH_SCORE, plan_instruction_route
+    from kiterunner.outputs import check_output_file
 
     if not args.instruction and not args.landmarks:
         raise ConfigError("give --instruction TEXT (or --landmarks 'a; b; c')")
+    if args.png:
+        check_output_file(args.png, overwrite=True, option="--png")
     graph = TopologicalGraph.load(args.graph)
     landmarks = [s.strip() for s in args.landmarks.split(";") if s.strip()] if args.landmarks else None
     matcher = load_matcher(args.matcher, args.matcher_path, model_name=args.model_name)
