@@ -192,6 +192,7 @@ class _Trial:
     time_limit_s: float
     obs: dict | None = None
     reached: int = 0
+    carried_m: float = 0.0  # how far interventions moved the robot (they put it back on the route, ahead)
     path: list = field(default_factory=list)
     last_path_t: float = -math.inf
     events: list = field(default_factory=list)
@@ -305,6 +306,7 @@ def _advance(cfg: HarnessConfig, t: _Trial, action) -> bool:
     ev = t.monitor.step(now - t.t_start, x, y, bool(info["collision"]))
     if ev is not None:
         rx, ry, ryaw = ev.reset_pose
+        t.carried_m += math.hypot(rx - x, ry - y)
         env.teleport(rx, ry, ryaw)
         t.events.append({"t": round(now - t.t_start, 2), "kind": ev.kind, "x": round(x, 2), "y": round(y, 2)})
         # Carried past a landmark's approach point on the route, the robot has passed that landmark.
@@ -336,7 +338,9 @@ def _finish(cfg: HarnessConfig, t: _Trial, writer: RecordWriter | None, crashed:
     lx, ly = spec.landmark_xy[-1]
     at_goal = math.hypot(x - lx, y - ly) <= cfg.reach_m
     success = crashed is None and t.done and t.reached == len(spec.landmark_xy) and at_goal
-    driven = float(sim.odometer_m)
+    # The path the trial covered: what it drove plus what the interventions carried it (without the carrying, a
+    # robot put back ahead on the route would be credited with route it never drove).
+    driven = float(sim.odometer_m) + t.carried_m
     optimal = float(spec.optimal.length_m)
     policy = t.policy
     compute = getattr(policy, "compute_ms", None) or []
@@ -345,7 +349,7 @@ def _finish(cfg: HarnessConfig, t: _Trial, writer: RecordWriter | None, crashed:
         "status": "ok" if crashed is None else "crashed",
         "reason": None if crashed is None else f"{type(crashed).__name__}: {crashed}",
         "success": bool(success), "interventions": int(t.monitor.count), "collisions": int(sim.collisions),
-        "path_length_m": round(driven, 3), "optimal_length_m": round(optimal, 3),
+        "path_length_m": round(driven, 3), "carried_m": round(t.carried_m, 2), "optimal_length_m": round(optimal, 3),
         "pe": round(path_efficiency(driven, optimal), 4) if driven > 0 else None,
         "spl": round(spl(success, optimal, driven), 4),
         "execution_time_s": round(sim.time - t.t_start, 2), "landmarks": len(spec.landmark_xy),

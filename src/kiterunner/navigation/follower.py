@@ -41,6 +41,7 @@ class FollowerConfig:
     gps_beta: float = 0.05
     gps_timeout_s: float = 5.0  # without a fix for longer, the GPS offsets are not given to the planner
     relocalise_m: float = 10.0
+    relocalise_ahead: int = 12  # route nodes past the current one that GPS relocalisation may jump to
     replan_m: float = 18.0
     subgoal_ahead: int = 1  # the subgoal is this many route nodes past the localised one
     goal_ahead_m: float = 8.0  # the scoring goal lies this far along the route
@@ -49,7 +50,7 @@ class FollowerConfig:
     turn_in_place_deg: float = 100.0  # a subgoal further off the heading is turned towards on the spot
 
     def __post_init__(self) -> None:
-        for name in ("window", "subgoal_ahead"):
+        for name in ("window", "subgoal_ahead", "relocalise_ahead"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ConfigError(f"FollowerConfig.{name} must be a positive integer, got {v!r}")
@@ -235,11 +236,15 @@ class RouteFollower:
         here = self.last_distances[self.current]
         if best != self.current and self.last_distances[best] + margin <= here:
             self.current = best
-        # GPS keeps the image localisation honest: far from the localised node, relocalise by position.
+        # GPS keeps the image localisation honest: far from the localised node, relocalise by position, among the
+        # nodes around the current one and up to `relocalise_ahead` ahead (a route that comes back near itself
+        # must not make the robot jump to its end); nothing near there: plan anew.
         if fix_ok and np.hypot(*(r.positions[self.current] - xy)) > cfg.relocalise_m:
-            d_all = np.hypot(*(r.positions - xy).T)
-            nearest = int(np.argmin(d_all))
-            if d_all[nearest] > cfg.replan_m:
+            lo = max(0, self.current - cfg.window)
+            hi = min(len(r.nodes), self.current + cfg.relocalise_ahead + 1)
+            d_near = np.hypot(*(r.positions[lo:hi] - xy).T)
+            nearest = lo + int(np.argmin(d_near))
+            if d_near.min() > cfg.replan_m:
                 self.plan(xy, t)
                 return self.current
             if nearest != self.current:
@@ -271,7 +276,8 @@ class RouteFollower:
         return r.positions[k] + f * (r.positions[k + 1] - r.positions[k])
 
     def arrived(self, pose: tuple[float, float, float]) -> bool:
-        if self.current != self.last_index:
+        """On the last route node (every earlier landmark passed) and close to it by GPS or by the distance head."""
+        if self.current != self.last_index or len(self.route.landmark_index) > 1:
             return False
         near = np.hypot(*(self.route.positions[-1] - np.array(pose[:2]))) <= self.config.arrive_m
         frames = getattr(self, "last_distances", {}).get(self.last_index, math.inf)
