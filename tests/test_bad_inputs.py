@@ -232,6 +232,17 @@ CASES: dict[str, Case] = {
     "seed range 5-2": lambda t: (["data", "collect", "--kind", "structured", "--seeds", "5-2", "--out", str(t / "ds")],
                                  "5 is greater than 2"),
     "eval seed range 5-2": lambda t: (["gp", "eval", "--kind", "structured", "--seeds", "5-2"], "5 is greater than 2"),
+    "lp eval on training parks": lambda t: (
+        ["lp", "eval", "--data", str(_dataset(t / "ds", park={"kind": "structured", "seed": 3}))], "training parks"),
+    "lp eval with a non-numeric park seed": lambda t: (
+        ["lp", "eval", "--data", str(_dataset(t / "ds", park={"kind": "structured", "seed": "three"}))],
+        "integer seed"),
+    "lp train on held-out parks": lambda t: (
+        ["lp", "train", "--data", str(_dataset(t / "ds", park={"kind": "structured", "seed": 1001})), "--out",
+         str(t / "run"), "--steps", "1"], "held-out parks"),
+    "lp viz negative goal steps": lambda t: (
+        ["lp", "viz", "--data", str(_dataset(t / "ds")), "--trajectory", "drive_0", "--frame", "0",
+         "--goal-steps", "-4", "--out", str(t / "v.png")], "--goal-steps must be a positive"),
 }
 
 

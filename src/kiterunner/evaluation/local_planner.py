@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import warnings
 from collections import Counter, defaultdict
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,6 +42,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from kiterunner.catalogue import HELD_OUT_MIN_SEED
 from kiterunner.data.visualnav import TrajectoryRecord, VisualNavDataset
 from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.geo import to_robot_frame, to_world_frame
@@ -53,7 +55,7 @@ from kiterunner.local_planner.model import LocalPlanner
 if TYPE_CHECKING:
     from kiterunner.world import ParkRenderer, TraversabilityMap
 
-HELD_OUT_MIN_SEED = 1000
+
 VIEW_TIME_SPAN_S = 600.0  # exploration views are rendered at a random time in 0..this (drives start in it too)
 
 
@@ -77,6 +79,7 @@ class EvalConfig:
     view_heading_deg: float = 10.0
     seed: int = 0
     max_trajectories: int | None = None
+    allow_training_parks: bool = False  # only tests on tiny collections may set this
 
     def __post_init__(self) -> None:
         for name in ("frame_stride", "num_candidates", "batch_calls", "node_every", "localise_stride", "window",
@@ -102,7 +105,11 @@ def _park_key(r: TrajectoryRecord) -> tuple:
     park = (r.extras or {}).get("park")
     if not park:
         raise DatasetError(f"trajectory {r.name!r} has no park kind/seed in its side file: cannot score obstacles")
-    return park["kind"], int(park["seed"]), float((r.extras.get("geo_frame") or {}).get("width_m", 200.0))
+    try:
+        return str(park["kind"]), int(park["seed"]), float((r.extras.get("geo_frame") or {}).get("width_m", 200.0))
+    except (KeyError, TypeError, ValueError):
+        raise DatasetError(f"trajectory {r.name!r}: its side file's park {park!r} needs a kind and an integer "
+                           "seed") from None
 
 
 def _parks(records: list[TrajectoryRecord]) -> dict:
@@ -177,6 +184,10 @@ def evaluate(model: LocalPlanner, data: str | Path | Sequence[str | Path], cfg: 
     roots = [data] if isinstance(data, (str, Path)) else list(data)
     records = [r for root in roots for r in _records(root, split, on_error)]
     records = sorted(records, key=lambda r: r.name)[: cfg.max_trajectories]
+    training = sorted({k[1] for k in map(_park_key, records) if k[1] < HELD_OUT_MIN_SEED})
+    if training and not cfg.allow_training_parks:
+        raise ConfigError(f"the data drive in training parks (seeds {training[:5]}{'...' if len(training) > 5 else ''}"
+                          f"); the Local Planner is evaluated on held-out parks, seeds >= {HELD_OUT_MIN_SEED}")
     parks = _parks(records)
     rng = np.random.default_rng(cfg.seed)
     view_rng = np.random.default_rng([cfg.seed, 1])  # its own stream: the planning calls draw the same subgoals
@@ -185,6 +196,7 @@ def evaluate(model: LocalPlanner, data: str | Path | Sequence[str | Path], cfg: 
     reach = mcfg.horizon * mcfg.waypoint_stride
     per_call = defaultdict(list)
     in_manoeuvres = 0
+    skipped: list[tuple[str, str]] = []
     own, explored = Counter(), Counter()
     bar = tqdm(total=len(records), desc="eval lp", unit="traj", disable=not progress)
     for key, group in itertools.groupby(sorted(records, key=_park_key), key=_park_key):  # one renderer per park
@@ -193,7 +205,13 @@ def evaluate(model: LocalPlanner, data: str | Path | Sequence[str | Path], cfg: 
         height, width = group[0].load_image(0).shape[:2]
         with ParkRenderer(park, width, height) as renderer:
             for r in group:
-                store = FrameStore.load([r], mcfg.image_size, progress=False)
+                try:
+                    store = FrameStore.load([r], mcfg.image_size, progress=False)
+                except (OSError, ValueError) as exc:  # a corrupt frame: leave this trajectory out, as a missing one
+                    warnings.warn(f"skipping trajectory {r.name!r}: a frame is unreadable ({exc})", stacklevel=2)
+                    skipped.append((r.name, f"unreadable frame: {exc}"))
+                    bar.update()
+                    continue
                 bumpy = in_manoeuvre(r)
                 calls = []
                 for t in range(0, r.num_frames - reach, cfg.frame_stride):
@@ -223,7 +241,7 @@ def evaluate(model: LocalPlanner, data: str | Path | Sequence[str | Path], cfg: 
         "trajectories": len(records), "planning_calls": n, "calls_in_manoeuvres": in_manoeuvres,
         "calls_in_manoeuvres_skipped": 0 if cfg.include_manoeuvres else in_manoeuvres,
         "manoeuvres_included": cfg.include_manoeuvres,
-        "park_seeds": seeds, "held_out": all(s >= HELD_OUT_MIN_SEED for s in seeds),
+        "park_seeds": seeds, "held_out": all(s >= HELD_OUT_MIN_SEED for s in seeds), "skipped": skipped,
         "candidates": cfg.num_candidates, "sampler": cfg.sampler,
         "steps": cfg.denoising_steps or mcfg.diffusion_train_steps,
         "min_ade_m": mean["ade"], "min_fde_m": mean["fde"], "baseline_ade_m": mean["baseline_ade"],

@@ -12,11 +12,12 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from kiterunner.catalogue import HELD_OUT_MIN_SEED
 from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.local_planner.config import LocalPlannerConfig
 from kiterunner.local_planner.data import FrameStore, SampleBuilder, dataset_spacing, load_dataset
 from kiterunner.local_planner.model import ActionNormaliser, CheckpointError, LocalPlanner
-from kiterunner.outputs import atomic_write_bytes, prepare_output_dir, read_resume_state
+from kiterunner.outputs import atomic_write_bytes, check_output_dir, prepare_output_dir, read_resume_state
 
 PURPOSE = "local planner training"
 STATE_FILE = "training_state.pt"
@@ -102,18 +103,24 @@ def train(data_dir: str | Path, out_dir: str | Path, model_config: LocalPlannerC
     (save_pretrained format) with the resume state, loss history and loss curve. Returns a summary."""
     model_config = model_config or LocalPlannerConfig()
     train_config = train_config or TrainConfig()
-    out = prepare_output_dir(out_dir, PURPOSE)
+    # Everything that can refuse the run is checked before the output folder is made.
+    out = check_output_dir(out_dir, PURPOSE)
     state_path = out / STATE_FILE
     state = None
     if state_path.exists():
         state = read_resume_state(state_path, "local planner training")
 
     records, skipped = load_dataset(data_dir, "train", on_error=on_error)
+    held_out = sorted({s for seeds in park_summary(records).values() for s in seeds if s >= HELD_OUT_MIN_SEED})
+    if held_out:
+        raise DatasetError(f"{data_dir} drives in held-out parks (seeds {held_out[:5]}"
+                           f"{'...' if len(held_out) > 5 else ''}); train on park seeds below {HELD_OUT_MIN_SEED}")
     model_config = with_dataset_frame_rate(model_config, records)
     if state is not None and state.get("model_config") != model_config.to_dict():
         raise CheckpointError(f"cannot resume from {out}: it was trained with another model configuration "
                               f"({state.get('model_config')}); use a new --out folder")
     spacing = dataset_spacing(data_dir, records)
+    out = prepare_output_dir(out_dir, PURPOSE)
     store = FrameStore.load(records, model_config.image_size, progress=progress)
     builder = SampleBuilder(store, model_config)
     if state is not None:

@@ -115,6 +115,8 @@ def visualise_sample(model: LocalPlanner, data_dir: str | Path, trajectory: str,
                      explore: bool = False, num_candidates: int = 8) -> Path:
     """Plan at `frame` of `trajectory` towards the frame `goal_steps` ahead and write a PNG: the context, the
     subgoal, the candidates over the first-person image and top-down (expert future in white)."""
+    if not isinstance(goal_steps, int) or goal_steps < 1:
+        raise ConfigError(f"--goal-steps must be a positive number of frames, got {goal_steps!r}")
     root = Path(data_dir)
     ds = VisualNavDataset(root, on_error="skip")
     if trajectory not in ds.names:
