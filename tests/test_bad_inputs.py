@@ -240,6 +240,11 @@ CASES: dict[str, Case] = {
     "lp train on held-out parks": lambda t: (
         ["lp", "train", "--data", str(_dataset(t / "ds", park={"kind": "structured", "seed": 1001})), "--out",
          str(t / "run"), "--steps", "1"], "held-out parks"),
+    "lp eval with GPS rows of two values": lambda t: (
+        ["lp", "eval", "--data", str(_dataset(t / "ds", park={"kind": "structured", "seed": 1000},
+                                              geo_frame=GeoFrame(48.137, 11.575, 50.0, 50.0).to_dict(),
+                                              gps=[[48.1, 11.5]] * 3)), "--on-error",
+         "raise"], "rows of [lat, lon, valid]"),
     "lp viz negative goal steps": lambda t: (
         ["lp", "viz", "--data", str(_dataset(t / "ds")), "--trajectory", "drive_0", "--frame", "0",
          "--goal-steps", "-4", "--out", str(t / "v.png")], "--goal-steps must be a positive"),

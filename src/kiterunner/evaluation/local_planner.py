@@ -188,6 +188,11 @@ def evaluate(model: LocalPlanner, data: str | Path | Sequence[str | Path], cfg: 
     if training and not cfg.allow_training_parks:
         raise ConfigError(f"the data drive in training parks (seeds {training[:5]}{'...' if len(training) > 5 else ''}"
                           f"); the Local Planner is evaluated on held-out parks, seeds >= {HELD_OUT_MIN_SEED}")
+    for r in records:  # malformed GPS is refused by name before any work starts
+        try:
+            gps_track(r.extras or {}, r.num_frames, r.positions, r.yaws)
+        except DatasetError as exc:
+            raise DatasetError(f"trajectory {r.name!r}: {exc}") from None
     parks = _parks(records)
     rng = np.random.default_rng(cfg.seed)
     view_rng = np.random.default_rng([cfg.seed, 1])  # its own stream: the planning calls draw the same subgoals

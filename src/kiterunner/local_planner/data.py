@@ -229,9 +229,14 @@ def gps_track(extras: dict, n: int, positions: np.ndarray, yaws: np.ndarray
     frame = extras.get("geo_frame")
     if gps is None or frame is None:
         return positions.copy(), yaws.copy(), np.ones(n, bool)
-    arr = np.asarray(gps, float)
-    valid = arr[:, 2] > 0.5
-    x, y = GeoFrame.from_dict(frame).wgs84_to_local(arr[:, 0], arr[:, 1])
+    try:
+        arr = np.asarray([[np.nan if v is None else v for v in row] for row in gps], dtype=float)
+    except (TypeError, ValueError):
+        raise DatasetError("the side file's GPS fixes must be rows of [lat, lon, valid] numbers") from None
+    if arr.ndim != 2 or arr.shape != (n, 3):
+        raise DatasetError(f"the side file's GPS fixes must be {n} rows of [lat, lon, valid], got shape {list(arr.shape)}")
+    valid = (arr[:, 2] > 0.5) & np.isfinite(arr[:, :2]).all(axis=1)
+    x, y = GeoFrame.from_dict(frame).wgs84_to_local(np.where(valid, arr[:, 0], 0.0), np.where(valid, arr[:, 1], 0.0))
     xy = np.stack([x, y], axis=1)
     last = None
     for i in range(n):  # hold the last fix through dropouts; before the first fix, use the first one
