@@ -9,7 +9,7 @@ naming it (the score of the best node is in the message).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numpy as np
@@ -17,7 +17,7 @@ from scipy import sparse
 
 from kiterunner.errors import KiterunnerError
 from kiterunner.graph.graph import TopologicalGraph
-from kiterunner.graph.route import RouteConfig, RoutePlan, plan_route
+from kiterunner.graph.route import RouteConfig, RoutePlan, matching_scores, plan_route
 from kiterunner.graph.similarity import similarity_matrix
 from kiterunner.language.extractor import LandmarkExtractor
 from kiterunner.language.matching import ImageTextMatcher
@@ -77,14 +77,20 @@ def route_for_landmarks(graph: TopologicalGraph | None, landmarks: Sequence[str]
         bad = unmatched_landmarks(landmarks, S, min_match_score)
         if bad:
             raise UnmatchedLandmarkError(bad, min_match_score)
-    adjacency = graph.adjacency() if adjacency is None else adjacency
+    own = graph.adjacency() if graph is not None else adjacency
+    adjacency = own if adjacency is None else adjacency
     if blocked_edges:
         adjacency = adjacency.tolil()
         for u, v in blocked_edges:
             adjacency[u, v] = 0
             adjacency[v, u] = 0
         adjacency = adjacency.tocsr()
-    plan = plan_route(adjacency, S, start, config)
+    # The matching scores' neighbourhoods are the graph's own (edges added for routing would blur them), the route
+    # runs on `adjacency`.
+    cfg = config or RouteConfig()
+    M = matching_scores(S, cfg, own)
+    plan = plan_route(adjacency, M, start, replace(cfg, scores="cosine", neighbourhood_hops=0))
+    plan.landmark_scores = [float(S[v, j]) for j, v in enumerate(plan.landmark_nodes)]
     best = np.max(np.where(np.isfinite(S), S, -np.inf), axis=0, initial=-np.inf)
     return InstructionRoute(list(landmarks), S, plan, [float(b) for b in best])
 
