@@ -46,6 +46,9 @@ class FollowerConfig:
     subgoal_ahead: int = 1  # the subgoal is this many route nodes past the localised one
     goal_ahead_m: float = 8.0  # the scoring goal lies this far along the route
     arrive_m: float = 3.0  # arrived: on the last node and this close to it by GPS
+    # A landmark's node lies next to the landmark (where its views match best): an intermediate one counts as passed
+    # this close by GPS, and the robot heads on to the node after it instead of into the landmark.
+    landmark_pass_m: float = 5.0
     arrive_frames: float = 2.0  # ... or the distance head puts it this few frames away
     turn_in_place_deg: float = 100.0  # a subgoal further off the heading is turned towards on the spot
 
@@ -55,7 +58,7 @@ class FollowerConfig:
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ConfigError(f"FollowerConfig.{name} must be a positive integer, got {v!r}")
         for name in ("margin_frames", "margin_m", "gps_timeout_s", "relocalise_m", "replan_m", "goal_ahead_m",
-                     "arrive_m", "arrive_frames", "turn_in_place_deg"):
+                     "arrive_m", "landmark_pass_m", "arrive_frames", "turn_in_place_deg"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ConfigError(f"FollowerConfig.{name} must be a non-negative number, got {v!r}")
@@ -250,6 +253,9 @@ class RouteFollower:
             if nearest != self.current:
                 self.events.append(f"t={t:.0f}s: relocalised from route node {self.current} to {nearest} by GPS")
                 self.current = nearest
+        if len(r.landmark_index) > 1 and fix_ok and \
+                np.hypot(*(r.positions[r.landmark_index[0]] - xy)) <= cfg.landmark_pass_m:
+            self.current = max(self.current, r.landmark_index[0])
         while self.route.landmark_index and self.current >= self.route.landmark_index[0] and \
                 len(self.route.landmark_index) > 1:
             self.route.landmark_index.pop(0)
