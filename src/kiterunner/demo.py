@@ -119,8 +119,8 @@ def run_demo(out: str | Path = "runs/demo", seed: int = 0, instruction: str = IN
                       paragraphs=["The robot is KiteRunner itself, closed loop: each cycle the Local Planner proposes "
                                   "8 trajectories from the camera, the next subgoal image and its GPS offset; the "
                                   "Global Planner scores them on its map; the best is driven. Interventions (a "
-                                  "collision, leaving the route corridor, no progress) put the robot back on the "
-                                  "route and are counted."],
+                                  "collision, heading more than 10 m the wrong way, no progress for 30 s) put the "
+                                  "robot back on the route and are counted."],
                       tables=[(["time", "intervention", "where (m)"], events)] if events else [],
                       images=[(written["driven path vs optimal"], "Driven path (colour) against the ground-truth "
                                                                    "optimal path (dashed), interventions as crosses"),
