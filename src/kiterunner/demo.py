@@ -111,9 +111,12 @@ def run_demo(out: str | Path = "runs/demo", seed: int = 0, instruction: str = IN
         ReportSection("The instruction", paragraphs=[
             f"“{instruction}”",
             "Landmarks extracted (offline parser): " + "; ".join(route.landmarks) + ".",
-            f"Route over the exploration graph: {len(route.path)} nodes, {route.plan.length_m:.0f} m; best node "
-            "scores " + ", ".join(f"{s:.2f}" for s in route.best_scores) + "."],
-            images=[(written["route on the orthophoto"], "The exploration graph and the route (Vision-Language Processor)"),
+            f"Route over the exploration graph's own edges: {len(route.path)} nodes, {route.plan.length_m:.0f} m; best "
+            "node scores " + ", ".join(f"{s:.2f}" for s in route.best_scores) + ". KiteRunner routes to the same "
+            "landmark nodes but also over edges its traversability map vouches for, so its route (the drive below) "
+            "is shorter."],
+            images=[(written["route on the orthophoto"], "The exploration graph and the route over its own edges "
+                                                        "(Vision-Language Processor)"),
                     (written["traversability overlay"], "The Global Planner's traversability map (red 0 to green 1)")]),
         ReportSection("The drive", metrics=metrics,
                       paragraphs=["The robot is KiteRunner itself, closed loop: each cycle the Local Planner proposes "

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 from kiterunner.catalogue import KINDS
 
@@ -24,8 +25,9 @@ def _cmd_eval(args: argparse.Namespace) -> None:
     cfg = HarnessConfig(kind=args.kind, park_seed=args.park_seed, size_m=args.size, methods=_methods(args.methods),
                         trials=args.trials, tasks=args.tasks, workers=args.workers, policy=policy)
     records = run_evaluation(cfg, args.out, ray_address=args.ray_address)
-    print((args.out.rstrip("/") + "/table1.md") + ":")
-    print(open(f"{args.out}/table1.md").read())
+    table = Path(args.out) / "table1.md"
+    print(f"{table}:")
+    print(table.read_text())
     print(json.dumps({"eval": cfg.park_name, "methods": summary_line(records)}))
 
 

@@ -41,6 +41,7 @@ from kiterunner.evaluation.tasks import CostToGo
 HELD_OUT_MIN_SEED = 1000
 TRIALS_GLOB = "trials*.jsonl"
 PATH_EVERY_S = 1.0  # driven positions kept in a record every this many seconds
+REFERENCE_SPEED_M_S = 1.0  # the time limit counts the optimal path at this speed
 
 
 @dataclass(frozen=True)
@@ -225,7 +226,7 @@ def run_trials(cfg: HarnessConfig, assets: ParkAssets, method: str, trials: Sequ
                       max_steps=10 ** 9)
         rng = np.random.default_rng(seed)
         t0 = float(rng.uniform(0.0, 600.0))
-        limit = cfg.time_factor * spec.optimal.length_m / 1.0 + cfg.time_margin_s
+        limit = cfg.time_factor * spec.optimal.length_m / REFERENCE_SPEED_M_S + cfg.time_margin_s
         trial = _Trial(method, i, spec, env, None, None, t0, limit, frames=[] if record_frames else None)
         cost = CostToGo(tmap, spec, cfg.reach_m)
         # Deviation is measured against what is left of the task: the next landmark is the one not yet reached.
@@ -239,8 +240,7 @@ def run_trials(cfg: HarnessConfig, assets: ParkAssets, method: str, trials: Sequ
             trial.policy = make_policy(method, seed=seed, **cfg.policy)
             trial.policy.reset(NavigationTask(spec.instruction, assets.graph_dir, assets.orthophoto))
         except Exception as exc:  # noqa: BLE001 - a trial that cannot start is recorded, the others go on
-            records.append(_finish(cfg, trial, writer, crashed=exc))
-            env.close()
+            records.append(_finish(cfg, trial, writer, crashed=exc, wall_start=wall_start))
             continue
         trial.path.append(list(spec.start[:2]))
         live.append(trial)
@@ -281,7 +281,8 @@ def run_trials(cfg: HarnessConfig, assets: ParkAssets, method: str, trials: Sequ
                             ic=",".join(str(t.monitor.count) for t in live[:8]), refresh=True)
         if step > steps + 10:  # the time limit ends every trial before this; a guard against a stuck clock
             for t in live:
-                records.append(_finish(cfg, t, writer, crashed=RuntimeError("the trial clock did not advance")))
+                records.append(_finish(cfg, t, writer, crashed=RuntimeError("the trial clock did not advance"),
+                                       wall_start=wall_start))
             live = []
     bar.close()
     return records

@@ -10,7 +10,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from kiterunner.errors import CheckpointError, ConfigError, KiterunnerError
+from kiterunner.errors import CheckpointError, ConfigError
 from kiterunner.global_planner.config import GlobalPlannerConfig
 
 WEIGHTS_FILE = "model.safetensors"

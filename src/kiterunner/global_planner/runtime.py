@@ -9,7 +9,6 @@ features joined with trajectory coordinates through an MLP").
 
 from __future__ import annotations
 
-import math
 import os
 import warnings
 
@@ -18,11 +17,12 @@ import torch
 from affine import Affine
 
 from kiterunner.errors import ConfigError, GeoTiffError
+from kiterunner.geo import to_world_frame
 from kiterunner.global_planner.config import ScoreConfig
 from kiterunner.global_planner.inference import predict_array
 from kiterunner.global_planner.model import TraversabilityUNet
 from kiterunner.global_planner.raster import model_grid_shape, ortho_info, read_ortho, to_model_input
-from kiterunner.global_planner.scoring import ProbabilityMap, score_candidates
+from kiterunner.global_planner.scoring import ProbabilityMap, sample_bilinear, score_candidates, waypoint_weights
 
 # Features of the whole model grid are kept in memory for the path head: refuse maps that would not fit.
 MAX_PATH_HEAD_PIXELS = 4096 * 4096
@@ -68,8 +68,7 @@ class GlobalMap:
         return (p[:, 0] >= x0) & (p[:, 0] <= x1) & (p[:, 1] >= y0) & (p[:, 1] <= y1)
 
     def probability_at(self, points: np.ndarray) -> np.ndarray:
-        from kiterunner.global_planner.scoring import sample_bilinear
-
+        """P_m at points [N,2] of the raster CRS (0 off the map)."""
         p = np.asarray(points, dtype=float).reshape(-1, 2)
         col, row = self.probability_map.world_to_pixel(p[:, 0], p[:, 1])
         return sample_bilinear(self.probability_map.probs, col, row)[0]
@@ -80,18 +79,14 @@ class GlobalMap:
         cand = np.asarray(candidates, dtype=np.float64)
         pts = np.concatenate([np.zeros((len(cand), 1, 2)), cand], axis=1)
         dense = np.concatenate([pts[:, 1:], 0.5 * (pts[:, 1:] + pts[:, :-1])], axis=1)
-        x, y, yaw = (float(v) for v in pose)
-        c, s = math.cos(yaw), math.sin(yaw)
-        world = np.stack([x + c * dense[..., 0] - s * dense[..., 1], y + s * dense[..., 0] + c * dense[..., 1]], -1)
+        world = _world(dense, pose)
         return self.probability_at(world.reshape(-1, 2)).reshape(dense.shape[:2]).min(axis=1)
 
     def score(self, candidates: np.ndarray, pose, goal, config: ScoreConfig | None = None, *,
-              use_map: bool = True, use_path_head: bool = False) -> np.ndarray:
+              use_path_head: bool = False) -> np.ndarray:
         """Scores [K] of robot-frame candidates [K,N,2] for a robot at pose (x, y, yaw) going to goal (x, y), both in
-        the raster CRS. use_map=False scores by the goal weighting P_w alone (P_m = 1: no map)."""
+        the raster CRS (goal_weight_scores scores without a map)."""
         cand = np.asarray(candidates, dtype=np.float64)
-        if not use_map:
-            return goal_weight_scores(cand, pose, goal, config or ScoreConfig())
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # waypoints off the map count as untraversable; the caller knows
             scores = score_candidates(self.probability_map, cand, pose, goal, config)
@@ -108,11 +103,8 @@ class GlobalMap:
         n = self.model.config.num_waypoints
         if cand.shape[1] != n:  # the head was trained on n waypoints: resample each candidate to n
             cand = _resample_waypoints(cand, n)
-        x, y, yaw = (float(v) for v in pose)
-        c, s = math.cos(yaw), math.sin(yaw)
-        wx = x + c * cand[..., 0] - s * cand[..., 1]
-        wy = y + s * cand[..., 0] + c * cand[..., 1]
-        col, row = self.probability_map.world_to_pixel(wx, wy)
+        world = _world(cand, pose)
+        col, row = self.probability_map.world_to_pixel(world[..., 0], world[..., 1])
         px = np.stack([col * self._model_scale[0], row * self._model_scale[1]], axis=-1)
         logits = self.model.path_logits(self._features, self._logits, torch.from_numpy(px).float(),
                                         torch.from_numpy(cand).float(), torch.zeros(len(cand), dtype=torch.long))
@@ -128,12 +120,13 @@ def _bounds(transform: Affine, rows: int, cols: int) -> tuple[float, float, floa
 def goal_weight_scores(cand: np.ndarray, pose, goal, config: ScoreConfig) -> np.ndarray:
     """sum_i P_w of each robot-frame candidate [K,N,2]: the paper's score with P_m = 1, i.e. without a map (how the
     Local-Planner-only ablation chooses: the candidate that best heads for the goal)."""
-    from kiterunner.global_planner.scoring import waypoint_weights
+    origin = np.array([float(pose[0]), float(pose[1])])
+    return waypoint_weights(_world(cand, pose), origin, np.asarray(goal, float).reshape(2), config).sum(axis=1)
 
-    x, y, yaw = (float(v) for v in pose)
-    c, s = math.cos(yaw), math.sin(yaw)
-    world = np.stack([x + c * cand[..., 0] - s * cand[..., 1], y + s * cand[..., 0] + c * cand[..., 1]], axis=-1)
-    return waypoint_weights(world, np.array([x, y]), np.asarray(goal, float).reshape(2), config).sum(axis=1)
+
+def _world(points: np.ndarray, pose) -> np.ndarray:
+    """Robot-frame points [..., 2] of a robot at pose (x, y, yaw) in the world frame."""
+    return to_world_frame(points, np.array([float(pose[0]), float(pose[1])]), float(pose[2]))
 
 
 def _resample_waypoints(cand: np.ndarray, n: int) -> np.ndarray:

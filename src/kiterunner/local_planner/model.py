@@ -15,7 +15,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from kiterunner.errors import CheckpointError, ConfigError, KiterunnerError
+from kiterunner.errors import CheckpointError, ConfigError
 from kiterunner.local_planner.config import LocalPlannerConfig
 
 WEIGHTS_FILE = "model.safetensors"

@@ -25,8 +25,9 @@ from scipy import sparse
 
 from kiterunner.errors import ConfigError, KiterunnerError
 from kiterunner.geo import to_robot_frame
-from kiterunner.graph.graph import TopologicalGraph
+from kiterunner.graph.graph import TopologicalGraph, read_node_image
 from kiterunner.graph.route import RouteConfig
+from kiterunner.local_planner.data import wrap
 from kiterunner.navigation.route import InstructionRoute, route_for_landmarks
 
 
@@ -115,7 +116,6 @@ class RouteState:
     headings: list[float]  # compass heading of the chosen image of each node
     images: torch.Tensor  # [M, 3, S, S] the chosen image of each node, prepared for the network
     landmark_index: list[int]  # route index of each remaining landmark's node
-    landmarks: list[str]
     cumulative: np.ndarray = field(init=False)  # arc length along the route at each node
 
     def __post_init__(self) -> None:
@@ -153,7 +153,7 @@ class RouteFollower:
         self.localisation_features = localisation_features
         self.route: RouteState | None = None
         self.current = 0
-        self._candidate: int | None = None
+        self.last_distances: dict[int, float] = {}  # the localiser's last distances of the nodes it compared
         self.passed = 0  # landmarks passed so far (of self.landmarks)
         self.events: list[str] = []
         self.plans = 0
@@ -179,18 +179,16 @@ class RouteFollower:
             views = self.graph.image_headings(node)
             if not views:
                 raise ConfigError(f"route node {node} has no image to steer by")
-            best = int(np.argmin([abs(_wrap(h - want)) for h in views]))
+            best = int(np.argmin([abs(float(wrap(h - want))) for h in views]))
             headings.append(views[best])
-            images.append(self.graph.load_images(node)[best])
+            images.append(read_node_image(self.graph.folder / self.graph.node(node).images[best]))
         # The route index of each landmark's node: the first occurrence after the previous landmark's.
         index, k = [], 0
         for v in ir.plan.landmark_nodes:
             k = path.index(v, k)
             index.append(k)
-        self.route = RouteState(list(path), pos, headings, self.prepare(images), index,
-                                [self.landmarks[j] for j in todo])
+        self.route = RouteState(list(path), pos, headings, self.prepare(images), index)
         self.current = 0
-        self._candidate = None
         self.plans += 1
         if self.plans > 1:
             self.events.append(f"t={t:.0f}s: lost the route, replanned from node {start} through "
@@ -219,7 +217,7 @@ class RouteFollower:
             return [None] * len(ids)
         r = self.route
         rel = to_robot_frame(r.positions[list(ids)], np.array(pose[:2]), pose[2])
-        return [(float(a), float(b), _wrap(r.headings[i] - pose[2])) for (a, b), i in zip(rel, ids)]
+        return [(float(a), float(b), float(wrap(r.headings[i] - pose[2]))) for (a, b), i in zip(rel, ids)]
 
     def localise(self, context: torch.Tensor | None, pose: tuple[float, float, float], fix_ok: bool, t: float) -> int:
         """Update and return the route index of the robot's node. context: [C,3,S,S] (None: GPS only)."""
@@ -286,12 +284,8 @@ class RouteFollower:
         if self.current != self.last_index or len(self.route.landmark_index) > 1:
             return False
         near = np.hypot(*(self.route.positions[-1] - np.array(pose[:2]))) <= self.config.arrive_m
-        frames = getattr(self, "last_distances", {}).get(self.last_index, math.inf)
+        frames = self.last_distances.get(self.last_index, math.inf)
         return bool(near or (self.distance_fn is not None and frames <= self.config.arrive_frames))
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def crs_transformer(src_epsg: int, dst_crs) -> Callable[[np.ndarray], np.ndarray]:

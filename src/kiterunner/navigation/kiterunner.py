@@ -21,7 +21,7 @@ import functools
 import math
 import time
 from collections import deque
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Sequence
 
@@ -30,9 +30,12 @@ import torch
 from pyproj import Transformer
 
 from kiterunner.errors import ConfigError, KiterunnerError
+from kiterunner.geo import to_robot_frame
 from kiterunner.global_planner.config import ScoreConfig
+from kiterunner.global_planner.runtime import goal_weight_scores
 from kiterunner.graph.graph import TopologicalGraph
 from kiterunner.graph.route import RouteConfig
+from kiterunner.local_planner.model import localisation_tensor, prepare_images
 from kiterunner.navigation.follower import FollowerConfig, PoseFilter, RouteFollower, crs_transformer
 from kiterunner.navigation.policy import Action, NavigationPolicy, NavigationTask, Observation
 from kiterunner.navigation.route import DEFAULT_MIN_MATCH_SCORE
@@ -119,9 +122,6 @@ class KiteRunnerConfig:
     @property
     def steps(self) -> int | None:
         return self.denoising_steps if self.denoising_steps is not None else (10 if self.sampler == "ddim" else None)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 # ----------------------------------------------------------------------------- shared, loaded once per process
@@ -268,10 +268,10 @@ class KiteRunnerPolicy(NavigationPolicy):
         gjson = graph_dir / "graph.json"
         if not gjson.is_file():
             raise KiterunnerError(f"{graph_dir} is not a graph folder (no graph.json)")
-        self.graph = _graph(str(graph_dir.resolve()), gjson.stat().st_mtime_ns)
+        graph_key = (str(graph_dir.resolve()), gjson.stat().st_mtime_ns)  # a rebuilt graph is loaded anew
+        self.graph = _graph(*graph_key)
         self.landmarks = make_extractor(cfg.extractor).extract(task.instruction)
-        S = _similarity(str(graph_dir.resolve()), gjson.stat().st_mtime_ns, cfg.matcher, cfg.matcher_path,
-                        tuple(self.landmarks))
+        S = _similarity(*graph_key, cfg.matcher, cfg.matcher_path, tuple(self.landmarks))
         self.map = None
         map_crs = f"EPSG:{self.graph.crs_epsg}"
         if self.uses_map:
@@ -292,22 +292,22 @@ class KiteRunnerPolicy(NavigationPolicy):
 
         self._gps_to_map = Transformer.from_crs("EPSG:4326", CRS.from_user_input(map_crs).to_wkt(), always_xy=True)
         lp = self.lp
-        prepare = (lambda ims: _prepare(ims, lp.config.image_size)) if lp else (lambda ims: torch.zeros(len(ims), 1))
+        prepare = (lambda ims: prepare_images(ims, lp.config.image_size)) if lp else (lambda ims: torch.zeros(len(ims), 1))
         adjacency = None
         if self.map is not None and cfg.map_edge_radius_m > 0:
-            adjacency = _map_adjacency(str(graph_dir.resolve()), gjson.stat().st_mtime_ns, self.graph, nodes, self.map,
-                                       cfg.map_edge_radius_m, cfg.map_edge_probability)
+            adjacency = _map_adjacency(*graph_key, self.graph, nodes, self.map, cfg.map_edge_radius_m,
+                                       cfg.map_edge_probability)
         self.follower = RouteFollower(
             self.graph, self.landmarks, S, nodes, prepare, cfg.follower, cfg.route, cfg.min_match_score,
             distance_fn=(lambda c, g, loc: lp.predict_distance(c, g, loc)) if lp else None,
-            localisation_features=(lambda feats: _localisation(feats, lp.config)) if lp else None,
+            localisation_features=(lambda feats: localisation_tensor(list(feats), lp.config)) if lp else None,
             adjacency=adjacency)
         self.pose = PoseFilter(cfg.follower.gps_alpha, cfg.follower.gps_beta)
         span = lp.config.context_size * lp.config.context_stride + 1 if lp else 1
-        self.frames: deque = deque(maxlen=max(span, cfg.stuck_frames))
+        self.frames: deque = deque(maxlen=span)
         self._recent: deque = deque(maxlen=cfg.stuck_frames)  # small grey frames for the stuck test, every method
         self._turn_until = -math.inf
-        self._turn_side = 1.0
+        self._t0: float | None = None  # time of the first observation: messages count from it
         self._last_frame_t = -math.inf
         self._last_plan_t = -math.inf
         self._waypoint: tuple[float, float] = (0.0, 0.0)
@@ -357,7 +357,7 @@ class KiteRunnerPolicy(NavigationPolicy):
             share = (time.perf_counter() - t0) / len(group)
             for (i, _, pre), c in zip(group, cands):
                 t1 = time.perf_counter()
-                actions[i] = policies[i]._finish(c, observations[i])
+                actions[i] = policies[i]._finish(c)
                 policies[i].compute_ms.append((pre + share + time.perf_counter() - t1) * 1000)
         return actions
 
@@ -367,52 +367,53 @@ class KiteRunnerPolicy(NavigationPolicy):
         if self.task is None:
             raise KiterunnerError("reset(task) must be called before act()")
         cfg, f = self.config, self.follower
+        if self._t0 is None:
+            self._t0 = o.time
+        t = o.time - self._t0
         fix = None
         if o.has_fix:
             x, y = self._gps_to_map.transform(float(o.gps[1]), float(o.gps[0]))
             fix = np.array([x, y])
         else:
-            self._note(f"gps{int(o.time // 10)}", f"t={o.time:.0f}s: no GPS fix; carrying the pose estimate")
+            self._note(f"gps{int(t // 10)}", f"t={t:.0f}s: no GPS fix; carrying the pose estimate")
         self.pose.update(fix, o.heading, o.time)
         blind = camera_blind(o.rgb)
         period = self.lp.config.frame_period_s if self.lp is not None else 0.2
         if not blind and o.time - self._last_frame_t >= period - 1e-6:
             if self.lp is not None:
-                self.frames.append(_prepare([np.asarray(o.rgb)], self.lp.config.image_size)[0])
+                self.frames.append(prepare_images([np.asarray(o.rgb)], self.lp.config.image_size)[0])
             self._recent.append(np.asarray(o.rgb, dtype=np.float32)[::4, ::4].mean(axis=2) / 255.0)
             self._last_frame_t = o.time
         if self._done:
             return Action.stop(done=True), None
         pose = self.pose.pose
         if pose is None:
-            self._note("nofix", f"t={o.time:.0f}s: waiting for a first GPS fix to plan the route")
+            self._note("nofix", f"t={t:.0f}s: waiting for a first GPS fix to plan the route")
             return Action.stop(status="waiting for a GPS fix"), None
         if f.route is None:
-            f.plan(np.array(pose[:2]), o.time)
+            f.plan(np.array(pose[:2]), t)
         if o.time < self._turn_until:
             return self._hold(status="stuck: turning away"), None
         if self._stuck():
             # Pushing against something the planners did not see: turn on the spot, towards the subgoal's side.
-            self._note(f"stuck{int(o.time // 10)}", f"t={o.time:.0f}s: the view has not changed while driving "
+            self._note(f"stuck{int(t // 10)}", f"t={t:.0f}s: the view has not changed while driving "
                        "forward (stuck against something); turning away")
-            rel = _to_robot(f.route.positions[f.subgoal_index()], pose)
-            self._turn_side = 1.0 if rel[1] >= 0 else -1.0
+            self._turn_on_spot(_to_robot(f.route.positions[f.subgoal_index()], pose)[1])
             self._turn_until = o.time + cfg.stuck_turn_s
-            self._waypoint, self._trajectory = (-1.0, 0.5 * self._turn_side), None
             self._recent.clear()
-            f.block_ahead(np.array(pose[:2]), o.time)
+            f.block_ahead(np.array(pose[:2]), t)
             return self._hold(status="stuck: turning away"), None
         if o.time - self._last_plan_t < cfg.plan_period_s - 1e-6:
             return self._hold(), None
         self._last_plan_t = o.time
         self._planned_now = True
         fix_ok = self.pose.fix_age(o.time) <= cfg.follower.gps_timeout_s
-        context = self._context() if (self.lp is not None and self.frames) else None
+        context = self._context() if self.lp is not None and self.frames else None
         if blind:
-            self._note(f"blind{int(o.time // 10)}", f"t={o.time:.0f}s: the camera frame is black; "
+            self._note(f"blind{int(t // 10)}", f"t={t:.0f}s: the camera frame is black; "
                        + ("planning on the map alone" if self.map is not None else "stopping (no map to plan on)"))
             context = None
-        f.localise(context, pose, fix_ok, o.time)
+        f.localise(context, pose, fix_ok, t)
         if f.arrived(pose):
             self._done = True
             return Action.stop(done=True, status="arrived"), None
@@ -422,17 +423,21 @@ class KiteRunnerPolicy(NavigationPolicy):
         self._info = {"route_index": f.current, "subgoal_index": sub, "subgoal_xy": sub_xy.tolist(),
                       "passed": f.passed, "pose_estimate": list(pose)}
         if math.degrees(abs(math.atan2(rel[1], rel[0]))) > cfg.follower.turn_in_place_deg:
-            # Far off the heading: turn on the spot (a point behind makes the controller rotate in place).
-            self._waypoint, self._trajectory = (float(-1.0), float(math.copysign(0.5, rel[1]))), None
+            self._turn_on_spot(rel[1])
             return self._hold(status="turning towards the subgoal"), None
         if blind or not self.uses_lp:
             if blind and self.map is None:
                 self._waypoint, self._trajectory = (0.0, 0.0), None
                 return self._hold(status="camera blind, stopped"), None
-            self._choose(self.lattice, o)
+            self._choose(self.lattice)
             return self._hold(), None
         offsets = f.node_offsets([sub], pose, fix_ok)[0]
-        return None, _PlanRequest(self._context(), f.route.images[sub], _localisation([offsets], self.lp.config)[0])
+        return None, _PlanRequest(context, f.route.images[sub], localisation_tensor([offsets], self.lp.config)[0])
+
+    def _turn_on_spot(self, towards_left: float) -> None:
+        """Rotate in place towards the side `towards_left` gives (> 0: left): the controller turns on the spot
+        towards a point behind the robot."""
+        self._waypoint, self._trajectory = (-1.0, math.copysign(0.5, towards_left)), None
 
     def _stuck(self) -> bool:
         """The last `stuck_frames` camera frames are all but identical while the plan drives forward."""
@@ -458,11 +463,11 @@ class KiteRunnerPolicy(NavigationPolicy):
         enc = self.lp.encode(context, goal, loc, torch.zeros(len(requests), dtype=torch.bool))
         return self.lp.sample(enc, cfg.num_candidates, cfg.sampler, cfg.steps, self.generator).numpy()
 
-    def _finish(self, candidates: np.ndarray, o: Observation) -> Action:
-        self._choose(candidates, o)
+    def _finish(self, candidates: np.ndarray) -> Action:
+        self._choose(candidates)
         return self._hold()
 
-    def _choose(self, candidates: np.ndarray, o: Observation) -> None:
+    def _choose(self, candidates: np.ndarray) -> None:
         cfg, f = self.config, self.follower
         pose = self.pose.pose
         goal = f.point_ahead(cfg.follower.goal_ahead_m)
@@ -474,8 +479,6 @@ class KiteRunnerPolicy(NavigationPolicy):
                 if safe.any():
                     scores = np.where(safe, scores, -np.inf)
         else:
-            from kiterunner.global_planner.runtime import goal_weight_scores
-
             scores = goal_weight_scores(candidates, pose, goal, cfg.score)
         best = int(np.argmax(scores))
         self._trajectory = np.asarray(candidates[best], dtype=np.float64)
@@ -491,18 +494,4 @@ class KiteRunnerPolicy(NavigationPolicy):
 
 
 def _to_robot(xy: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:
-    from kiterunner.geo import to_robot_frame
-
     return to_robot_frame(np.asarray(xy, float)[None], np.array(pose[:2]), pose[2])[0]
-
-
-def _prepare(images: list[np.ndarray], size: int) -> torch.Tensor:
-    from kiterunner.local_planner.model import prepare_images
-
-    return prepare_images(images, size)
-
-
-def _localisation(features, lp_config) -> torch.Tensor:
-    from kiterunner.local_planner.model import localisation_tensor
-
-    return localisation_tensor(list(features), lp_config)
