@@ -215,6 +215,7 @@ def run_trials(cfg: HarnessConfig, assets: ParkAssets, method: str, trials: Sequ
     from kiterunner.world import ParkConfig, ParkEnv, generate_park, traversability_map
 
     wall_start = time.perf_counter()
+    group = f"{method}:{','.join(str(i) for i in trials)}"  # the lockstep group, to total its wall time
     park = generate_park(ParkConfig(kind=cfg.kind, seed=cfg.park_seed, size_m=cfg.size_m))
     tmap = traversability_map(park)
     live: list[_Trial] = []
@@ -240,7 +241,7 @@ def run_trials(cfg: HarnessConfig, assets: ParkAssets, method: str, trials: Sequ
             trial.policy = make_policy(method, seed=seed, **cfg.policy)
             trial.policy.reset(NavigationTask(spec.instruction, assets.graph_dir, assets.orthophoto))
         except Exception as exc:  # noqa: BLE001 - a trial that cannot start is recorded, the others go on
-            records.append(_finish(cfg, trial, writer, crashed=exc, wall_start=wall_start))
+            records.append(_finish(cfg, trial, writer, crashed=exc, wall_start=wall_start, group=group))
             continue
         trial.path.append(list(spec.start[:2]))
         live.append(trial)
@@ -267,11 +268,11 @@ def run_trials(cfg: HarnessConfig, assets: ParkAssets, method: str, trials: Sequ
                     raise action
                 finished = _advance(cfg, t, action)
             except Exception as exc:  # noqa: BLE001
-                records.append(_finish(cfg, t, writer, crashed=exc, wall_start=wall_start))
+                records.append(_finish(cfg, t, writer, crashed=exc, wall_start=wall_start, group=group))
                 bar.update(1)
                 continue
             if finished:
-                records.append(_finish(cfg, t, writer, wall_start=wall_start))
+                records.append(_finish(cfg, t, writer, wall_start=wall_start, group=group))
                 bar.update(1)
             else:
                 still.append(t)
@@ -282,7 +283,7 @@ def run_trials(cfg: HarnessConfig, assets: ParkAssets, method: str, trials: Sequ
         if step > steps + 10:  # the time limit ends every trial before this; a guard against a stuck clock
             for t in live:
                 records.append(_finish(cfg, t, writer, crashed=RuntimeError("the trial clock did not advance"),
-                                       wall_start=wall_start))
+                                       wall_start=wall_start, group=group))
             live = []
     bar.close()
     return records
@@ -332,7 +333,7 @@ def _frame(obs, info, action, ev):
 
 
 def _finish(cfg: HarnessConfig, t: _Trial, writer: RecordWriter | None, crashed: BaseException | None = None,
-            wall_start: float | None = None) -> dict:
+            wall_start: float | None = None, group: str | None = None) -> dict:
     spec, env = t.task, t.env
     sim = env.sim
     x, y, _ = (sim.state.x, sim.state.y, sim.state.yaw)
@@ -364,6 +365,7 @@ def _finish(cfg: HarnessConfig, t: _Trial, writer: RecordWriter | None, crashed:
         "policy_status": list(policy.status())[:50] if policy is not None else [],
         # Wall time from the start of this trial's lockstep group to its end (the group shares the machine).
         "group_wall_s": None if wall_start is None else round(time.perf_counter() - wall_start, 1),
+        "group": group,
     }
     if crashed is not None:
         record["traceback"] = "".join(traceback.format_exception(crashed))[-2000:]
