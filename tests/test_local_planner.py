@@ -110,6 +110,19 @@ def test_sample_shapes_and_determinism():
         model.sample(enc, 2, sampler="euler")
 
 
+def test_per_encoding_generators_make_each_row_independent_of_the_batch():
+    """Lockstep trials: with one generator per encoding (DDPM draws noise at every step), a robot's candidates are
+    the same whether it is sampled alone or beside another robot."""
+    model = tiny_model()
+    ctx, goal, loc = _inputs()
+    enc = model.encode(ctx, goal, loc)
+    both = model.sample(enc, 3, generator=[torch.Generator().manual_seed(7), torch.Generator().manual_seed(8)])
+    alone = model.sample(enc[1:], 3, generator=[torch.Generator().manual_seed(8)])
+    assert torch.allclose(both[1], alone[0], atol=1e-5) and not torch.allclose(both[0], both[1])
+    with pytest.raises(ConfigError, match="generators"):
+        model.sample(enc, 3, generator=[torch.Generator()])
+
+
 def test_plan_from_raw_images_resizes_and_refuses_non_rgb():
     model = tiny_model()
     rng = np.random.default_rng(0)

@@ -321,18 +321,29 @@ class LocalPlanner(nn.Module):
 
     @torch.inference_mode()
     def sample(self, encoding: torch.Tensor, num_candidates: int = 8, sampler: str = "ddpm",
-               steps: int | None = None, generator: torch.Generator | None = None) -> torch.Tensor:
-        """Denoise `num_candidates` trajectories per encoding, all in one batch. Returns metres [B, n, H, 2]."""
+               steps: int | None = None, generator: torch.Generator | Sequence[torch.Generator] | None = None
+               ) -> torch.Tensor:
+        """Denoise `num_candidates` trajectories per encoding, all in one batch. Returns metres [B, n, H, 2].
+
+        `generator` may be one per encoding: then each encoding's noise comes from its own generator alone, so a
+        robot's candidates do not depend on which other robots share the batch (lockstep evaluation)."""
         if num_candidates < 1:
             raise ConfigError(f"num_candidates must be at least 1, got {num_candidates}")
         steps = self.config.diffusion_train_steps if steps is None else int(steps)
         if not 1 <= steps <= self.config.diffusion_train_steps:
             raise ConfigError(f"denoising steps must be within 1..{self.config.diffusion_train_steps}, got {steps}")
+        from diffusers.utils.torch_utils import randn_tensor
+
         scheduler = make_scheduler(self.config, sampler)
         scheduler.set_timesteps(steps)
         b = encoding.shape[0]
         cond = encoding.repeat_interleave(num_candidates, dim=0)
-        x = torch.randn((b * num_candidates, self.config.horizon, 2), generator=generator)
+        if isinstance(generator, Sequence):
+            if len(generator) != b:
+                raise ConfigError(f"{len(generator)} generators for {b} encodings")
+            # diffusers draws each batch row from its own generator of a list (one row per candidate here).
+            generator = [g for g in generator for _ in range(num_candidates)]
+        x = randn_tensor((b * num_candidates, self.config.horizon, 2), generator=generator)
         for t in scheduler.timesteps:
             eps = self.noise_net(x, t.expand(x.shape[0]), cond)
             x = scheduler.step(eps, t, x, generator=generator).prev_sample

@@ -240,6 +240,7 @@ class _PlanRequest:
     context: torch.Tensor  # [C, 3, S, S]
     goal: torch.Tensor  # [3, S, S]
     localisation: torch.Tensor  # [5]
+    generator: torch.Generator  # the asking trial's own noise
 
 
 class KiteRunnerPolicy(NavigationPolicy):
@@ -437,7 +438,8 @@ class KiteRunnerPolicy(NavigationPolicy):
             self._choose(self.lattice)
             return self._hold(), None
         offsets = f.node_offsets([sub], pose, fix_ok)[0]
-        return None, _PlanRequest(context, f.route.images[sub], localisation_tensor([offsets], self.lp.config)[0])
+        return None, _PlanRequest(context, f.route.images[sub], localisation_tensor([offsets], self.lp.config)[0],
+                                  self.generator)
 
     def _turn_on_spot(self, towards_left: float) -> None:
         """Rotate in place towards the side `towards_left` gives (> 0: left): the controller turns on the spot
@@ -466,7 +468,7 @@ class KiteRunnerPolicy(NavigationPolicy):
         goal = torch.stack([r.goal for r in requests])
         loc = torch.stack([r.localisation for r in requests])
         enc = self.lp.encode(context, goal, loc, torch.zeros(len(requests), dtype=torch.bool))
-        return self.lp.sample(enc, cfg.num_candidates, cfg.sampler, cfg.steps, self.generator).numpy()
+        return self.lp.sample(enc, cfg.num_candidates, cfg.sampler, cfg.steps, [r.generator for r in requests]).numpy()
 
     def _finish(self, candidates: np.ndarray) -> Action:
         self._choose(candidates)
