@@ -212,3 +212,39 @@ def test_trials_run_as_ray_tasks_on_a_local_ray(small_park, tmp_path):
     records = run_evaluation(cfg, out, ray_address="local", progress=False)
     assert sorted(r["trial"] for r in records) == [0, 1] and all(r["status"] == "ok" for r in records)
     assert len(read_records(out)) == 2
+
+
+def test_an_evaluation_worker_ends_when_its_parent_is_killed(tmp_path):
+    import os
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "parent.py"
+    script.write_text(
+        "import multiprocessing as mp, os, time\n"
+        "from kiterunner.evaluation.navigation import _exit_with_parent\n"
+        "def child(parent):\n"
+        "    _exit_with_parent(parent, 0.1)\n"
+        "    time.sleep(60)\n"
+        "if __name__ == '__main__':\n"
+        "    p = mp.get_context('spawn').Process(target=child, args=(os.getpid(),))\n"
+        "    p.start()\n"
+        "    print(p.pid, flush=True)\n"
+        "    time.sleep(60)\n")
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    child = int(parent.stdout.readline())
+    parent.kill()  # SIGKILL: no handler of the parent runs
+    parent.wait()
+
+    def alive(pid: int) -> bool:
+        try:
+            with open(f"/proc/{pid}/status") as f:
+                return "\tZ" not in next(line for line in f if line.startswith("State:"))
+        except FileNotFoundError:
+            return False
+
+    deadline = time.time() + 10
+    while alive(child) and time.time() < deadline:
+        time.sleep(0.1)
+    assert not alive(child)

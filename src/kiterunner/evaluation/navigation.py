@@ -391,10 +391,24 @@ def pending_trials(cfg: HarnessConfig, done: Sequence[dict]) -> dict[str, list[i
     return out
 
 
+def _exit_with_parent(parent: int, period_s: float = 2.0) -> None:
+    """End this worker process once its parent is gone (a killed `kiterunner eval` takes its workers with it;
+    the records they wrote stay, and a re-run resumes)."""
+    import threading
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(period_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="exit-with-parent").start()
+
+
 def _worker(args) -> int:
-    cfg, out, method, trials, shard = args
+    cfg, out, method, trials, shard, parent = args
     import torch
 
+    _exit_with_parent(parent)
     torch.set_num_threads(1)
     assets = prepare_park(cfg, out, progress=False)
     run_trials(cfg, assets, method, trials, writer=RecordWriter(out / f"trials.{shard}.jsonl"), progress=False)
@@ -464,7 +478,7 @@ def run_evaluation(cfg: HarnessConfig, out: str | Path, *, ray_address: str | No
 
             with tqdm(total=sum(len(j[3]) for j in jobs), desc=f"eval {cfg.park_name}", unit="trial",
                       disable=not progress) as bar:
-                for n in pool.imap_unordered(_worker, jobs):
+                for n in pool.imap_unordered(_worker, [(*job, os.getpid()) for job in jobs]):
                     bar.update(n)
     records = [r for r in read_records(out) if r["kind"] == cfg.kind and r["park_seed"] == cfg.park_seed]
     write_outputs(out, records, cfg.methods, assets)
