@@ -37,11 +37,41 @@ def _cmd_world_render(args: argparse.Namespace) -> None:
 
 def _cmd_data_collect(args: argparse.Namespace) -> None:
     from kiterunner.data.collect import CollectConfig, collect, parse_seed_range
+    from kiterunner.data.peer import parse_image_size, peer_config_entry
 
     cfg = CollectConfig(kind=args.kind, seeds=parse_seed_range(args.seeds), per_park=args.per_park,
-                        image_size=args.image_size, size_m=args.size, workers=args.workers)
+                        image_size=parse_image_size(args.image_size), size_m=args.size, workers=args.workers)
     ds = collect(cfg, args.out)
     print(f"dataset {cfg.dataset_name} in {args.out}: {len(ds)} training trajectories")
+    entry = ds.data_config[cfg.dataset_name]
+    print(peer_config_entry(cfg.dataset_name, entry["metric_waypoint_spacing"], entry.get("dataset_action_stats")),
+          end="")
+    print("The collection keeps the deliberate bumps and their reversing recoveries; for trainers that learn from "
+          f"every frame, export it: kiterunner data export --for visualnav {args.out} --out DIR")
+
+
+def _print_written(what: str, out: str, dataset_name: str, files) -> None:
+    print(f"{what} {dataset_name} in {out}: {len(files.train)} train and {len(files.test)} test trajectories")
+    print(files.peer_entry(dataset_name), end="")
+
+
+def _cmd_data_export(args: argparse.Namespace) -> None:
+    from kiterunner.data.export import ExportConfig, export_visualnav
+    from kiterunner.data.peer import parse_image_size
+
+    cfg = ExportConfig(image_size=parse_image_size(args.image_size), min_frames=args.min_frames,
+                       dataset_name=args.dataset_name)
+    _print_written("export", args.out, cfg.dataset_name, export_visualnav(args.src, args.out, cfg))
+
+
+def _cmd_data_import_bag(args: argparse.Namespace) -> None:
+    from kiterunner.data.peer import parse_image_size
+    from kiterunner.data.rosbag_import import BagImportConfig, import_bags
+
+    cfg = BagImportConfig(image_topic=args.image_topic, odom_topic=args.odom_topic, gps_topic=args.gps_topic,
+                          rate_hz=args.rate, image_size=parse_image_size(args.image_size),
+                          min_speed_m_s=args.min_speed, min_frames=args.min_frames, dataset_name=args.dataset_name)
+    _print_written("import", args.out, cfg.dataset_name, import_bags(args.bags, args.out, cfg))
 
 
 def _cmd_data_info(args: argparse.Namespace) -> None:
@@ -90,12 +120,36 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", required=True)
     c.add_argument("--workers", type=int, default=1)
     c.add_argument("--per-park", type=int, default=8, help="trajectories per park (default 8)")
-    c.add_argument("--image-size", type=int, default=96)
+    c.add_argument("--image-size", default="96", metavar="WxH",
+                   help="frame size, WxH (e.g. 160x120, the peer's 4:3) or one side for square frames (default 96)")
     c.add_argument("--size", type=float, default=200.0)
     c.set_defaults(func=_cmd_data_collect)
     i = data.add_parser("info", help="summarise a visualnav dataset folder")
     i.add_argument("dir")
     i.set_defaults(func=_cmd_data_info)
+    x = data.add_parser("export", help="copy a collection for GNM/ViNT/NoMaD: drives cut at bumps and recoveries, "
+                                       "4:3 frames (resumable)")
+    x.add_argument("--for", dest="target", choices=("visualnav",), required=True, help="the trainer to export for")
+    x.add_argument("src", help="kiterunner collection folder")
+    x.add_argument("--out", required=True)
+    x.add_argument("--image-size", default="160x120", metavar="WxH",
+                   help="frame size (default 160x120; frames are centre-cropped to its aspect, never stretched)")
+    x.add_argument("--min-frames", type=int, default=12, help="shortest clean stretch kept (default 12)")
+    x.add_argument("--dataset-name", default="kiterunner", help="name of the dataset in splits and data_config")
+    x.set_defaults(func=_cmd_data_export)
+    b = data.add_parser("import-bag", help="ROS 1 / ROS 2 (sqlite3, MCAP) bags to a visualnav dataset (resumable)")
+    b.add_argument("bags", nargs="+", metavar="BAG", help="a .bag file, or a ROS 2 bag folder or .db3/.mcap file")
+    b.add_argument("--image-topic", required=True, help="sensor_msgs Image or CompressedImage topic")
+    b.add_argument("--odom-topic", required=True, help="nav_msgs Odometry (or geometry_msgs PoseStamped) topic")
+    b.add_argument("--gps-topic", default=None, help="sensor_msgs NavSatFix topic (optional)")
+    b.add_argument("--rate", type=float, default=4.0, help="frames per second sampled (default 4, as the peer)")
+    b.add_argument("--out", required=True)
+    b.add_argument("--image-size", default="160x120", metavar="WxH", help="frame size (default 160x120)")
+    b.add_argument("--min-speed", type=float, default=0.05,
+                   help="m/s below which the robot counts as standing still (default 0.05)")
+    b.add_argument("--min-frames", type=int, default=12, help="shortest stretch kept (default 12)")
+    b.add_argument("--dataset-name", default="rosbags", help="name of the dataset in splits and data_config")
+    b.set_defaults(func=_cmd_data_import_bag)
 
     # Each part of the policy registers its own subcommands (gp, lp, landmarks, graph, route, ...).
     from kiterunner.evaluation.cli import register as register_eval

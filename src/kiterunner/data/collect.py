@@ -16,8 +16,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from kiterunner.data.visualnav import VisualNavDataset, is_complete, split_names, write_data_config, write_splits, \
-    write_trajectory
+from kiterunner.data.visualnav import VisualNavDataset, is_complete, write_dataset_files, write_trajectory
 from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.outputs import atomic_write_bytes, prepare_output_dir
 from kiterunner.world.park import ParkConfig
@@ -31,7 +30,7 @@ class CollectConfig:
     kind: str
     seeds: tuple[int, ...]
     per_park: int = 8
-    image_size: int = 96
+    image_size: int | tuple[int, int] = 96  # a side (square frames), or (width, height)
     size_m: float = 200.0
     workers: int = 1
     test_fraction: float = 0.1
@@ -42,13 +41,23 @@ class CollectConfig:
             raise ConfigError("no park seeds to collect")
         if self.per_park < 1 or self.workers < 1:
             raise ConfigError("per_park and workers must be at least 1")
-        if not 16 <= self.image_size <= 512:
-            raise ConfigError(f"image size must be within 16-512 px, got {self.image_size}")
+        width, height = self.frame_size
+        if not (16 <= width <= 512 and 16 <= height <= 512):
+            raise ConfigError(f"image size must be within 16-512 px a side, got {width}x{height}")
+
+    @property
+    def frame_size(self) -> tuple[int, int]:
+        """(width, height) of the recorded frames."""
+        size = self.image_size
+        return (size, size) if isinstance(size, int) else (int(size[0]), int(size[1]))
 
     def settings(self) -> dict:
         """What shapes every trajectory of a collection of this kind, and so must not change when it is resumed.
-        A folder may hold both park kinds (each its own dataset); they must share the park size and image size."""
-        return {"size_m": float(self.size_m), "image_size": self.image_size, "per_park": self.per_park}
+        A folder may hold both park kinds (each its own dataset); they must share the park size and image size.
+        Square frames are recorded as one side, as collections made before other sizes existed record them."""
+        width, height = self.frame_size
+        image_size = width if width == height else [width, height]
+        return {"size_m": float(self.size_m), "image_size": image_size, "per_park": self.per_park}
 
     @property
     def dataset_name(self) -> str:
@@ -122,7 +131,7 @@ def _collect_park(args: tuple[CollectConfig, int, str]) -> tuple[int, int, int]:
     park = generate_park(ParkConfig(kind=cfg.kind, seed=seed, size_m=cfg.size_m))
     tmap = traversability_map(park)
     written = failed = 0
-    with ParkRenderer(park, cfg.image_size, cfg.image_size) as renderer:
+    with ParkRenderer(park, *cfg.frame_size) as renderer:
         write_park_maps(park, renderer, Path(out) / map_folder(cfg.kind, seed))
         expert = ScriptedExpert(park, tmap, renderer, terrain_blocked=terrain_blocked(park))
         for i in todo:
@@ -200,17 +209,5 @@ def finalise_dataset(out: Path, dataset_name: str, kind: str, test_fraction: flo
     """(Re)write the splits and data_config from every complete trajectory of `kind` in the folder."""
     ds = VisualNavDataset(out, on_error="skip")
     names = [n for n in ds.names if n.startswith(f"{kind}_")]
-    train, test = split_names(names, test_fraction)
-    write_splits(out, dataset_name, train, test)
-    spacings, deltas = [], []
-    for n in names:
-        pos = ds[n].positions
-        steps = np.linalg.norm(np.diff(pos, axis=0), axis=1)
-        spacings.append(steps[steps > 1e-3])
-        deltas.append(np.diff(pos, axis=0))
-    spacing = float(np.mean(np.concatenate(spacings))) if spacings else 0.25
-    d = np.concatenate(deltas) if deltas else np.zeros((1, 2))
-    write_data_config(out, dataset_name, max(spacing, 1e-3),
-                      action_stats={"min": d.min(axis=0).tolist(), "max": d.max(axis=0).tolist()})
+    write_dataset_files(out, dataset_name, {n: [n] for n in names}, test_fraction)
     return VisualNavDataset(out, dataset_name=dataset_name, split="train")
-

@@ -42,7 +42,12 @@ __all__ = [
     "UnsafePickleError",
     "is_complete",
     "load_trajectory_pickle",
+    "read_data_config",
+    "split_datasets",
     "split_names",
+    "split_with_test",
+    "write_dataset_files",
+    "in_manoeuvre",
     "write_data_config",
     "write_splits",
     "write_trajectory",
@@ -58,7 +63,7 @@ DATA_CONFIG = "data_config.yaml"
 PARTIAL_PREFIX = ".partial-"
 SPLITS = ("train", "test")
 # Per-frame keys of the side file: when present they must have one entry per frame.
-_PER_FRAME_EXTRAS = ("timestamps", "gps", "heading")
+PER_FRAME_EXTRAS = ("timestamps", "gps", "heading")
 
 
 # ----------------------------------------------------------------------------- safe pickle reading
@@ -175,7 +180,7 @@ def _to_jsonable(obj: Any) -> Any:
 def _check_extras_lengths(extras: dict | None, n: int) -> str | None:
     if not extras:
         return None
-    for key in _PER_FRAME_EXTRAS:
+    for key in PER_FRAME_EXTRAS:
         value = extras.get(key)
         if value is not None and len(value) != n:
             return f"extras[{key!r}] has {len(value)} entries, expected {n}"
@@ -311,6 +316,11 @@ def _read_yaml(path: Path) -> dict:
     return data
 
 
+def read_data_config(path: str | os.PathLike) -> dict:
+    """A data_config.yaml as a mapping (yaml.safe_load; DatasetError naming the file if unreadable)."""
+    return _read_yaml(Path(path))
+
+
 def write_data_config(
     root: str | os.PathLike,
     dataset_name: str,
@@ -355,6 +365,7 @@ class TrajectoryRecord:
     positions: np.ndarray
     yaws: np.ndarray
     extras: dict | None
+    dataset: str | None = None  # the dataset of the split it was read from (None: read without splits)
 
     @property
     def num_frames(self) -> int:
@@ -386,7 +397,7 @@ class TrajectoryRecord:
         return [self.load_image(int(t)) for t in ts]
 
 
-def _load_record(root: Path, name: str) -> TrajectoryRecord:
+def _load_record(root: Path, name: str, dataset: str | None = None) -> TrajectoryRecord:
     """Load and cheaply validate one trajectory; raise ValueError describing the problem."""
     folder = root / name
     if not folder.is_dir():
@@ -433,7 +444,39 @@ def _load_record(root: Path, name: str) -> TrajectoryRecord:
             problem = f"{SIDE_FILE}: 'events' must be a list of objects, got {type(events).__name__}"
         if problem:
             raise ValueError(problem)
-    return TrajectoryRecord(name=name, path=folder, positions=positions, yaws=yaws, extras=extras)
+    return TrajectoryRecord(name=name, path=folder, positions=positions, yaws=yaws, extras=extras, dataset=dataset)
+
+
+def in_manoeuvre(record: TrajectoryRecord) -> np.ndarray:
+    """bool [num_frames]: frames inside a bump manoeuvre listed in the side file (none for other datasets)."""
+    extras = record.extras or {}
+    spans = extras.get("manoeuvres") or []
+    out = np.zeros(record.num_frames, dtype=bool)
+    if not spans:
+        return out
+    if "timestamps" not in extras:  # the reader checks their count when they are present
+        raise DatasetError(f"trajectory {record.name!r} lists manoeuvres but no timestamps, so they cannot be placed")
+    t = np.asarray(extras["timestamps"], float)
+    for a, b in spans:
+        out |= (t >= float(a)) & (t <= float(b))
+    return out
+
+
+def split_datasets(splits_dir: str | os.PathLike) -> list[tuple[Path, str]]:
+    """(splits_dir argument of VisualNavDataset, dataset name) of each dataset in a splits folder laid out as the
+    peer's data_split.py writes it: `<dataset>/{train,test}/traj_names.txt`, or one dataset's
+    `{train,test}/traj_names.txt` (the dataset named by the folder)."""
+    splits_dir = Path(splits_dir)
+    if not splits_dir.is_dir():
+        raise DatasetError(f"splits folder {splits_dir} does not exist")
+    if any((splits_dir / s / "traj_names.txt").is_file() for s in SPLITS):
+        return [(splits_dir.parent, splits_dir.name)]
+    found = sorted(p.name for p in splits_dir.iterdir()
+                   if p.is_dir() and any((p / s / "traj_names.txt").is_file() for s in SPLITS))
+    if not found:
+        raise DatasetError(f"splits folder {splits_dir} holds no {{train,test}}/traj_names.txt, neither directly "
+                           "nor in a folder per dataset")
+    return [(splits_dir, name) for name in found]
 
 
 class VisualNavDataset:
@@ -485,7 +528,7 @@ class VisualNavDataset:
         for name in candidates:
             try:
                 _check_name(name)
-                record = _load_record(self.root, name)
+                record = _load_record(self.root, name, dataset_name if split is not None else None)
             except (ValueError, TypeError, DatasetError) as exc:
                 reason = str(exc)
                 if on_error == "raise":
@@ -566,7 +609,83 @@ def split_names(names: Sequence[str], test_fraction: float = 0.1, seed: int = 0)
     train: list[str] = []
     test: list[str] = []
     for name in dict.fromkeys(names):
-        digest = hashlib.sha1(f"{seed}:{name}".encode()).digest()
-        fraction = int.from_bytes(digest[:8], "big") / 2.0**64
-        (test if fraction < test_fraction else train).append(name)
+        (test if _hash_fraction(name, seed) < test_fraction else train).append(name)
     return train, test
+
+
+def _hash_fraction(name: str, seed: int) -> float:
+    digest = hashlib.sha1(f"{seed}:{name}".encode()).digest()
+    return int.from_bytes(digest[:8], "big") / 2.0**64
+
+
+def split_with_test(groups: dict[str, Sequence[str]], test_fraction: float = 0.1, seed: int = 0
+                    ) -> tuple[list[str], list[str]]:
+    """Split trajectories into (train, test) by whole groups (e.g. the pieces of one drive stay together), hashing
+    each group's key as `split_names` does, but never leaving either split empty when there are two or more
+    trajectories: the peer's training script fails on an empty test split. The group hashed nearest the
+    boundary moves over; a single group gives its last trajectory to the test split."""
+    keys = list(dict.fromkeys(groups))
+    train_keys, test_keys = split_names(keys, test_fraction, seed)
+    total = sum(len(groups[k]) for k in keys)
+    if total >= 2 and len(keys) >= 2 and (not train_keys or not test_keys):
+        side = test_keys if test_keys else train_keys
+        # into the empty split: the test group hashed highest, or the train group hashed lowest
+        move = (max if side is test_keys else min)(side, key=lambda k: _hash_fraction(k, seed))
+        side.remove(move)
+        (train_keys if side is test_keys else test_keys).append(move)
+    train = [n for k in train_keys for n in groups[k]]
+    test = [n for k in test_keys for n in groups[k]]
+    if total >= 2 and len(keys) == 1:
+        names = list(groups[keys[0]])
+        train, test = names[:-1], names[-1:]
+    return train, test
+
+
+@dataclass(frozen=True)
+class DatasetFiles:
+    """What `write_dataset_files` wrote: the split, the dataset's spacing and its action_stats (peer definition)."""
+
+    train: list[str]
+    test: list[str]
+    metric_waypoint_spacing: float
+    action_stats: dict | None  # None when no trajectory is longer than the peer's horizon
+
+    def peer_entry(self, dataset_name: str) -> str:
+        """The data_config.yaml entry a user adds to the peer's package for this dataset."""
+        from kiterunner.data.peer import peer_config_entry
+
+        return peer_config_entry(dataset_name, self.metric_waypoint_spacing, self.action_stats)
+
+
+def write_dataset_files(root: str | os.PathLike, dataset_name: str, groups: dict[str, Sequence[str]],
+                        test_fraction: float = 0.1, seed: int = 0) -> DatasetFiles:
+    """(Re)write the splits of `dataset_name` (trajectories grouped as `split_with_test` takes them) and its
+    data_config.yaml entry: the mean moving step as metric_waypoint_spacing, and action_stats as the peer defines
+    them, kept per dataset (`dataset_action_stats`) and, at the top level, widened over every dataset of the file."""
+    from kiterunner.data.peer import peer_action_stats
+
+    root = Path(root)
+    names = [n for members in groups.values() for n in members]
+    train, test = split_with_test(groups, test_fraction, seed)
+    if len(names) == 1:
+        warnings.warn(f"dataset {dataset_name!r} has one trajectory, so its test split is empty; GNM/ViNT/NoMaD "
+                      "training needs at least one test trajectory", stacklevel=2)
+    write_splits(root, dataset_name, train, test)
+    records = [_load_record(root, n) for n in names]
+    steps = np.concatenate([np.linalg.norm(np.diff(r.positions, axis=0), axis=1) for r in records])
+    moving = steps[steps > 1e-3]
+    spacing = max(float(moving.mean()), 1e-3) if len(moving) else 0.25
+    try:
+        stats = peer_action_stats([(r.positions, r.yaws) for r in records], spacing)
+    except ConfigError as exc:
+        warnings.warn(f"dataset {dataset_name!r}: {exc}", stacklevel=2)
+        stats = None
+    path = root / DATA_CONFIG
+    config = _read_yaml(path) if path.exists() else {}
+    everything = [v["dataset_action_stats"] for k, v in config.items()
+                  if k != dataset_name and isinstance(v, dict) and isinstance(v.get("dataset_action_stats"), dict)]
+    everything += [stats] if stats else []
+    shared = ({"min": np.min([s["min"] for s in everything], axis=0), "max": np.max([s["max"] for s in everything], axis=0)}
+              if everything else None)
+    write_data_config(root, dataset_name, spacing, action_stats=shared, dataset_action_stats=stats)
+    return DatasetFiles(train, test, spacing, stats)

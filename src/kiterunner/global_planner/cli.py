@@ -38,7 +38,7 @@ def _cmd_train(args: argparse.Namespace) -> None:
         overrides["steps"] = args.steps
     config = dataclasses.replace(base, **overrides)
     out = train(args.data, args.out, config, threads=_threads(args), command="kiterunner " + " ".join(sys.argv[1:]),
-                max_minutes=args.max_minutes)
+                max_minutes=args.max_minutes, splits_dir=args.splits)
     print(f"checkpoint in {out} (loss curve {out / 'loss_curve.png'})")
 
 
@@ -79,6 +79,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--steps", type=int, default=None)
     t.add_argument("--threads", type=int, default=1)
     t.add_argument("--max-minutes", type=float, default=None, help="stop (and save) after this wall time")
+    t.add_argument("--splits", default=None, metavar="DIR",
+                   help="label the maps only with the train split in DIR (DIR/<dataset>/train/traj_names.txt or "
+                        "DIR/train/traj_names.txt); default: every trajectory")
     t.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config field (JSON value)")
     t.set_defaults(func=_cmd_train)
 

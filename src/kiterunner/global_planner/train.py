@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from kiterunner.errors import ConfigError
+from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.global_planner.config import GlobalPlannerConfig
 from kiterunner.global_planner.labels import NEGATIVE, NO_DATA, POSITIVE, UNLABELLED, MapSample, load_training_maps, \
     map_trajectories
@@ -214,9 +214,25 @@ def save_loss_curve(history: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def train_split_only(by_map: dict[str, list], data_dir: str | Path, splits_dir: str | Path) -> dict[str, list]:
+    """`by_map` restricted to the trajectories of the train split in `splits_dir`."""
+    from kiterunner.data.visualnav import VisualNavDataset, split_datasets
+
+    keep = {name for parent, dataset in split_datasets(splits_dir)
+            for name in VisualNavDataset(data_dir, dataset_name=dataset, split="train", splits_dir=parent,
+                                         on_error="skip").names}
+    by_map = {rel: [r for r in recs if r.name in keep] for rel, recs in by_map.items()}
+    by_map = {rel: recs for rel, recs in by_map.items() if recs}
+    if not by_map:
+        raise DatasetError(f"no trajectory of the train split in {splits_dir} names an orthophoto")
+    return by_map
+
+
 def train(data_dir: str | Path, out_dir: str | Path, config: GlobalPlannerConfig, *, threads: int = 1,
-          command: str | None = None, max_minutes: float | None = None, progress: bool = True) -> Path:
-    """Train into out_dir; a re-run with the same config continues from its last saved step."""
+          command: str | None = None, max_minutes: float | None = None, progress: bool = True,
+          splits_dir: str | Path | None = None) -> Path:
+    """Train into out_dir; a re-run with the same config continues from its last saved step. Every trajectory of
+    the dataset labels the maps, or only those of the train split in `splits_dir` (see load_dataset)."""
     from tqdm import tqdm
 
     from kiterunner.global_planner.model import CONFIG_FILE, CheckpointError
@@ -236,6 +252,8 @@ def train(data_dir: str | Path, out_dir: str | Path, config: GlobalPlannerConfig
     # Read the resume state before the (slow) data: a corrupt or planted one is refused at once.
     state = read_resume_state(state_path, "global planner training") if state_path.exists() else None
     by_map = map_trajectories(data_dir)  # refuses a dataset without maps, or with held-out parks
+    if splits_dir is not None:
+        by_map = train_split_only(by_map, data_dir, splits_dir)
     torch.set_num_threads(threads)
     prepare_output_dir(out, "gp train")
     torch.manual_seed(config.seed)

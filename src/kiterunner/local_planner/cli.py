@@ -23,6 +23,7 @@ def _threads(n: int) -> None:
 
 def _cmd_train(args: argparse.Namespace) -> None:
     from kiterunner.local_planner.config import LocalPlannerConfig
+    from kiterunner.local_planner.data import parse_spacing_overrides
     from kiterunner.local_planner.model import LocalPlanner
     from kiterunner.local_planner.train import CURVE_FILE, TrainConfig, train
     import torch
@@ -31,7 +32,8 @@ def _cmd_train(args: argparse.Namespace) -> None:
     model_cfg = LocalPlannerConfig(image_size=args.image_size)
     train_cfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.lr, seed=args.seed,
                             time_budget_s=None if args.time_budget_min is None else args.time_budget_min * 60.0)
-    summary = train(args.data, args.out, model_cfg, train_cfg, on_error=args.on_error)
+    summary = train(args.data, args.out, model_cfg, train_cfg, on_error=args.on_error, splits_dir=args.splits,
+                    spacing=parse_spacing_overrides(args.spacing))
     for name, reason in summary["skipped"]:
         print(f"  skipped {name}: {reason}")
     print(f"trained {summary['steps']} steps on {summary['trajectories']} trajectories ({summary['samples']} samples) "
@@ -42,7 +44,8 @@ def _cmd_train(args: argparse.Namespace) -> None:
         if (Path(args.out) / CURVE_FILE).exists():
             shutil.copyfile(Path(args.out) / CURVE_FILE, export / CURVE_FILE)
         info = {"command": "kiterunner " + " ".join(sys.argv[1:]),
-                "data": str(Path(args.data).resolve()), "split": "train", "parks": summary["parks"],
+                "data": str(Path(args.data).resolve()), "split": "train",
+                "splits": None if args.splits is None else str(Path(args.splits).resolve()), "parks": summary["parks"],
                 "trajectories": summary["trajectories"],
                 "samples": summary["samples"], "frames": summary["frames"], "steps": summary["steps"],
                 "batch_size": args.batch_size, "threads": args.threads, "minutes": round(summary["seconds"] / 60, 1),
@@ -94,6 +97,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--on-error", choices=("skip", "raise"), default="skip",
                    help="a trajectory missing traj_data.pkl or frames: skip it with a warning, or fail")
+    t.add_argument("--splits", default=None, metavar="DIR",
+                   help="read the train split from DIR (as the peer's data_split.py writes it: DIR/<dataset>/train/"
+                        "traj_names.txt, or one dataset's DIR/train/traj_names.txt) instead of DATA/data_splits")
+    t.add_argument("--spacing", action="append", metavar="DATASET=METRES",
+                   help="a dataset's metric_waypoint_spacing (repeatable); default: DATA/data_config.yaml, the "
+                        "peer's values for RECON, SCAND, GoStanford, SACSoN and TartanDrive, else the mean step")
     t.add_argument("--export", default=None, help="also write the EMA weights as fp16 safetensors here")
     t.set_defaults(func=_cmd_train)
 

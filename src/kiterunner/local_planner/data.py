@@ -26,8 +26,10 @@ import torch
 from PIL import Image
 from tqdm import tqdm
 
-from kiterunner.data.visualnav import SPLITS_DIRNAME, TrajectoryRecord, VisualNavDataset
-from kiterunner.errors import DatasetError
+from kiterunner.data.peer import crop_to_aspect, known_spacing
+from kiterunner.data.visualnav import SPLITS_DIRNAME, TrajectoryRecord, VisualNavDataset, in_manoeuvre, \
+    read_data_config, split_datasets
+from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.geo import GeoFrame, to_robot_frame
 from kiterunner.local_planner.config import LocalPlannerConfig
 from kiterunner.local_planner.model import LOCALISATION_DIM
@@ -41,46 +43,111 @@ def wrap(angle: np.ndarray | float) -> np.ndarray | float:
     return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
 
 
-def load_dataset(root: str | Path, split: str | None = "train", on_error: str = "skip"
-                 ) -> tuple[list[TrajectoryRecord], list[tuple[str, str]]]:
+def load_dataset(root: str | Path, split: str | None = "train", on_error: str = "skip",
+                 splits_dir: str | Path | None = None) -> tuple[list[TrajectoryRecord], list[tuple[str, str]]]:
     """Trajectories of every dataset in ROOT's splits (e.g. both park kinds), or all folders when split is None
-    or the root has no splits. Bad trajectories are skipped with a warning naming them (and returned with the
-    reason), or raise DatasetError naming them (on_error="raise")."""
+    or the root has no splits. `splits_dir` reads the splits from elsewhere, as the peer's data_split.py writes
+    them: a folder holding `<dataset>/{train,test}/traj_names.txt`, or one dataset's folder holding
+    `{train,test}/traj_names.txt` (named by that folder). Bad trajectories are skipped with a warning naming them
+    (and returned with the reason), or raise DatasetError naming them (on_error="raise")."""
     root = Path(root)
-    splits = root / SPLITS_DIRNAME
-    names = sorted(p.name for p in splits.iterdir() if p.is_dir()) if split and splits.is_dir() else []
-    if split and not names:
-        warnings.warn(f"{root} has no {SPLITS_DIRNAME}: using every trajectory folder", stacklevel=2)
-    datasets = ([VisualNavDataset(root, dataset_name=n, split=split, on_error=on_error) for n in names] if names
-                else [VisualNavDataset(root, on_error=on_error)])
+    if splits_dir is not None and split:
+        datasets = [VisualNavDataset(root, dataset_name=name, split=split, splits_dir=parent, on_error=on_error)
+                    for parent, name in split_datasets(splits_dir)]
+    else:
+        splits = root / SPLITS_DIRNAME
+        names = sorted(p.name for p in splits.iterdir() if p.is_dir()) if split and splits.is_dir() else []
+        if split and not names:
+            warnings.warn(f"{root} has no {SPLITS_DIRNAME}: using every trajectory folder", stacklevel=2)
+        datasets = ([VisualNavDataset(root, dataset_name=n, split=split, on_error=on_error) for n in names] if names
+                    else [VisualNavDataset(root, on_error=on_error)])
     records = [r for ds in datasets for r in ds]
     if not records:
         raise DatasetError(f"no usable trajectories in {root} (split {split!r})")
     return records, [s for ds in datasets for s in ds.skipped]
 
 
-def dataset_spacing(root: str | Path, records: Sequence[TrajectoryRecord]) -> float:
-    """metric_waypoint_spacing of the datasets in data_config.yaml (their mean), else the mean moving step."""
-    import yaml
+def parse_spacing_overrides(items: Sequence[str] | None) -> dict[str, float]:
+    """['recon=0.25', ...] (the --spacing options) -> {dataset: metres}."""
+    out = {}
+    for item in items or []:
+        name, _, value = item.partition("=")
+        try:
+            metres = float(value)
+        except ValueError:
+            metres = math.nan
+        if not name or not math.isfinite(metres) or metres <= 0:
+            raise ConfigError(f"--spacing needs DATASET=METRES with a positive number, got {item!r}")
+        out[name] = metres
+    return out
 
-    path = Path(root) / "data_config.yaml"
-    values = []
-    if path.is_file():
-        config = yaml.safe_load(path.read_text()) or {}
-        values = [float(v["metric_waypoint_spacing"]) for k, v in config.items()
-                  if k != "action_stats" and isinstance(v, dict) and v.get("metric_waypoint_spacing")]
-    if values:
-        return float(np.mean(values))
+
+def trajectory_spacings(root: str | Path, records: Sequence[TrajectoryRecord],
+                        overrides: dict[str, float] | None = None) -> np.ndarray:
+    """metric_waypoint_spacing of each trajectory's dataset [len(records)]: an override (by dataset name), else the
+    dataset's entry in ROOT/data_config.yaml, else the peer's value for a public dataset of that name (RECON,
+    SCAND, GoStanford, SACSoN, TartanDrive), else the mean moving step of that dataset's trajectories. Trajectories
+    read without splits belong to one dataset named by data_config.yaml when it lists only one, else by ROOT."""
+    root = Path(root)
+    overrides = overrides or {}
+    path = root / "data_config.yaml"
+    config = read_data_config(path) if path.is_file() else {}
+    listed = [k for k, v in config.items() if k != "action_stats" and isinstance(v, dict)]
+    by_dataset: dict[str, list[int]] = {}
+    for i, r in enumerate(records):
+        name = r.dataset or (listed[0] if len(listed) == 1 else root.resolve().name)
+        by_dataset.setdefault(name, []).append(i)
+    unknown = sorted(set(overrides) - set(by_dataset))
+    if unknown:
+        raise ConfigError(f"--spacing names datasets {unknown} that are not in the data; its datasets: "
+                          f"{sorted(by_dataset)}")
+    out = np.zeros(len(records))
+    for name, members in by_dataset.items():
+        entry = config.get(name)
+        value = overrides.get(name)
+        if value is None and isinstance(entry, dict) and entry.get("metric_waypoint_spacing"):
+            value = float(entry["metric_waypoint_spacing"])
+        if value is None:
+            value = known_spacing(name)
+        if value is None:
+            value = _mean_step([records[i] for i in members], f"{root} dataset {name!r}")
+        out[members] = value
+    return out
+
+
+def _mean_step(records: Sequence[TrajectoryRecord], what: str) -> float:
     steps = np.concatenate([np.linalg.norm(np.diff(r.positions, axis=0), axis=1) for r in records])
     steps = steps[steps > 1e-3]
     if not len(steps):
-        raise DatasetError(f"{root}: cannot infer metric_waypoint_spacing (no data_config.yaml and no motion)")
+        raise DatasetError(f"{what}: cannot infer metric_waypoint_spacing (no data_config.yaml entry and no motion); "
+                           "give it with --spacing NAME=METRES")
     return float(steps.mean())
+
+
+def dataset_spacing(root: str | Path, records: Sequence[TrajectoryRecord],
+                    overrides: dict[str, float] | None = None) -> float:
+    """The spacing a model trained on these trajectories works in: the mean of their datasets' spacings
+    (`trajectory_spacings`); every dataset's waypoints are scaled to it by `spacing_scales`."""
+    return spacing_scales(root, records, overrides)[0]
+
+
+def spacing_scales(root: str | Path, records: Sequence[TrajectoryRecord],
+                   overrides: dict[str, float] | None = None) -> tuple[float, np.ndarray]:
+    """(the model's spacing, per-trajectory factor that brings each dataset's metres to it), as GNM/NoMaD divide each
+    dataset's waypoints by its own spacing."""
+    spacings = trajectory_spacings(root, records, overrides)
+    reference = float(np.mean(np.unique(spacings)))
+    return reference, reference / spacings
 
 
 @dataclass
 class FrameStore:
-    """Every frame of a set of trajectories, resized to the model resolution and kept in memory as uint8."""
+    """Every frame of a set of trajectories, resized to the model resolution and kept in memory as uint8.
+
+    Frames that are not square are first centre-cropped to 4:3, as the peer crops every frame, so a 16:9 camera
+    gives the same view a 4:3 one does; the 4:3 view is then resized to the square model input, as NoMaD resizes
+    it to its 96x96 input (`prepare_images` at run time resizes without the crop: give it 4:3 or square frames). Square frames (kiterunner's collections,
+    on which the shipped planner was trained) are only resized."""
 
     frames: torch.Tensor  # [N, 3, S, S] uint8
     offsets: np.ndarray  # first frame index of each trajectory
@@ -96,8 +163,10 @@ class FrameStore:
             offsets[j] = i
             for t in range(r.num_frames):
                 img = r.load_image(t)
+                if img.shape[0] != img.shape[1]:
+                    img = crop_to_aspect(img)  # as the peer does: any other aspect to 4:3 (see the docstring)
                 if img.shape[0] != size or img.shape[1] != size:
-                    img = np.asarray(Image.fromarray(img).resize((size, size), Image.BILINEAR))
+                    img = np.asarray(Image.fromarray(np.ascontiguousarray(img)).resize((size, size), Image.BILINEAR))
                 frames[i] = torch.from_numpy(np.array(img, copy=True)).permute(2, 0, 1)
                 i += 1
         return cls(frames, offsets, list(records))
@@ -105,21 +174,6 @@ class FrameStore:
     def get(self, traj: np.ndarray, t: np.ndarray) -> torch.Tensor:
         """Frames of (trajectory index, frame index) pairs as floats in [0, 1]."""
         return self.frames[torch.from_numpy(self.offsets[traj] + t)].float().div_(255.0)
-
-
-def in_manoeuvre(record: TrajectoryRecord) -> np.ndarray:
-    """bool [num_frames]: frames inside a bump manoeuvre listed in the side file (none for other datasets)."""
-    extras = record.extras or {}
-    spans = extras.get("manoeuvres") or []
-    out = np.zeros(record.num_frames, dtype=bool)
-    if not spans:
-        return out
-    if "timestamps" not in extras:  # the reader checks their count when they are present
-        raise DatasetError(f"trajectory {record.name!r} lists manoeuvres but no timestamps, so they cannot be placed")
-    t = np.asarray(extras["timestamps"], float)
-    for a, b in spans:
-        out |= (t >= float(a)) & (t <= float(b))
-    return out
 
 
 class SampleBuilder:

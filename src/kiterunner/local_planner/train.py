@@ -15,7 +15,7 @@ from tqdm import tqdm
 from kiterunner.catalogue import HELD_OUT_MIN_SEED
 from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.local_planner.config import LocalPlannerConfig
-from kiterunner.local_planner.data import FrameStore, SampleBuilder, dataset_spacing, load_dataset
+from kiterunner.local_planner.data import FrameStore, SampleBuilder, load_dataset, spacing_scales
 from kiterunner.local_planner.model import ActionNormaliser, CheckpointError, LocalPlanner
 from kiterunner.outputs import atomic_write_bytes, check_output_dir, prepare_output_dir, read_resume_state
 
@@ -98,9 +98,12 @@ def with_dataset_frame_rate(config: LocalPlannerConfig, records) -> LocalPlanner
 
 
 def train(data_dir: str | Path, out_dir: str | Path, model_config: LocalPlannerConfig | None = None,
-          train_config: TrainConfig | None = None, *, on_error: str = "skip", progress: bool = True) -> dict:
-    """Train (or resume training) on the train split of a visualnav dataset; the EMA model is saved in out_dir
-    (save_pretrained format) with the resume state, loss history and loss curve. Returns a summary."""
+          train_config: TrainConfig | None = None, *, on_error: str = "skip", progress: bool = True,
+          splits_dir: str | Path | None = None, spacing: dict[str, float] | None = None) -> dict:
+    """Train (or resume training) on the train split of a visualnav dataset (its own splits, or those in
+    `splits_dir`); the EMA model is saved in out_dir (save_pretrained format) with the resume state, loss history
+    and loss curve. `spacing` sets datasets' metric_waypoint_spacing by name (see trajectory_spacings).
+    Returns a summary."""
     model_config = model_config or LocalPlannerConfig()
     train_config = train_config or TrainConfig()
     # Everything that can refuse the run is checked before the output folder is made.
@@ -110,7 +113,7 @@ def train(data_dir: str | Path, out_dir: str | Path, model_config: LocalPlannerC
     if state_path.exists():
         state = read_resume_state(state_path, "local planner training")
 
-    records, skipped = load_dataset(data_dir, "train", on_error=on_error)
+    records, skipped = load_dataset(data_dir, "train", on_error=on_error, splits_dir=splits_dir)
     held_out = sorted({s for seeds in park_summary(records).values() for s in seeds if s >= HELD_OUT_MIN_SEED})
     if held_out:
         raise DatasetError(f"{data_dir} drives in held-out parks (seeds {held_out[:5]}"
@@ -119,14 +122,14 @@ def train(data_dir: str | Path, out_dir: str | Path, model_config: LocalPlannerC
     if state is not None and state.get("model_config") != model_config.to_dict():
         raise CheckpointError(f"cannot resume from {out}: it was trained with another model configuration "
                               f"({state.get('model_config')}); use a new --out folder")
-    spacing = dataset_spacing(data_dir, records)
+    model_spacing, scales = spacing_scales(data_dir, records, spacing)
     out = prepare_output_dir(out_dir, PURPOSE)
     store = FrameStore.load(records, model_config.image_size, progress=progress)
-    builder = SampleBuilder(store, model_config)
+    builder = SampleBuilder(store, model_config, spacing_scale=scales)
     if state is not None:
         normaliser = ActionNormaliser.from_dict(state["normaliser"])
     else:
-        normaliser = ActionNormaliser.fit(builder.all_waypoints(), spacing)
+        normaliser = ActionNormaliser.fit(builder.all_waypoints(), model_spacing)
 
     torch.manual_seed(train_config.seed)
     model = LocalPlanner(model_config, normaliser)
@@ -192,5 +195,5 @@ def train(data_dir: str | Path, out_dir: str | Path, model_config: LocalPlannerC
         bar.close()
         save()
     return {"steps": step, "samples": len(builder), "parks": park_summary(records), "trajectories": len(records), "frames": int(len(store.frames)),
-            "skipped": skipped, "metric_waypoint_spacing": spacing, "losses": losses[-1:] if losses else [],
+            "skipped": skipped, "metric_waypoint_spacing": model_spacing, "losses": losses[-1:] if losses else [],
             "seconds": time.monotonic() - start}
