@@ -2,8 +2,9 @@
 visualnav layout, read with the pure-Python `rosbags` library (no ROS install).
 
 As the peer's bag processing does, frames are sampled at a fixed rate: the messages are read in time order keeping
-the latest image and pose, and a frame (that image, that pose) is taken whenever 1/rate seconds of bag time have
-passed since the last one. Stretches in which the robot stands still or reverses (a step moving less than
+the latest pose (and GPS fix), and a frame (an image, the latest pose) is taken at the first image at or after
+each multiple of 1/rate seconds of bag time, so frames keep the rate on average whatever the camera's rate. (The peer takes the latest image whenever any message passes that mark,
+which can pair a pose with an older image, or take one image twice.) Stretches in which the robot stands still or reverses (a step moving less than
 min_speed / rate along the heading) are dropped, which cuts a bag into trajectories `<bag>_<k>`, each written as
 soon as it ends. Frames are cropped to the output's aspect and resized. kiterunner's side file holds the
 timestamps, the GPS fixes [lat, lon, valid] of the latest NavSatFix (with --gps-topic) and the headings (the
@@ -151,19 +152,34 @@ def _topics(reader, bag: Path, config: BagImportConfig) -> dict[str, tuple[str, 
     return out
 
 
-def import_bag(bag: Path, out: Path, config: BagImportConfig, *, progress: bool = True) -> dict:
-    """Sample one bag and write its trajectories (those not yet on disk); returns {"trajectories", "frames",
-    "dropped"} (frames sampled and frames left out as standing still, reversing or in too short stretches)."""
+def _open(bag: Path):
+    """An open rosbags AnyReader of one bag; DatasetError if it is not a readable bag."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
-    prefix = bag_name(bag)
     # Bags that do not carry their message definitions (ROS 2 before Iron) are read with ROS 2 Humble's types.
     try:
         reader = AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
         reader.open()
     except Exception as exc:  # rosbags raises its own error types for unreadable or unknown files
         raise DatasetError(f"cannot read bag {bag}: {type(exc).__name__}: {exc}") from None
+    return reader
+
+
+def check_bag(bag: Path, config: BagImportConfig) -> None:
+    """Refuse a bag that cannot be read or lacks a topic (or has it with another type), before any work."""
+    reader = _open(bag)
+    try:
+        _topics(reader, bag, config)
+    finally:
+        reader.close()
+
+
+def import_bag(bag: Path, out: Path, config: BagImportConfig, *, progress: bool = True) -> dict:
+    """Sample one bag and write its trajectories (those not yet on disk); returns {"trajectories", "frames",
+    "dropped"} (frames sampled and frames left out as standing still, reversing or in too short stretches)."""
+    prefix = bag_name(bag)
+    reader = _open(bag)
     written: list[str] = []
     counts = {"frames": 0, "dropped": 0}
     min_step = config.min_speed_m_s / config.rate_hz
@@ -198,16 +214,17 @@ def import_bag(bag: Path, out: Path, config: BagImportConfig, *, progress: bool 
         total = sum(reader.topics[t].msgcount for t in (config.image_topic, config.odom_topic, config.gps_topic) if t)
         piece = _Piece([], [], [], [], [])
         latest: dict[str, tuple] = {}
-        last_sample_ns = reader.start_time
+        next_frame_ns = reader.start_time  # frames are due on a fixed grid of 1/rate s from the bag's start
         bar = tqdm(total=total, desc=f"import {prefix}", unit="msg", disable=not progress, leave=False)
         for connection, t_ns, raw in reader.messages(connections=[c for _, conns in topics.values() for c in conns]):
             bar.update(1)
             role, msgtype = by_connection[connection.id]
             latest[role] = (connection, raw, msgtype, t_ns)
-            if t_ns - last_sample_ns < period_ns:
+            # A frame is a new image: only images advance the sampling clock (see the module docstring).
+            if role != "image" or t_ns < next_frame_ns:
                 continue
-            last_sample_ns = t_ns
-            if "image" not in latest or "odom" not in latest:
+            next_frame_ns += period_ns * ((t_ns - next_frame_ns) // period_ns + 1)
+            if "odom" not in latest:
                 continue
             try:
                 frame = _sample(reader, latest, config)
@@ -277,10 +294,11 @@ def import_bags(bags: list[str | Path], out: str | Path, config: BagImportConfig
             raise DatasetError(f"{out} holds an import with other settings ({saved.get('settings')}); resume with "
                                "the same ones or import into a new folder")
         state = saved
+    todo = {name: path for name, path in names.items() if name not in state["bags"]}
+    for path in todo.values():
+        check_bag(path, config)
     out = prepare_output_dir(out, PURPOSE)
-    for name, path in tqdm(names.items(), desc="import bags", unit="bag", disable=not progress):
-        if name in state["bags"]:
-            continue
+    for name, path in tqdm(todo.items(), desc="import bags", unit="bag", disable=not progress):
         state["bags"][name] = import_bag(path, out, config, progress=progress)
         atomic_write_bytes(state_path, json.dumps(state, indent=2).encode())
     groups = {name: done["trajectories"] for name, done in state["bags"].items() if done["trajectories"]}
