@@ -282,13 +282,15 @@ def test_known_spacings_and_per_dataset_scales(tmp_path):
                             "tartan_drive": 0.72}
     assert known_spacing("GoStanford") == 0.12 and known_spacing("go_stanford2") == 0.12
     assert known_spacing("SCAND") == 0.38 and known_spacing("my_robot") is None
+    from kiterunner.data.visualnav import write_data_config, write_splits
+
     # Two public datasets in one folder: each keeps its own spacing and is scaled to the model's.
     root = tmp_path / "mix"
     for i in range(2):
-        write_trajectory(root, _drive(f"r{i}", n=12))
-        write_trajectory(root, _drive(f"s{i}", n=12))
-    from kiterunner.data.visualnav import write_splits
-
+        for prefix in "rs":
+            drive = _drive(f"{prefix}{i}", n=12)
+            drive.extras = None  # public datasets have no side file
+            write_trajectory(root, drive)
     write_splits(root, "recon", ["r0"], ["r1"])
     write_splits(root, "scand", ["s0"], ["s1"])
     records, _ = load_dataset(root, "train")
@@ -296,6 +298,17 @@ def test_known_spacings_and_per_dataset_scales(tmp_path):
     assert [r.dataset for r in records] == ["recon", "scand"]
     assert reference == pytest.approx((0.25 + 0.38) / 2)
     np.testing.assert_allclose(scales, [reference / 0.25, reference / 0.38])
+    # kiterunner's two park kinds are one simulated robot: one spacing (their mean), no scaling between them.
+    sim = tmp_path / "sim"
+    for kind in ("structured", "unstructured"):
+        write_trajectory(sim, _drive(f"{kind}_s0003_t000", n=12))
+        write_splits(sim, f"kiterunner_{kind}", [f"{kind}_s0003_t000"], [])
+    write_data_config(sim, "kiterunner_structured", 0.16)
+    write_data_config(sim, "kiterunner_unstructured", 0.18)
+    records, _ = load_dataset(sim, "train")
+    reference, scales = spacing_scales(sim, records)
+    assert reference == pytest.approx(0.17) and np.all(scales == 1.0)
+    np.testing.assert_allclose(trajectory_spacings(sim, records), [0.16, 0.18])
 
 
 def test_wide_frames_are_cropped_to_4_3_for_the_local_planner(tmp_path):
@@ -327,3 +340,9 @@ def test_lp_and_gp_train_take_a_splits_folder_and_spacing(tmp_path, capsys):
     assert [r.name for r in kept["maps/a/ortho.tif"]] == names[:3]
     with pytest.raises(DatasetError, match="names an orthophoto"):
         train_split_only({"m": [VisualNavDataset(root)[names[3]]]}, root, splits)
+
+
+def test_data_info_reports_what_a_trainer_of_every_frame_would_imitate(collection, capsys):
+    assert main(["data", "info", str(collection)]) == 0
+    # Frames 20-30 of drive 0 (4-6 s at 5 Hz) and 0-5 of drive 2 are in manoeuvres: 17 of 160 frames.
+    assert "11 % of frames lie in bump manoeuvres" in capsys.readouterr().out

@@ -77,6 +77,8 @@ def _cmd_data_import_bag(args: argparse.Namespace) -> None:
 def _cmd_data_info(args: argparse.Namespace) -> None:
     import numpy as np
 
+    from kiterunner.data.export import manoeuvre_share
+    from kiterunner.data.peer import PEER_HORIZON
     from kiterunner.data.visualnav import VisualNavDataset
 
     ds = VisualNavDataset(args.dir, on_error="skip")
@@ -84,6 +86,10 @@ def _cmd_data_info(args: argparse.Namespace) -> None:
     length = sum(float(np.linalg.norm(np.diff(r.positions, axis=0), axis=1).sum()) for r in ds)
     events = sum(len((r.extras or {}).get("events", [])) for r in ds)
     print(f"{args.dir}: {len(ds)} trajectories, {frames} frames, {length / 1000:.2f} km, {events} bump events")
+    in_frames, in_samples = manoeuvre_share(ds)
+    if in_frames:
+        print(f"  {100 * in_frames:.0f} % of frames lie in bump manoeuvres and {100 * in_samples:.0f} % of samples' "
+              f"{PEER_HORIZON}-waypoint horizons overlap one (data export --for visualnav leaves them out)")
     for name, value in ds.data_config.items():
         print(f"  {name}: {value}")
     for name, reason in ds.skipped:

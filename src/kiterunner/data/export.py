@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from kiterunner.data.peer import PEER_IMAGE_SIZE, fit_frame
+from kiterunner.data.peer import PEER_HORIZON, PEER_IMAGE_SIZE, fit_frame
 from kiterunner.data.visualnav import PER_FRAME_EXTRAS, DatasetFiles, Trajectory, TrajectoryRecord, \
     VisualNavDataset, in_manoeuvre, is_complete, write_dataset_files, write_trajectory
 from kiterunner.errors import ConfigError, DatasetError
@@ -91,6 +91,20 @@ def clean_pieces(record: TrajectoryRecord, min_frames: int) -> list[tuple[int, i
     """The [start, end) frame ranges of a drive that an exporter keeps (see the module docstring)."""
     # A stop (waiting for a pedestrian) is kept: only reversing, i.e. negative progress, cuts.
     return forward_runs(record.positions, record.yaws, _usable_frames(record), -1e-3, min_frames)
+
+
+def manoeuvre_share(records, horizon: int = PEER_HORIZON) -> tuple[float, float]:
+    """(share of frames inside manoeuvres, share of the samples a trainer of every frame draws whose `horizon`
+    future frames overlap one) over the trajectories."""
+    frames = samples = frames_in = samples_in = 0
+    for record in records:
+        inside = in_manoeuvre(record)
+        frames += len(inside)
+        frames_in += int(inside.sum())
+        for t in range(len(inside) - horizon):
+            samples += 1
+            samples_in += bool(inside[t:t + horizon + 1].any())
+    return frames_in / max(frames, 1), samples_in / max(samples, 1)
 
 
 def piece_extras(extras: dict | None, start: int, end: int, source: str) -> dict:

@@ -126,18 +126,27 @@ def _mean_step(records: Sequence[TrajectoryRecord], what: str) -> float:
 
 def dataset_spacing(root: str | Path, records: Sequence[TrajectoryRecord],
                     overrides: dict[str, float] | None = None) -> float:
-    """The spacing a model trained on these trajectories works in: the mean of their datasets' spacings
-    (`trajectory_spacings`); every dataset's waypoints are scaled to it by `spacing_scales`."""
+    """The spacing a model trained on these trajectories works in (see `spacing_scales`)."""
     return spacing_scales(root, records, overrides)[0]
+
+
+# kiterunner's simulated drives (side files naming their park) are all one robot at one rate: its datasets (one per
+# park kind) differ in mean step only by how the expert drove, so they share one spacing instead of being scaled
+# apart.
+_SIMULATOR_ROBOT = "kiterunner simulator"
 
 
 def spacing_scales(root: str | Path, records: Sequence[TrajectoryRecord],
                    overrides: dict[str, float] | None = None) -> tuple[float, np.ndarray]:
     """(the model's spacing, per-trajectory factor that brings each dataset's metres to it), as GNM/NoMaD divide each
-    dataset's waypoints by its own spacing."""
+    dataset's waypoints by its own spacing. The model's spacing is the mean over robots of their spacing (the mean
+    of their datasets'); every dataset of the simulator is one robot, every other dataset its own."""
     spacings = trajectory_spacings(root, records, overrides)
-    reference = float(np.mean(np.unique(spacings)))
-    return reference, reference / spacings
+    robots = [_SIMULATOR_ROBOT if (r.extras or {}).get("park") else f"dataset {r.dataset}" for r in records]
+    robot_spacing = {robot: float(np.mean(np.unique(spacings[[i for i, b in enumerate(robots) if b == robot]])))
+                     for robot in dict.fromkeys(robots)}
+    reference = float(np.mean(list(robot_spacing.values())))
+    return reference, np.array([reference / robot_spacing[robot] for robot in robots])
 
 
 @dataclass
