@@ -12,6 +12,7 @@ resumes: finished pieces are kept, and a re-run with other settings is refused.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,13 +21,12 @@ from tqdm import tqdm
 
 from kiterunner.data.peer import PEER_HORIZON, PEER_IMAGE_SIZE, fit_frame
 from kiterunner.data.visualnav import PER_FRAME_EXTRAS, DatasetFiles, Trajectory, TrajectoryRecord, \
-    VisualNavDataset, in_manoeuvre, is_complete, write_dataset_files, write_trajectory
+    VisualNavDataset, check_dataset_name, in_manoeuvre, is_complete, write_dataset_files, write_trajectory
 from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.outputs import atomic_write_bytes, check_output_dir, prepare_output_dir
 
 PURPOSE = "visualnav export"
 SETTINGS_FILE = "export.json"
-TARGETS = ("visualnav",)
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,7 @@ class ExportConfig:
             raise ConfigError(f"min_frames must be at least 2, got {self.min_frames}")
         if not 0.0 < self.test_fraction < 1.0:
             raise ConfigError(f"test_fraction must be in (0, 1), got {self.test_fraction}")
+        check_dataset_name(self.dataset_name)
 
     def settings(self, source: Path) -> dict:
         return {"for": "visualnav", "source": str(source.resolve()), "image_size": list(self.image_size),
@@ -93,7 +94,7 @@ def clean_pieces(record: TrajectoryRecord, min_frames: int) -> list[tuple[int, i
     return forward_runs(record.positions, record.yaws, _usable_frames(record), -1e-3, min_frames)
 
 
-def manoeuvre_share(records, horizon: int = PEER_HORIZON) -> tuple[float, float]:
+def manoeuvre_share(records: Iterable[TrajectoryRecord], horizon: int = PEER_HORIZON) -> tuple[float, float]:
     """(share of frames inside manoeuvres, share of the samples a trainer of every frame draws whose `horizon`
     future frames overlap one) over the trajectories."""
     frames = samples = frames_in = samples_in = 0
@@ -135,9 +136,7 @@ def export_visualnav(src: str | Path, out: str | Path, config: ExportConfig = Ex
         if saved != settings:
             raise DatasetError(f"{out} holds an export with other settings ({saved}); resume with the same ones or "
                                "export to a new folder")
-    ds = VisualNavDataset(src, on_error="skip")
-    for name, reason in ds.skipped:
-        print(f"  skipped {name}: {reason}")
+    ds = VisualNavDataset(src, on_error="skip")  # warns naming each unreadable trajectory
     plan = {r.name: clean_pieces(r, config.min_frames) for r in ds}
     count = sum(len(p) for p in plan.values())
     if count < 2:

@@ -3,8 +3,9 @@ visualnav layout, read with the pure-Python `rosbags` library (no ROS install).
 
 As the peer's bag processing does, frames are sampled at a fixed rate: the messages are read in time order keeping
 the latest pose (and GPS fix), and a frame (an image, the latest pose) is taken at the first image at or after
-each multiple of 1/rate seconds of bag time, so frames keep the rate on average whatever the camera's rate. (The peer takes the latest image whenever any message passes that mark,
-which can pair a pose with an older image, or take one image twice.) Stretches in which the robot stands still or reverses (a step moving less than
+each multiple of 1/rate seconds of bag time, so frames keep the rate on average whatever the camera's rate. (The
+peer takes the latest image whenever any message passes that mark, which can pair a pose with an older image, or
+take one image twice.) Stretches in which the robot stands still or reverses (a step moving less than
 min_speed / rate along the heading) are dropped, which cuts a bag into trajectories `<bag>_<k>`, each written as
 soon as it ends. Frames are cropped to the output's aspect and resized. kiterunner's side file holds the
 timestamps, the GPS fixes [lat, lon, valid] of the latest NavSatFix (with --gps-topic) and the headings (the
@@ -27,8 +28,8 @@ from tqdm import tqdm
 
 from kiterunner.data.export import forward_runs, step_progress
 from kiterunner.data.peer import PEER_IMAGE_SIZE, fit_frame
-from kiterunner.data.visualnav import DatasetFiles, Trajectory, VisualNavDataset, is_complete, write_dataset_files, \
-    write_trajectory
+from kiterunner.data.visualnav import DatasetFiles, Trajectory, VisualNavDataset, check_dataset_name, is_complete, \
+    write_dataset_files, write_trajectory
 from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.outputs import atomic_write_bytes, check_output_dir, prepare_output_dir
 
@@ -64,6 +65,7 @@ class BagImportConfig:
             raise ConfigError(f"--min-frames must be at least 2, got {self.min_frames}")
         if not 0.0 < self.test_fraction < 1.0:
             raise ConfigError(f"test_fraction must be in (0, 1), got {self.test_fraction}")
+        check_dataset_name(self.dataset_name)
 
     def settings(self) -> dict:
         """What shapes the imported trajectories, and so must not change when an import is resumed."""

@@ -40,6 +40,7 @@ __all__ = [
     "TrajectoryRecord",
     "VisualNavDataset",
     "UnsafePickleError",
+    "check_dataset_name",
     "is_complete",
     "load_trajectory_pickle",
     "read_data_config",
@@ -128,6 +129,13 @@ def _check_name(name: object, what: str = "trajectory name") -> str:
     if what == "trajectory name" and name in RESERVED_DIRNAMES:
         raise DatasetError(f"invalid {what} {name!r}: reserved for the dataset's splits and maps folders")
     return name
+
+
+def check_dataset_name(name: object) -> str:
+    """`name` if it can name a dataset in splits and data_config.yaml, else DatasetError saying why."""
+    if name == "action_stats":
+        raise DatasetError("dataset name 'action_stats' is reserved in data_config.yaml")
+    return _check_name(name, "dataset name")
 
 
 def _float_array(values: Any, what: str) -> np.ndarray:
@@ -457,8 +465,13 @@ def in_manoeuvre(record: TrajectoryRecord) -> np.ndarray:
     if "timestamps" not in extras:  # the reader checks their count when they are present
         raise DatasetError(f"trajectory {record.name!r} lists manoeuvres but no timestamps, so they cannot be placed")
     t = np.asarray(extras["timestamps"], float)
-    for a, b in spans:
-        out |= (t >= float(a)) & (t <= float(b))
+    try:
+        bounds = np.asarray(spans, dtype=float).reshape(len(spans), 2)
+    except (TypeError, ValueError):
+        raise DatasetError(f"trajectory {record.name!r}: the side file's manoeuvres must be [start, end] pairs of "
+                           "seconds") from None
+    for a, b in bounds:
+        out |= (t >= a) & (t <= b)
     return out
 
 
@@ -685,7 +698,7 @@ def write_dataset_files(root: str | os.PathLike, dataset_name: str, groups: dict
     everything = [v["dataset_action_stats"] for k, v in config.items()
                   if k != dataset_name and isinstance(v, dict) and isinstance(v.get("dataset_action_stats"), dict)]
     everything += [stats] if stats else []
-    shared = ({"min": np.min([s["min"] for s in everything], axis=0), "max": np.max([s["max"] for s in everything], axis=0)}
-              if everything else None)
+    shared = ({"min": np.min([s["min"] for s in everything], axis=0),
+               "max": np.max([s["max"] for s in everything], axis=0)} if everything else None)
     write_data_config(root, dataset_name, spacing, action_stats=shared, dataset_action_stats=stats)
     return DatasetFiles(train, test, spacing, stats)
