@@ -203,3 +203,34 @@ def test_bags_with_one_name_and_missing_bags_are_refused(tmp_path):
     (tmp_path / "junk.bag").write_bytes(b"not a bag at all")
     with pytest.raises(DatasetError, match="cannot read bag"):
         import_bags([tmp_path / "junk.bag"], tmp_path / "out", _config("/camera/image_raw"), progress=False)
+
+
+def test_image_encodings_and_poses():
+    from types import SimpleNamespace
+
+    from kiterunner.data.rosbag_import import decode_image, pose_xy_yaw
+
+    rgb = np.arange(2 * 3 * 3, dtype=np.uint8).reshape(2, 3, 3)
+    padded = np.zeros((2, 12), np.uint8)  # rows padded to 12 bytes, as cameras with aligned strides send them
+    padded[:, :9] = rgb.reshape(2, 9)
+    raw = lambda enc, data, step: SimpleNamespace(encoding=enc, height=2, width=3, step=step,  # noqa: E731
+                                                  data=data.reshape(-1))
+    np.testing.assert_array_equal(decode_image(raw("rgb8", padded, 12), "sensor_msgs/msg/Image"), rgb)
+    bgra = np.concatenate([rgb[..., ::-1], np.full((2, 3, 1), 255, np.uint8)], axis=2)
+    np.testing.assert_array_equal(decode_image(raw("bgra8", bgra, 12), "sensor_msgs/msg/Image"), rgb)
+    mono = decode_image(raw("mono8", rgb[..., 0], 3), "sensor_msgs/msg/Image")
+    assert mono.shape == (2, 3, 3) and np.all(mono[..., 1] == rgb[..., 0])
+    with pytest.raises(ValueError, match="'16UC1' is not read"):
+        decode_image(raw("16UC1", rgb, 6), "sensor_msgs/msg/Image")
+    with pytest.raises(ValueError, match="holds 9 bytes"):
+        decode_image(raw("rgb8", rgb[0], 9), "sensor_msgs/msg/Image")
+    with pytest.raises(ValueError, match="undecodable"):
+        decode_image(SimpleNamespace(format="jpeg", data=np.zeros(10, np.uint8)), "sensor_msgs/msg/CompressedImage")
+    yaw = 1.2
+    q = SimpleNamespace(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+    stamped = SimpleNamespace(pose=SimpleNamespace(position=SimpleNamespace(x=1.0, y=2.0), orientation=q))
+    assert pose_xy_yaw(stamped, "geometry_msgs/msg/PoseStamped") == pytest.approx((1.0, 2.0, yaw))
+    nan = SimpleNamespace(pose=SimpleNamespace(pose=SimpleNamespace(position=SimpleNamespace(x=math.nan, y=0.0),
+                                                                    orientation=q)))
+    with pytest.raises(ValueError, match="non-finite"):
+        pose_xy_yaw(nan, "nav_msgs/msg/Odometry")

@@ -90,7 +90,7 @@ def decode_image(msg, msgtype: str) -> np.ndarray:
         try:
             with Image.open(io.BytesIO(bytes(msg.data))) as im:
                 return np.asarray(im.convert("RGB"), dtype=np.uint8)
-        except OSError as exc:
+        except (OSError, Image.DecompressionBombError) as exc:
             raise ValueError(f"undecodable {msg.format or 'compressed'} image: {exc}") from None
     encoding = str(msg.encoding).lower()
     if encoding not in _ENCODINGS:
