@@ -122,6 +122,9 @@ def test_action_stats_are_robot_frame_deltas_in_units_of_spacing():
     pos = np.cumsum(np.stack([np.cos(yaw), np.sin(yaw)], axis=1), axis=0)
     left = waypoint_deltas(pos, yaw, spacing=1.0)
     assert np.all(left[:, 1:, 1] > 0)
+    from kiterunner.geo import to_robot_frame
+
+    np.testing.assert_allclose(np.cumsum(left[5], axis=0), to_robot_frame(pos[6:14], pos[5], float(yaw[5])))
     # Bounds over samples: every normalised value in [-1, 1]; the raw world-frame per-frame deltas that collections
     # used to write as action_stats would push most of them outside.
     stats = peer_action_stats([(pos, yaw), (north, np.full(n, math.pi / 2))], spacing=0.8)

@@ -22,7 +22,6 @@ import yaml
 from PIL import Image
 
 from kiterunner.errors import ConfigError
-from kiterunner.geo import to_robot_frame
 
 # metric_waypoint_spacing of the public datasets in the peer's data_config.yaml (metres per frame).
 PEER_SPACING = {"recon": 0.25, "scand": 0.38, "go_stanford": 0.12, "sacson": 0.255, "tartan_drive": 0.72}
@@ -90,11 +89,15 @@ def waypoint_deltas(positions: np.ndarray, yaws: np.ndarray, spacing: float, hor
     at t divided by `spacing`, as deltas between consecutive waypoints (the first from the robot), which is what
     the peer normalises with action_stats."""
     positions, yaws = np.asarray(positions, float), np.asarray(yaws, float)
-    starts = range(len(positions) - horizon)
-    if not len(starts):
+    n = len(positions) - horizon
+    if n <= 0:
         return np.zeros((0, horizon, 2))
-    rel = np.stack([to_robot_frame(positions[t + 1:t + horizon + 1], positions[t], float(yaws[t])) for t in starts])
-    rel /= spacing
+    # [n, horizon, 2]: the horizon frames after each start in its robot frame (geo.to_robot_frame's: x forward,
+    # y left), for every start at once
+    ahead = np.lib.stride_tricks.sliding_window_view(positions[1:], horizon, axis=0)[:n].transpose(0, 2, 1)
+    d = ahead - positions[:n, None, :]
+    c, s = np.cos(yaws[:n])[:, None], np.sin(yaws[:n])[:, None]
+    rel = np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1) / spacing
     return np.diff(rel, axis=1, prepend=np.zeros_like(rel[:, :1]))
 
 
