@@ -131,6 +131,10 @@ def test_plan_from_raw_images_resizes_and_refuses_non_rgb():
     assert out.shape == (4, 8, 2)
     np.testing.assert_array_equal(out, model.plan(frames, frames[-1], (2.0, 0.5, 0.1), num_candidates=4, seed=1))
     assert prepare_images(frames, 16).shape == (3, 3, 16, 16)
+    # A 16:9 frame is cropped to its central 4:3 view, as training crops it: the side bands never reach the model.
+    wide = np.zeros((90, 160, 3), np.uint8)
+    wide[:, 20:140] = 200
+    np.testing.assert_allclose(prepare_images([wide], 16).numpy(), 200 / 255, atol=1e-6)
     with pytest.raises(ConfigError, match="RGB"):
         prepare_images([np.zeros((16, 16), np.uint8)], 16)
     with pytest.raises(ConfigError, match="RGB"):

@@ -155,7 +155,7 @@ class FrameStore:
 
     Frames that are not square are first centre-cropped to 4:3, as the peer crops every frame, so a 16:9 camera
     gives the same view a 4:3 one does; the 4:3 view is then resized to the square model input, as NoMaD resizes
-    it to its 96x96 input (`prepare_images` at run time resizes without the crop: give it 4:3 or square frames).
+    it to its 96x96 input (`prepare_images` crops a robot's frames the same way at run time).
     Square frames (kiterunner's collections, on which the shipped planner was trained) are only resized."""
 
     frames: torch.Tensor  # [N, 3, S, S] uint8

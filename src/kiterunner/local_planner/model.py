@@ -94,8 +94,11 @@ def _deltas(waypoints: np.ndarray) -> np.ndarray:
 def prepare_images(images: Sequence[np.ndarray] | np.ndarray, size: int) -> torch.Tensor:
     """RGB uint8 images (HxWx3 each, any size) -> float tensor [N, 3, size, size] in [0, 1].
 
-    Images of another size are resized (bilinear); anything that is not 3-channel RGB is refused."""
+    Images that are not square are centre-cropped to 4:3 first, as training crops them (`local_planner.data`), then
+    every image of another size is resized (bilinear); anything that is not 3-channel RGB is refused."""
     from PIL import Image
+
+    from kiterunner.data.peer import crop_to_aspect
 
     out = np.empty((len(images), size, size, 3), dtype=np.uint8)
     for i, img in enumerate(images):
@@ -105,8 +108,10 @@ def prepare_images(images: Sequence[np.ndarray] | np.ndarray, size: int) -> torc
                               f"(grey or RGBA images are refused, not converted)")
         if arr.dtype != np.uint8:
             raise ConfigError(f"image {i} has dtype {arr.dtype}: the local planner needs uint8 RGB images")
+        if arr.shape[0] != arr.shape[1]:
+            arr = crop_to_aspect(arr)
         if arr.shape[0] != size or arr.shape[1] != size:
-            arr = np.asarray(Image.fromarray(arr).resize((size, size), Image.BILINEAR))
+            arr = np.asarray(Image.fromarray(np.ascontiguousarray(arr)).resize((size, size), Image.BILINEAR))
         out[i] = arr
     return torch.from_numpy(out).permute(0, 3, 1, 2).float().div_(255.0)
 
