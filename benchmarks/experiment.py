@@ -52,7 +52,8 @@ def names(text: str) -> tuple[str, ...]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from kiterunner.evaluation.experiment import PAPER_ROWS, ExperimentConfig, run_experiment
+    from kiterunner.evaluation.experiment import ExperimentConfig, run_experiment
+    from kiterunner.evaluation.tables import PAPER_ROWS
     from kiterunner.evaluation.navigation import HarnessConfig
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])

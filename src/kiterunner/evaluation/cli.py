@@ -74,7 +74,7 @@ def _add_harness_arguments(p: argparse.ArgumentParser, methods: str) -> None:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from kiterunner.evaluation.experiment import PAPER_ROWS
+    from kiterunner.evaluation.tables import PAPER_ROWS
     from kiterunner.navigation.registry import POLICIES
 
     methods_help = "Methods: " + "; ".join(f"{k}: {v[1]}" for k, v in POLICIES.items())

@@ -21,8 +21,7 @@ from typing import Sequence
 from kiterunner.catalogue import KINDS
 from kiterunner.errors import ConfigError
 from kiterunner.evaluation.navigation import HarnessConfig
-
-PAPER_ROWS = ("vint", "gnm", "nomad", "lp-only", "gp-only", "kiterunner")
+from kiterunner.evaluation.tables import PAPER_ROWS
 REFERENCE = "kiterunner"
 # The paper's Table I (IC, PE, ET in s) and Table II (p-values of IC and PE against Ours(LP+GP); "<0.001" as 0.001).
 PAPER_TABLE1 = {
@@ -201,5 +200,5 @@ def _report(cfg: ExperimentConfig, out: Path, summary: dict, methods: list[str])
                         subtitle=f"{', '.join(display_name(m) for m in methods)}; {h.trials} trials per method")
 
 
-__all__ = ["ExperimentConfig", "PAPER_ROWS", "PAPER_TABLE1", "PAPER_TABLE2", "run_experiment", "time_breakdown",
+__all__ = ["ExperimentConfig", "PAPER_TABLE1", "PAPER_TABLE2", "run_experiment", "time_breakdown",
            "paper_comparison_markdown", "write_experiment_outputs"]

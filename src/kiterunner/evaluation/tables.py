@@ -27,6 +27,8 @@ from kiterunner.errors import ConfigError
 from kiterunner.evaluation.statistics import paired_wilcoxon
 from kiterunner.outputs import atomic_write_bytes
 
+# The rows of the paper's Table I, in its order: the baselines, the two ablations, the full method.
+PAPER_ROWS = ("vint", "gnm", "nomad", "lp-only", "gp-only", "kiterunner")
 DISPLAY_NAMES = {"kiterunner": "Ours(LP+GP)", "lp-only": "Ours(LP)", "gp-only": "Ours(GP)", "gnm": "GNM",
                  "vint": "ViNT", "nomad": "NoMaD"}
 # metric key of the tests -> (record field, label, unit, decimals)
