@@ -1,8 +1,10 @@
-"""Landmark extraction benchmark: exact ordered match of the extracted landmark lists on the project's
-instruction set, on its dev part (used to tune the parser rules) and its held-out part (never used for tuning).
+"""Landmark extraction benchmark: exact ordered landmark lists on the people-written instruction set (its dev half,
+used to tune the parser rules, and its frozen held-out half, never used for tuning) and on the project's own
+133-instruction set; avoided-landmark recall on the instructions that name landmarks to avoid; the time per
+instruction.
 
-Target (issue 5): >= 95% exact ordered match on the set. Also reports landmark precision/recall (order-free) and
-the time per instruction (median over repeats; the machines are shared). Prints a table and a final JSON line.
+Targets (issue 13): >= 95% exact on the people held-out half and on the project set; the avoided landmarks found in
+>= 90% of the instructions that have them; <= 5 ms per instruction offline. Prints a table and a final JSON line.
 Held-out failures are listed only with --show-heldout-failures, so that looking at them is a deliberate act.
 """
 
@@ -14,81 +16,109 @@ import statistics
 import sys
 import time
 import warnings
-from collections import Counter
 
 from kiterunner.errors import KiterunnerError
-from kiterunner.language import make_extractor
-from kiterunner.language.instruction_set import SPLITS, load_instruction_set
+from kiterunner.language import InstructionParse, make_extractor
+from kiterunner.language.instruction_set import load_instruction_set
+
+TARGET_EXACT, TARGET_AVOID, TARGET_MS = 0.95, 0.90, 5.0
+
+
+def _parse(extractor, instruction: str) -> InstructionParse | str:
+    try:
+        return extractor.parse(instruction)
+    except KiterunnerError as err:
+        return f"<{type(err).__name__}>"
 
 
 def score(extractor, examples) -> dict:
-    exact = tp = n_pred = n_true = 0
+    """Exact ordered lists; on instructions with avoided landmarks, all of them found (recall) and exactly them;
+    on those without, any avoided landmark reported (false avoid); on those with surfaces, exactly them."""
+    exact = avoid_found = avoid_exact = false_avoid = stay_exact = 0
+    with_avoid = [ex for ex in examples if ex.avoid]
+    with_stay = [ex for ex in examples if ex.stay_on]
     failures = []
     for ex in examples:
-        try:
-            got = extractor.extract(ex.instruction)
-        except KiterunnerError as err:
-            got = [f"<{type(err).__name__}>"]
-        exact += tuple(got) == ex.landmarks
-        if tuple(got) != ex.landmarks:
-            failures.append((ex, got))
-        overlap = Counter(got) & Counter(ex.landmarks)
-        tp += sum(overlap.values())
-        n_pred += len(got)
-        n_true += len(ex.landmarks)
-    return {"n": len(examples), "exact": exact / max(len(examples), 1), "precision": tp / max(n_pred, 1),
-            "recall": tp / max(n_true, 1), "failures": failures}
+        got = _parse(extractor, ex.instruction)
+        phrases = got.phrases if isinstance(got, InstructionParse) else [got]
+        avoid = set(got.avoid_phrases) if isinstance(got, InstructionParse) else set()
+        stay = tuple(got.stay_on) if isinstance(got, InstructionParse) else ()
+        ok = tuple(phrases) == ex.landmarks
+        exact += ok
+        if ex.avoid:
+            avoid_found += set(ex.avoid) <= avoid
+            avoid_exact += set(ex.avoid) == avoid
+        else:
+            false_avoid += bool(avoid)
+        if ex.stay_on:
+            stay_exact += stay == ex.stay_on
+        if not ok or set(ex.avoid) != avoid:
+            failures.append((ex, phrases, sorted(avoid)))
+    n = max(len(examples), 1)
+    return {"n": len(examples), "exact": exact / n, "n_avoid": len(with_avoid),
+            "avoid_recall": avoid_found / max(len(with_avoid), 1), "avoid_exact": avoid_exact / max(len(with_avoid), 1),
+            "false_avoid": false_avoid / max(len(examples) - len(with_avoid), 1),
+            "stay_exact": stay_exact / max(len(with_stay), 1), "failures": failures}
+
+
+def time_per_instruction(extractor, examples, repeats: int) -> float:
+    """Median over `repeats` passes of the mean time per instruction, in ms (the machines are shared)."""
+    per_call = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for ex in examples:
+            _parse(extractor, ex.instruction)
+        per_call.append((time.perf_counter() - t0) / len(examples))
+    return 1000 * statistics.median(per_call) if per_call else float("nan")
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backend", choices=("offline", "openai"), default="offline")
-    ap.add_argument("--set", dest="set_path", help="instruction set JSON (default: the packaged one)")
     ap.add_argument("--repeats", type=int, default=5, help="timing repeats over the whole set (offline)")
     ap.add_argument("--show-heldout-failures", action="store_true")
     args = ap.parse_args(argv)
 
     extractor = make_extractor(args.backend)
-    examples = load_instruction_set(args.set_path)
+    people = load_instruction_set(name="people")
+    project = load_instruction_set(name="project")
+    parts = {"people dev": [ex for ex in people if ex.split == "dev"],
+             "people held-out": [ex for ex in people if ex.split == "heldout"],
+             "project (133)": project}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        results = {split: score(extractor, [ex for ex in examples if ex.split == split]) for split in SPLITS}
-        results["all"] = score(extractor, examples)
+        results = {name: score(extractor, examples) for name, examples in parts.items()}
     repeats = args.repeats if args.backend == "offline" else 0
-    per_call = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for ex in examples:
-            try:
-                extractor.extract(ex.instruction)
-            except KiterunnerError:
-                pass
-        per_call.append((time.perf_counter() - t0) / len(examples))
-    ms = 1000 * statistics.median(per_call) if per_call else float("nan")
+    ms = time_per_instruction(extractor, people + project, repeats)
 
-    print(f"landmark extraction, backend={args.backend}, {len(examples)} instructions")
-    print(f"{'split':8s} {'n':>4s} {'exact':>7s} {'prec':>6s} {'recall':>6s}")
-    for split in (*SPLITS, "all"):
-        r = results[split]
-        print(f"{split:8s} {r['n']:4d} {100 * r['exact']:6.1f}% {100 * r['precision']:5.1f}% {100 * r['recall']:5.1f}%")
-    print(f"time per instruction: {ms:.3f} ms (median of {repeats} passes)")
+    print(f"landmark extraction, backend={args.backend}")
+    print(f"{'set':16s} {'n':>4s} {'exact':>7s} {'n_avoid':>7s} {'avoid found':>11s} {'avoid exact':>11s} "
+          f"{'false avoid':>11s} {'surfaces':>8s}")
+    for name, r in results.items():
+        print(f"{name:16s} {r['n']:4d} {100 * r['exact']:6.1f}% {r['n_avoid']:7d} {100 * r['avoid_recall']:10.1f}% "
+              f"{100 * r['avoid_exact']:10.1f}% {100 * r['false_avoid']:10.1f}% {100 * r['stay_exact']:7.1f}%")
+    print(f"time per instruction: {ms:.3f} ms (median of {repeats} passes over {len(people) + len(project)})")
     if caught:
         print(f"{len(caught)} warnings, e.g. {caught[0].message}")
-    shown = ["dev"] + (["heldout"] if args.show_heldout_failures else [])
-    for split in shown:
-        for ex, got in results[split]["failures"]:
-            print(f"  {split} #{ex.id}: {ex.instruction}\n      want {list(ex.landmarks)}\n      got  {got}")
-    if results["heldout"]["failures"] and not args.show_heldout_failures:
-        print(f"  ({len(results['heldout']['failures'])} held-out failures not shown; --show-heldout-failures)")
-    target = 0.95
-    print(json.dumps({"benchmark": "language", "backend": args.backend, "n": len(examples),
-                      "exact_dev": round(results["dev"]["exact"], 4),
-                      "exact_heldout": round(results["heldout"]["exact"], 4),
-                      "exact_all": round(results["all"]["exact"], 4),
-                      "precision_all": round(results["all"]["precision"], 4),
-                      "recall_all": round(results["all"]["recall"], 4),
-                      "ms_per_instruction": round(ms, 4), "target_exact": target,
-                      "meets_target": results["all"]["exact"] >= target}))
+    shown = ["people dev", "project (133)"] + (["people held-out"] if args.show_heldout_failures else [])
+    for name in shown:
+        for ex, got, avoid in results[name]["failures"]:
+            print(f"  {name} #{ex.id}: {ex.instruction}\n      want {list(ex.landmarks)} avoid {list(ex.avoid)}"
+                  f"\n      got  {got} avoid {avoid}")
+    if results["people held-out"]["failures"] and not args.show_heldout_failures:
+        print(f"  ({len(results['people held-out']['failures'])} held-out failures not shown; --show-heldout-failures)")
+    held, proj = results["people held-out"], results["project (133)"]
+    avoid_heldout = held["avoid_recall"]
+    print(json.dumps({"benchmark": "language", "backend": args.backend,
+                      "exact_people_dev": round(results["people dev"]["exact"], 4),
+                      "exact_people_heldout": round(held["exact"], 4), "exact_project": round(proj["exact"], 4),
+                      "avoid_recall_people_dev": round(results["people dev"]["avoid_recall"], 4),
+                      "avoid_recall_people_heldout": round(avoid_heldout, 4),
+                      "false_avoid_people_heldout": round(held["false_avoid"], 4),
+                      "ms_per_instruction": round(ms, 4),
+                      "targets": {"exact": TARGET_EXACT, "avoid_recall": TARGET_AVOID, "ms": TARGET_MS},
+                      "meets_targets": bool(held["exact"] >= TARGET_EXACT and proj["exact"] >= TARGET_EXACT
+                                            and avoid_heldout >= TARGET_AVOID and ms <= TARGET_MS)}))
     return 0
 
 

@@ -1,15 +1,25 @@
-"""The project's instruction set: navigation instructions with their expected ordered landmark phrases."""
+"""The project's instruction sets: navigation instructions with their expected ordered landmark phrases.
+
+Two sets ship with the package:
+  * "project" (instructions.json): 133 instructions the project wrote while building the parser, 40% held out by
+    an id rule;
+  * "people" (instructions_people.json): 384 instructions written in many people's own styles, labelled also with
+    the landmarks to avoid and the surfaces to keep to; half held out by a seeded random draw, frozen (committed)
+    before the parser was tuned on the other half.
+"""
 
 from __future__ import annotations
 
 import importlib.resources
 import json
+import random
 from dataclasses import dataclass
 from pathlib import Path
 
 from kiterunner.errors import DatasetError
 
 SPLITS = ("dev", "heldout")
+SETS = {"project": "instructions.json", "people": "instructions_people.json"}
 
 
 @dataclass(frozen=True)
@@ -18,33 +28,61 @@ class InstructionExample:
     split: str  # "dev" (used to tune the parser rules) or "heldout" (never looked at while tuning)
     instruction: str
     landmarks: tuple[str, ...]
+    avoid: tuple[str, ...] = ()  # landmarks the route must keep away from
+    stay_on: tuple[str, ...] = ()  # surfaces to keep to (paths, trails, lawns)
 
 
 def heldout_by_rule(example_id: int) -> bool:
-    """The split rule fixed before any tuning: 40% held out."""
+    """The project set's split rule, fixed before any tuning: 40% held out."""
     return example_id % 5 in (2, 4)
 
 
-def load_instruction_set(path: str | Path | None = None) -> list[InstructionExample]:
-    """Read an instruction set (default: the one shipped in the package); checks every entry and the split rule."""
-    source = Path(path) if path is not None else importlib.resources.files("kiterunner") / "language" / "instructions.json"
+def heldout_by_draw(ids: list[int], seed: int) -> set[int]:
+    """The people set's split: half of the ids drawn with a fixed seed, before any tuning."""
+    ordered = sorted(ids)
+    return set(random.Random(seed).sample(ordered, len(ordered) // 2))
+
+
+def _strings(entry: dict, key: str) -> tuple[str, ...]:
+    value = entry.get(key, [])
+    if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
+        raise TypeError(f"{key!r} must be a list of strings")
+    return tuple(value)
+
+
+def load_instruction_set(path: str | Path | None = None, name: str = "project") -> list[InstructionExample]:
+    """Read an instruction set: `path`, else the packaged set `name` ('project' or 'people'); checks every entry
+    and the split (the project set's id rule, or the people set's seeded draw)."""
+    if path is None:
+        if name not in SETS:
+            raise DatasetError(f"unknown instruction set {name!r}: choose one of {sorted(SETS)}")
+        source = importlib.resources.files("kiterunner") / "language" / SETS[name]
+    else:
+        source = Path(path)
     try:
         raw = json.loads(source.read_text("utf-8"))
         entries = raw["instructions"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+        seed = raw.get("split_seed")
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
         raise DatasetError(f"instruction set {source} is unreadable: {exc}") from exc
     examples = []
     for entry in entries:
         try:
             ex = InstructionExample(int(entry["id"]), str(entry["split"]), str(entry["instruction"]),
-                                    tuple(str(x) for x in entry["landmarks"]))
-        except (KeyError, TypeError, ValueError) as exc:
+                                    _strings(entry, "landmarks"), _strings(entry, "avoid"), _strings(entry, "stay_on"))
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise DatasetError(f"instruction set {source}: bad entry {entry!r}: {exc}") from exc
-        if ex.split != ("heldout" if heldout_by_rule(ex.id) else "dev"):
-            raise DatasetError(f"instruction set {source}: entry {ex.id} is in split {ex.split!r}, against the rule")
         if not ex.landmarks:
             raise DatasetError(f"instruction set {source}: entry {ex.id} lists no landmark")
         examples.append(ex)
     if len({ex.id for ex in examples}) != len(examples):
         raise DatasetError(f"instruction set {source}: duplicate ids")
+    if isinstance(seed, int):
+        held = heldout_by_draw([ex.id for ex in examples], seed)
+        rule, wrong = f"the draw with seed {seed}", [ex.id for ex in examples if (ex.id in held) != (ex.split == "heldout")]
+    else:
+        rule, wrong = "the rule", [ex.id for ex in examples if heldout_by_rule(ex.id) != (ex.split == "heldout")]
+    if wrong:
+        raise DatasetError(f"instruction set {source}: entry {wrong[0]} is in split "
+                           f"{next(ex.split for ex in examples if ex.id == wrong[0])!r}, against {rule}")
     return examples

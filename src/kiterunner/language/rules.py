@@ -20,7 +20,7 @@ import re
 from dataclasses import dataclass, field
 
 from kiterunner.catalogue import landmark_types, prop_colours, prop_types
-from kiterunner.language.extractor import LandmarkExtractor, NoLandmarkError, normalise_phrase
+from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
 
 START, PATH, GOAL = 0, 1, 2
 
@@ -201,11 +201,8 @@ class RuleBasedExtractor(LandmarkExtractor):
 
     # -- parsing -------------------------------------------------------------------------------------------------
 
-    def extract(self, instruction: str) -> list[str]:
-        landmarks = [p for p in self._parse(instruction) if p]
-        if not landmarks:
-            raise NoLandmarkError(instruction)
-        return landmarks
+    def parse(self, instruction: str) -> InstructionParse:
+        return InstructionParse(tuple(Landmark(p) for p in self._parse(instruction) if p))
 
     def _parse(self, instruction: str) -> list[str]:
         tokens = self._tokens(instruction)
