@@ -1,135 +1,60 @@
-"""The offline landmark parser: reads the instruction's own words, no model.
+"""The offline instruction parser: reads the instruction's own structure, no model.
 
-The instruction is cut into sequence segments (at 'then', 'finally', sentence ends), segments into clauses (at
-commas or 'and' before a verb, and at subordinate markers such as 'after', 'before', 'once', 'on the way to'),
-clauses into noun phrases (at verbs, motion prepositions, directions, distances and filler). A noun phrase keeps
-its modifiers and relations ('bench near the fountain'). Travel order comes from three rules:
-  * within a clause, a start ('from X') comes before what is passed ('past/via X') before the goal ('to X');
-  * a clause led by 'after/once/when/passing/via' happens before the clause it hangs on, one led by
-    'before/on the way to' after it;
-  * a subordinate clause at the front of its segment, or set off by commas on both sides, hangs on the clause
-    after it, otherwise on the clause before it ('stop at X after you pass Y' gives Y, X).
-The project's landmark catalogue serves as a lexicon of nouns so that words like 'stop' in 'bus stop' or 'sign'
-stay nouns; words it does not know are kept too, so free phrases ('the old oak') work.
+1. Words. The text is cleaned (list markers and arrows become steps, chat shorthand is spelt out, typos of the
+   catalogue's words are corrected) and cut into cue tokens (lexicon.CUES: connectives, subordinators, negations,
+   prepositions, verbs) and words; the catalogue serves as a lexicon of nouns, so 'stop' in 'bus stop' stays a noun.
+2. Clauses. Sequence steps ('then', sentence ends) hold clauses, cut at commas or 'and' before a verb and at
+   subordinate markers ('after', 'before', 'once', 'on the way to'); a fronted subordinate clause ends at its comma
+   ('After the gate, the fountain'). Clauses hold noun phrases cut at verbs, prepositions, directions, distances
+   and filler; a phrase keeps its modifiers and its relation to another object, which becomes its qualifier
+   ('bench' + 'near the statue'). A phrase is
+     * a surface to keep to when its head is one ('along the dirt trail', 'cross the lawn');
+     * a landmark to avoid inside a negation's scope ('avoid', 'stay away from', 'without passing' reach to the
+       clause's end; 'not', 'rather than', 'instead of' to the next comma);
+     * the goal marker when it names the goal ('your destination', 'final stop'); it pins its clause's landmarks to
+       the end of the route;
+     * completed from the last phrase when it is 'the blue one' or 'the third'; 'the statue, the bronze one' and
+       'not the white one, the green one' refine the landmark they follow instead of adding one;
+     * otherwise a landmark, with a role: a start ('from X') before what is passed ('past X') before the goal.
+3. Order. Within a step, a clause led by 'after/once/passing/via' goes before the clause it hangs on, one led by
+   'before/on the way to' after it (a fronted or comma-enclosed subordinate clause hangs on the next clause,
+   otherwise on the one before). Across steps, landmarks follow in sequence except that a step marked
+   'first'/'before that' goes before the previous step, one marked 'on the way'/'to get there' before the
+   previous step's goal, a pinned goal stays last, and 'in reverse order' reverses its step. A landmark mentioned
+   again straight after itself ('go to the gate. From the gate, ...') counts once, and a later bare mention of a
+   pinned goal ('then to the car' for 'the blue car is where I parked') is that goal.
 """
 
 from __future__ import annotations
 
-import functools
-import re
 from dataclasses import dataclass, field
 
-from kiterunner.catalogue import landmark_types, prop_colours, prop_types
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
+from kiterunner.language.lexicon import (ARTICLES, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, FILLER, GENERIC, GOAL,
+                                         GOAL_WORDS, ORDINALS, PATH, SIDE, SIZE_WORDS, START, SURFACES, TOKEN,
+                                         VERB_ROLES, Speller, catalogue_lexicon, clean_text)
 
-START, PATH, GOAL = 0, 1, 2
-
-# Multi-word and single-word cue table: phrase -> (kind, role). Longest match wins.
-_CUES: dict[str, tuple[str, int | None]] = {}
-
-
-def _cue(kind: str, role: int | None, *phrases: str) -> None:
-    for phrase in phrases:
-        _CUES[phrase] = (kind, role)
-
-
-_cue("hard", None, "then", "and then", "after that", "and after that", "afterwards", "and afterwards", "finally",
-     "and finally", "lastly", "and lastly", "subsequently", "followed by", "from there", "from here", "after this",
-     "eventually", "and eventually", ".", ";", "!", "?", ":")
-_cue("next", None, "next")
-_cue("comma", None, ",")
-_cue("and", None, "and", "or", "&", "as well as", "plus")
-_cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after")
-_cue("before", None, "before", "prior to", "on the way to", "on your way to", "on my way to", "on the way towards",
-     "on your way towards", "on the way toward", "en route to", "on route to", "just before", "right before")
-_cue("seq", GOAL, "until", "till", "up until", "until you", "until reaching", "as far as")
-_cue("lead", PATH, "passing", "going past", "going through", "going by", "via", "by way of", "driving past",
-     "walking past", "moving past", "passing by")
-# Prepositions: strong ones set the role of the next phrase; weak ones keep a verb's role ('start at X').
-_cue("prep", GOAL, "to", "towards", "toward", "into", "onto", "up to", "over to", "down to", "back to", "for")
-_cue("prep", PATH, "past", "through", "across", "along", "around", "round", "over", "alongside", "between")
-_cue("prep", START, "from", "starting from", "starting at", "beginning at", "beginning from", "out of")
-_cue("weak", GOAL, "at", "near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing",
-     "on", "in", "nearby", "across from", "up", "down")
-_cue("weak", PATH, "by", "under", "beneath", "below", "underneath")
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
 _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing", "on", "by",
-              "under", "beneath", "below", "underneath", "with", "of", "across from", "in", "alongside", "between"}
-_cue("rel", None, "with", "of")
-
-_VERB_ROLES: dict[str, int | None] = {}
-for _w in ("pass", "passes", "passed", "cross", "crossing", "crossed", "circle", "circling", "skirt", "skirting",
-           "overtake", "bypass"):
-    _VERB_ROLES[_w] = PATH
-for _w in ("reach", "reaching", "reached", "arrive", "arriving", "arrived", "get", "getting", "got", "stop",
-           "stopping", "halt", "halting", "wait", "waiting", "visit", "visiting", "find", "finding", "see", "seeing",
-           "spot", "spotting", "approach", "approaching", "end", "ending", "finish", "finishing", "park", "parking",
-           "meet", "hit", "locate", "pause", "stay", "rest", "enter", "entering", "pull", "come", "coming"):
-    _VERB_ROLES[_w] = GOAL
-for _w in ("start", "starting", "begin", "beginning", "leave", "leaving", "depart", "departing", "exit"):
-    _VERB_ROLES[_w] = START
-for _w in ("go", "goes", "going", "gone", "went", "head", "heading", "walk", "walking", "drive", "driving", "move",
-           "moving", "proceed", "proceeding", "continue", "continuing", "keep", "keeping", "turn", "turning",
-           "follow", "following", "take", "taking", "make", "making", "navigate", "navigating", "travel",
-           "travelling", "traveling", "ride", "riding", "roll", "rolling", "return", "returning", "bear", "veer",
-           "swing", "carry", "look", "advance", "run", "steer", "guide", "bring", "lead", "cruise", "trundle",
-           "wander", "step", "track", "aim", "push", "push on", "loop", "circle back", "double", "hang", "have",
-           "do", "be", "is", "are", "will", "shall", "should", "must", "can", "could", "would", "may", "need",
-           "want", "like", "try", "let", "let's", "help", "reverse", "back up", "drop"):
-    _VERB_ROLES.setdefault(_w, None)
-
-_DIRECTIONS = {"left", "right", "straight", "ahead", "forward", "forwards", "onward", "onwards", "backward",
-               "backwards", "back", "north", "south", "east", "west", "northeast", "northwest", "southeast",
-               "southwest", "northward", "southward", "eastward", "westward", "northwards", "southwards",
-               "eastwards", "westwards", "clockwise", "anticlockwise", "counterclockwise", "sharp", "slight",
-               "slightly", "hard", "u-turn", "uturn", "left-hand", "right-hand", "sideways", "away", "about"}
-_FILLER = {"please", "kindly", "just", "now", "first", "firstly", "also", "again", "still", "all", "way", "you",
-           "you've", "you're", "you'll", "your", "yourself", "i", "i'd", "i'm", "me", "my", "we", "us", "our", "it",
-           "its", "it's", "there", "here", "robot", "ok", "okay", "so", "but", "which", "who", "not", "don't",
-           "without", "soon", "too", "even", "very", "bit", "while", "as", "if", "has", "had", "been", "being",
-           "yes", "hey", "hi", "thanks", "thank", "off", "out", "side", "hand", "them", "they", "where", "what"}
-_cue("drop", None, "right away", "all the way", "on the way", "along the way", "as well", "if you can", "for me",
-     "make sure", "go ahead", "a bit", "a little", "for a bit", "for a while", "once more", "one more time")
-_ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each"}
-# Words that name no landmark on their own ('the path', 'the second left', 'the far end').
-_GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", "route", "street", "lane",
-            "corner", "side", "end", "area", "place", "spot", "direction", "left", "right", "there", "it", "one",
-            "ones", "first", "second", "third", "fourth", "fifth", "last", "next", "other", "same", "far", "near",
-            "main", "edge", "front", "middle", "centre", "center", "point", "position", "location", "destination",
-            "goal", "turn", "turning", "junction", "intersection", "crossing", "ground", "terrain", "grass"}
-_SIZE_WORDS = {"small", "large", "big", "tall", "short", "little", "huge", "tiny", "long", "wide", "narrow", "old",
-               "new", "dark", "light", "bright", "pale"}
-_COLOUR_WORDS = {"red", "blue", "green", "yellow", "orange", "white", "black", "grey", "gray", "brown", "bronze",
-                 "purple", "pink", "silver", "gold", "golden", "olive", "beige", "tan"}
-
-_NUMBER = (r"(?:\d+(?:[.,]\d+)?|a few|a couple of|a couple|several|a|one|two|three|four|five|six|seven|eight|nine|"
-           r"ten|eleven|twelve|fifteen|twenty|thirty|forty|fifty|sixty|seventy|eighty|ninety|hundred|a hundred|"
-           r"one hundred|two hundred)")
-_UNIT = (r"(?:m|metres?|meters?|km|kilometres?|kilometers?|ft|feet|foot|yards?|yds?|steps?|paces?|s|sec|secs|"
-         r"seconds?|minutes?|mins?|blocks?)")
-_DISTANCE = re.compile(rf"\b(?:for\s+)?(?:another\s+|about\s+|around\s+|roughly\s+|approximately\s+|some\s+|"
-                       rf"only\s+|just\s+|~\s*)?{_NUMBER}(?:\s+or\s+so)?\s*(?:more\s+)?{_UNIT}\b(?:\s+or\s+so)?")
-_SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|right)(?:[- ]hand)?(?:\s+side)?\b"
-                   r"|\b(?:keeping|keep)\s+(?:it|them)\s+(?:on\s+)?(?:your\s+)?(?:left|right)\b"
-                   r"|\b(?:the\s+)?(?:far|near|other|left|right|back|front)\s+(?:side|end)\s+of\b"
-                   r"|\b(?:at\s+)?the\s+end\s+of\s+the\s+(?:path|road|trail|street|lane)\b")
-_TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&]")
+              "under", "beneath", "below", "underneath", "with", "of", "across from", "in", "alongside", "between",
+              "beyond", "nearest", "closest to", "parked by", "parked next to", "at"}
+_PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
+_CLAUSE_STARTERS = ("verb", "after", "before", "seq", "lead", "neg", "negshort", "offneg", "first", "way", "pin",
+                    "before_ref", "but")
 
 
-@functools.cache
-def catalogue_lexicon() -> tuple[frozenset[str], frozenset[str]]:
-    """Landmark nouns (single words and multi-word names) and colour/size adjectives from the catalogue."""
-    names: set[str] = set()
-    adjectives = set(_SIZE_WORDS | _COLOUR_WORDS)
-    for entry in landmark_types().values():
-        for name in [entry.name, *entry.synonyms]:
-            names.add(" ".join(name.lower().split()))
-        adjectives.update(c for c in entry.colours if c)
-        adjectives.update(s for s in entry.sizes if s)
-    for prop in prop_types():
-        names.add(prop.replace("_", " "))
-        adjectives.update(c for c in prop_colours(prop) if " " not in c)
-    return frozenset(names), frozenset(adjectives)
+@dataclass(eq=False)
+class _Mention:
+    """A landmark phrase as read: its words before the relation (name), the relation (qualifier) and the noun it
+    is about (head, for 'the blue one')."""
+
+    name: str
+    qualifier: str
+    head: str
+
+    @property
+    def phrase(self) -> str:
+        return f"{self.name} {self.qualifier}".strip()
 
 
 @dataclass
@@ -138,33 +63,58 @@ class _Clause:
     after_comma: bool = False
     ends_with_comma: bool = False
     started: bool = False
-    phrases: list[tuple[int, str]] = field(default_factory=list)
+    rel: str | None = None  # "first" (before the previous step) or "way" (before the previous step's goal)
+    pin: bool = False  # its landmarks are where the robot stops
+    reverse: bool = False
+    phrases: list[tuple[int, _Mention]] = field(default_factory=list)
 
-    def ordered(self) -> list[str]:
-        return [p for _, p in sorted(self.phrases, key=lambda rp: rp[0])]
+    def ordered(self) -> list[_Mention]:
+        return [m for _, m in sorted(self.phrases, key=lambda rm: rm[0])]
+
+
+@dataclass
+class _State:
+    role: int | None = None
+    weak: int | None = None
+    verb_role: int | None = None
+    det: bool = False
+    introduced: bool = False  # the phrase follows an article, preposition or verb (so it is meant as an object)
+    neg: str | None = None  # None, "long" (to the clause's end) or "short" (to the next comma)
+    offneg: bool = False
+    expect_verb: bool = False  # after a relative 'that'/'which'
+
+    def reset(self) -> None:
+        self.role = self.weak = self.verb_role = None
+        self.neg = None
+        self.offneg = self.expect_verb = False
 
 
 class RuleBasedExtractor(LandmarkExtractor):
-    """Offline parser of the instruction's words; understands sequencing ('then', 'after you pass', 'before
-    reaching', 'on the way to', 'via', 'until', lists) and drops verbs, directions, distances and filler."""
+    """Offline parser of the instruction's structure (see the module docstring): ordered landmarks with their
+    qualifiers, the landmarks to avoid and the surfaces to keep to."""
 
     def __init__(self) -> None:
         names, self._adjectives = catalogue_lexicon()
+        self._names = names
         self._multiword_nouns = {tuple(n.split()) for n in names if " " in n}
         self._nouns = {n.split()[-1] for n in names}
-        self._cue_keys = {tuple(k.split()): v for k, v in _CUES.items()}
-        self._verb_keys = {tuple(k.split()) for k in _VERB_ROLES if " " in k}
+        self._lexicon_words = {w for n in names for w in n.split()}
+        self._cue_keys = {tuple(k.split()): v for k, v in CUES.items()}
+        self._verb_keys = {tuple(k.split()) for k in VERB_ROLES if " " in k}
         self._max_len = max(len(k) for k in [*self._cue_keys, *self._multiword_nouns, *self._verb_keys])
+        known = ({w for k in CUES for w in k.split()} | {w for k in VERB_ROLES for w in k.split()} | DIRECTIONS
+                 | FILLER | ARTICLES | GENERIC | SURFACES | GOAL_WORDS | ORDINALS | SIZE_WORDS | COLOUR_WORDS)
+        self._speller = Speller(known)
 
     # -- tokens --------------------------------------------------------------------------------------------------
 
     def _tokens(self, instruction: str) -> list[tuple[str, str, int | None]]:
         """(text, kind, role) tokens: kinds are the cue kinds, 'noun' (a catalogue name), 'verb', 'drop', 'det',
         'word'."""
-        text = instruction.lower().replace("\u2019", "'").replace("\u2018", "'")
-        text = _SIDE.sub(" ", text)
-        text = _DISTANCE.sub(" ", text)
-        words = _TOKEN.findall(text)
+        text = clean_text(instruction)
+        text = SIDE.sub(" ", text)
+        text = DISTANCE.sub(" ", text)
+        words = self._speller.correct(TOKEN.findall(text))
         out: list[tuple[str, str, int | None]] = []
         i = 0
         while i < len(words):
@@ -179,36 +129,70 @@ class RuleBasedExtractor(LandmarkExtractor):
                     out.append((" ".join(key), kind, role))
                     break
                 if n > 1 and key in self._verb_keys:
-                    out.append((" ".join(key), "verb", _VERB_ROLES[" ".join(key)]))
+                    out.append((" ".join(key), "verb", VERB_ROLES[" ".join(key)]))
                     break
                 if n == 1:
-                    out.append((key[0], self._word_kind(key[0]), _VERB_ROLES.get(key[0])))
+                    out.append((key[0], self._word_kind(key[0]), VERB_ROLES.get(key[0])))
             i += n
         return out
 
     def _word_kind(self, word: str) -> str:
-        if word in _ARTICLES:
+        if word in ARTICLES:
             return "det"
-        if word in _VERB_ROLES:
+        if word in VERB_ROLES:
             return "verb"
         if word in self._nouns or word.rstrip("s") in self._nouns:
             return "noun"
-        if word in _DIRECTIONS or all(part in _DIRECTIONS for part in word.split("-")):
+        if word in DIRECTIONS or all(part in DIRECTIONS for part in word.split("-")):
             return "drop"
-        if word in _FILLER or (word.endswith("ly") and len(word) > 4 and word not in self._adjectives):
+        if word in FILLER or (word.endswith("ly") and len(word) > 4 and word not in self._adjectives):
             return "drop"
         return "word"
+
+    # -- phrases -------------------------------------------------------------------------------------------------
+
+    def _split(self, words: list[str]) -> tuple[list[str], list[str]]:
+        """A phrase's words before its first relation (the object) and from it (the qualifier), keeping a
+        catalogue name whole ('bale of hay', 'figure on a pedestal')."""
+        for i in range(1, len(words)):
+            for n in (2, 1):
+                rel = " ".join(words[i:i + n])
+                if rel in _RELATIONS and rel != "of":
+                    if any(" ".join(words[j:k]) in self._names for j in range(i) for k in range(i + 1, len(words) + 1)):
+                        continue
+                    return words[:i], words[i:]
+        return words, []
+
+    def _head(self, name_words: list[str]) -> list[str]:
+        """The object's noun without its adjectives and ordinals ('water tank' of 'white water tank')."""
+        k = 0
+        while k < len(name_words) - 1 and (name_words[k] in self._adjectives or name_words[k] in ORDINALS
+                                           or name_words[k].isdigit()):
+            k += 1
+        return name_words[k:]
 
     # -- parsing -------------------------------------------------------------------------------------------------
 
     def parse(self, instruction: str) -> InstructionParse:
-        return InstructionParse(tuple(Landmark(p) for p in self._parse(instruction) if p))
+        segments, avoid, stay_on = self._clauses(instruction)
+        order = self._assemble(segments)
+        seen: set[str] = set()
+        avoided = []
+        for m in avoid:
+            if m.phrase not in seen:
+                seen.add(m.phrase)
+                avoided.append(Landmark(m.name, m.qualifier))
+        return InstructionParse(tuple(Landmark(m.name, m.qualifier) for m in order), tuple(avoided),
+                                tuple(dict.fromkeys(stay_on)))
 
-    def _parse(self, instruction: str) -> list[str]:
+    def _clauses(self, instruction: str) -> tuple[list[list[_Clause]], list[_Mention], list[str]]:
         tokens = self._tokens(instruction)
         segments: list[list[_Clause]] = [[_Clause()]]
+        avoid: list[_Mention] = []
+        stay_on: list[str] = []
         np: list[str] = []
-        state = {"role": None, "weak": None, "verb_role": None, "det": False}
+        st = _State()
+        memory: dict[str, _Mention | None] = {"last": None, "positive": None}
 
         def clause() -> _Clause:
             return segments[-1][-1]
@@ -216,52 +200,113 @@ class RuleBasedExtractor(LandmarkExtractor):
         def close_np() -> None:
             words = list(np)
             np.clear()
-            state["det"] = False
-            while words and (words[-1] in _RELATIONS or words[-1] in _ARTICLES or words[-1] == "and"):
+            introduced = st.introduced or st.det
+            st.det = st.introduced = False
+            while words and (words[-1] in _RELATIONS or words[-1] in ARTICLES or words[-1] == "and"):
                 words.pop()
+            if words and words[-1].endswith("'s") and len(words[-1]) > 2:  # 'the slide's left side'
+                words[-1] = words[-1][:-2]
             phrase = normalise_phrase(" ".join(words))
-            if not phrase or all(w in _GENERIC or w in _ARTICLES or w.isdigit() for w in phrase.split()):
+            if not phrase:
                 return
-            role = state["role"]
+            words = phrase.split()
+            name, qualifier = self._split(words)
+            head = self._head(name)
+            if set(words) & GOAL_WORDS or " ".join(name) in ("final stop", "last stop", "end point"):
+                if not set(words) & self._lexicon_words - {"stop"}:
+                    clause().pin = True
+                    return
+            if head[-1] in SURFACES and head[-1] not in self._nouns:
+                if not (st.neg or st.offneg):
+                    stay_on.append(phrase)
+                return
+            resolved = head[-1] in ("one", "ones") or all(w in ORDINALS or w in self._adjectives for w in name)
+            antecedent = memory["last"]
+            if resolved:
+                if antecedent is None:
+                    return
+                modifiers = [w for w in name if w not in ("one", "ones")]
+                if not modifiers:
+                    return
+                name = modifiers + antecedent.head.split()
+                head = antecedent.head.split()
+            elif all(w in GENERIC or w in ARTICLES or w.isdigit() for w in name):
+                return
+            if not introduced and not (set(name) & self._lexicon_words):
+                return  # a bare word opening a clause is not an object ('hello', 'maybe')
+            mention = _Mention(" ".join(name), " ".join(qualifier), " ".join(head))
+            memory["last"] = mention
+            if st.neg:
+                avoid.append(mention)
+                return
+            previous = memory["positive"]
+            if resolved and previous is not None and previous.head == mention.head and self._refines(previous, name):
+                previous.name = mention.name  # 'the statue, the bronze one'
+                return
+            memory["positive"] = mention
+            role = st.role
             if role is None:
-                role = state["verb_role"] if state["verb_role"] is not None else state["weak"]
-            clause().phrases.append((GOAL if role is None else role, phrase))
+                role = st.verb_role if st.verb_role is not None else st.weak
+            clause().phrases.append((GOAL if role is None else role, mention))
 
         def new_clause(kind: str = "main", after_comma: bool = False) -> None:
             close_np()
-            state.update(role=None, weak=None, verb_role=None)
+            st.reset()
             segments[-1].append(_Clause(kind=kind, after_comma=after_comma))
 
         def next_significant(i: int) -> tuple[str, str, int | None] | None:
             for tok in tokens[i + 1:]:
-                if tok[1] not in ("comma", "and") and not (tok[1] == "drop"):
+                if tok[1] not in ("comma", "and", "drop"):
                     return tok
             return None
 
         def starts_clause(tok: tuple[str, str, int | None] | None) -> bool:
-            return tok is not None and tok[1] in ("verb", "after", "before", "seq", "lead")
+            return tok is not None and tok[1] in _CLAUSE_STARTERS
+
+        def verb_ahead(i: int) -> bool:
+            for tok in tokens[i + 1:]:
+                if tok[1] == "hard":
+                    return False
+                if tok[1] in ("verb", "after", "before", "seq", "lead"):
+                    return True
+            return False
 
         i = -1
         while i + 1 < len(tokens):
             i += 1
             text, kind, role = tokens[i]
-            if kind == "hard" or (kind == "next" and not np and not state["det"]):
+            in_phrase = bool(np) or st.det
+            if kind in ("pin", "first", "next") and text in ("last", "first", "next") and in_phrase and not np:
+                kind = "word"  # 'the last kiosk', 'the first bench'
+            if kind == "hard" or (kind == "next" and not in_phrase):
                 close_np()
                 segments.append([_Clause()])
-                state.update(role=None, weak=None, verb_role=None)
+                st.reset()
             elif kind == "comma":
+                c = clause()
                 if starts_clause(next_significant(i)):
-                    clause().ends_with_comma = True
+                    c.ends_with_comma = True
+                    new_clause(after_comma=True)
+                elif (c.kind != "main" and c.after_comma and (c.phrases or np) and not verb_ahead(i)):
+                    close_np()  # 'After the gate, the fountain': the fronted clause ends here
+                    c.ends_with_comma = True
                     new_clause(after_comma=True)
                 else:
                     close_np()
+                    if st.neg == "short":
+                        st.neg = None
             elif kind == "and":
                 if np and all(w in self._adjectives for w in np):  # 'black and white gate'
                     np.append(text)
-                elif starts_clause(next_significant(i)):
+                elif starts_clause(next_significant(i)) and next_significant(i)[1] not in ("negshort",):
                     new_clause()
                 else:
                     close_np()
+            elif kind == "but":
+                close_np()
+                st.neg = None
+                if starts_clause(next_significant(i)):
+                    new_clause()
             elif kind in ("after", "before"):
                 after_comma = not clause().started and (clause().after_comma or len(segments[-1]) == 1)
                 if not clause().started and not clause().phrases:
@@ -270,15 +315,37 @@ class RuleBasedExtractor(LandmarkExtractor):
                 else:
                     new_clause(kind=kind)
                 clause().started = True
+                st.introduced = True
+            elif kind in ("first", "before_ref", "way"):
+                close_np()
+                if clause().phrases and kind == "before_ref":
+                    new_clause()
+                clause().rel = "way" if kind == "way" else "first"
+            elif kind == "pin":
+                close_np()
+                clause().pin = True
+            elif kind == "reverse":
+                close_np()
+                clause().reverse = True
+            elif kind in ("neg", "negshort"):
+                close_np()
+                st.neg = "long" if kind == "neg" else (st.neg or "short")
+                st.introduced = True
+                clause().started = True
+            elif kind == "offneg":
+                close_np()
+                st.offneg = True
             elif kind == "seq":
                 new_clause()
-                state["role"] = role
+                st.role = role
+                st.introduced = True
                 clause().started = True
             elif kind == "lead":
                 close_np()
                 if not clause().started:
                     clause().kind = "after"
-                state["role"] = role
+                st.role = role
+                st.introduced = True
                 clause().started = True
             elif kind in ("prep", "weak", "rel"):
                 if np and text in _RELATIONS:
@@ -286,40 +353,65 @@ class RuleBasedExtractor(LandmarkExtractor):
                     continue
                 close_np()
                 if kind == "prep":
-                    state["role"] = role
+                    st.role = role
                 elif kind == "weak":
-                    state["weak"] = role
+                    st.weak = role
+                st.introduced = True
                 clause().started = True
-            elif kind == "verb" and not ((np or state["det"]) and text in self._nouns):
+            elif kind == "verb" and not (in_phrase and (text in self._nouns or not np)):
                 close_np()
-                state.update(role=None, weak=None, verb_role=role)
+                neg = st.neg
+                st.role = st.weak = None
+                st.verb_role = role
+                st.neg, st.expect_verb = neg, False
+                st.introduced = True
+                if text in _PIN_VERBS:
+                    clause().pin = True
                 clause().started = True
             elif kind == "drop":
                 close_np()
             elif kind == "det":
+                if text in ("that", "which") and np:
+                    close_np()  # a relative clause: 'the trail that runs past the hut'
+                    st.expect_verb = True
+                    continue
                 if np and np[-1] not in _RELATIONS and np[-1] != "and":
                     close_np()
                 if np:
-                    np.append(text)
-                state["det"] = True
-            else:  # a noun or an unknown word: part of a landmark phrase
-                if (kind == "word" and not np and not state["det"] and not clause().started
-                        and i + 1 < len(tokens) and tokens[i + 1][1] in ("det", "prep", "weak", "drop", "lead")):
+                    np.append("the" if text == "teh" else text)
+                st.det = True
+            else:  # a noun, an unknown word or a verb used as a noun: part of a landmark phrase
+                nxt = tokens[i + 1][1] if i + 1 < len(tokens) else None
+                if kind == "word" and not np and not st.det and (
+                        st.expect_verb or (not clause().started and nxt in ("det", "prep", "weak", "drop", "lead"))
+                        or (text.endswith("ing") and nxt in ("det", "prep", "weak", "lead"))):
                     # An unknown word opening a clause before an article or preposition is an imperative verb.
-                    state.update(role=None, weak=None, verb_role=None)
+                    st.role = st.weak = st.verb_role = None
+                    st.expect_verb = False
+                    st.introduced = True
                     clause().started = True
                     continue
                 np.append(text)
                 clause().started = True
         close_np()
-        return [p for segment in segments for p in self._order(segment)]
+        return segments, avoid, stay_on
+
+    def _refines(self, previous: _Mention, name: list[str]) -> bool:
+        """Whether 'the ADJ one' adds to `previous` rather than naming another: previous has no word of the same
+        kind (colour, size, ordinal) and is the last landmark read."""
+        def kinds(words: list[str]) -> set[str]:
+            return {"colour" if w in COLOUR_WORDS else "size" if w in SIZE_WORDS else "ordinal" if w in ORDINALS
+                    else "other" for w in words}
+        added = kinds([w for w in name if w not in previous.head.split()])
+        had = kinds([w for w in previous.name.split() if w not in previous.head.split()])
+        return not (added & had)
 
     @staticmethod
-    def _order(clauses: list[_Clause]) -> list[str]:
-        """Travel order of a segment's clauses: subordinate clauses placed around the main clause they hang on."""
+    def _order(clauses: list[_Clause]) -> list[_Clause]:
+        """Travel order of a step's clauses: subordinate clauses placed around the main clause they hang on."""
         mains = [k for k, c in enumerate(clauses) if c.kind == "main"]
         if not mains:
-            return [p for c in clauses for p in c.ordered()]
+            return list(clauses)
         before_host: dict[int, list[int]] = {k: [] for k in mains}
         after_host: dict[int, list[int]] = {k: [] for k in mains}
         for k, c in enumerate(clauses):
@@ -334,11 +426,54 @@ class RuleBasedExtractor(LandmarkExtractor):
             else:
                 host = next_main if (c.after_comma and c.ends_with_comma) else prev_main
             (before_host if c.kind == "after" else after_host)[host].append(k)
-        order: list[str] = []
+        order: list[_Clause] = []
         for m in mains:
-            for k in before_host[m]:
-                order.extend(clauses[k].ordered())
-            order.extend(clauses[m].ordered())
-            for k in after_host[m]:
-                order.extend(clauses[k].ordered())
+            order.extend(clauses[k] for k in before_host[m])
+            order.append(clauses[m])
+            order.extend(clauses[k] for k in after_host[m])
         return order
+
+    def _assemble(self, segments: list[list[_Clause]]) -> list[_Mention]:
+        """The route's landmarks from the steps' clauses (see the module docstring, 3)."""
+        placed: list[_Mention] = []
+        pinned: list[_Mention] = []
+        previous: list[_Mention] = []  # the landmarks of the last step that had any
+        for segment in segments:
+            clauses = self._order(segment)
+            if any(c.reverse for c in clauses):
+                merged = [m for c in clauses for m in c.ordered()][::-1]
+                clauses = [_Clause(phrases=[(GOAL, m) for m in merged])]
+            for c in clauses:
+                landmarks = c.ordered()
+                if c.pin and landmarks:
+                    pinned.extend(landmarks)
+                    previous = landmarks
+                    continue
+                if not landmarks:
+                    continue
+                if c.rel == "first" and previous:
+                    at = self._index(placed, previous[0])  # len(placed) when previous is the pinned goal
+                    placed[at:at] = landmarks
+                elif c.rel == "way" and previous and not pinned:
+                    at = self._index(placed, previous[-1])
+                    placed[at:at] = landmarks
+                else:
+                    placed.extend(landmarks)
+                previous = landmarks
+        goal_names = {m.phrase for m in pinned} | {m.head for m in pinned}
+        route = [m for m in placed if not (pinned and m.phrase in goal_names)] + pinned
+        out: list[_Mention] = []
+        for m in route:
+            if not out or out[-1].phrase != m.phrase:
+                out.append(m)
+        return out
+
+    @staticmethod
+    def _index(items: list[_Mention], target: _Mention) -> int:
+        for k, m in enumerate(items):
+            if m is target:
+                return k
+        return len(items)
+
+
+__all__ = ["GOAL", "PATH", "START", "RuleBasedExtractor"]

@@ -1,0 +1,295 @@
+"""The offline parser's vocabulary: what each word or phrase does in an instruction (cue tables), the landmark
+nouns and adjectives of the project's catalogue, and the clean-up of the raw text (chat shorthand, list markers,
+arrows, typos of catalogue words)."""
+
+from __future__ import annotations
+
+import functools
+import re
+
+from kiterunner.catalogue import landmark_types, prop_colours, prop_types
+
+START, PATH, GOAL = 0, 1, 2
+
+# Multi-word and single-word cue table: phrase -> (kind, role). Longest match wins. Kinds:
+#   hard     ends a sequence step ('then', sentence ends)      next    'next' (a step, unless inside a phrase)
+#   comma    ','                                              and     list joiners
+#   after    its clause happens before the clause it hangs on before  its clause happens after it
+#   before_ref  'before that': the clause goes before the previous step    first  'first', 'but first'
+#   way      'on the way', 'to get there': the clause goes before the previous step's goal
+#   pin      'in the end', 'eventually', 'last': the clause's landmarks are where the robot stops
+#   seq      'until' (a goal follows)                          lead    'passing', 'via' (its clause comes first)
+#   prep / weak  prepositions setting (strong) or keeping (weak) the role of the next phrase
+#   rel      'with', 'of': relations inside a noun phrase       drop    filler phrases
+#   neg      'avoid', 'stay away from': the landmarks up to the end of the clause are to be avoided
+#   negshort 'not', 'rather than', 'instead of': the same, up to the next comma
+#   offneg   'stay off', 'keep off': a surface not to drive on (not modelled: dropped)
+#   reverse  'in reverse order'                                but     'but', 'however'
+CUES: dict[str, tuple[str, int | None]] = {}
+
+
+def _cue(kind: str, role: int | None, *phrases: str) -> None:
+    for phrase in phrases:
+        CUES[phrase] = (kind, role)
+
+
+_cue("hard", None, "then", "and then", "after that", "and after that", "afterwards", "and afterwards", "finally",
+     "and finally", "subsequently", "followed by", "from there", "from here", "after this", "after which",
+     "and after", "after it", "and after it", "then after that", ".", ";", "!", "?")
+_cue("pin", None, "lastly", "and lastly", "last of all", "and last of all", "eventually", "and eventually",
+     "in the end", "at the end", "last", "finally stop", "is where you stop", "is where you end",
+     "is where you finish", "is where i parked", "where you stop", "is your goal", "is your destination",
+     "is the goal", "is the destination", "is the last", "the end point is", "the endpoint is")
+_cue("next", None, "next")
+_cue("comma", None, ",", ":", "-")
+_cue("and", None, "and", "or", "&", "as well as", "plus", "and also")
+_cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
+     "only after", "but only after", "only once", "having first", "after first")
+_cue("before", None, "before", "prior to", "on the way to", "on your way to", "on my way to", "on the way towards",
+     "on your way towards", "on the way toward", "en route to", "on route to", "just before", "right before",
+     "on your way back to", "on the way back to")
+_cue("before_ref", None, "before that", "before it", "before this", "before doing so", "before doing that",
+     "beforehand", "prior to that", "before then", "before the end", "first though", "first, though")
+_cue("first", None, "first", "firstly", "but first", "first of all", "to begin with", "start by", "start with",
+     "begin by", "begin with", "actually first", "but before that")
+_cue("way", None, "on the way", "along the way", "on your way", "on my way", "en route", "on the way there",
+     "on your way there", "to get there", "get there", "go there", "head there", "on the way back",
+     "get there by", "to reach it", "to get to it")
+_cue("seq", GOAL, "until", "till", "up until", "until you", "until reaching", "as far as", "until you get to",
+     "until you reach")
+_cue("lead", PATH, "passing", "going past", "going through", "going by", "via", "by way of", "driving past",
+     "walking past", "moving past", "passing by", "by going past", "by passing", "going around")
+# Prepositions: strong ones set the role of the next phrase; weak ones keep a verb's role ('start at X').
+_cue("prep", GOAL, "to", "towards", "toward", "into", "onto", "up to", "over to", "down to", "back to", "for",
+     "on to", "out to", "round to")
+_cue("prep", PATH, "past", "through", "across", "along", "around", "round", "over", "alongside", "between",
+     "round the back of", "around the back of", "left of", "right of", "down", "the length of")
+_cue("prep", START, "from", "starting from", "starting at", "beginning at", "beginning from", "out of",
+     "start at", "start from", "begin at", "begin from")
+_cue("weak", GOAL, "at", "near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing",
+     "on", "in", "nearby", "across from", "up", "@", "by the side of", "right in front of")
+_cue("weak", PATH, "by", "under", "beneath", "below", "underneath")
+_cue("rel", None, "with", "of")
+_cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away from", "keep away from",
+     "keeping away from", "keep well away from", "keeping well away from", "stay well away from",
+     "stay clear of", "stay well clear of", "staying clear of", "keep clear of", "keeping clear of",
+     "keep well clear of", "steer clear of", "steering clear of", "skip", "skipping", "skips", "except",
+     "except for", "apart from", "never pass", "never go past", "never go near", "don't go near",
+     "do not go near", "don't go past", "do not go past", "don't pass", "do not pass", "don't touch",
+     "do not touch", "don't go anywhere near", "do not go anywhere near", "don't go by", "do not go by",
+     "without going near", "without passing", "without going past", "without going by", "without going through",
+     "without touching", "don't stop at", "do not stop at", "give a wide berth to", "avoid going by",
+     "avoid going past", "avoid going near", "stay away", "keep away")
+_cue("negshort", None, "not", "but not", "and not", "rather than", "instead of", "no", "never", "don't", "do not",
+     "not to", "without", "not past", "not by", "not near", "not through", "not via", "not the")
+_cue("offneg", None, "stay off", "keep off", "staying off", "keeping off", "stay off of", "keep off of")
+_cue("reverse", None, "in reverse order", "in the reverse order", "in reverse", "in the opposite order",
+     "backwards order")
+_cue("but", None, "but", "however", "though", "although", "but then", "yet")
+_cue("drop", None, "right away", "all the way", "the whole way", "as well", "if you can", "for me", "make sure",
+     "go ahead", "a bit", "a little", "for a bit", "for a while", "once more", "one more time", "in that order",
+     "in this order", "in order", "that's the order", "in the order given", "at all costs", "if possible",
+     "if it's not too much trouble", "not too much trouble", "by the fastest route", "the long way",
+     "the long way round", "the quickest way", "thank you", "thanks so much", "got it", "listen up",
+     "off you go", "here's the plan", "the plan is", "i think", "so basically", "that'd be great",
+     "the best plan is", "is to", "making sure", "a trip", "take a trip", "take a walk", "on the left",
+     "on the right", "no detours", "in the middle", "for the day", "you came in by", "the other way", "again",
+     "go back", "come back", "straight back", "make a loop", "make a beeline for", "make your way",
+     "make my way", "make our way", "make a stop", "two stops", "three stops", "make two stops")
+
+VERB_ROLES: dict[str, int | None] = {}
+for _w in ("pass", "passes", "passed", "cross", "crossing", "crossed", "circle", "circling", "skirt", "skirting",
+           "overtake", "bypass", "cut"):
+    VERB_ROLES[_w] = PATH
+for _w in ("reach", "reaching", "reached", "arrive", "arriving", "arrived", "get", "getting", "got", "stop",
+           "stopping", "halt", "halting", "wait", "waiting", "visit", "visiting", "visited", "find", "finding",
+           "see", "seeing", "seen", "spot", "spotting", "approach", "approaching", "end", "ending", "finish",
+           "finishing", "park", "parking", "meet", "hit", "locate", "pause", "stay", "rest", "enter", "entering",
+           "pull", "come", "coming", "check", "checking", "checked", "look", "looking", "looked", "inspect",
+           "inspecting", "photograph", "photographing", "stopped", "conclude", "wrap", "drop", "swing", "been",
+           "arrives", "ends", "finishes", "stops", "tour", "touring"):
+    VERB_ROLES[_w] = GOAL
+for _w in ("start", "starting", "begin", "beginning", "leave", "leaving", "depart", "departing", "exit"):
+    VERB_ROLES[_w] = START
+for _w in ("go", "goes", "going", "gone", "went", "head", "heading", "walk", "walking", "drive", "driving", "move",
+           "moving", "proceed", "proceeding", "continue", "continuing", "keep", "keeping", "turn", "turning",
+           "follow", "following", "take", "taking", "make", "making", "navigate", "navigating", "travel",
+           "travelling", "traveling", "ride", "riding", "roll", "rolling", "return", "returning", "bear", "veer",
+           "carry", "advance", "run", "runs", "steer", "guide", "bring", "lead", "cruise", "trundle", "wander",
+           "step", "track", "aim", "push", "push on", "loop", "circle back", "double", "hang", "have", "do", "be",
+           "is", "are", "will", "shall", "should", "must", "can", "could", "would", "may", "need", "want", "like",
+           "love", "try", "let", "let's", "help", "reverse", "back up", "buy", "stick", "join", "pick", "sells",
+           "points", "came", "done", "think", "wanna", "gonna", "i'd", "i'll", "you'll", "you've", "we'll",
+           "you'd", "we're", "remember", "know", "put", "leads", "pointing", "show", "tell", "listen", "mind",
+           "watch", "hop", "zip", "nip", "pop", "dash", "mosey", "stroll", "jog", "amble", "pop over", "comes",
+           "has", "had", "was", "were", "said", "says", "get back", "come back", "head back", "go back", "turn around",
+           "does", "did", "ought", "please", "kindly", "becomes"):
+    VERB_ROLES.setdefault(_w, None)
+
+DIRECTIONS = {"left", "right", "straight", "ahead", "forward", "forwards", "onward", "onwards", "backward",
+              "backwards", "back", "north", "south", "east", "west", "northeast", "northwest", "southeast",
+              "southwest", "northward", "southward", "eastward", "westward", "northwards", "southwards",
+              "eastwards", "westwards", "clockwise", "anticlockwise", "counterclockwise", "sharp", "slight",
+              "slightly", "hard", "u-turn", "uturn", "left-hand", "right-hand", "sideways", "away", "about",
+              "up", "uphill", "downhill", "home", "round", "around", "beyond", "further", "farther", "slowly",
+              "carefully", "quickly", "directly", "straightaway"}
+FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "way", "you", "you've", "you're",
+          "you'll", "your", "yourself", "i", "i'd", "i'm", "me", "my", "we", "us", "our", "it", "its", "it's",
+          "there", "here", "robot", "ok", "okay", "so", "which", "who", "soon", "too", "even", "very", "bit",
+          "while", "as", "if", "has", "had", "been", "being", "yes", "hey", "hi", "hello", "thanks", "thank",
+          "thx", "pls", "plz", "off", "out", "side", "hand", "them", "they", "where", "what", "hmm", "hm", "um",
+          "uh", "oh", "ah", "well", "right", "alright", "actually", "maybe", "perhaps", "probably", "basically",
+          "really", "then", "sure", "much", "more", "less", "only", "instead", "whole", "both", "each", "every",
+          "either", "neither", "anywhere", "somewhere", "everywhere", "nowhere", "anything", "something",
+          "nothing", "everything", "cool", "great", "good", "nice", "fine", "done", "excuse", "sorry", "dear",
+          "buddy", "mate", "friend", "today", "tonight", "tomorrow", "later", "earlier", "before", "after",
+          "afterward", "once", "twice", "u", "ya", "ye", "n", "x", "lol", "pls", "can", "could", "would",
+          "should", "got", "get", "how", "why", "whether", "than", "that's", "here's", "there's", "where's",
+          "what's", "let's", "wanna", "gonna", "gotta", "kinda", "sorta", "about", "around", "approximately",
+          "roughly", "exactly", "quite", "rather", "pretty", "fairly", "immediately", "finally", "whose", "whom",
+          "this", "these", "those", "such", "same", "own", "him", "her", "his", "she", "he", "one's", "anyone",
+          "someone", "everyone", "nobody", "somebody", "everybody", "enough", "another", "meanwhile", "sometime",
+          "whatever", "wherever", "whenever", "am", "be", "is", "are", "was", "were"}
+ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh"}
+# Words that name no landmark on their own ('the path', 'the second left', 'the far end').
+GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", "route", "street", "lane",
+           "corner", "side", "end", "area", "place", "spot", "direction", "left", "right", "there", "it", "one",
+           "ones", "first", "second", "third", "fourth", "fifth", "last", "next", "other", "same", "far", "near",
+           "main", "edge", "front", "middle", "centre", "center", "point", "position", "location", "destination",
+           "goal", "turn", "turning", "junction", "intersection", "crossing", "ground", "terrain", "plan", "order",
+           "tour", "trip", "journey", "stops", "things", "thing", "waypoints", "waypoint", "target", "finish",
+           "job", "task", "mission", "detour", "detours", "costs", "trouble", "time", "while", "moment",
+           "minute", "route", "loop", "beeline", "start", "beginning", "rest", "lot", "lots", "bunch", "kind",
+           "sort", "type", "step", "steps", "final", "endpoint", "idea", "plan", "list", "following", "below",
+           "above", "these", "those", "some", "any", "many", "few", "several", "two", "three", "four", "five",
+           "hill", "view", "signs", "arrows", "me", "stop", "halfway"}
+# Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
+SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
+            "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
+            "woods", "forest", "line", "lane", "street", "driveway", "boardwalk", "towpath", "footway", "gravel",
+            "tarmac", "asphalt", "turf", "route"}
+# Words naming a phrase as the robot's goal ('your destination', 'the final stop').
+GOAL_WORDS = {"destination", "goal", "target", "finish", "endpoint", "end", "job", "task", "mission"}
+ORDINALS = {"first", "second", "third", "fourth", "fifth", "last", "other", "next", "nearest", "closest", "farthest",
+            "furthest", "far", "near", "left", "right", "middle", "biggest", "smallest", "tallest", "same"}
+SIZE_WORDS = {"small", "large", "big", "tall", "short", "little", "huge", "tiny", "long", "wide", "narrow", "old",
+              "new", "dark", "light", "bright", "pale"}
+COLOUR_WORDS = {"red", "blue", "green", "yellow", "orange", "white", "black", "grey", "gray", "brown", "bronze",
+                "purple", "pink", "silver", "gold", "golden", "olive", "beige", "tan"}
+
+_NUMBER = (r"(?:\d+(?:[.,]\d+)?|a few|a couple of|a couple|several|a|one|two|three|four|five|six|seven|eight|nine|"
+           r"ten|eleven|twelve|fifteen|twenty|thirty|forty|fifty|sixty|seventy|eighty|ninety|hundred|a hundred|"
+           r"one hundred|two hundred)")
+_UNIT = (r"(?:m|metres?|meters?|km|kilometres?|kilometers?|ft|feet|foot|yards?|yds?|steps?|paces?|s|sec|secs|"
+         r"seconds?|minutes?|mins?|blocks?)")
+DISTANCE = re.compile(rf"\b(?:for\s+)?(?:another\s+|about\s+|around\s+|roughly\s+|approximately\s+|some\s+|"
+                      rf"only\s+|just\s+|~\s*)?{_NUMBER}(?:\s+or\s+so)?\s*(?:more\s+)?{_UNIT}\b(?:\s+or\s+so)?")
+SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|right)(?:[- ]hand)?(?:\s+side)?\b"
+                  r"|\b(?:keeping|keep)\s+(?:it|them)\s+(?:on\s+)?(?:your\s+)?(?:left|right)\b"
+                  r"|\b(?:the\s+)?(?:far|near|other|left|right|back|front)\s+(?:side|end)\s+of\b"
+                  r"|\b(?:at\s+)?the\s+end\s+of\s+the\s+(?:path|road|trail|street|lane)\b")
+# Numbered steps ('1.', '2)', 'step two:') and arrows between landmarks are sequence steps.
+_LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|step\s+(?:\d{1,2}|one|two|three|four|five)\s*:?)"
+                        r"(?=\s)")
+_ARROW = re.compile(r"\s*(?:->|=>|\u2192|>+)\s*")
+_DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")
+_TWO_AS_TO = re.compile(r"(?<![\d.])\b2\s+(?=the\b|a\b|an\b)")
+_SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "through", "b4": "before",
+              "w/o": "without", "nr": "near", "pls": "", "plz": "", "thx": "", "tnx": "", "asap": ""}
+TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
+
+
+@functools.cache
+def catalogue_lexicon() -> tuple[frozenset[str], frozenset[str]]:
+    """Landmark nouns (single words and multi-word names) and colour/size adjectives from the catalogue."""
+    names: set[str] = set()
+    adjectives = set(SIZE_WORDS | COLOUR_WORDS)
+    for entry in landmark_types().values():
+        for name in [entry.name, *entry.synonyms]:
+            names.add(" ".join(name.lower().split()))
+        adjectives.update(c for c in entry.colours if c)
+        adjectives.update(s for s in entry.sizes if s)
+    for prop in prop_types():
+        names.add(prop.replace("_", " "))
+        adjectives.update(c for c in prop_colours(prop) if " " not in c)
+    return frozenset(names), frozenset(adjectives)
+
+
+def _within_one_edit(a: str, b: str) -> bool:
+    """Whether b is a, or a with one letter inserted, deleted, replaced, or two neighbours swapped."""
+    if a == b:
+        return True
+    if abs(len(a) - len(b)) > 1:
+        return False
+    if len(a) == len(b):
+        diff = [i for i, (x, y) in enumerate(zip(a, b)) if x != y]
+        return len(diff) == 1 or (len(diff) == 2 and diff[1] == diff[0] + 1 and a[diff[0]] == b[diff[1]]
+                                  and a[diff[1]] == b[diff[0]])
+    short, long_ = (a, b) if len(a) < len(b) else (b, a)
+    i = 0
+    while i < len(short) and short[i] == long_[i]:
+        i += 1
+    return short[i:] == long_[i + 1:]
+
+
+def _within_two_edits(a: str, b: str) -> bool:
+    if abs(len(a) - len(b)) > 2:
+        return False
+    return any(_within_one_edit(a[:i] + a[i + 1:], b) or _within_one_edit(a, b[:i] + b[i + 1:])
+               for i in range(max(len(a), len(b)))) or any(
+        _within_one_edit(a[:i] + c + a[i + 1:], b) for i in range(len(a)) for c in set(b))
+
+
+class Speller:
+    """Corrects typos of the catalogue's words: a word the parser does not know, of 5 letters or more, one edit
+    (8 or more: two edits) from exactly one catalogue word becomes that word; a known word next to a catalogue word
+    that it completes into a catalogue name ('phone both') is corrected too; joined names ('haybale') are split."""
+
+    def __init__(self, known: set[str]) -> None:
+        names, adjectives = catalogue_lexicon()
+        self._words = sorted({w for n in names for w in n.split() if len(w) >= 3} | set(COLOUR_WORDS))
+        self._known = known | set(self._words) | set(adjectives)
+        self._pairs = {tuple(n.split()) for n in names if len(n.split()) == 2}
+        self._joined = {n.replace(" ", ""): n for n in names if " " in n}
+        self._cache: dict[str, str] = {}
+
+    def _word(self, word: str) -> str:
+        if word in self._cache:
+            return self._cache[word]
+        fixed = word
+        stem = word[:-1] if word.endswith("s") and word[:-1] in self._known else word
+        if stem not in self._known and word.isalpha():
+            if word in self._joined:
+                fixed = self._joined[word]
+            elif len(word) >= 5:
+                near = [w for w in self._words if _within_one_edit(word, w)]
+                if not near and len(word) >= 8:
+                    near = [w for w in self._words if _within_two_edits(word, w)]
+                if len({w for w in near}) == 1:
+                    fixed = near[0]
+        self._cache[word] = fixed
+        return fixed
+
+    def correct(self, words: list[str]) -> list[str]:
+        out = " ".join(self._word(w) for w in words).split()
+        for i in range(len(out) - 1):
+            a, b = out[i], out[i + 1]
+            if (a, b) in self._pairs:
+                continue
+            for x, y in self._pairs:
+                if x == a and b != y and len(b) >= 3 and _within_one_edit(b, y):
+                    out[i + 1] = y
+                elif y == b and a != x and len(a) >= 4 and _within_one_edit(a, x):
+                    out[i] = x
+        return out
+
+
+def clean_text(instruction: str) -> str:
+    """The instruction lower-cased, with list markers and arrows as sentence steps, dashes as commas, and chat
+    shorthand spelt out."""
+    text = instruction.lower().replace("\u2019", "'").replace("\u2018", "'").replace("\u201c", '"')
+    text = _LIST_MARK.sub(" . ", text)
+    text = _TWO_AS_TO.sub("to ", text)
+    text = _ARROW.sub(" then ", text)
+    text = _DASH.sub(" , ", text)
+    return " ".join(_SHORTHAND.get(w, w) for w in text.split())
