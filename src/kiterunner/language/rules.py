@@ -38,6 +38,7 @@ from kiterunner.language.lexicon import (ARTICLES, COLOUR_WORDS, CUES, DIRECTION
 _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing", "on", "by",
               "under", "beneath", "below", "underneath", "with", "of", "across from", "in", "alongside", "between",
               "beyond", "nearest", "closest to", "parked by", "parked next to", "at"}
+_SURFACE_RELATIONS = {"through"}  # 'the path through the trees' is one surface
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
 _CLAUSE_STARTERS = ("verb", "after", "before", "seq", "lead", "neg", "negshort", "offneg", "first", "way", "pin",
                     "before_ref", "but")
@@ -202,7 +203,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             np.clear()
             introduced = st.introduced or st.det
             st.det = st.introduced = False
-            while words and (words[-1] in _RELATIONS or words[-1] in ARTICLES or words[-1] == "and"):
+            while words and (words[-1] in _RELATIONS | _SURFACE_RELATIONS or words[-1] in ARTICLES
+                             or words[-1] == "and"):
                 words.pop()
             if words and words[-1].endswith("'s") and len(words[-1]) > 2:  # 'the slide's left side'
                 words[-1] = words[-1][:-2]
@@ -216,7 +218,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if not set(words) & self._lexicon_words - {"stop"}:
                     clause().pin = True
                     return
-            if head[-1] in SURFACES and head[-1] not in self._nouns:
+            core = next((name[:k] for k, w in enumerate(name) if w in _SURFACE_RELATIONS and k), head)
+            if core[-1] in SURFACES and core[-1] not in self._nouns:
                 if not (st.neg or st.offneg):
                     stay_on.append(phrase)
                 return
@@ -252,6 +255,9 @@ class RuleBasedExtractor(LandmarkExtractor):
         def new_clause(kind: str = "main", after_comma: bool = False) -> None:
             close_np()
             st.reset()
+            c = clause()
+            if c.kind == "main" and not c.phrases and (c.rel or c.pin) and kind == "main":
+                return  # 'Before that, go by the post': the marker belongs to the clause it leads
             segments[-1].append(_Clause(kind=kind, after_comma=after_comma))
 
         def next_significant(i: int) -> tuple[str, str, int | None] | None:
@@ -261,7 +267,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             return None
 
         def starts_clause(tok: tuple[str, str, int | None] | None) -> bool:
-            return tok is not None and tok[1] in _CLAUSE_STARTERS
+            return tok is not None and (tok[1] in _CLAUSE_STARTERS or (tok[1] == "prep" and tok[2] == START))
 
         def verb_ahead(i: int) -> bool:
             for tok in tokens[i + 1:]:
@@ -287,7 +293,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if starts_clause(next_significant(i)):
                     c.ends_with_comma = True
                     new_clause(after_comma=True)
-                elif (c.kind != "main" and c.after_comma and (c.phrases or np) and not verb_ahead(i)):
+                elif (c.kind != "main" and c.after_comma and (c.phrases or np) and not verb_ahead(i)
+                      and next_significant(i) is not None and next_significant(i)[1] in ("det", "noun", "word")):
                     close_np()  # 'After the gate, the fountain': the fronted clause ends here
                     c.ends_with_comma = True
                     new_clause(after_comma=True)
@@ -296,8 +303,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                     if st.neg == "short":
                         st.neg = None
             elif kind == "and":
+                nxt = next_significant(i)
                 if np and all(w in self._adjectives for w in np):  # 'black and white gate'
                     np.append(text)
+                elif clause().kind != "main" and nxt is not None and nxt[1] == "verb" and nxt[0].endswith("ing"):
+                    close_np()  # 'after visiting the kiosk and checking the booth': one subordinate clause
+                    st.reset()
+                    st.introduced = True
                 elif starts_clause(next_significant(i)) and next_significant(i)[1] not in ("negshort",):
                     new_clause()
                 else:
@@ -307,6 +319,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.neg = None
                 if starts_clause(next_significant(i)):
                     new_clause()
+            elif kind == "after" and text == "after" and i + 1 < len(tokens) and tokens[i + 1][1] == "verb" \
+                    and not tokens[i + 1][0].endswith("ing") and tokens[i + 1][0] != "having":
+                close_np()  # 'after go to the kiosk': afterwards
+                segments.append([_Clause()])
+                st.reset()
             elif kind in ("after", "before"):
                 after_comma = not clause().started and (clause().after_comma or len(segments[-1]) == 1)
                 if not clause().started and not clause().phrases:
@@ -318,12 +335,20 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
             elif kind in ("first", "before_ref", "way"):
                 close_np()
-                if clause().phrases and kind == "before_ref":
+                if clause().phrases and (kind == "before_ref" or text.startswith(("but", "actually"))):
                     new_clause()
                 clause().rel = "way" if kind == "way" else "first"
             elif kind == "pin":
                 close_np()
                 clause().pin = True
+            elif kind == "purpose":
+                if clause().phrases or np:
+                    new_clause()
+                close_np()
+                clause().pin = True
+                st.role = role
+                st.introduced = True
+                clause().started = True
             elif kind == "reverse":
                 close_np()
                 clause().reverse = True
@@ -348,7 +373,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
                 clause().started = True
             elif kind in ("prep", "weak", "rel"):
-                if np and text in _RELATIONS:
+                if np and (text in _RELATIONS or (np[-1] in SURFACES and text in _SURFACE_RELATIONS)):
                     np.append(text)
                     continue
                 close_np()
@@ -358,7 +383,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     st.weak = role
                 st.introduced = True
                 clause().started = True
-            elif kind == "verb" and not (in_phrase and (text in self._nouns or not np)):
+            elif kind == "verb" and not self._verb_is_noun(text, np, st.det, tokens[i + 1][1] if i + 1 < len(tokens)
+                                                           else None):
                 close_np()
                 neg = st.neg
                 st.role = st.weak = None
@@ -375,7 +401,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                     close_np()  # a relative clause: 'the trail that runs past the hut'
                     st.expect_verb = True
                     continue
-                if np and np[-1] not in _RELATIONS and np[-1] != "and":
+                if np and np[-1] not in _RELATIONS | _SURFACE_RELATIONS and np[-1] != "and":
                     close_np()
                 if np:
                     np.append("the" if text == "teh" else text)
@@ -395,6 +421,14 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().started = True
         close_np()
         return segments, avoid, stay_on
+
+    def _verb_is_noun(self, verb: str, np: list[str], det: bool, next_kind: str | None) -> bool:
+        """Whether a verb word is a noun here: a catalogue noun inside a phrase ('the bus stop'), a word between two
+        nouns ('car park sign'), or right after an article unless a preposition follows ('the finish is ...', not
+        'have a look at')."""
+        if np:
+            return verb in self._nouns or next_kind in ("noun", "word")
+        return det and (verb in SURFACES or verb in self._nouns or next_kind not in ("prep", "weak", "lead"))
 
     def _refines(self, previous: _Mention, name: list[str]) -> bool:
         """Whether 'the ADJ one' adds to `previous` rather than naming another: previous has no word of the same
@@ -437,7 +471,16 @@ class RuleBasedExtractor(LandmarkExtractor):
         """The route's landmarks from the steps' clauses (see the module docstring, 3)."""
         placed: list[_Mention] = []
         pinned: list[_Mention] = []
-        previous: list[_Mention] = []  # the landmarks of the last step that had any
+        before_in_text: dict[int, list[_Mention]] = {}  # per clause, the landmarks of the last clause before it
+        last: list[_Mention] = []
+        for k, segment in enumerate(segments):
+            for c in segment:
+                before_in_text[id(c)] = last
+                last = c.ordered() or last
+            with_landmarks = [c for c in segment if c.phrases]
+            if k and with_landmarks and all(c.kind == "after" and not c.rel for c in with_landmarks):
+                for c in with_landmarks:  # '... the gate. But go via the cabin.'
+                    c.rel = "way"
         for segment in segments:
             clauses = self._order(segment)
             if any(c.reverse for c in clauses):
@@ -445,9 +488,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clauses = [_Clause(phrases=[(GOAL, m) for m in merged])]
             for c in clauses:
                 landmarks = c.ordered()
+                previous = before_in_text.get(id(c), [])
                 if c.pin and landmarks:
                     pinned.extend(landmarks)
-                    previous = landmarks
                     continue
                 if not landmarks:
                     continue
@@ -459,7 +502,6 @@ class RuleBasedExtractor(LandmarkExtractor):
                     placed[at:at] = landmarks
                 else:
                     placed.extend(landmarks)
-                previous = landmarks
         goal_names = {m.phrase for m in pinned} | {m.head for m in pinned}
         route = [m for m in placed if not (pinned and m.phrase in goal_names)] + pinned
         out: list[_Mention] = []
