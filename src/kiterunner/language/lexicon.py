@@ -141,7 +141,7 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "there", "here", "robot", "ok", "okay", "so", "which", "who", "soon", "too", "even", "very", "bit",
           "while", "as", "if", "has", "had", "been", "being", "yes", "hey", "hi", "hello", "thanks", "thank",
           "thx", "pls", "plz", "off", "out", "side", "hand", "them", "they", "where", "what", "hmm", "hm", "um",
-          "uh", "oh", "ah", "well", "right", "alright", "actually", "maybe", "perhaps", "probably", "basically",
+          "uh", "oh", "ah", "right", "alright", "actually", "maybe", "perhaps", "probably", "basically",
           "really", "then", "sure", "much", "more", "less", "only", "instead", "whole", "both", "each", "every",
           "either", "neither", "anywhere", "somewhere", "everywhere", "nowhere", "anything", "something",
           "nothing", "everything", "cool", "great", "good", "nice", "fine", "done", "excuse", "sorry", "dear",

@@ -67,6 +67,8 @@ class _Clause:
     rel: str | None = None  # "first" (before the previous step) or "way" (before the previous step's goal)
     pin: bool = False  # its landmarks are where the robot stops
     reverse: bool = False
+    opener: str | None = None  # "sub" (led by 'after', 'before', ...), "lead" ('passing') or "via" ('via', 'by way of')
+    sentence: bool = False  # opens a sentence (not a step of a sequence: 'then', 'after that')
     phrases: list[tuple[int, _Mention]] = field(default_factory=list)
 
     def ordered(self) -> list[_Mention]:
@@ -286,14 +288,14 @@ class RuleBasedExtractor(LandmarkExtractor):
                 kind = "word"  # 'the last kiosk', 'the first bench'
             if kind == "hard" or (kind == "next" and not in_phrase):
                 close_np()
-                segments.append([_Clause()])
+                segments.append([_Clause(sentence=text in ".;!?")])
                 st.reset()
             elif kind == "comma":
                 c = clause()
                 if starts_clause(next_significant(i)):
                     c.ends_with_comma = True
                     new_clause(after_comma=True)
-                elif (c.kind != "main" and c.after_comma and (c.phrases or np) and not verb_ahead(i)
+                elif (c.opener == "sub" and c.after_comma and (c.phrases or np) and not verb_ahead(i)
                       and next_significant(i) is not None and next_significant(i)[1] in ("det", "noun", "word")):
                     close_np()  # 'After the gate, the fountain': the fronted clause ends here
                     c.ends_with_comma = True
@@ -331,6 +333,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                     clause().after_comma = after_comma or clause().after_comma
                 else:
                     new_clause(kind=kind)
+                clause().opener = "sub"
                 clause().started = True
                 st.introduced = True
             elif kind in ("first", "before_ref", "way"):
@@ -369,6 +372,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()
                 if not clause().started:
                     clause().kind = "after"
+                clause().opener = clause().opener or ("via" if text in ("via", "by way of") else "lead")
                 st.role = role
                 st.introduced = True
                 clause().started = True
@@ -478,7 +482,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 before_in_text[id(c)] = last
                 last = c.ordered() or last
             with_landmarks = [c for c in segment if c.phrases]
-            if k and with_landmarks and all(c.kind == "after" and not c.rel for c in with_landmarks):
+            if k and segment[0].sentence and with_landmarks and all(
+                    c.opener == "via" and not c.rel and all(r != GOAL for r, _ in c.phrases) for c in with_landmarks):
                 for c in with_landmarks:  # '... the gate. But go via the cabin.'
                     c.rel = "way"
         for segment in segments:
