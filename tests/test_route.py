@@ -6,7 +6,8 @@ from scipy import sparse
 from scipy.sparse.csgraph import shortest_path
 
 from kiterunner.errors import ConfigError
-from kiterunner.graph.route import NoRouteError, RouteConfig, matching_scores, neighbourhood_mean, plan_route
+from kiterunner.graph.route import (NoRouteError, RouteConfig, avoidance_penalty, matching_scores, neighbourhood_mean,
+                                    plan_route)
 
 
 def _random_graph(rng, n):
@@ -241,3 +242,85 @@ def test_route_scoring_and_sweep():
     rows = sweep_route_configs([case], [raw, RouteConfig(beta=0.01, neighbourhood_hops=0)], radius_m=1.0)
     assert [r["route_order_success"] for r in rows] == [1.0, 0.0]
     assert rows[0]["by_kind"] == {"structured": 1.0} and rows[0]["routes"] == 2
+
+
+# --- landmarks to avoid --------------------------------------------------------------------------------------------
+
+def _ring():
+    """Nodes 0-5 on a ring of 10 m edges, plus a 2 m shortcut 0-3 through nothing: 0 to 3 is 2 m direct, 30 m
+    either way round (via 1, 2 or via 5, 4)."""
+    edges = [(0, 1, 10), (1, 2, 10), (2, 3, 10), (3, 4, 10), (4, 5, 10), (5, 0, 10)]
+    u, v, w = (np.array(x) for x in zip(*edges))
+    return sparse.csr_matrix((np.r_[w, w].astype(float), (np.r_[u, v], np.r_[v, u])), shape=(6, 6))
+
+
+def test_avoidance_penalty_is_full_at_the_best_node_and_zero_at_the_threshold():
+    A = np.array([[0.1, 0.5], [0.3, 0.2], [0.5, 0.1], [-np.inf, -np.inf]])
+    p = avoidance_penalty(A, threshold=0.2, penalty_m=100.0)
+    np.testing.assert_allclose(p, [100.0, 100 / 3, 100.0, 0.0])
+    # a landmark no node matches above the threshold charges nothing
+    np.testing.assert_array_equal(avoidance_penalty(np.full((3, 1), 0.1), 0.2, 100.0), 0.0)
+    assert avoidance_penalty(np.zeros((3, 0)), 0.2, 100.0).shape == (3,)
+    with pytest.raises(ConfigError, match="avoid_penalty_m"):
+        RouteConfig(avoid_penalty_m=-1)
+
+
+def test_route_goes_around_the_node_of_an_avoided_landmark_and_stops_at_the_last():
+    adj = _ring()
+    S = np.full((6, 1), 0.0)
+    S[4, 0] = 0.9  # the one landmark, the stop: node 4; the short way from 0 is 0-5-4, the long one 0-1-2-3-4
+    cfg = RouteConfig(beta=1e-3, neighbourhood_hops=0)
+    plain = plan_route(adj, S, 0, cfg)
+    assert plain.path == [0, 5, 4] and plain.length_m == pytest.approx(20)
+    A = np.zeros((6, 1))
+    A[5, 0] = 0.8  # 'stay away from the fountain': the fountain looks like node 5
+    penalty = avoidance_penalty(A, threshold=0.22, penalty_m=cfg.avoid_penalty_m)
+    around = plan_route(adj, S, 0, cfg, penalty)
+    assert around.path == [0, 1, 2, 3, 4] and around.length_m == pytest.approx(40)
+    assert around.path[-1] == around.landmark_nodes[-1] == 4  # the route ends where the robot stops
+    # the value counts the penalty as length: going through node 5 would cost beta * (20 + 300)
+    assert around.value == pytest.approx(0.9 - 1e-3 * 40)
+    # a penalty smaller than the detour does not force it
+    cheap = plan_route(adj, S, 0, cfg, avoidance_penalty(A, 0.22, penalty_m=5.0))
+    assert cheap.path == [0, 5, 4]
+    with pytest.raises(ConfigError, match="node_penalty_m"):
+        plan_route(adj, S, 0, cfg, np.full(6, -1.0))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_planner_with_penalties_matches_exhaustive_search(seed):
+    rng = np.random.default_rng(100 + seed)
+    n, k = int(rng.integers(5, 8)), int(rng.integers(1, 3))
+    adj = _random_graph(rng, n)
+    raw = rng.uniform(-0.2, 0.9, (n, k))
+    penalty = rng.uniform(0, 40, n) * (rng.random(n) < 0.5)
+    cfg = RouteConfig(beta=0.01, neighbourhood_hops=0)
+    plan = plan_route(adj, raw, 0, cfg, penalty)
+    penalised = adj.tocsr(copy=True)
+    penalised.data = penalised.data + penalty[penalised.indices]
+    d = shortest_path(penalised, directed=True)
+    best = max(sum(raw[v, j] for j, v in enumerate(seq))
+               - cfg.beta * sum(d[a, b] for a, b in zip((0, *seq)[:-1], seq))
+               for seq in itertools.product(range(n), repeat=k))
+    assert plan.value == pytest.approx(best, abs=1e-9)
+
+
+def test_instruction_seam_penalises_avoided_landmarks_and_still_refuses_unmatched_ones():
+    from kiterunner.errors import KiterunnerError
+    from kiterunner.navigation.route import UnmatchedLandmarkError, route_for_landmarks
+
+    adj = _ring()
+    S = np.full((6, 1), 0.1)
+    S[4, 0] = 0.9
+    A = np.full((6, 1), 0.1)
+    A[5, 0] = 0.8
+    cfg = RouteConfig(beta=1e-3, neighbourhood_hops=0)
+    plain = route_for_landmarks(None, ["bench"], S, 0, cfg, adjacency=adj)
+    assert plain.path == [0, 5, 4] and plain.avoid == [] and plain.avoid_penalty_m is None
+    route = route_for_landmarks(None, ["bench"], S, 0, cfg, adjacency=adj, avoid=["fountain"], avoid_similarity=A)
+    assert route.path == [0, 1, 2, 3, 4] and route.avoid == ["fountain"]
+    assert route.avoid_penalty_m[5] == pytest.approx(cfg.avoid_penalty_m) and route.avoid_penalty_m[0] == 0
+    with pytest.raises(KiterunnerError, match="landmark.*to avoid"):
+        route_for_landmarks(None, ["bench"], S, 0, cfg, adjacency=adj, avoid=["fountain"])
+    with pytest.raises(UnmatchedLandmarkError, match="'zebra'"):
+        route_for_landmarks(None, ["zebra"], np.full((6, 1), 0.1), 0, cfg, adjacency=adj)

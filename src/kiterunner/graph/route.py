@@ -21,6 +21,11 @@ M is the semantic matching score of a node, made from the similarity matrix S (c
               (LM-Nav's matching distribution), summed as in the paper's Q.
 Both steps act on each landmark's column alone, so the objective stays the paper's sum of per-landmark matching
 scores minus beta times the path length, with the landmarks' order honoured.
+
+Landmarks to avoid ('stay away from the fountain') lengthen the route through the nodes that look like them:
+entering node v costs avoid_penalty(v) metres on top of the edge (`avoidance_penalty`: RouteConfig.avoid_penalty_m
+at the avoided landmark's best node, falling linearly to 0 at the match threshold), so the Dijkstra stages above
+keep their form with D(P) the penalised length.
 """
 
 from __future__ import annotations
@@ -54,6 +59,9 @@ class RouteConfig:
     temperature: float = 0.01
     # Edges around a node whose S is averaged into its score (0: the node's own S, the paper's).
     neighbourhood_hops: int = 2
+    # Extra metres charged for entering the node that best matches a landmark to avoid (others: see
+    # avoidance_penalty). 300 m outweighs any detour in the parks (300-600 m routes) without forbidding the node.
+    avoid_penalty_m: float = 300.0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.beta, (int, float)) and np.isfinite(self.beta) and self.beta > 0):
@@ -64,6 +72,9 @@ class RouteConfig:
             raise ConfigError(f"route temperature must be a positive number, got {self.temperature!r}")
         if not (isinstance(self.neighbourhood_hops, int) and 0 <= self.neighbourhood_hops <= 10):
             raise ConfigError(f"route neighbourhood_hops must be an integer within 0-10, got {self.neighbourhood_hops!r}")
+        if not (isinstance(self.avoid_penalty_m, (int, float)) and np.isfinite(self.avoid_penalty_m)
+                and self.avoid_penalty_m >= 0):
+            raise ConfigError(f"route avoid_penalty_m must be a number of metres >= 0, got {self.avoid_penalty_m!r}")
 
 
 _REACH_CACHE: OrderedDict[tuple, sparse.csr_matrix] = OrderedDict()
@@ -124,6 +135,29 @@ def matching_scores(similarity: np.ndarray, config: RouteConfig, adjacency: spar
     return np.where(finite, e / np.maximum(e.sum(axis=0), 1e-300), -np.inf)
 
 
+def avoidance_penalty(avoid_similarity: np.ndarray, threshold: float, penalty_m: float,
+                      adjacency: sparse.spmatrix | None = None, hops: int = 0) -> np.ndarray:
+    """Per node, the metres charged for entering it: for each avoided landmark (columns of `avoid_similarity`,
+    cosines [N, k], averaged over `hops` edges like the landmarks' scores), penalty_m at its best node, falling
+    linearly to 0 at `threshold`; the largest over the avoided landmarks. A landmark no node matches above the
+    threshold charges nothing."""
+    A = np.asarray(avoid_similarity, dtype=np.float64)
+    if A.ndim != 2:
+        raise ConfigError(f"avoid similarity must be [N, k], got {A.shape}")
+    if A.shape[1] == 0:
+        return np.zeros(A.shape[0])
+    if hops:
+        if adjacency is None:
+            raise ConfigError("a neighbourhood score needs the graph's adjacency")
+        A = neighbourhood_mean(adjacency, A, hops)
+    A = np.where(np.isfinite(A), A, -np.inf)
+    best = A.max(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        degree = np.clip((A - threshold) / (best - threshold), 0.0, 1.0)
+    degree = np.where(np.isfinite(degree) & (best > threshold), degree, 0.0)
+    return penalty_m * degree.max(axis=1)
+
+
 @dataclass
 class RoutePlan:
     path: list[int]  # P*: node ids from the start to the last landmark's node
@@ -133,10 +167,13 @@ class RoutePlan:
     length_m: float
 
 
-def plan_route(adjacency: sparse.spmatrix, similarity: np.ndarray, start: int, config: RouteConfig | None = None) -> RoutePlan:
-    """The optimal route for the landmarks (columns of `similarity` S, in order) from node `start`.
+def plan_route(adjacency: sparse.spmatrix, similarity: np.ndarray, start: int, config: RouteConfig | None = None,
+               node_penalty_m: np.ndarray | None = None) -> RoutePlan:
+    """The optimal route for the landmarks (columns of `similarity` S, in order) from node `start`; the route ends
+    at the last landmark's node, where the robot stops.
 
-    `adjacency` is the symmetric [N, N] matrix of edge lengths (TopologicalGraph.adjacency())."""
+    `adjacency` is the symmetric [N, N] matrix of edge lengths (TopologicalGraph.adjacency()); `node_penalty_m`
+    (per node, >= 0; see avoidance_penalty) is added to the length of every edge into that node."""
     cfg = config or RouteConfig()
     raw = np.asarray(similarity, dtype=np.float64)
     n_nodes = adjacency.shape[0]
@@ -149,6 +186,11 @@ def plan_route(adjacency: sparse.spmatrix, similarity: np.ndarray, start: int, c
     adj = sparse.csr_matrix(adjacency)
     # The augmented graph in CSR form: the N graph rows, then the virtual source's row (rebuilt per stage).
     base_indptr, base_indices, base_data = adj.indptr.astype(np.int64), adj.indices.astype(np.int64), adj.data
+    if node_penalty_m is not None:
+        penalty = np.asarray(node_penalty_m, dtype=np.float64)
+        if penalty.shape != (n_nodes,) or not np.all(np.isfinite(penalty)) or np.any(penalty < 0):
+            raise ConfigError(f"node_penalty_m must be [{n_nodes}] finite metres >= 0, got shape {penalty.shape}")
+        base_data = base_data + penalty[base_indices]
     virtual = n_nodes
     value = np.full(n_nodes, -np.inf)
     value[start] = 0.0

@@ -1,9 +1,13 @@
 """Landmark extraction by an LLM behind any OpenAI-compatible chat endpoint (GPT-4o as in the paper, or a local
-Ollama / vLLM server), with an on-disk answer cache and a fall-back to the offline parser."""
+Ollama / vLLM server): the instruction's parse asked for as JSON against PARSE_SCHEMA, validated, asked once more
+with the problem when invalid, then answered by the offline parser; answers are cached on disk. The prompt is
+prompt.yaml beside this file."""
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import importlib.resources
 import json
 import os
 import re
@@ -12,40 +16,40 @@ import warnings
 from dataclasses import dataclass, fields
 from pathlib import Path
 
+import yaml
+
 from kiterunner.errors import ConfigError, KiterunnerError
-from kiterunner.language.extractor import LandmarkExtractor, NoLandmarkError, normalise_phrase
+from kiterunner.language.extractor import PARSE_SCHEMA, InstructionParse, LandmarkExtractor, ParseResultError
 from kiterunner.language.rules import RuleBasedExtractor
 from kiterunner.outputs import atomic_write_bytes
 
 RESPONSE_FORMATS = ("json_schema", "json_object", "none")
+PROMPT_FILE = "prompt.yaml"
 
-LANDMARK_SCHEMA = {
-    "type": "object",
-    "properties": {"landmarks": {"type": "array", "items": {"type": "string"}}},
-    "required": ["landmarks"],
-    "additionalProperties": False,
-}
 
-SYSTEM_PROMPT = (
-    "You turn a robot navigation instruction into the ordered list of landmarks the robot must visit or pass. "
-    "Rules: list landmarks in the order the robot will reach them, even when the sentence names them in another "
-    "order ('stop at X after you pass Y' gives Y then X; 'before reaching X, pass Y' gives Y then X); a start "
-    "landmark comes first. Copy each landmark in the instruction's own words, lower-cased, without a leading "
-    "article, keeping its colour, size and relation to another object ('bench near the fountain'). Leave out "
-    "verbs, directions (left, right, north), distances and polite words. Answer with JSON only: "
-    '{"landmarks": ["...", "..."]}; an instruction that names no landmark gives {"landmarks": []}.'
-)
+@dataclass(frozen=True)
+class Prompt:
+    """The backend's prompt as read from prompt.yaml: the system message, the retry message ({error} is the
+    problem found in the answer) and the few-shot examples (instruction, answer as a parse)."""
 
-# Few-shot examples: none of them is in the project's instruction set.
-FEW_SHOT = (
-    ("Please turn left at the old oak tree, then drive 30 metres to the blue mailbox.",
-     ["old oak tree", "blue mailbox"]),
-    ("Stop next to the white van after you pass the playground and the brick wall.",
-     ["playground", "brick wall", "white van"]),
-    ("Before you reach the tall flag pole, go past the bench by the pond.",
-     ["bench by the pond", "tall flag pole"]),
-    ("Head north for a bit and then turn around.", []),
-)
+    system: str
+    retry: str
+    examples: tuple[tuple[str, InstructionParse], ...]
+
+
+@functools.cache
+def load_prompt(path: str | None = None) -> Prompt:
+    """The prompt file (default: the packaged prompt.yaml), checked: every example's answer must match the schema."""
+    source = Path(path) if path else importlib.resources.files("kiterunner") / "language" / PROMPT_FILE
+    try:
+        raw = yaml.safe_load(source.read_text("utf-8"))
+        system, retry, examples = str(raw["system"]).strip(), str(raw["retry"]).strip(), raw["examples"]
+        shots = tuple((str(e["instruction"]), InstructionParse.from_json(e["answer"])) for e in examples)
+    except (OSError, yaml.YAMLError, KeyError, TypeError, ParseResultError) as exc:
+        raise ConfigError(f"the LLM prompt file {source} is unusable: {exc}") from exc
+    if "{error}" not in retry:
+        raise ConfigError(f"the LLM prompt file {source}: 'retry' must contain {{error}}")
+    return Prompt(system, retry, shots)
 
 
 class LLMFallbackWarning(UserWarning):
@@ -57,7 +61,7 @@ class LLMRequestError(KiterunnerError):
 
 
 class LLMAnswerError(KiterunnerError):
-    """The LLM's answer is not JSON of the form {"landmarks": [str, ...]}."""
+    """The LLM's answer is not JSON matching PARSE_SCHEMA."""
 
 
 def default_cache_dir() -> Path:
@@ -66,7 +70,7 @@ def default_cache_dir() -> Path:
     return (Path(root) if root else Path.home() / ".cache" / "kiterunner") / "llm"
 
 
-@dataclass
+@dataclass(frozen=True)
 class LLMConfig:
     """Where and how to ask the LLM. Unset fields of `from_env` come from KITERUNNER_LLM_BASE_URL,
     KITERUNNER_LLM_MODEL and OPENAI_API_KEY."""
@@ -112,12 +116,13 @@ class LLMConfig:
         return cls(**values)
 
 
-def build_messages(instruction: str) -> list[dict[str, str]]:
+def build_messages(instruction: str, prompt: Prompt | None = None) -> list[dict[str, str]]:
     """The chat prompt: system rules, the few-shot examples as turns, then the instruction."""
-    messages = [{"role": "system", "content": SYSTEM_PROMPT}]
-    for text, landmarks in FEW_SHOT:
+    prompt = prompt or load_prompt()
+    messages = [{"role": "system", "content": prompt.system}]
+    for text, answer in prompt.examples:
         messages.append({"role": "user", "content": text})
-        messages.append({"role": "assistant", "content": json.dumps({"landmarks": landmarks})})
+        messages.append({"role": "assistant", "content": json.dumps(answer.to_json())})
     messages.append({"role": "user", "content": instruction.strip()})
     return messages
 
@@ -125,24 +130,23 @@ def build_messages(instruction: str) -> list[dict[str, str]]:
 _FENCE = re.compile(r"^\s*```(?:json)?\s*(.*?)\s*```\s*$", re.DOTALL)
 
 
-def parse_answer(content: str | None) -> list[str]:
-    """The landmark list from the model's answer, checked against LANDMARK_SCHEMA (a ```json fence is allowed)."""
+def parse_answer(content: str | None) -> InstructionParse:
+    """The parse in the model's answer, checked against PARSE_SCHEMA (a ```json fence is allowed)."""
     if not content:
-        raise LLMAnswerError("the LLM gave an empty answer")
+        raise LLMAnswerError("the answer is empty")
     fenced = _FENCE.match(content)
     try:
         data = json.loads(fenced.group(1) if fenced else content)
     except ValueError as exc:
-        raise LLMAnswerError(f"the LLM answer is not JSON: {content[:80]!r}") from exc
-    if not isinstance(data, dict) or not isinstance(data.get("landmarks"), list):
-        raise LLMAnswerError(f'the LLM answer lacks a "landmarks" list: {content[:80]!r}')
-    if not all(isinstance(x, str) for x in data["landmarks"]):
-        raise LLMAnswerError(f'the LLM answer\'s "landmarks" are not all strings: {content[:80]!r}')
-    return [p for p in (normalise_phrase(x) for x in data["landmarks"]) if p]
+        raise LLMAnswerError(f"the answer is not JSON ({exc.args[0]}): {content[:80]!r}") from exc
+    try:
+        return InstructionParse.from_json(data)
+    except ParseResultError as exc:
+        raise LLMAnswerError(f"the answer does not match the schema: {exc}") from exc
 
 
 class OpenAIExtractor(LandmarkExtractor):
-    """Asks an OpenAI-compatible chat endpoint for the ordered landmarks (a few-shot prompt, JSON answer)."""
+    """Asks an OpenAI-compatible chat endpoint for the instruction's parse (a few-shot prompt, JSON answer)."""
 
     def __init__(self, config: LLMConfig | None = None):
         self.config = config if config is not None else LLMConfig.from_env()
@@ -168,28 +172,39 @@ class OpenAIExtractor(LandmarkExtractor):
                            "temperature": self.config.temperature}, sort_keys=True)
         return hashlib.sha256(blob.encode("utf-8")).hexdigest()
 
-    def extract(self, instruction: str) -> list[str]:
+    def parse(self, instruction: str) -> InstructionParse:
         messages = build_messages(instruction)
         key = self.cache_key(messages)
-        landmarks = self._cached(key)
-        if landmarks is None:
+        result = self._cached(key)
+        if result is None:
             try:
-                landmarks = parse_answer(self._ask(messages))
+                result = self._ask_valid(messages)
             except (LLMRequestError, LLMAnswerError) as exc:
                 return self._fall_back(instruction, exc)
-            self._store(key, instruction, landmarks)
-        if not landmarks:
-            raise NoLandmarkError(instruction)
-        return landmarks
+            self._store(key, instruction, result)
+        return result
 
-    def _fall_back(self, instruction: str, exc: Exception) -> list[str]:
+    def _ask_valid(self, messages: list[dict[str, str]]) -> InstructionParse:
+        """The answer's parse; an invalid answer is sent back once with what is wrong with it."""
+        content = self._ask(messages)
+        try:
+            return parse_answer(content)
+        except LLMAnswerError as exc:
+            retry = [*messages, {"role": "assistant", "content": content or ""},
+                     {"role": "user", "content": load_prompt().retry.format(error=exc)}]
+            try:
+                return parse_answer(self._ask(retry))
+            except LLMAnswerError as again:
+                raise LLMAnswerError(f"{again} (after a retry; first answer: {exc})") from again
+
+    def _fall_back(self, instruction: str, exc: Exception) -> InstructionParse:
         reason = f"{type(exc).__name__}: {exc}"
         if not self.config.fallback:
             raise KiterunnerError(f"the LLM at {self.config.base_url or 'api.openai.com'} gave no usable answer "
                                   f"({reason})") from exc
         warnings.warn(f"LLM landmark extraction failed ({reason}); using the offline parser instead",
-                      LLMFallbackWarning, stacklevel=3)
-        return self._offline.extract(instruction)
+                      LLMFallbackWarning, stacklevel=4)
+        return self._offline.parse(instruction)
 
     def _ask(self, messages: list[dict[str, str]]) -> str | None:
         client = self._get_client()
@@ -201,7 +216,7 @@ class OpenAIExtractor(LandmarkExtractor):
                       "timeout": self.config.timeout_s}
             if self._response_format == "json_schema":
                 kwargs["response_format"] = {"type": "json_schema", "json_schema": {
-                    "name": "landmarks", "schema": LANDMARK_SCHEMA, "strict": True}}
+                    "name": "instruction_parse", "schema": PARSE_SCHEMA, "strict": True}}
             elif self._response_format == "json_object":
                 kwargs["response_format"] = {"type": "json_object"}
             try:
@@ -228,25 +243,21 @@ class OpenAIExtractor(LandmarkExtractor):
     def _cache_path(self, key: str) -> Path:
         return self.cache_dir / f"{key}.json"
 
-    def _cached(self, key: str) -> list[str] | None:
+    def _cached(self, key: str) -> InstructionParse | None:
         if not self.config.use_cache:
             return None
-        path = self._cache_path(key)
         try:
-            entry = json.loads(path.read_text("utf-8"))
-            landmarks = entry["landmarks"]
-        except (OSError, ValueError, KeyError, TypeError):
+            entry = json.loads(self._cache_path(key).read_text("utf-8"))
+            return InstructionParse.from_json(entry["parse"])
+        except (OSError, ValueError, KeyError, TypeError, ParseResultError):
             return None  # absent or damaged: ask again and overwrite
-        if not isinstance(landmarks, list) or not all(isinstance(x, str) for x in landmarks):
-            return None
-        return landmarks
 
-    def _store(self, key: str, instruction: str, landmarks: list[str]) -> None:
+    def _store(self, key: str, instruction: str, result: InstructionParse) -> None:
         if not self.config.use_cache:
             return
         try:
             self.cache_dir.mkdir(parents=True, exist_ok=True)
-            entry = {"model": self.config.model, "instruction": instruction, "landmarks": landmarks}
+            entry = {"model": self.config.model, "instruction": instruction, "parse": result.to_json()}
             atomic_write_bytes(self._cache_path(key), json.dumps(entry).encode("utf-8"))
         except OSError as exc:
             warnings.warn(f"could not write the LLM cache in {self.cache_dir}: {exc}", stacklevel=3)

@@ -5,11 +5,15 @@
 A landmark that matches nothing in the graph well is not silently routed through random nodes: when the best
 node's similarity for it is below `min_match_score`, `plan_instruction_route` raises `UnmatchedLandmarkError`
 naming it (the score of the best node is in the message).
+
+The landmarks the instruction says to avoid are matched too, and the nodes that look like them cost extra metres
+to pass through (graph.route.avoidance_penalty, from the same calibrated threshold), so the route goes around them
+where the graph allows. The route ends at the node of the instruction's last landmark: where the robot stops.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Sequence
 
 import numpy as np
@@ -17,7 +21,7 @@ from scipy import sparse
 
 from kiterunner.errors import KiterunnerError
 from kiterunner.graph.graph import TopologicalGraph
-from kiterunner.graph.route import RouteConfig, RoutePlan, matching_scores, plan_route
+from kiterunner.graph.route import RouteConfig, RoutePlan, avoidance_penalty, matching_scores, plan_route
 from kiterunner.graph.similarity import similarity_matrix
 from kiterunner.language.extractor import LandmarkExtractor
 from kiterunner.language.matching import ImageTextMatcher
@@ -47,6 +51,8 @@ class InstructionRoute:
     similarity: np.ndarray  # S [N, n]: per node, the max over its images of the cosine with each landmark
     plan: RoutePlan
     best_scores: list[float]  # per landmark, the best node's S
+    avoid: list[str] = field(default_factory=list)  # landmarks to keep away from
+    avoid_penalty_m: np.ndarray | None = None  # per node, the metres charged for entering it (None: nothing avoided)
 
     @property
     def path(self) -> list[int]:
@@ -68,10 +74,12 @@ def route_for_landmarks(graph: TopologicalGraph | None, landmarks: Sequence[str]
                         config: RouteConfig | None = None,
                         min_match_score: float | None = DEFAULT_MIN_MATCH_SCORE,
                         blocked_edges: Sequence[tuple[int, int]] = (),
-                        adjacency: sparse.spmatrix | None = None) -> InstructionRoute:
+                        adjacency: sparse.spmatrix | None = None, avoid: Sequence[str] = (),
+                        avoid_similarity: np.ndarray | None = None) -> InstructionRoute:
     """The route for landmarks whose similarity S is known (columns in the landmarks' order), not using
     `blocked_edges` (edges the robot found it cannot drive). `adjacency` is the graph's, when already at hand (the
-    graph itself is then not needed)."""
+    graph itself is then not needed). `avoid_similarity` [N, len(avoid)] is the similarity of the landmarks to
+    avoid; the nodes like them cost extra to pass (the threshold is min_match_score, else the default)."""
     S = np.asarray(similarity)
     if min_match_score is not None:
         bad = unmatched_landmarks(landmarks, S, min_match_score)
@@ -88,11 +96,18 @@ def route_for_landmarks(graph: TopologicalGraph | None, landmarks: Sequence[str]
     # The matching scores' neighbourhoods are the graph's own (edges added for routing would blur them), the route
     # runs on `adjacency`.
     cfg = config or RouteConfig()
+    penalty = None
+    if avoid:
+        if avoid_similarity is None or np.shape(avoid_similarity) != (S.shape[0], len(avoid)):
+            raise KiterunnerError(f"the similarity of the {len(avoid)} landmark(s) to avoid must be "
+                                  f"[{S.shape[0]}, {len(avoid)}], got {np.shape(avoid_similarity)}")
+        threshold = DEFAULT_MIN_MATCH_SCORE if min_match_score is None else min_match_score
+        penalty = avoidance_penalty(avoid_similarity, threshold, cfg.avoid_penalty_m, own, cfg.neighbourhood_hops)
     M = matching_scores(S, cfg, own)
-    plan = plan_route(adjacency, M, start, replace(cfg, scores="cosine", neighbourhood_hops=0))
+    plan = plan_route(adjacency, M, start, replace(cfg, scores="cosine", neighbourhood_hops=0), penalty)
     plan.landmark_scores = [float(S[v, j]) for j, v in enumerate(plan.landmark_nodes)]
     best = np.max(np.where(np.isfinite(S), S, -np.inf), axis=0, initial=-np.inf)
-    return InstructionRoute(list(landmarks), S, plan, [float(b) for b in best])
+    return InstructionRoute(list(landmarks), S, plan, [float(b) for b in best], list(avoid), penalty)
 
 
 def plan_instruction_route(graph: TopologicalGraph, instruction: str | None = None, *,
@@ -100,10 +115,12 @@ def plan_instruction_route(graph: TopologicalGraph, instruction: str | None = No
                            matcher: ImageTextMatcher | None = None, start: int = 0,
                            config: RouteConfig | None = None,
                            min_match_score: float | None = DEFAULT_MIN_MATCH_SCORE,
-                           progress: bool = False) -> InstructionRoute:
-    """Instruction (or explicit landmarks) -> landmarks -> S -> route from node `start`.
+                           progress: bool = False, avoid: Sequence[str] = ()) -> InstructionRoute:
+    """Instruction (or explicit landmarks) -> landmarks and the landmarks to avoid -> S -> route from node
+    `start`, ending at the last landmark's node.
 
-    extractor defaults to the offline parser and matcher to the shipped kite matcher."""
+    extractor defaults to the offline parser and matcher to the shipped kite matcher; explicit `landmarks` come
+    with `avoid` (default none), an instruction gives both."""
     if landmarks is None:
         if not instruction:
             raise KiterunnerError("give an instruction or the landmarks to route through")
@@ -111,10 +128,14 @@ def plan_instruction_route(graph: TopologicalGraph, instruction: str | None = No
             from kiterunner.language import make_extractor
 
             extractor = make_extractor("offline")
-        landmarks = extractor.extract(instruction)
+        reading = extractor.parse_with_landmarks(instruction)
+        landmarks, avoid = reading.phrases, reading.avoid_phrases
     if matcher is None:
         from kiterunner.language.matching import load_matcher
 
         matcher = load_matcher("kite")
-    S = similarity_matrix(graph, matcher, list(landmarks), progress=progress)
-    return route_for_landmarks(graph, list(landmarks), S, start, config, min_match_score)
+    texts = list(landmarks) + [a for a in avoid if a not in landmarks]
+    S = similarity_matrix(graph, matcher, texts, progress=progress)
+    n = len(landmarks)
+    return route_for_landmarks(graph, list(landmarks), S[:, :n], start, config, min_match_score,
+                               avoid=texts[n:], avoid_similarity=S[:, n:])

@@ -1,0 +1,39 @@
+# The prompt of the LLM landmark backend (kiterunner landmarks --backend openai). Edit it here; the backend sends
+# `system` as the system message, each example as a user turn and the assistant's JSON answer, then the
+# instruction. The answer must match kiterunner.language.extractor.PARSE_SCHEMA; an invalid one is sent back once
+# with the error (`retry`), then the offline parser answers. None of the examples is in the project's instruction
+# sets.
+system: |
+  You read a navigation instruction given to a ground robot in a park and say, as JSON, what the route must do.
+
+  "landmarks": the objects the robot must go to or pass, in the order it will reach them, the last being where
+  it stops. Order them by travel, not by where they appear in the sentence: "stop at X after you pass Y" and
+  "X is your goal; on the way, visit Y" both give Y then X; "before that", "first", "in that order", "in reverse
+  order" say the order too. A start ("from X", "start at X") comes first. A landmark named again straight after
+  itself ("go to the gate; from the gate, ...") is listed once.
+  Each landmark is {"name": ..., "qualifier": ...}: the name in the instruction's own words, lower-case, without
+  a leading article, with its colour and size ("large blue solar panel"; "the blue one" becomes "blue" plus the
+  noun it stands for); the qualifier is its relation to another object ("near the statue"), or "" if none.
+  Correct obvious typos of object names ("fountian" is "fountain").
+
+  "avoid": objects the route must keep away from ("avoid", "stay away from", "not by", "without passing",
+  "rather than", "skip"), in the same form. They are not landmarks.
+
+  "stay_on": surfaces the route should keep to or cross ("along the dirt trail", "stay on the paved path",
+  "cross the lawn") as short phrases ("dirt trail"). They are not landmarks.
+
+  Leave out verbs, directions (left, north), distances, and words that are not places ("in that order",
+  "there", "instead"). An instruction that names no object gives empty lists.
+  Answer with the JSON object only.
+retry: |
+  That answer is not valid: {error}. Answer again with only a JSON object of the form
+  {{"landmarks": [{{"name": str, "qualifier": str}}, ...], "avoid": [{{"name": str, "qualifier": str}}, ...], "stay_on": [str, ...]}}.
+examples:
+  - instruction: "Please turn left at the old oak tree, then drive 30 metres to the blue mailbox."
+    answer: {landmarks: [{name: old oak tree, qualifier: ""}, {name: blue mailbox, qualifier: ""}], avoid: [], stay_on: []}
+  - instruction: "The barn is where you finish. On the way, go past the well near the pond, but keep clear of the tractor."
+    answer: {landmarks: [{name: well, qualifier: near the pond}, {name: barn, qualifier: ""}], avoid: [{name: tractor, qualifier: ""}], stay_on: []}
+  - instruction: "Follow the gravel track to the windmill, and before that, go by the grey gate, not the red one."
+    answer: {landmarks: [{name: grey gate, qualifier: ""}, {name: windmill, qualifier: ""}], avoid: [{name: red gate, qualifier: ""}], stay_on: [gravel track]}
+  - instruction: "Head north for a bit and then turn around."
+    answer: {landmarks: [], avoid: [], stay_on: []}
