@@ -83,6 +83,14 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "without going near", "without passing", "without going past", "without going by", "without going through",
      "without touching", "don't stop at", "do not stop at", "give a wide berth to", "avoid going by",
      "avoid going past", "avoid going near", "stay away", "keep away")
+# 'keep / keeping / stay / steer ... (well) clear of / away from', 'don't / do not / never go near / past / by'
+_cue("neg", None, *(f"{verb} {well}{what}" for verb in ("keep", "keeping", "stay", "staying", "steer", "steering",
+                                                        "keeps", "stays", "get", "move")
+                    for well in ("", "well ", "far ", "right ") for what in ("clear of", "away from")))
+_cue("neg", None, *(f"{no} {go} {where}" for no in ("don't", "do not", "never", "dont", "you shouldn't", "not")
+                    for go in ("go", "drive", "pass", "come", "get", "stop", "move", "walk", "head", "going")
+                    for where in ("near", "past", "by", "close to", "anywhere near", "through", "next to", "at",
+                                  "via", "around", "towards", "toward")))
 _cue("negshort", None, "not", "but not", "and not", "rather than", "instead of", "no", "never", "don't", "do not",
      "not to", "without", "not past", "not by", "not near", "not through", "not via", "not the")
 _cue("offneg", None, "stay off", "keep off", "staying off", "keeping off", "stay off of", "keep off of")

@@ -1,0 +1,169 @@
+"""The offline parser's reading of instructions as people write them: each structure the parser is built around
+(goal first, order by reference, negation scopes, route surfaces, gerunds, compounds, qualifiers, repeated
+mentions, 'the blue one', typos, list markers), tried on sentences that are in neither instruction set; and the
+people-written instruction set itself."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from kiterunner.catalogue import landmark_types_for
+from kiterunner.cli import main
+from kiterunner.errors import KiterunnerError
+from kiterunner.language import InstructionParse, Landmark, RuleBasedExtractor
+from kiterunner.language.instruction_set import heldout_by_draw, load_instruction_set
+
+
+@pytest.fixture(scope="module")
+def parser() -> RuleBasedExtractor:
+    return RuleBasedExtractor()
+
+
+@pytest.mark.parametrize("instruction, landmarks", [
+    # the goal stated first, the way after
+    ("The barn is your destination; get there via the silo.", ["silo", "barn"]),
+    ("Reach the windmill. On your way, look at the well.", ["well", "windmill"]),
+    ("Your goal is the greenhouse. Go past the pond and then the orchard to get there.",
+     ["pond", "orchard", "greenhouse"]),
+    ("End at the tractor; begin by visiting the scarecrow.", ["scarecrow", "tractor"]),
+    ("To reach the chapel, first go around the well and then past the oak.", ["well", "oak", "chapel"]),
+    ("I'll wait at the barn. Get there by going past the silo.", ["silo", "barn"]),
+    # order given by reference rather than position
+    ("Go to the pond, and before that, the mailbox.", ["mailbox", "pond"]),
+    ("See the silo and the barn, in that order.", ["silo", "barn"]),
+    ("Visit the silo, the barn and the pond in reverse order.", ["pond", "barn", "silo"]),
+    ("Stop at the chapel, having first passed the oak.", ["oak", "chapel"]),
+    ("The barn after the silo.", ["silo", "barn"]),
+    ("Finish at the barn. Before it: the silo. First: the gate.", ["gate", "silo", "barn"]),
+    ("Go to the barn. Actually, first go to the well, then the barn.", ["well", "barn"]),
+    # gerunds and words that are not places
+    ("Stop at the barn after inspecting the tractor.", ["tractor", "barn"]),
+    ("Go to the pond and wait there, then head to the barn instead.", ["pond", "barn"]),
+    ("Hello! Maybe go to the silo first, and then the barn, thanks.", ["silo", "barn"]),
+    # compound names and qualifiers stay one landmark
+    ("Go past the bus stop sign and stop at the picnic table near the oak.",
+     ["bus stop sign", "picnic table near the oak"]),
+    ("Park next to the red car beside the phone box.", ["red car beside the phone box"]),
+    # one landmark mentioned twice in a row counts once; a later return is a visit
+    ("Go to the well, and after the well, the barn.", ["well", "barn"]),
+    ("Head for the silo. At the silo, turn right and go to the barn.", ["silo", "barn"]),
+    ("Start at the barn, go to the well, and come back to the barn.", ["barn", "well", "barn"]),
+    ("The blue car is where I parked. Pass the well, then go to the car.", ["well", "blue car"]),
+    # 'the blue one', ordinals
+    ("Pass the white gate and the green one, then stop at the barn.", ["white gate", "green gate", "barn"]),
+    ("Go past the statue, the bronze one, and stop at the well.", ["bronze statue", "well"]),
+    ("Pass the first bench, then the second, and stop at the well.", ["first bench", "second bench", "well"]),
+    # typos of catalogue words, casing, chat shorthand, list markers, arrows
+    ("GO TO THE FOUNTIAN THEN THE KISOK", ["fountain", "kiosk"]),
+    ("drive 2 the watter tank n then the cabbin pls", ["water tank", "cabin"]),
+    ("1) the signpost 2) the straw bale 3) the shed", ["signpost", "straw bale", "shed"]),
+    ("gate -> hay bale -> cabin", ["gate", "hay bale", "cabin"]),
+    # old-style instructions keep working
+    ("Stop at the kiosk after you pass the statue and the picnic table.", ["statue", "picnic table", "kiosk"]),
+    ("Before reaching the gate, go past the phone booth and the signpost.", ["phone booth", "signpost", "gate"]),
+])
+def test_ordered_landmarks(parser, instruction, landmarks):
+    assert parser.extract(instruction) == landmarks
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    ("Go to the barn but not by the pond.", ["barn"], ["pond"]),
+    ("Head for the silo and stay away from the tractors.", ["silo"], ["tractors"]),
+    ("Get to the chapel without going near the well.", ["chapel"], ["well"]),
+    ("Take the way past the oak rather than the one past the pond, and stop at the barn.", ["oak", "barn"],
+     ["pond"]),
+    ("Skipping the silo, go straight to the barn.", ["barn"], ["silo"]),
+    ("Avoid the well and the pond; go to the barn via the oak.", ["oak", "barn"], ["well", "pond"]),
+    ("Go to the yellow tractor instead of the red one.", ["yellow tractor"], ["red tractor"]),
+    ("Pass the silo. Not the big one, the small one. Then stop at the barn.", ["small silo", "barn"],
+     ["big silo"]),
+    ("Drive to the barn, keeping well clear of the fountain and the statue.", ["barn"], ["fountain", "statue"]),
+    ("Go around the pond, not through it, to the barn.", ["pond", "barn"], []),
+])
+def test_avoided_landmarks_are_not_visited(parser, instruction, landmarks, avoid):
+    reading = parser.parse(instruction)
+    assert reading.phrases == landmarks
+    assert reading.avoid_phrases == avoid
+
+
+@pytest.mark.parametrize("instruction, landmarks, stay_on", [
+    ("Follow the dirt trail to the barn.", ["barn"], ["dirt trail"]),
+    ("Stay on the paved path until you reach the well, then go to the barn.", ["well", "barn"], ["paved path"]),
+    ("Cross the lawn to the bench.", ["bench"], ["lawn"]),
+    ("Take the path through the trees to the cabin.", ["cabin"], ["path through the trees"]),
+    ("Keep off the grass and go along the gravel path to the gate.", ["gate"], ["gravel path"]),
+    ("Go to the gate near the road.", ["gate near the road"], []),
+])
+def test_route_surfaces_are_not_landmarks(parser, instruction, landmarks, stay_on):
+    reading = parser.parse(instruction)
+    assert reading.phrases == landmarks
+    assert list(reading.stay_on) == stay_on
+
+
+def test_qualifier_is_split_from_the_name(parser):
+    reading = parser.parse("Wait at the bench near the statue, then the bale of hay by the shed.")
+    assert reading.landmarks == (Landmark("bench", "near the statue"), Landmark("bale of hay", "by the shed"))
+    assert reading.phrases == ["bench near the statue", "bale of hay by the shed"]
+
+
+def test_real_words_are_not_corrected_into_catalogue_words(parser):
+    assert parser.extract("Stop at the stack of tyres by the tall pine.") == ["stack of tyres by the tall pine"]
+
+
+def test_detail_json_round_trips(parser):
+    reading = parser.parse("Along the dirt trail, go past the hut to the gate, avoiding the red post.")
+    data = reading.to_json()
+    assert data == {"landmarks": [{"name": "hut", "qualifier": ""}, {"name": "gate", "qualifier": ""}],
+                    "avoid": [{"name": "red post", "qualifier": ""}], "stay_on": ["dirt trail"]}
+    assert InstructionParse.from_json(json.loads(json.dumps(data))) == reading
+
+
+def test_cli_detail_prints_the_whole_reading(capsys, monkeypatch):
+    assert main(["landmarks", "Go to the gate, avoiding the kiosk.", "--detail"]) == 0
+    assert json.loads(capsys.readouterr().out) == {"landmarks": [{"name": "gate", "qualifier": ""}],
+                                                   "avoid": [{"name": "kiosk", "qualifier": ""}], "stay_on": []}
+    import io
+
+    monkeypatch.setattr("sys.stdin", io.StringIO("go to the gate, not the kiosk\nturn left\n"))
+    assert main(["landmarks", "--detail"]) == 2  # the second line names no landmark
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert lines[0]["avoid"] == [{"name": "kiosk", "qualifier": ""}] and lines[1]["landmarks"] == []
+
+
+def test_extraction_is_fast(parser):
+    import time
+
+    text = ("The gate is your goal. Go past the bench near the statue along the dirt trail, then the kiosk, "
+            "avoiding the fountain.")
+    t0 = time.perf_counter()
+    for _ in range(50):
+        parser.parse(text)
+    assert (time.perf_counter() - t0) / 50 < 0.02  # generous on shared machines; the benchmark measures it
+
+
+def test_people_set_is_big_varied_labelled_and_split_by_its_seeded_draw():
+    examples = load_instruction_set(name="people")
+    assert len(examples) >= 300
+    held = {ex.id for ex in examples if ex.split == "heldout"}
+    assert len(held) == len(examples) // 2 and held == heldout_by_draw([ex.id for ex in examples], 13)
+    assert sum(bool(ex.avoid) for ex in examples) >= 50 and sum(bool(ex.stay_on) for ex in examples) >= 30
+    words = " ".join(" ".join(ex.landmarks) for ex in examples)
+    for kind in ("structured", "unstructured"):  # both park kinds, names and synonyms
+        only_here = [t for t in landmark_types_for(kind) if t.kinds == (kind,)]
+        assert all(any(n.lower() in words for n in (t.name, *t.synonyms)) for t in only_here)
+    for synonym in ("photovoltaic panel", "telephone box", "bale of hay", "cistern", "sculpture", "guidepost"):
+        assert synonym in words
+    assert all(ex.landmarks and all(p == p.lower() for p in ex.landmarks) for ex in examples)
+
+
+def test_people_set_refuses_a_tampered_split(tmp_path):
+    raw = json.loads((load_instruction_set.__globals__["importlib"].resources.files("kiterunner") / "language"
+                      / "instructions_people.json").read_text("utf-8"))
+    first = raw["instructions"][0]
+    first["split"] = "dev" if first["split"] == "heldout" else "heldout"
+    bad = tmp_path / "people.json"
+    bad.write_text(json.dumps(raw))
+    with pytest.raises(KiterunnerError, match="against the draw with seed 13"):
+        load_instruction_set(bad)
