@@ -60,6 +60,9 @@ def parser() -> RuleBasedExtractor:
     ("drive 2 the watter tank n then the cabbin pls", ["water tank", "cabin"]),
     ("1) the signpost 2) the straw bale 3) the shed", ["signpost", "straw bale", "shed"]),
     ("gate -> hay bale -> cabin", ["gate", "hay bale", "cabin"]),
+    ("Head to the picnic table. Before you get there, stop at the slide.", ["slide", "picnic table"]),
+    ("Please take me to the bench that is near the statue.", ["bench near the statue"]),
+    ("Drive down the dirt track, past the round bale, and halt at the storage tank.", ["round bale", "storage tank"]),
     # old-style instructions keep working
     ("Stop at the kiosk after you pass the statue and the picnic table.", ["statue", "picnic table", "kiosk"]),
     ("Before reaching the gate, go past the phone booth and the signpost.", ["phone booth", "signpost", "gate"]),
@@ -81,6 +84,8 @@ def test_ordered_landmarks(parser, instruction, landmarks):
      ["big silo"]),
     ("Drive to the barn, keeping well clear of the fountain and the statue.", ["barn"], ["fountain", "statue"]),
     ("Go around the pond, not through it, to the barn.", ["pond", "barn"], []),
+    ("Go to the bench near the fountain, not the one near the statue.", ["bench near the fountain"],
+     ["bench near the statue"]),
 ])
 def test_avoided_landmarks_are_not_visited(parser, instruction, landmarks, avoid):
     reading = parser.parse(instruction)

@@ -69,6 +69,7 @@ class _Clause:
     reverse: bool = False
     opener: str | None = None  # "sub" (led by 'after', 'before', ...), "lead" ('passing') or "via" ('via', 'by way of')
     sentence: bool = False  # opens a sentence (not a step of a sequence: 'then', 'after that')
+    refers: bool = False  # says 'there' or 'it' ('before you get there': before the clause it hangs on)
     phrases: list[tuple[int, _Mention]] = field(default_factory=list)
 
     def ordered(self) -> list[_Mention]:
@@ -231,7 +232,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if antecedent is None:
                     return
                 modifiers = [w for w in name if w not in ("one", "ones")]
-                if not modifiers:
+                if not modifiers and not qualifier:
                     return
                 name = modifiers + antecedent.head.split()
                 head = antecedent.head.split()
@@ -283,6 +284,15 @@ class RuleBasedExtractor(LandmarkExtractor):
         while i + 1 < len(tokens):
             i += 1
             text, kind, role = tokens[i]
+            if text in ("that", "which", "that's", "which's") and np:
+                j = i + 1  # 'the bench that is near the statue': the relation belongs to the phrase
+                while j < len(tokens) and tokens[j][0] in ("is", "are", "'s", "stands", "sits", "lies", "was"):
+                    j += 1
+                if j < len(tokens) and tokens[j][0] in _RELATIONS:
+                    i = j - 1
+                    continue
+            if text in ("there", "it"):
+                clause().refers = True
             in_phrase = bool(np) or st.det
             if kind in ("pin", "first", "next") and text in ("last", "first", "next") and in_phrase and not np:
                 kind = "word"  # 'the last kiosk', 'the first bench'
@@ -341,6 +351,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if clause().phrases and (kind == "before_ref" or text.startswith(("but", "actually"))):
                     new_clause()
                 clause().rel = "way" if kind == "way" else "first"
+                clause().refers = clause().refers or "there" in text.split() or "it" in text.split()
             elif kind == "pin":
                 close_np()
                 clause().pin = True
@@ -431,7 +442,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         nouns ('car park sign'), or right after an article unless a preposition follows ('the finish is ...', not
         'have a look at')."""
         if np:
-            return verb in self._nouns or next_kind in ("noun", "word")
+            return verb in self._nouns or verb in SURFACES or next_kind in ("noun", "word")
         return det and (verb in SURFACES or verb in self._nouns or next_kind not in ("prep", "weak", "lead"))
 
     def _refines(self, previous: _Mention, name: list[str]) -> bool:
@@ -464,6 +475,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             else:
                 host = next_main if (c.after_comma and c.ends_with_comma) else prev_main
             (before_host if c.kind == "after" else after_host)[host].append(k)
+            if c.kind == "before" and c.refers and not c.phrases and host is not None:
+                clauses[host].rel = clauses[host].rel or "first"
         order: list[_Clause] = []
         for m in mains:
             order.extend(clauses[k] for k in before_host[m])
