@@ -79,7 +79,8 @@ def load_instruction_set(path: str | Path | None = None, name: str = "project") 
         raise DatasetError(f"instruction set {source}: duplicate ids")
     if isinstance(seed, int):
         held = heldout_by_draw([ex.id for ex in examples], seed)
-        rule, wrong = f"the draw with seed {seed}", [ex.id for ex in examples if (ex.id in held) != (ex.split == "heldout")]
+        rule = f"the draw with seed {seed}"
+        wrong = [ex.id for ex in examples if (ex.id in held) != (ex.split == "heldout")]
     else:
         rule, wrong = "the rule", [ex.id for ex in examples if heldout_by_rule(ex.id) != (ex.split == "heldout")]
     if wrong:

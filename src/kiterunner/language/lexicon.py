@@ -42,7 +42,7 @@ _cue("pin", None, "lastly", "and lastly", "last of all", "and last of all", "eve
      "in the end", "at the end", "last", "finally stop", "is where you stop", "is where you end",
      "is where you finish", "is where i parked", "where you stop", "is your goal", "is your destination",
      "is the goal", "is the destination", "is the last", "the end point is", "the endpoint is")
-_cue("next", None, "next")
+_cue("next", None, "next", "second", "secondly", "third", "thirdly", "fourth", "fifth", "then next")
 _cue("comma", None, ",", ":", "-")
 _cue("and", None, "and", "or", "&", "as well as", "plus", "and also")
 _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
@@ -72,7 +72,7 @@ _cue("prep", START, "from", "starting from", "starting at", "beginning at", "beg
 _cue("weak", GOAL, "at", "near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing",
      "on", "in", "nearby", "across from", "up", "@", "by the side of", "right in front of")
 _cue("weak", PATH, "by", "under", "beneath", "below", "underneath")
-_cue("rel", None, "with", "of")
+_cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "farthest from", "right next to")
 _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away from", "keep away from",
      "keeping away from", "keep well away from", "keeping well away from", "stay well away from",
      "stay clear of", "stay well clear of", "staying clear of", "keep clear of", "keeping clear of",
@@ -87,10 +87,13 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
 _cue("neg", None, *(f"{verb} {well}{what}" for verb in ("keep", "keeping", "stay", "staying", "steer", "steering",
                                                         "keeps", "stays", "get", "move")
                     for well in ("", "well ", "far ", "right ") for what in ("clear of", "away from")))
-_cue("neg", None, *(f"{no} {go} {where}" for no in ("don't", "do not", "never", "dont", "you shouldn't", "not")
+_NEGATORS = ("don't", "do not", "never", "dont", "shouldn't", "should not", "not", "didn't", "mustn't", "must not",
+             "won't", "can't", "cannot", "please don't")
+_cue("neg", None, *(f"{no} {go} {where}" for no in _NEGATORS
                     for go in ("go", "drive", "pass", "come", "get", "stop", "move", "walk", "head", "going")
                     for where in ("near", "past", "by", "close to", "anywhere near", "through", "next to", "at",
                                   "via", "around", "towards", "toward")))
+_cue("negshort", None, *_NEGATORS)
 _cue("negshort", None, "not", "but not", "and not", "rather than", "instead of", "no", "never", "don't", "do not",
      "not to", "without", "not past", "not by", "not near", "not through", "not via", "not the")
 _cue("offneg", None, "stay off", "keep off", "staying off", "keeping off", "stay off of", "keep off of")
@@ -160,7 +163,8 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "roughly", "exactly", "quite", "rather", "pretty", "fairly", "immediately", "finally", "whose", "whom",
           "this", "these", "those", "such", "same", "own", "him", "her", "his", "she", "he", "one's", "anyone",
           "someone", "everyone", "nobody", "somebody", "everybody", "enough", "another", "meanwhile", "sometime",
-          "whatever", "wherever", "whenever", "am", "be", "is", "are", "was", "were"}
+          "whatever", "wherever", "whenever", "am", "be", "is", "are", "was", "were", "possible", "able", "ready",
+          "happy", "best", "better", "necessary", "important", "rather"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh"}
 # Words that name no landmark on their own ('the path', 'the second left', 'the far end').
 GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", "route", "street", "lane",

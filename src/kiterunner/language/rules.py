@@ -37,8 +37,10 @@ from kiterunner.language.lexicon import (ARTICLES, COLOUR_WORDS, CUES, DIRECTION
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
 _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing", "on", "by",
               "under", "beneath", "below", "underneath", "with", "of", "across from", "in", "alongside", "between",
-              "beyond", "nearest", "closest to", "parked by", "parked next to", "at"}
-_SURFACE_RELATIONS = {"through"}  # 'the path through the trees' is one surface
+              "beyond", "nearest", "closest to", "nearest to", "closest", "furthest from", "farthest from",
+              "right next to",
+              "parked by", "parked next to", "at"}
+_SURFACE_RELATIONS = {"through", "around"}  # 'the path through the trees' is one surface
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
 _CLAUSE_STARTERS = ("verb", "after", "before", "seq", "lead", "neg", "negshort", "offneg", "first", "way", "pin",
                     "before_ref", "but")
@@ -68,6 +70,7 @@ class _Clause:
     pin: bool = False  # its landmarks are where the robot stops
     reverse: bool = False
     opener: str | None = None  # "sub" (led by 'after', 'before', ...), "lead" ('passing') or "via" ('via', 'by way of')
+    via_first: bool = False  # 'via' came before any of its landmarks ('..., go via the kiosk')
     sentence: bool = False  # opens a sentence (not a step of a sequence: 'then', 'after that')
     refers: bool = False  # says 'there' or 'it' ('before you get there': before the clause it hangs on)
     phrases: list[tuple[int, _Mention]] = field(default_factory=list)
@@ -222,7 +225,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     clause().pin = True
                     return
             core = next((name[:k] for k, w in enumerate(name) if w in _SURFACE_RELATIONS and k), head)
-            if core[-1] in SURFACES and core[-1] not in self._nouns:
+            content = [w for w in core if w not in GENERIC or w in SURFACES]
+            if content and content[-1] in SURFACES and content[-1] not in self._nouns:
                 if not (st.neg or st.offneg):
                     stay_on.append(phrase)
                 return
@@ -234,8 +238,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 modifiers = [w for w in name if w not in ("one", "ones")]
                 if not modifiers and not qualifier:
                     return
-                name = modifiers + antecedent.head.split()
                 head = antecedent.head.split()
+                if name[-1] == "one" and head[-1].endswith("s") and head[-1][:-1] in self._lexicon_words:
+                    head = [*head[:-1], head[-1][:-1]]  # 'the hay bales ... the one closest to the cabin'
+                name = modifiers + head
             elif all(w in GENERIC or w in ARTICLES or w.isdigit() for w in name):
                 return
             if not introduced and not (set(name) & self._lexicon_words):
@@ -294,7 +300,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             if text in ("there", "it"):
                 clause().refers = True
             in_phrase = bool(np) or st.det
-            if kind in ("pin", "first", "next") and text in ("last", "first", "next") and in_phrase and not np:
+            if kind in ("pin", "first", "next") and text in ORDINALS | {"secondly", "thirdly"} and in_phrase and not np:
                 kind = "word"  # 'the last kiosk', 'the first bench'
             if kind == "hard" or (kind == "next" and not in_phrase):
                 close_np()
@@ -348,7 +354,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
             elif kind in ("first", "before_ref", "way"):
                 close_np()
-                if clause().phrases and (kind == "before_ref" or text.startswith(("but", "actually"))):
+                at_end = next_significant(i) is None or next_significant(i)[1] == "hard"
+                if clause().phrases and not at_end and (kind == "before_ref" or text.startswith(("but", "actually"))):
                     new_clause()
                 clause().rel = "way" if kind == "way" else "first"
                 clause().refers = clause().refers or "there" in text.split() or "it" in text.split()
@@ -384,6 +391,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if not clause().started:
                     clause().kind = "after"
                 clause().opener = clause().opener or ("via" if text in ("via", "by way of") else "lead")
+                clause().via_first = clause().via_first or (text in ("via", "by way of") and not clause().phrases)
                 st.role = role
                 st.introduced = True
                 clause().started = True
@@ -458,6 +466,10 @@ class RuleBasedExtractor(LandmarkExtractor):
     @staticmethod
     def _order(clauses: list[_Clause]) -> list[_Clause]:
         """Travel order of a step's clauses: subordinate clauses placed around the main clause they hang on."""
+        for c in clauses:  # '..., go via the kiosk': a main clause of passed landmarks only hangs on its neighbour
+            if c.kind == "main" and c.via_first and c.phrases and all(r == PATH for r, _ in c.phrases) and any(
+                    o.phrases and o.kind == "main" and o is not c for o in clauses):
+                c.kind = "after"
         mains = [k for k, c in enumerate(clauses) if c.kind == "main"]
         if not mains:
             return list(clauses)
@@ -473,7 +485,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif next_main is None:
                 host = prev_main
             else:
-                host = next_main if (c.after_comma and c.ends_with_comma) else prev_main
+                enclosed = c.after_comma and c.ends_with_comma and clauses[next_main].phrases
+                host = next_main if enclosed else prev_main
             (before_host if c.kind == "after" else after_host)[host].append(k)
             if c.kind == "before" and c.refers and not c.phrases and host is not None:
                 clauses[host].rel = clauses[host].rel or "first"
