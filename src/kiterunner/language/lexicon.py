@@ -55,8 +55,8 @@ _cue("before_ref", None, "before that", "before it", "before this", "before doin
 _cue("first", None, "first", "firstly", "but first", "first of all", "to begin with", "start by", "start with",
      "begin by", "begin with", "actually first", "but before that")
 _cue("way", None, "on the way", "along the way", "on your way", "on my way", "en route", "on the way there",
-     "on your way there", "to get there", "get there", "go there", "head there", "on the way back",
-     "get there by", "to reach it", "to get to it")
+     "on your way there", "to get there", "get there", "go there", "head there", "get there by", "to reach it",
+     "to get to it")
 _cue("purpose", GOAL, "to reach", "to get to", "in order to reach", "in order to get to", "so as to reach")
 _cue("seq", GOAL, "until", "till", "up until", "until you", "until reaching", "as far as", "until you get to",
      "until you reach")
@@ -100,16 +100,15 @@ _cue("offneg", None, "stay off", "keep off", "staying off", "keeping off", "stay
 _cue("reverse", None, "in reverse order", "in the reverse order", "in reverse", "in the opposite order",
      "backwards order")
 _cue("but", None, "but", "however", "though", "although", "but then", "yet")
-_cue("drop", None, "right away", "all the way", "the whole way", "as well", "if you can", "for me", "make sure",
+_cue("drop", None, "on the way back", "don't forget to", "do not forget to", "remember to", "be sure to",
+     "make sure to", "make sure you", "right away", "all the way", "the whole way", "as well", "if you can", "for me", "make sure",
      "go ahead", "a bit", "a little", "for a bit", "for a while", "once more", "one more time", "in that order",
      "in this order", "in order", "that's the order", "in the order given", "at all costs", "if possible",
      "if it's not too much trouble", "not too much trouble", "by the fastest route", "the long way",
      "the long way round", "the quickest way", "thank you", "thanks so much", "got it", "listen up",
      "off you go", "here's the plan", "the plan is", "i think", "so basically", "that'd be great",
-     "the best plan is", "is to", "making sure", "a trip", "take a trip", "take a walk", "on the left",
-     "on the right", "no detours", "for the day", "you came in by", "the other way", "again",
-     "go back", "come back", "straight back", "make a loop", "make a beeline for", "make your way",
-     "make my way", "make our way", "make a stop", "two stops", "three stops", "make two stops")
+     "the best plan is", "is to", "making sure", "a trip", "on the left", "on the right", "no detours",
+     "for the day", "you came in by", "the other way", "again", "straight back", "two stops", "three stops")
 
 VERB_ROLES: dict[str, int | None] = {}
 for _w in ("pass", "passes", "passed", "cross", "crossing", "crossed", "circle", "circling", "skirt", "skirting",
@@ -137,7 +136,9 @@ for _w in ("go", "goes", "going", "gone", "went", "head", "heading", "walk", "wa
            "you'd", "we're", "remember", "know", "put", "leads", "pointing", "show", "tell", "listen", "mind",
            "watch", "hop", "zip", "nip", "pop", "dash", "mosey", "stroll", "jog", "amble", "pop over", "comes",
            "has", "had", "was", "were", "said", "says", "get back", "come back", "head back", "go back", "turn around",
-           "does", "did", "ought", "please", "kindly", "becomes"):
+           "does", "did", "ought", "please", "kindly", "becomes", "make your way", "make my way", "make our way",
+           "take a trip", "take a walk", "make a loop", "make a beeline", "make a detour", "make two stops",
+           "make a stop", "make stops"):
     VERB_ROLES.setdefault(_w, None)
 
 DIRECTIONS = {"left", "right", "straight", "ahead", "forward", "forwards", "onward", "onwards", "backward",

@@ -41,6 +41,8 @@ _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", 
               "right next to",
               "parked by", "parked next to", "at"}
 _SURFACE_RELATIONS = {"through", "around"}  # 'the path through the trees' is one surface
+_AUXILIARIES = {"have", "has", "had", "having", "is", "are", "was", "were", "be", "been", "do", "did", "does", "can",
+                "could", "will", "would", "should", "must", "may", "need"}
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
 _CLAUSE_STARTERS = ("verb", "after", "before", "seq", "lead", "neg", "negshort", "offneg", "first", "way", "pin",
                     "before_ref", "but")
@@ -72,6 +74,7 @@ class _Clause:
     opener: str | None = None  # "sub" (led by 'after', 'before', ...), "lead" ('passing') or "via" ('via', 'by way of')
     via_first: bool = False  # 'via' came before any of its landmarks ('..., go via the kiosk')
     sentence: bool = False  # opens a sentence (not a step of a sequence: 'then', 'after that')
+    negated: bool = False  # holds a negation
     refers: bool = False  # says 'there' or 'it' ('before you get there': before the clause it hangs on)
     phrases: list[tuple[int, _Mention]] = field(default_factory=list)
 
@@ -207,7 +210,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         def close_np() -> None:
             words = list(np)
             np.clear()
-            introduced = st.introduced or st.det
+            introduced, had_article = st.introduced or st.det, st.det or any(w in ARTICLES for w in words)
             st.det = st.introduced = False
             while words and (words[-1] in _RELATIONS | _SURFACE_RELATIONS or words[-1] in ARTICLES
                              or words[-1] == "and"):
@@ -244,8 +247,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                 name = modifiers + head
             elif all(w in GENERIC or w in ARTICLES or w.isdigit() for w in name):
                 return
-            if not introduced and not (set(name) & self._lexicon_words):
-                return  # a bare word opening a clause is not an object ('hello', 'maybe')
+            if not (set(name) & self._lexicon_words) and (not introduced or (
+                    len(name) == 1 and name[0].endswith("ing") and not had_article)):
+                return  # a bare word opening a clause is not an object ('hello', 'maybe'), nor a lone gerund
             mention = _Mention(" ".join(name), " ".join(qualifier), " ".join(head))
             memory["last"] = mention
             if st.neg:
@@ -253,7 +257,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 return
             previous = memory["positive"]
             if resolved and previous is not None and previous.head == mention.head and self._refines(previous, name):
-                previous.name = mention.name  # 'the statue, the bronze one'
+                previous.name = mention.name  # 'the statue, the bronze one'; 'the bale, the one by the fence'
+                previous.qualifier = previous.qualifier or mention.qualifier
                 return
             memory["positive"] = mention
             role = st.role
@@ -265,8 +270,10 @@ class RuleBasedExtractor(LandmarkExtractor):
             close_np()
             st.reset()
             c = clause()
-            if c.kind == "main" and not c.phrases and (c.rel or c.pin) and kind == "main":
-                return  # 'Before that, go by the post': the marker belongs to the clause it leads
+            if c.kind == "main" and not c.phrases and (c.rel or c.pin or not c.started):
+                c.kind = kind  # 'Before that, go by the post': the marker belongs to the clause it leads
+                c.after_comma = c.after_comma or after_comma
+                return
             segments[-1].append(_Clause(kind=kind, after_comma=after_comma))
 
         def next_significant(i: int) -> tuple[str, str, int | None] | None:
@@ -338,7 +345,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if starts_clause(next_significant(i)):
                     new_clause()
             elif kind == "after" and text == "after" and i + 1 < len(tokens) and tokens[i + 1][1] == "verb" \
-                    and not tokens[i + 1][0].endswith("ing") and tokens[i + 1][0] != "having":
+                    and not tokens[i + 1][0].endswith("ing") and "'" not in tokens[i + 1][0] \
+                    and tokens[i + 1][0] not in _AUXILIARIES:
                 close_np()  # 'after go to the kiosk': afterwards
                 segments.append([_Clause()])
                 st.reset()
@@ -377,6 +385,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()
                 st.neg = "long" if kind == "neg" else (st.neg or "short")
                 st.introduced = True
+                clause().negated = True
                 clause().started = True
             elif kind == "offneg":
                 close_np()
@@ -405,6 +414,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                 elif kind == "weak":
                     st.weak = role
                 st.introduced = True
+                clause().started = True
+            elif kind == "verb" and text.endswith("ing") and not clause().started and clause().after_comma \
+                    and not clause().phrases and not np and role != GOAL:
+                st.role = st.weak = None
+                st.verb_role = role
+                st.introduced = True
+                clause().via_first = True  # '..., making a detour round the fountain': on the way
                 clause().started = True
             elif kind == "verb" and not self._verb_is_noun(text, np, st.det, tokens[i + 1][1] if i + 1 < len(tokens)
                                                            else None):
@@ -473,13 +489,15 @@ class RuleBasedExtractor(LandmarkExtractor):
         mains = [k for k, c in enumerate(clauses) if c.kind == "main"]
         if not mains:
             return list(clauses)
+        # A subordinate clause does not hang on a clause that only says what to avoid.
+        hosts = [k for k in mains if clauses[k].phrases or not clauses[k].negated] or mains
         before_host: dict[int, list[int]] = {k: [] for k in mains}
         after_host: dict[int, list[int]] = {k: [] for k in mains}
         for k, c in enumerate(clauses):
             if c.kind == "main":
                 continue
-            prev_main = max((m for m in mains if m < k), default=None)
-            next_main = min((m for m in mains if m > k), default=None)
+            prev_main = max((m for m in hosts if m < k), default=None)
+            next_main = min((m for m in hosts if m > k), default=None)
             if prev_main is None:
                 host = next_main
             elif next_main is None:
