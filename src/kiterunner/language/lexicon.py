@@ -25,6 +25,7 @@ START, PATH, GOAL = 0, 1, 2
 #   neg      'avoid', 'stay away from': the landmarks up to the end of the clause are to be avoided
 #   negshort 'not', 'rather than', 'instead of': the same, up to the next comma
 #   offneg   'stay off', 'keep off': a surface not to drive on (not modelled: dropped)
+#   negafter 'is off limits', 'should be avoided': the clause's landmarks so far are to be avoided
 #   reverse  'in reverse order'                                but     'but', 'however'
 #   purpose  'to reach X': X is the goal
 CUES: dict[str, tuple[str, int | None]] = {}
@@ -81,7 +82,8 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "do not go near", "don't go past", "do not go past", "don't pass", "do not pass", "don't touch",
      "do not touch", "don't go anywhere near", "do not go anywhere near", "don't go by", "do not go by",
      "without going near", "without passing", "without going past", "without going by", "without going through",
-     "without touching", "don't stop at", "do not stop at", "give a wide berth to", "avoid going by",
+     "without touching", "don't stop at", "do not stop at", "give a wide berth to", "avoid going by", "bypass",
+     "bypassing",
      "avoid going past", "avoid going near", "stay away", "keep away")
 # 'keep / keeping / stay / steer ... (well) clear of / away from', 'don't / do not / never go near / past / by'
 _cue("neg", None, *(f"{verb} {well}{what}" for verb in ("keep", "keeping", "stay", "staying", "steer", "steering",
@@ -96,12 +98,18 @@ _cue("neg", None, *(f"{no} {go} {where}" for no in _NEGATORS
 _cue("negshort", None, *_NEGATORS)
 _cue("negshort", None, "not", "but not", "and not", "rather than", "instead of", "no", "never", "don't", "do not",
      "not to", "without", "not past", "not by", "not near", "not through", "not via", "not the")
+# Said after what is to be avoided: 'the fountain is off limits', 'the hay bales should be avoided'.
+_cue("negafter", None, *(f"{be}{what}" for be in ("", "is ", "are ", "should be ", "must be ", "is to be ",
+                                                   "are to be ", "needs to be ", "need to be ", "will be ")
+                         for what in ("off limits", "avoided", "skipped", "closed", "blocked", "out of bounds",
+                                      "a no-go", "no-go", "not allowed", "forbidden", "off-limits")))
 _cue("offneg", None, "stay off", "keep off", "staying off", "keeping off", "stay off of", "keep off of")
 _cue("reverse", None, "in reverse order", "in the reverse order", "in reverse", "in the opposite order",
      "backwards order")
 _cue("but", None, "but", "however", "though", "although", "but then", "yet")
 _cue("drop", None, "on the way back", "don't forget to", "do not forget to", "remember to", "be sure to",
-     "make sure to", "make sure you", "right away", "all the way", "the whole way", "as well", "if you can", "for me", "make sure",
+     "make sure to", "make sure you", "right away", "all the way", "the whole way", "as well", "if you can",
+     "for me", "make sure",
      "go ahead", "a bit", "a little", "for a bit", "for a while", "once more", "one more time", "in that order",
      "in this order", "in order", "that's the order", "in the order given", "at all costs", "if possible",
      "if it's not too much trouble", "not too much trouble", "by the fastest route", "the long way",
@@ -112,7 +120,7 @@ _cue("drop", None, "on the way back", "don't forget to", "do not forget to", "re
 
 VERB_ROLES: dict[str, int | None] = {}
 for _w in ("pass", "passes", "passed", "cross", "crossing", "crossed", "circle", "circling", "skirt", "skirting",
-           "overtake", "bypass", "cut"):
+           "overtake", "cut"):
     VERB_ROLES[_w] = PATH
 for _w in ("reach", "reaching", "reached", "arrive", "arriving", "arrived", "get", "getting", "got", "stop",
            "stopping", "halt", "halting", "wait", "waiting", "visit", "visiting", "visited", "find", "finding",

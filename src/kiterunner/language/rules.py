@@ -185,7 +185,8 @@ class RuleBasedExtractor(LandmarkExtractor):
 
     def parse(self, instruction: str) -> InstructionParse:
         segments, avoid, stay_on = self._clauses(instruction)
-        order = self._assemble(segments)
+        excluded = {m.phrase for m in avoid}  # 'visit A, B and C, except B': what is avoided is not visited
+        order = [m for m in self._assemble(segments) if m.phrase not in excluded]
         seen: set[str] = set()
         avoided = []
         for m in avoid:
@@ -309,7 +310,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             in_phrase = bool(np) or st.det
             if kind in ("pin", "first", "next") and text in ORDINALS | {"secondly", "thirdly"} and in_phrase and not np:
                 kind = "word"  # 'the last kiosk', 'the first bench'
-            if kind == "hard" or (kind == "next" and not in_phrase):
+            if kind == "hard" or (kind == "next" and (not in_phrase or np)):  # '... fountain first, statue second'
                 close_np()
                 segments.append([_Clause(sentence=text in ".;!?")])
                 st.reset()
@@ -387,6 +388,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
                 clause().negated = True
                 clause().started = True
+            elif kind == "negafter":
+                close_np()  # 'the fountain is off limits'
+                avoid.extend(m for _, m in clause().phrases)
+                clause().phrases.clear()
             elif kind == "offneg":
                 close_np()
                 st.offneg = True
