@@ -115,14 +115,6 @@ def test_avoided_landmarks_are_not_visited(parser, instruction, landmarks, avoid
     assert reading.avoid_phrases == avoid
 
 
-@pytest.mark.parametrize("instruction, landmarks, stay_on", [
-    ("Follow the dirt trail to the barn.", ["barn"], ["dirt trail"]),
-    ("Stay on the paved path until you reach the well, then go to the barn.", ["well", "barn"], ["paved path"]),
-    ("Cross the lawn to the bench.", ["bench"], ["lawn"]),
-    ("Take the path through the trees to the cabin.", ["cabin"], ["path through the trees"]),
-    ("Keep off the grass and go along the gravel path to the gate.", ["gate"], ["gravel path"]),
-    ("Go to the gate near the road.", ["gate near the road"], []),
-])
 @pytest.mark.parametrize("instruction, landmarks, avoid", [
     ("Alright, here's what we're doing: bus stop, then the kiosk, then we finish at the grey statue.",
      ['bus stop', 'kiosk', 'grey statue'], []),
@@ -232,6 +224,14 @@ def test_more_styles(parser, instruction, landmarks, avoid):
     assert (reading.phrases, reading.avoid_phrases) == (landmarks, avoid)
 
 
+@pytest.mark.parametrize("instruction, landmarks, stay_on", [
+    ("Follow the dirt trail to the barn.", ["barn"], ["dirt trail"]),
+    ("Stay on the paved path until you reach the well, then go to the barn.", ["well", "barn"], ["paved path"]),
+    ("Cross the lawn to the bench.", ["bench"], ["lawn"]),
+    ("Take the path through the trees to the cabin.", ["cabin"], ["path through the trees"]),
+    ("Keep off the grass and go along the gravel path to the gate.", ["gate"], ["gravel path"]),
+    ("Go to the gate near the road.", ["gate near the road"], []),
+])
 def test_route_surfaces_are_not_landmarks(parser, instruction, landmarks, stay_on):
     reading = parser.parse(instruction)
     assert reading.phrases == landmarks
