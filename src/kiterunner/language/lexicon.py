@@ -67,11 +67,12 @@ _cue("lead", PATH, "passing", "going past", "going through", "going by", "via", 
 _cue("prep", GOAL, "to", "towards", "toward", "into", "onto", "up to", "over to", "down to", "back to", "for",
      "on to", "out to", "round to")
 _cue("prep", PATH, "past", "through", "across", "along", "around", "round", "over", "alongside", "between",
-     "round the back of", "around the back of", "left of", "right of", "down", "the length of")
+     "round the back of", "around the back of", "down", "the length of")
 _cue("prep", START, "from", "starting from", "starting at", "beginning at", "beginning from", "out of",
      "start at", "start from", "begin at", "begin from")
 _cue("weak", GOAL, "at", "near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing",
-     "on", "in", "nearby", "across from", "up", "@", "by the side of", "right in front of")
+     "on", "in", "nearby", "across from", "up", "@", "by the side of", "right in front of", "to the left of",
+     "to the right of", "on the left of", "on the right of", "left of", "right of")
 _cue("weak", PATH, "by", "under", "beneath", "below", "underneath")
 _cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "farthest from", "right next to")
 _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away from", "keep away from",
@@ -82,7 +83,8 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "do not go near", "don't go past", "do not go past", "don't pass", "do not pass", "don't touch",
      "do not touch", "don't go anywhere near", "do not go anywhere near", "don't go by", "do not go by",
      "without going near", "without passing", "without going past", "without going by", "without going through",
-     "without touching", "don't stop at", "do not stop at", "give a wide berth to", "avoid going by", "bypass",
+     "without touching", "keep your distance from", "keeping your distance from", "keep a safe distance from",
+     "keep a distance from", "stay out of", "keep out of", "don't stop at", "do not stop at", "give a wide berth to", "avoid going by", "bypass",
      "bypassing",
      "avoid going past", "avoid going near", "stay away", "keep away")
 # 'keep / keeping / stay / steer ... (well) clear of / away from', 'don't / do not / never go near / past / by'
@@ -146,7 +148,7 @@ for _w in ("go", "goes", "going", "gone", "went", "head", "heading", "walk", "wa
            "has", "had", "was", "were", "said", "says", "get back", "come back", "head back", "go back", "turn around",
            "does", "did", "ought", "please", "kindly", "becomes", "make your way", "make my way", "make our way",
            "take a trip", "take a walk", "make a loop", "make a beeline", "make a detour", "make two stops",
-           "make a stop", "make stops"):
+           "make a stop", "make stops", "use", "using", "used"):
     VERB_ROLES.setdefault(_w, None)
 
 DIRECTIONS = {"left", "right", "straight", "ahead", "forward", "forwards", "onward", "onwards", "backward",
@@ -208,7 +210,7 @@ _UNIT = (r"(?:m|metres?|meters?|km|kilometres?|kilometers?|ft|feet|foot|yards?|y
          r"seconds?|minutes?|mins?|blocks?)")
 DISTANCE = re.compile(rf"\b(?:for\s+)?(?:another\s+|about\s+|around\s+|roughly\s+|approximately\s+|some\s+|"
                       rf"only\s+|just\s+|~\s*)?{_NUMBER}(?:\s+or\s+so)?\s*(?:more\s+)?{_UNIT}\b(?:\s+or\s+so)?")
-SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|right)(?:[- ]hand)?(?:\s+side)?\b"
+SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|right)(?:[- ]hand)?(?:\s+side)?\b(?!\s+of\b)"
                   r"|\b(?:keeping|keep)\s+(?:it|them)\s+(?:on\s+)?(?:your\s+)?(?:left|right)\b"
                   r"|\b(?:the\s+)?(?:far|near|other|left|right|back|front)\s+(?:side|end)\s+of\b"
                   r"|\b(?:at\s+)?the\s+end\s+of\s+the\s+(?:path|road|trail|street|lane)\b")
@@ -218,6 +220,7 @@ _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|step\s+(?:\d{1
 _ARROW = re.compile(r"\s*(?:->|=>|\u2192|>+)\s*")
 _DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")
 _TWO_AS_TO = re.compile(r"(?<![\d.])\b2\s+(?=the\b|a\b|an\b)")
+_ALTERNATIVE = re.compile(r"\b([a-z]{3,})/[a-z]{3,}\b")  # 'the kiosk/booth': the first name
 _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "through", "b4": "before",
               "w/o": "without", "nr": "near", "pls": "", "plz": "", "thx": "", "tnx": "", "asap": ""}
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
@@ -326,6 +329,7 @@ def clean_text(instruction: str) -> str:
     text = instruction.lower().replace("\u2019", "'").replace("\u2018", "'").replace("\u201c", '"')
     text = _LIST_MARK.sub(" . ", text)
     text = _TWO_AS_TO.sub("to ", text)
+    text = _ALTERNATIVE.sub(r"\1", text)
     text = _ARROW.sub(" then ", text)
     text = _DASH.sub(" , ", text)
     return " ".join(_SHORTHAND.get(w, w) for w in text.split())

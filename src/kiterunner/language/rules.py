@@ -38,7 +38,8 @@ from kiterunner.language.lexicon import (ARTICLES, COLOUR_WORDS, CUES, DIRECTION
 _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing", "on", "by",
               "under", "beneath", "below", "underneath", "with", "of", "across from", "in", "alongside", "between",
               "beyond", "nearest", "closest to", "nearest to", "closest", "furthest from", "farthest from",
-              "right next to",
+              "right next to", "to the left of", "to the right of", "on the left of", "on the right of", "left of",
+              "right of",
               "parked by", "parked next to", "at"}
 _SURFACE_RELATIONS = {"through", "around"}  # 'the path through the trees' is one surface
 _AUXILIARIES = {"have", "has", "had", "having", "is", "are", "was", "were", "be", "been", "do", "did", "does", "can",
@@ -247,7 +248,17 @@ class RuleBasedExtractor(LandmarkExtractor):
                     head = [*head[:-1], head[-1][:-1]]  # 'the hay bales ... the one closest to the cabin'
                 name = modifiers + head
             elif all(w in GENERIC or w in ARTICLES or w.isdigit() for w in name):
-                return
+                if not qualifier:
+                    return
+                # 'the area near the kiosk', 'its trip at the shelter': the object is the qualifier's
+                rest = qualifier[1:]
+                while rest and (rest[0] in ARTICLES or " ".join(qualifier[:len(qualifier) - len(rest) + 1])
+                                in _RELATIONS):
+                    rest = rest[1:]
+                if not rest:
+                    return
+                name, qualifier = self._split(rest)
+                head = self._head(name)
             if not (set(name) & self._lexicon_words) and (not introduced or (
                     len(name) == 1 and name[0].endswith("ing") and not had_article)):
                 return  # a bare word opening a clause is not an object ('hello', 'maybe'), nor a lone gerund
@@ -423,7 +434,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif kind == "verb" and text.endswith("ing") and not clause().started and clause().after_comma \
                     and not clause().phrases and not np and role != GOAL:
                 st.role = st.weak = None
-                st.verb_role = role
+                st.verb_role = PATH if role is None else role
                 st.introduced = True
                 clause().via_first = True  # '..., making a detour round the fountain': on the way
                 clause().started = True
@@ -549,6 +560,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if not landmarks:
                     continue
                 if c.rel == "first" and previous:
+                    names = {m.phrase for m in landmarks}
+                    if previous[0].phrase not in names and names <= {m.phrase for m in placed}:
+                        placed[:] = [m for m in placed if m.phrase not in names]  # 'but visit the statue first'
                     at = self._index(placed, previous[0])  # len(placed) when previous is the pinned goal
                     placed[at:at] = landmarks
                 elif c.rel == "way" and previous and not pinned:
