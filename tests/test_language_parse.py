@@ -218,7 +218,7 @@ def test_avoided_landmarks_are_not_visited(parser, instruction, landmarks, avoid
      ['rocks', 'hay bale near the shed'], []),
     ('Go to the monument; afterwards the news stand; and finally the bus stop.',
      ['monument', 'news stand', 'bus stop'], []),
-]    ('Go to the kiosk (the red one) and then the gate.',
+    ('Go to the kiosk (the red one) and then the gate.',
      ['red kiosk', 'gate'], []),
     ('Head to the car to the left of the kiosk.',
      ['car to the left of the kiosk'], []),
@@ -258,7 +258,7 @@ def test_avoided_landmarks_are_not_visited(parser, instruction, landmarks, avoid
      ['parked car'], ['fountain']),
     ('Take the quickest route to the kiosk, which means going past the statue.',
      ['statue', 'kiosk'], []),
-)
+])
 def test_more_styles(parser, instruction, landmarks, avoid):
     reading = parser.parse(instruction)
     assert (reading.phrases, reading.avoid_phrases) == (landmarks, avoid)
