@@ -84,7 +84,8 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "do not touch", "don't go anywhere near", "do not go anywhere near", "don't go by", "do not go by",
      "without going near", "without passing", "without going past", "without going by", "without going through",
      "without touching", "keep your distance from", "keeping your distance from", "keep a safe distance from",
-     "keep a distance from", "stay out of", "keep out of", "don't stop at", "do not stop at", "give a wide berth to", "avoid going by", "bypass",
+     "keep a distance from", "stay out of", "keep out of", "don't stop at", "do not stop at", "give a wide berth to",
+     "avoid going by", "bypass",
      "bypassing",
      "avoid going past", "avoid going near", "stay away", "keep away")
 # 'keep / keeping / stay / steer ... (well) clear of / away from', 'don't / do not / never go near / past / by'
@@ -210,7 +211,8 @@ _UNIT = (r"(?:m|metres?|meters?|km|kilometres?|kilometers?|ft|feet|foot|yards?|y
          r"seconds?|minutes?|mins?|blocks?)")
 DISTANCE = re.compile(rf"\b(?:for\s+)?(?:another\s+|about\s+|around\s+|roughly\s+|approximately\s+|some\s+|"
                       rf"only\s+|just\s+|~\s*)?{_NUMBER}(?:\s+or\s+so)?\s*(?:more\s+)?{_UNIT}\b(?:\s+or\s+so)?")
-SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|right)(?:[- ]hand)?(?:\s+side)?\b(?!\s+of\b)"
+SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|right)(?:[- ]hand)?(?:\s+side)?\b"
+                  r"(?!\s+of\b)"
                   r"|\b(?:keeping|keep)\s+(?:it|them)\s+(?:on\s+)?(?:your\s+)?(?:left|right)\b"
                   r"|\b(?:the\s+)?(?:far|near|other|left|right|back|front)\s+(?:side|end)\s+of\b"
                   r"|\b(?:at\s+)?the\s+end\s+of\s+the\s+(?:path|road|trail|street|lane)\b")

@@ -547,6 +547,16 @@ class RuleBasedExtractor(LandmarkExtractor):
                 for c in with_landmarks:  # '... the gate. But go via the cabin.'
                     c.rel = "way"
         for segment in segments:
+            # 'and before the hay bale, the signpost' with the hay bale already placed: the signpost goes before it
+            anchors: dict[int, _Mention] = {}
+            known = {m.phrase: m for m in placed + pinned}
+            for idx, c in enumerate(segment):
+                if c.kind == "before" and c.phrases and all(m.phrase in known for _, m in c.phrases):
+                    host = next((o for o in segment[idx + 1:] if o.kind == "main" and o.phrases), None)
+                    if host is not None:
+                        anchors[id(host)] = known[c.ordered()[0].phrase]
+                        c.phrases.clear()
+                known.update((m.phrase, m) for _, m in c.phrases)
             clauses = self._order(segment)
             if any(c.reverse for c in clauses):
                 merged = [m for c in clauses for m in c.ordered()][::-1]
@@ -559,7 +569,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                     continue
                 if not landmarks:
                     continue
-                if c.rel == "first" and previous:
+                if id(c) in anchors:
+                    at = self._index(placed, anchors[id(c)])
+                    placed[at:at] = landmarks
+                elif c.rel == "first" and previous:
                     names = {m.phrase for m in landmarks}
                     if previous[0].phrase not in names and names <= {m.phrase for m in placed}:
                         placed[:] = [m for m in placed if m.phrase not in names]  # 'but visit the statue first'
