@@ -45,7 +45,7 @@ _cue("pin", None, "lastly", "and lastly", "last of all", "and last of all", "eve
      "is the goal", "is the destination", "is the last", "the end point is", "the endpoint is")
 _cue("next", None, "next", "second", "secondly", "third", "thirdly", "fourth", "fifth", "then next")
 _cue("comma", None, ",", ":", "-")
-_cue("and", None, "and", "or", "&", "as well as", "plus", "and also")
+_cue("and", None, "and", "or", "&", "as well as", "plus", "and also", "nor", "or even")
 _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
      "only after", "but only after", "only once", "having first", "after first")
 _cue("before", None, "before", "prior to", "on the way to", "on your way to", "on my way to", "on the way towards",
@@ -98,14 +98,15 @@ _cue("neg", None, *(f"{no} {go} {where}" for no in _NEGATORS
                     for go in ("go", "drive", "pass", "come", "get", "stop", "move", "walk", "head", "going")
                     for where in ("near", "past", "by", "close to", "anywhere near", "through", "next to", "at",
                                   "via", "around", "towards", "toward")))
-_cue("negshort", None, *_NEGATORS)
+_cue("negshort", None, *_NEGATORS, "neither")
 _cue("negshort", None, "not", "but not", "and not", "rather than", "instead of", "no", "never", "don't", "do not",
      "not to", "without", "not past", "not by", "not near", "not through", "not via", "not the")
 # Said after what is to be avoided: 'the fountain is off limits', 'the hay bales should be avoided'.
 _cue("negafter", None, *(f"{be}{what}" for be in ("", "is ", "are ", "should be ", "must be ", "is to be ",
                                                    "are to be ", "needs to be ", "need to be ", "will be ")
                          for what in ("off limits", "avoided", "skipped", "closed", "blocked", "out of bounds",
-                                      "a no-go", "no-go", "not allowed", "forbidden", "off-limits")))
+                                      "a no-go", "no-go", "not allowed", "forbidden", "off-limits",
+                                      "at a distance", "at a safe distance", "at arm's length")))
 _cue("offneg", None, "stay off", "keep off", "staying off", "keeping off", "stay off of", "keep off of")
 _cue("reverse", None, "in reverse order", "in the reverse order", "in reverse", "in the opposite order",
      "backwards order")
@@ -189,7 +190,7 @@ GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", 
            "minute", "route", "loop", "beeline", "start", "beginning", "rest", "lot", "lots", "bunch", "kind",
            "sort", "type", "step", "steps", "final", "endpoint", "idea", "plan", "list", "following", "below",
            "above", "these", "those", "some", "any", "many", "few", "several", "two", "three", "four", "five",
-           "hill", "view", "signs", "arrows", "me", "stop", "halfway"}
+           "hill", "view", "signs", "arrows", "me", "stop", "halfway", "day", "drive", "walk", "ride", "distance"}
 # Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",

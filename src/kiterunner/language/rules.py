@@ -42,6 +42,7 @@ _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", 
               "right of",
               "parked by", "parked next to", "at"}
 _SURFACE_RELATIONS = {"through", "around"}  # 'the path through the trees' is one surface
+_DESCRIBERS = {"it's", "it", "which", "that", "that's", "which's", "they're", "they", "this"}
 _AUXILIARIES = {"have", "has", "had", "having", "is", "are", "was", "were", "be", "been", "do", "did", "does", "can",
                 "could", "will", "would", "should", "must", "may", "need"}
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
@@ -209,7 +210,9 @@ class RuleBasedExtractor(LandmarkExtractor):
         def clause() -> _Clause:
             return segments[-1][-1]
 
-        def close_np() -> None:
+        def close_np(before_word: bool = False) -> None:
+            """End the phrase being read; `before_word`: an article or verb follows, so an adjective alone is not
+            'the blue [one]' ('a short drive', 'your second the fountain')."""
             words = list(np)
             np.clear()
             introduced, had_article = st.introduced or st.det, st.det or any(w in ARTICLES for w in words)
@@ -235,7 +238,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if not (st.neg or st.offneg):
                     stay_on.append(phrase)
                 return
-            resolved = head[-1] in ("one", "ones") or all(w in ORDINALS or w in self._adjectives for w in name)
+            resolved = head[-1] in ("one", "ones") or (not before_word and all(
+                w in ORDINALS or w in self._adjectives for w in name))
+            if not resolved and all(w in ORDINALS or w in self._adjectives for w in name) and not qualifier:
+                return
             antecedent = memory["last"]
             if resolved:
                 if antecedent is None:
@@ -318,6 +324,20 @@ class RuleBasedExtractor(LandmarkExtractor):
                     continue
             if text in ("there", "it"):
                 clause().refers = True
+            if text in _DESCRIBERS and memory["positive"] is not None and not np:
+                j = i + 1  # 'It's next to the fountain.': a qualifier of the landmark just named
+                while j < len(tokens) and tokens[j][0] in ("is", "are", "'s", "stands", "sits", "lies"):
+                    j += 1
+                if j < len(tokens) and tokens[j][0] in _RELATIONS - {"of", "with", "at", "in", "on"}:
+                    describing = memory["positive"]
+                    k = j + 1
+                    while k < len(tokens) and tokens[k][1] in ("det", "noun", "word", "rel") or (
+                            k < len(tokens) and tokens[k][0] in _RELATIONS):
+                        k += 1
+                    words = [t[0] for t in tokens[j:k]]
+                    describing.qualifier = normalise_phrase(" ".join([describing.qualifier, *words]).strip())
+                    i = k - 1
+                    continue
             in_phrase = bool(np) or st.det
             if kind in ("pin", "first", "next") and text in ORDINALS | {"secondly", "thirdly"} and in_phrase and not np:
                 kind = "word"  # 'the last kiosk', 'the first bench'
@@ -440,7 +460,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().started = True
             elif kind == "verb" and not self._verb_is_noun(text, np, st.det, tokens[i + 1][1] if i + 1 < len(tokens)
                                                            else None):
-                close_np()
+                close_np(before_word=True)
                 neg = st.neg
                 st.role = st.weak = None
                 st.verb_role = role
@@ -457,7 +477,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                     st.expect_verb = True
                     continue
                 if np and np[-1] not in _RELATIONS | _SURFACE_RELATIONS and np[-1] != "and":
-                    close_np()
+                    close_np(before_word=True)
                 if np:
                     np.append("the" if text == "teh" else text)
                 st.det = True
