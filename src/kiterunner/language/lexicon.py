@@ -85,7 +85,7 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "without going near", "without passing", "without going past", "without going by", "without going through",
      "without touching", "keep your distance from", "keeping your distance from", "keep a safe distance from",
      "keep a distance from", "stay out of", "keep out of", "don't stop at", "do not stop at", "give a wide berth to",
-     "avoid going by", "bypass",
+     "avoid going by", "bypass", "ignore", "ignoring",
      "bypassing",
      "avoid going past", "avoid going near", "stay away", "keep away")
 # 'keep / keeping / stay / steer ... (well) clear of / away from', 'don't / do not / never go near / past / by'
@@ -111,7 +111,7 @@ _cue("offneg", None, "stay off", "keep off", "staying off", "keeping off", "stay
 _cue("reverse", None, "in reverse order", "in the reverse order", "in reverse", "in the opposite order",
      "backwards order")
 _cue("but", None, "but", "however", "though", "although", "but then", "yet")
-_cue("drop", None, "on the way back", "don't forget to", "do not forget to", "remember to", "be sure to",
+_cue("drop", None, "which means", "that means", "meaning", "which is to say", "on the way back", "don't forget to", "do not forget to", "remember to", "be sure to",
      "make sure to", "make sure you", "right away", "all the way", "the whole way", "as well", "if you can",
      "for me", "make sure",
      "go ahead", "a bit", "a little", "for a bit", "for a while", "once more", "one more time", "in that order",
@@ -150,7 +150,8 @@ for _w in ("go", "goes", "going", "gone", "went", "head", "heading", "walk", "wa
            "has", "had", "was", "were", "said", "says", "get back", "come back", "head back", "go back", "turn around",
            "does", "did", "ought", "please", "kindly", "becomes", "make your way", "make my way", "make our way",
            "take a trip", "take a walk", "make a loop", "make a beeline", "make a detour", "make two stops",
-           "make a stop", "make stops", "use", "using", "used"):
+           "make a stop", "make stops", "use", "using", "used", "prefer", "wish", "hope", "guess", "suppose",
+           "reckon", "believe", "expect", "ask", "asked", "told", "tell", "wonder", "thought"):
     VERB_ROLES.setdefault(_w, None)
 
 DIRECTIONS = {"left", "right", "straight", "ahead", "forward", "forwards", "onward", "onwards", "backward",

@@ -470,7 +470,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                     clause().pin = True
                 clause().started = True
             elif kind == "drop":
-                close_np()
+                close_np(before_word=text in DIRECTIONS)  # 'the second right' is a turn, not 'the second kiosk'
             elif kind == "det":
                 if text in ("that", "which") and np:
                     close_np()  # a relative clause: 'the trail that runs past the hut'
