@@ -111,7 +111,8 @@ _cue("offneg", None, "stay off", "keep off", "staying off", "keeping off", "stay
 _cue("reverse", None, "in reverse order", "in the reverse order", "in reverse", "in the opposite order",
      "backwards order")
 _cue("but", None, "but", "however", "though", "although", "but then", "yet")
-_cue("drop", None, "which means", "that means", "meaning", "which is to say", "on the way back", "don't forget to", "do not forget to", "remember to", "be sure to",
+_cue("drop", None, "which means", "that means", "meaning", "which is to say", "on the way back", "don't forget to",
+     "do not forget to", "remember to", "be sure to",
      "make sure to", "make sure you", "right away", "all the way", "the whole way", "as well", "if you can",
      "for me", "make sure",
      "go ahead", "a bit", "a little", "for a bit", "for a while", "once more", "one more time", "in that order",
