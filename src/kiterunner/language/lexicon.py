@@ -152,7 +152,8 @@ for _w in ("go", "goes", "going", "gone", "went", "head", "heading", "walk", "wa
            "does", "did", "ought", "please", "kindly", "becomes", "make your way", "make my way", "make our way",
            "take a trip", "take a walk", "make a loop", "make a beeline", "make a detour", "make two stops",
            "make a stop", "make stops", "use", "using", "used", "prefer", "wish", "hope", "guess", "suppose",
-           "reckon", "believe", "expect", "ask", "asked", "told", "tell", "wonder", "thought"):
+           "reckon", "believe", "expect", "ask", "asked", "told", "tell", "wonder", "thought", "driven", "walked",
+           "ridden", "rolled", "moved", "headed", "travelled", "traveled", "returned", "continued", "followed"):
     VERB_ROLES.setdefault(_w, None)
 
 DIRECTIONS = {"left", "right", "straight", "ahead", "forward", "forwards", "onward", "onwards", "backward",
@@ -192,7 +193,7 @@ GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", 
            "minute", "route", "loop", "beeline", "start", "beginning", "rest", "lot", "lots", "bunch", "kind",
            "sort", "type", "step", "steps", "final", "endpoint", "idea", "plan", "list", "following", "below",
            "above", "these", "those", "some", "any", "many", "few", "several", "two", "three", "four", "five",
-           "hill", "view", "signs", "arrows", "me", "stop", "halfway", "day", "drive", "walk", "ride", "distance"}
+           "hill", "view", "signs", "arrows", "me", "stop", "halfway", "park", "day", "drive", "walk", "ride", "distance"}
 # Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
@@ -225,6 +226,7 @@ _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|step\s+(?:\d{1
 _ARROW = re.compile(r"\s*(?:->|=>|\u2192|>+)\s*")
 _DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")
 _TWO_AS_TO = re.compile(r"(?<![\d.])\b2\s+(?=the\b|a\b|an\b)")
+_QUANTITY = re.compile(r"\b(?:a couple of|a pair of|a few|a bunch of|lots of|a lot of|a number of|several)\s+")
 _ALTERNATIVE = re.compile(r"\b([a-z]{3,})/[a-z]{3,}\b")  # 'the kiosk/booth': the first name
 _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "through", "b4": "before",
               "w/o": "without", "nr": "near", "pls": "", "plz": "", "thx": "", "tnx": "", "asap": ""}
@@ -335,6 +337,7 @@ def clean_text(instruction: str) -> str:
     text = _LIST_MARK.sub(" . ", text)
     text = _TWO_AS_TO.sub("to ", text)
     text = _ALTERNATIVE.sub(r"\1", text)
+    text = _QUANTITY.sub(" ", text)
     text = _ARROW.sub(" then ", text)
     text = _DASH.sub(" , ", text)
     return " ".join(_SHORTHAND.get(w, w) for w in text.split())

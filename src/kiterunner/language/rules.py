@@ -74,6 +74,7 @@ class _Clause:
     pin: bool = False  # its landmarks are where the robot stops
     reverse: bool = False
     opener: str | None = None  # "sub" (led by 'after', 'before', ...), "lead" ('passing') or "via" ('via', 'by way of')
+    marker: str = ""  # the subordinator that led it ('after', 'having', 'before')
     via_first: bool = False  # 'via' came before any of its landmarks ('..., go via the kiosk')
     sentence: bool = False  # opens a sentence (not a step of a sequence: 'then', 'after that')
     negated: bool = False  # holds a negation
@@ -390,6 +391,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 else:
                     new_clause(kind=kind)
                 clause().opener = "sub"
+                clause().marker = text
                 clause().started = True
                 st.introduced = True
             elif kind in ("first", "before_ref", "way"):
@@ -539,8 +541,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif next_main is None:
                 host = prev_main
             else:
+                # ', after passing the hut,' hangs on what follows; ', having passed the post,' on what it follows
                 enclosed = c.after_comma and c.ends_with_comma and clauses[next_main].phrases
-                host = next_main if enclosed else prev_main
+                host = next_main if enclosed and not c.marker.startswith("having") else prev_main
             (before_host if c.kind == "after" else after_host)[host].append(k)
             if c.kind == "before" and c.refers and not c.phrases and host is not None:
                 clauses[host].rel = clauses[host].rel or "first"
