@@ -226,7 +226,8 @@ _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|step\s+(?:\d{1
 _ARROW = re.compile(r"\s*(?:->|=>|\u2192|>+)\s*")
 _DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")
 _TWO_AS_TO = re.compile(r"(?<![\d.])\b2\s+(?=the\b|a\b|an\b)")
-_QUANTITY = re.compile(r"\b(?:a couple of|a pair of|a few|a bunch of|lots of|a lot of|a number of|several)\s+")
+_QUANTITY = re.compile(r"\b(?:a couple of|a pair of|a few|a bunch of|lots of|a lot of|a number of|"
+                       r"several)\s+")
 _ALTERNATIVE = re.compile(r"\b([a-z]{3,})/[a-z]{3,}\b")  # 'the kiosk/booth': the first name
 _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "through", "b4": "before",
               "w/o": "without", "nr": "near", "pls": "", "plz": "", "thx": "", "tnx": "", "asap": ""}
