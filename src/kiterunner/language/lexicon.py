@@ -193,7 +193,8 @@ GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", 
            "minute", "route", "loop", "beeline", "start", "beginning", "rest", "lot", "lots", "bunch", "kind",
            "sort", "type", "step", "steps", "final", "endpoint", "idea", "plan", "list", "following", "below",
            "above", "these", "those", "some", "any", "many", "few", "several", "two", "three", "four", "five",
-           "hill", "view", "signs", "arrows", "me", "stop", "halfway", "park", "day", "drive", "walk", "ride", "distance"}
+           "hill", "view", "signs", "arrows", "me", "stop", "halfway", "park", "day", "drive", "walk", "ride",
+           "distance"}
 # Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
