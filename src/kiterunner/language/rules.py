@@ -74,6 +74,7 @@ class _Clause:
     pin: bool = False  # its landmarks are where the robot stops
     reverse: bool = False
     opener: str | None = None  # "sub" (led by 'after', 'before', ...), "lead" ('passing') or "via" ('via', 'by way of')
+    verb_mark: int = 0  # how many landmarks the clause had at its last verb
     marker: str = ""  # the subordinator that led it ('after', 'having', 'before')
     via_first: bool = False  # 'via' came before any of its landmarks ('..., go via the kiosk')
     sentence: bool = False  # opens a sentence (not a step of a sequence: 'then', 'after that')
@@ -254,7 +255,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if name[-1] == "one" and head[-1].endswith("s") and head[-1][:-1] in self._lexicon_words:
                     head = [*head[:-1], head[-1][:-1]]  # 'the hay bales ... the one closest to the cabin'
                 name = modifiers + head
-            elif all(w in GENERIC or w in ARTICLES or w.isdigit() for w in name):
+            elif all(w in GENERIC or w[:-1] in GENERIC or w in ARTICLES or w.isdigit() for w in name):
                 if not qualifier:
                     return
                 # 'the area near the kiosk', 'its trip at the shelter': the object is the qualifier's
@@ -383,6 +384,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()  # 'after go to the kiosk': afterwards
                 segments.append([_Clause()])
                 st.reset()
+            elif kind == "before" and text == "before" and (clause().phrases or np) and (
+                    next_significant(i) is None or next_significant(i)[1] == "hard"):
+                close_np()
+                clause().rel = clause().rel or "first"  # '... passed the statue before.': before the clause before
             elif kind in ("after", "before"):
                 after_comma = not clause().started and (clause().after_comma or len(segments[-1]) == 1)
                 if not clause().started and not clause().phrases:
@@ -422,9 +427,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().negated = True
                 clause().started = True
             elif kind == "negafter":
-                close_np()  # 'the fountain is off limits'
-                avoid.extend(m for _, m in clause().phrases)
-                clause().phrases.clear()
+                close_np()  # 'the fountain is off limits': what was named since the clause's last verb
+                since = clause().phrases[clause().verb_mark:]
+                avoid.extend(m for _, m in since)
+                del clause().phrases[clause().verb_mark:]
             elif kind == "offneg":
                 close_np()
                 st.offneg = True
@@ -470,6 +476,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
                 if text in _PIN_VERBS:
                     clause().pin = True
+                clause().verb_mark = len(clause().phrases)
                 clause().started = True
             elif kind == "drop":
                 close_np(before_word=text in DIRECTIONS)  # 'the second right' is a turn, not 'the second kiosk'
