@@ -181,7 +181,8 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "someone", "everyone", "nobody", "somebody", "everybody", "enough", "another", "meanwhile", "sometime",
           "whatever", "wherever", "whenever", "am", "be", "is", "are", "was", "were", "possible", "able", "ready",
           "happy", "best", "better", "necessary", "important", "rather"}
-ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh"}
+ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh",
+            "whichever", "any"}
 # Words that name no landmark on their own ('the path', 'the second left', 'the far end').
 GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", "route", "street", "lane",
            "corner", "side", "end", "area", "place", "spot", "direction", "left", "right", "there", "it", "one",

@@ -317,6 +317,8 @@ class RuleBasedExtractor(LandmarkExtractor):
         while i + 1 < len(tokens):
             i += 1
             text, kind, role = tokens[i]
+            if text in ("is", "are") and np and i + 1 < len(tokens) and tokens[i + 1][0] in _RELATIONS:
+                continue  # 'whichever kiosk is closest to the gate'
             if text in ("that", "which", "that's", "which's") and np:
                 j = i + 1  # 'the bench that is near the statue': the relation belongs to the phrase
                 while j < len(tokens) and tokens[j][0] in ("is", "are", "'s", "stands", "sits", "lies", "was"):
