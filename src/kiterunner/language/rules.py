@@ -259,9 +259,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if not qualifier:
                     return
                 # 'the area near the kiosk', 'its trip at the shelter': the object is the qualifier's
-                rest = qualifier[1:]
-                while rest and (rest[0] in ARTICLES or " ".join(qualifier[:len(qualifier) - len(rest) + 1])
-                                in _RELATIONS):
+                rest = next((qualifier[n:] for n in (4, 3, 2, 1) if " ".join(qualifier[:n]) in _RELATIONS), qualifier)
+                while rest and rest[0] in ARTICLES:
                     rest = rest[1:]
                 if not rest:
                     return
