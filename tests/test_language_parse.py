@@ -497,17 +497,6 @@ def test_cli_detail_prints_the_whole_reading(capsys, monkeypatch):
     assert lines[0]["avoid"] == [{"name": "kiosk", "qualifier": ""}] and lines[1]["landmarks"] == []
 
 
-def test_extraction_is_fast(parser):
-    import time
-
-    text = ("The gate is your goal. Go past the bench near the statue along the dirt trail, then the kiosk, "
-            "avoiding the fountain.")
-    t0 = time.perf_counter()
-    for _ in range(50):
-        parser.parse(text)
-    assert (time.perf_counter() - t0) / 50 < 0.02  # generous on shared machines; the benchmark measures it
-
-
 def test_people_set_is_big_varied_labelled_and_split_by_its_seeded_draw():
     examples = load_instruction_set(name="people")
     assert len(examples) >= 300
