@@ -85,7 +85,7 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "without going near", "without passing", "without going past", "without going by", "without going through",
      "without touching", "keep your distance from", "keeping your distance from", "keep a safe distance from",
      "keep a distance from", "stay out of", "keep out of", "don't stop at", "do not stop at", "give a wide berth to",
-     "avoid going by", "bypass", "ignore", "ignoring",
+     "avoid going by", "bypass", "ignore", "ignoring", "under no circumstances", "on no account", "in no case",
      "bypassing",
      "avoid going past", "avoid going near", "stay away", "keep away")
 # 'keep / keeping / stay / steer ... (well) clear of / away from', 'don't / do not / never go near / past / by'

@@ -43,6 +43,7 @@ _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", 
               "parked by", "parked next to", "at"}
 _SURFACE_RELATIONS = {"through", "around"}  # 'the path through the trees' is one surface
 _DESCRIBERS = {"it's", "it", "which", "that", "that's", "which's", "they're", "they", "this"}
+_COPULAS = {"is", "are", "was", "were", "be", "been", "being", "looks", "seems"}
 _AUXILIARIES = {"have", "has", "had", "having", "is", "are", "was", "were", "be", "been", "do", "did", "does", "can",
                 "could", "will", "would", "should", "must", "may", "need"}
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
@@ -96,11 +97,12 @@ class _State:
     neg: str | None = None  # None, "long" (to the clause's end) or "short" (to the next comma)
     offneg: bool = False
     expect_verb: bool = False  # after a relative 'that'/'which'
+    copula: bool = False  # right after 'is', 'are': a bare word here describes ('is slippery')
 
     def reset(self) -> None:
         self.role = self.weak = self.verb_role = None
         self.neg = None
-        self.offneg = self.expect_verb = False
+        self.offneg = self.expect_verb = self.copula = False
 
 
 class RuleBasedExtractor(LandmarkExtractor):
@@ -266,9 +268,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                     return
                 name, qualifier = self._split(rest)
                 head = self._head(name)
-            if not (set(name) & self._lexicon_words) and (not introduced or (
-                    len(name) == 1 and name[0].endswith("ing") and not had_article)):
-                return  # a bare word opening a clause is not an object ('hello', 'maybe'), nor a lone gerund
+            if not (set(name) & self._lexicon_words) and (not introduced or (not had_article and (
+                    st.copula or (len(name) == 1 and name[0].endswith("ing"))))):
+                return  # a bare word opening a clause is not an object ('hello'), nor a lone gerund or 'is slippery'
+
             mention = _Mention(" ".join(name), " ".join(qualifier), " ".join(head))
             memory["last"] = mention
             if st.neg:
@@ -327,6 +330,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     continue
             if text in ("there", "it"):
                 clause().refers = True
+            if text in ("it", "them") and st.neg == "long" and memory["last"] is not None and not np:
+                avoid.append(memory["last"])  # 'the fountain is slippery, stay away from it'
+                continue
             if text in _DESCRIBERS and memory["positive"] is not None and not np:
                 j = i + 1  # 'It's next to the fountain.': a qualifier of the landmark just named
                 while j < len(tokens) and tokens[j][0] in ("is", "are", "'s", "stands", "sits", "lies"):
@@ -454,6 +460,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                     np.append(text)
                     continue
                 close_np()
+                st.copula = False
                 if kind == "prep":
                     st.role = role
                 elif kind == "weak":
@@ -474,6 +481,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.role = st.weak = None
                 st.verb_role = role
                 st.neg, st.expect_verb = neg, False
+                st.copula = text in _COPULAS
                 st.introduced = True
                 if text in _PIN_VERBS:
                     clause().pin = True
@@ -511,8 +519,8 @@ class RuleBasedExtractor(LandmarkExtractor):
         """Whether a verb word is a noun here: a catalogue noun inside a phrase ('the bus stop'), a word between two
         nouns ('car park sign'), or right after an article unless a preposition follows ('the finish is ...', not
         'have a look at')."""
-        if np:
-            return verb in self._nouns or verb in SURFACES or next_kind in ("noun", "word")
+        if np:  # 'car park sign': a verb word between two catalogue words
+            return verb in self._nouns or verb in SURFACES or (next_kind == "noun" and np[-1] in self._lexicon_words)
         return det and (verb in SURFACES or verb in self._nouns or next_kind not in ("prep", "weak", "lead"))
 
     def _refines(self, previous: _Mention, name: list[str]) -> bool:
