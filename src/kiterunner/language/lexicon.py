@@ -292,7 +292,7 @@ class Speller:
     """Corrects typos of the catalogue's words: a word that is neither English nor the parser's, of 5 letters or
     more, one edit (8 or more: two edits) from exactly one catalogue word becomes that word; a word next to a
     catalogue word that it completes into a catalogue name ('phone both') is corrected too; joined names
-    ('haybale') are split."""
+    ('haybale') are split and split names ('sign post') joined."""
 
     def __init__(self, known: set[str]) -> None:
         names, adjectives = catalogue_lexicon()
@@ -300,6 +300,7 @@ class Speller:
         self._known = known | set(self._words) | set(adjectives) | english_words()
         self._pairs = {tuple(n.split()) for n in names if len(n.split()) == 2}
         self._joined = {n.replace(" ", ""): n for n in names if " " in n}
+        self._single = {n for n in names if " " not in n and len(n) >= 6}
         self._cache: dict[str, str] = {}
 
     def _word(self, word: str) -> str:
@@ -321,6 +322,9 @@ class Speller:
 
     def correct(self, words: list[str]) -> list[str]:
         out = " ".join(self._word(w) for w in words).split()
+        for i in range(len(out) - 2, -1, -1):  # 'sign post' is the catalogue's 'signpost'
+            if out[i] + out[i + 1] in self._single:
+                out[i:i + 2] = [out[i] + out[i + 1]]
         for i in range(len(out) - 1):
             a, b = out[i], out[i + 1]
             if (a, b) in self._pairs:
