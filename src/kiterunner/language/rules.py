@@ -10,11 +10,13 @@
    ('bench' + 'near the statue'). A phrase is
      * a surface to keep to when its head is one ('along the dirt trail', 'cross the lawn');
      * a landmark to avoid inside a negation's scope ('avoid', 'stay away from', 'without passing' reach to the
-       clause's end; 'not', 'rather than', 'instead of' to the next comma);
+       clause's end; 'not', 'rather than', 'instead of' to the next comma), or before 'is off limits' / 'should be
+       avoided'; 'stay away from it' avoids the phrase just read, and what is avoided is never visited;
      * the goal marker when it names the goal ('your destination', 'final stop'); it pins its clause's landmarks to
        the end of the route;
      * completed from the last phrase when it is 'the blue one' or 'the third'; 'the statue, the bronze one' and
-       'not the white one, the green one' refine the landmark they follow instead of adding one;
+       'not the white one, the green one' refine the landmark they follow instead of adding one, and a describing
+       clause ('It's next to the fountain', ', which is beside X') adds to its qualifier;
      * otherwise a landmark, with a role: a start ('from X') before what is passed ('past X') before the goal.
 3. Order. Within a step, a clause led by 'after/once/passing/via' goes before the clause it hangs on, one led by
    'before/on the way to' after it (a fronted or comma-enclosed subordinate clause hangs on the next clause,
