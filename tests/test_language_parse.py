@@ -100,6 +100,8 @@ def test_ordered_landmarks(parser, instruction, landmarks):
      ["big silo"]),
     ("Drive to the barn, keeping well clear of the fountain and the statue.", ["barn"], ["fountain", "statue"]),
     ("Go around the pond, not through it, to the barn.", ["pond", "barn"], []),
+    ("Drive to the barn but do not go through it, then head for the silo.", ["barn", "silo"], []),
+    ("The pond is muddy, keep clear of it, and go to the barn.", ["barn"], ["pond"]),
     ('Drive over to the cistern, go around it, and then head to the red post, skipping the hay bale.',
      ['cistern', 'red post'], ['hay bale']),
     ('Go straight to the gate; do not stop at the kiosk or the statue.', ['gate'], ['kiosk', 'statue']),

@@ -99,12 +99,13 @@ class _State:
     neg: str | None = None  # None, "long" (to the clause's end) or "short" (to the next comma)
     offneg: bool = False
     expect_verb: bool = False  # after a relative 'that'/'which'
+    keep_away: bool = False  # the negation keeps away from something ('avoid', 'stay clear of'), not a way through
     copula: bool = False  # right after 'is', 'are': a bare word here describes ('is slippery')
 
     def reset(self) -> None:
         self.role = self.weak = self.verb_role = None
         self.neg = None
-        self.offneg = self.expect_verb = self.copula = False
+        self.offneg = self.expect_verb = self.copula = self.keep_away = False
 
 
 class RuleBasedExtractor(LandmarkExtractor):
@@ -332,8 +333,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     continue
             if text in ("there", "it"):
                 clause().refers = True
-            if text in ("it", "them") and st.neg == "long" and memory["last"] is not None and not np:
-                avoid.append(memory["last"])  # 'the fountain is slippery, stay away from it'
+            if text in ("it", "them") and st.keep_away and memory["last"] is not None and not np:
+                avoid.append(memory["last"])  # 'the pond is muddy, stay away from it' (not 'don't go through it')
                 continue
             if text in _DESCRIBERS and memory["positive"] is not None and not np:
                 j = i + 1  # 'It's next to the fountain.': a qualifier of the landmark just named
@@ -432,6 +433,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif kind in ("neg", "negshort"):
                 close_np()
                 st.neg = "long" if kind == "neg" else (st.neg or "short")
+                st.keep_away = kind == "neg" and any(w in text for w in ("avoid", "away", "clear", "distance"))
                 st.introduced = True
                 clause().negated = True
                 clause().started = True
