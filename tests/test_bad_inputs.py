@@ -259,7 +259,7 @@ def _snapshot(root: Path) -> dict[str, str]:
 def _check_refused(rc: int, err: str, words: str) -> None:
     assert rc == 2, err
     assert "Traceback" not in err
-    lines = err.strip().splitlines()
+    lines = [ln for ln in err.strip().splitlines() if not ln.startswith("kiterunner: warning: ")]
     assert len(lines) == 1 and lines[0].startswith("kiterunner: error: "), err
     assert words in lines[0], err
 
@@ -344,3 +344,11 @@ def test_every_checkpoint_loader_refuses_non_finite_weights(tmp_path):
         _poison(folder / "model.safetensors")
         with pytest.raises(error, match="NaN or infinite weights"):
             load(folder)
+
+
+def test_warnings_print_as_one_line_without_source(capsys):
+    import warnings
+
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    assert warnings.formatwarning(UserWarning("no splits"), UserWarning, "x.py", 3) == "kiterunner: warning: no splits\n"

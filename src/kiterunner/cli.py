@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 from kiterunner.catalogue import KINDS
@@ -169,7 +170,13 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _one_line_warning(message, category, filename, lineno, line=None) -> str:
+    return f"kiterunner: warning: {message}\n"
+
+
 def main(argv: list[str] | None = None) -> int:
+    # Warnings for people at a terminal: one line each, without the Python source line they came from.
+    warnings.formatwarning = _one_line_warning
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
