@@ -475,27 +475,3 @@ def test_evaluate_compares_with_ground_truth_on_uav_and_satellite_maps(tmp_path)
         s = evaluate("structured", [1000], map_kind, str(tmp_path / "ck"), size_m=60.0)
         assert 0.0 <= s["iou"] <= 1.0 and 0.0 <= s["f1"] <= 1.0 and 0.0 <= s["auroc"] <= 1.0
         assert 0.8 < s["traversable_fraction"] < 1.0 and s["per_park"][0]["seed"] == 1000
-
-
-def test_safety_clearance_sees_an_obstacle_beside_the_candidate(tmp_path):
-    """min_probability with a clearance is the lowest P_m within that distance of the candidate (the map eroded by a
-    disk): a candidate passing 0.6 m beside a blocked spot is safe without clearance and unsafe with 1 m of it."""
-    from kiterunner.global_planner.runtime import GlobalMap
-
-    from kiterunner.geo import write_rgb_geotiff
-
-    tif = write_rgb_geotiff(tmp_path / "o.tif", np.full((200, 200, 3), 120, np.uint8), GeoFrame(width_m=20.0,
-                            height_m=20.0), 0.1)
-    gmap = GlobalMap(tiny_model(), STATS, tif)
-    probs = np.ones((200, 200), np.float32)
-    yy, xx = np.mgrid[0:200, 0:200]
-    probs[(xx - 100) ** 2 + (yy - 94) ** 2 <= 9] = 0.0  # a blocked spot 0.3 m across, 0.6 m north of the centre
-    gmap.probability_map = ProbabilityMap(probs, gmap.probability_map.transform)
-    gmap._eroded.clear()
-    centre = gmap.probability_map.transform * (100.0, 100.0)
-    east = np.stack([np.linspace(0.2, 2.0, 8) - 1.0, np.zeros(8)], axis=-1)[None]  # passes through x = 0
-    pose = (centre[0], centre[1], 0.0)
-    assert gmap.min_probability(east, pose)[0] > 0.99
-    assert gmap.min_probability(east, pose, clearance_m=1.0)[0] < 0.01
-    assert gmap.min_probability(east, pose, clearance_m=0.15)[0] > 0.99  # the spot is further than that
-    assert gmap.cleared(0.0) is gmap.probability_map and gmap.cleared(1.0) is gmap.cleared(1.0)

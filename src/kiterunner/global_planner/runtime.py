@@ -41,8 +41,6 @@ class GlobalMap:
         self.model = model
         probs = predict_array(model, stats, rgb, valid, info.resolution_m)
         self.probability_map = ProbabilityMap(probs, info.transform)
-        self.resolution_m = float(info.resolution_m)
-        self._eroded: dict[float, ProbabilityMap] = {}
         self.bounds = _bounds(info.transform, info.rows, info.cols)
         self._features = None
         if path_head:
@@ -75,31 +73,14 @@ class GlobalMap:
         col, row = self.probability_map.world_to_pixel(p[:, 0], p[:, 1])
         return sample_bilinear(self.probability_map.probs, col, row)[0]
 
-    def cleared(self, clearance_m: float) -> ProbabilityMap:
-        """The map eroded by a disk of `clearance_m`: each pixel holds the lowest P_m within that distance, so a
-        point keeps a high value only when the ground around it is drivable too (made once per clearance)."""
-        if clearance_m <= 0:
-            return self.probability_map
-        if clearance_m not in self._eroded:
-            from scipy.ndimage import minimum_filter
-
-            r = max(int(round(clearance_m / self.resolution_m)), 1)
-            yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
-            eroded = minimum_filter(self.probability_map.probs, footprint=xx ** 2 + yy ** 2 <= r * r, mode="nearest")
-            self._eroded[clearance_m] = ProbabilityMap(eroded, self.probability_map.transform)
-        return self._eroded[clearance_m]
-
-    def min_probability(self, candidates: np.ndarray, pose, clearance_m: float = 0.0) -> np.ndarray:
+    def min_probability(self, candidates: np.ndarray, pose) -> np.ndarray:
         """[K] the lowest P_m along each robot-frame candidate [K,N,2] (its waypoints and the midpoints between them,
-        from the robot on), for a robot at pose (x, y, yaw) in the raster CRS; with `clearance_m`, the lowest within
-        that distance of the candidate (`cleared`)."""
+        from the robot on), for a robot at pose (x, y, yaw) in the raster CRS."""
         cand = np.asarray(candidates, dtype=np.float64)
         pts = np.concatenate([np.zeros((len(cand), 1, 2)), cand], axis=1)
         dense = np.concatenate([pts[:, 1:], 0.5 * (pts[:, 1:] + pts[:, :-1])], axis=1)
-        world = _world(dense, pose).reshape(-1, 2)
-        pm = self.cleared(clearance_m)
-        col, row = pm.world_to_pixel(world[:, 0], world[:, 1])
-        return sample_bilinear(pm.probs, col, row)[0].reshape(dense.shape[:2]).min(axis=1)
+        world = _world(dense, pose)
+        return self.probability_at(world.reshape(-1, 2)).reshape(dense.shape[:2]).min(axis=1)
 
     def score(self, candidates: np.ndarray, pose, goal, config: ScoreConfig | None = None, *,
               use_path_head: bool = False) -> np.ndarray:

@@ -62,9 +62,6 @@ class KiteRunnerConfig:
     # Safety gate of the map score: candidates passing a waypoint whose P_m is below this are dropped while any
     # candidate stays above it everywhere (0 turns the gate off: the paper's plain sum).
     min_traversability: float = 0.3
-    # ... judged with this clearance (P_m within this distance of the candidate, for the GPS pose error and the
-    # robot's width); when no candidate is safe with it, the gate falls back to the candidates' own waypoints.
-    safety_clearance_m: float = 0.0
     # Graph edges the map adds: node pairs closer than this whose straight segment the Global Planner's map rates
     # drivable (P_m >= map_edge_probability all along) are joined, so routes need not follow the exploration's
     # lanes in a staircase (0: route on the exploration's edges only, as the paper does).
@@ -103,8 +100,6 @@ class KiteRunnerConfig:
                 raise ConfigError(f"KiteRunnerConfig.{name} must be a positive integer, got {v!r}")
         if not (isinstance(self.min_traversability, (int, float)) and 0.0 <= self.min_traversability < 1.0):
             raise ConfigError(f"KiteRunnerConfig.min_traversability must be within [0, 1), got {self.min_traversability!r}")
-        if not (isinstance(self.safety_clearance_m, (int, float)) and 0.0 <= self.safety_clearance_m <= 5.0):
-            raise ConfigError(f"KiteRunnerConfig.safety_clearance_m must be within 0-5 m, got {self.safety_clearance_m!r}")
         if not (isinstance(self.map_edge_radius_m, (int, float)) and 0.0 <= self.map_edge_radius_m <= 50.0):
             raise ConfigError(f"KiteRunnerConfig.map_edge_radius_m must be within 0-50 m, got {self.map_edge_radius_m!r}")
         if not (isinstance(self.map_edge_probability, (int, float)) and 0.0 < self.map_edge_probability < 1.0):
@@ -482,11 +477,9 @@ class KiteRunnerPolicy(NavigationPolicy):
             scores = self.map.score(candidates, pose, goal, cfg.score,
                                     use_path_head=cfg.scoring == "map+path_head")
             if cfg.min_traversability > 0:
-                for clearance in dict.fromkeys((cfg.safety_clearance_m, 0.0)):
-                    safe = self.map.min_probability(candidates, pose, clearance) >= cfg.min_traversability
-                    if safe.any():
-                        scores = np.where(safe, scores, -np.inf)
-                        break
+                safe = self.map.min_probability(candidates, pose) >= cfg.min_traversability
+                if safe.any():
+                    scores = np.where(safe, scores, -np.inf)
         else:
             scores = goal_weight_scores(candidates, pose, goal, cfg.score)
         best = int(np.argmax(scores))
