@@ -75,6 +75,13 @@ _cue("weak", GOAL, "at", "near", "next to", "beside", "in front of", "close to",
      "to the right of", "on the left of", "on the right of", "left of", "right of")
 _cue("weak", PATH, "by", "under", "beneath", "below", "underneath")
 _cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "farthest from", "right next to")
+# Relations naming where an object is: inside a phrase its qualifier ('the booth across the road from the kiosk').
+RELATION_CUES = ("across the road from", "across the street from", "across the path from", "across the lawn from",
+                 "on the far side of", "on the other side of", "on the near side of",
+                 *(f"at the {far}end of the {way}" for far in ("", "far ")
+                   for way in ("path", "road", "trail", "street", "lane", "track")))
+_cue("rel", None, *RELATION_CUES)
+_cue("prep", PATH, "beyond")
 _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away from", "keep away from",
      "keeping away from", "keep well away from", "keeping well away from", "stay well away from",
      "stay clear of", "stay well clear of", "staying clear of", "keep clear of", "keeping clear of",
@@ -220,8 +227,9 @@ DISTANCE = re.compile(rf"\b(?:for\s+)?(?:another\s+|about\s+|around\s+|roughly\s
 SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|right)(?:[- ]hand)?(?:\s+side)?\b"
                   r"(?!\s+of\b)"
                   r"|\b(?:keeping|keep)\s+(?:it|them)\s+(?:on\s+)?(?:your\s+)?(?:left|right)\b"
-                  r"|\b(?:the\s+)?(?:far|near|other|left|right|back|front)\s+(?:side|end)\s+of\b"
-                  r"|\b(?:at\s+)?the\s+end\s+of\s+the\s+(?:path|road|trail|street|lane)\b")
+                  r"|\b(?<!on )(?<!on the )(?:the\s+)?(?:far|near|other|left|right|back|front)\s+(?:side|end)\s+of\b"
+                  r"|\bon\s+the\s+(?:far|other|near)\s+side\b(?!\s+of\b)"
+                  r"|\b(?:at\s+)?the\s+(?:far\s+)?end\s+of\s+the\s+(?:path|road|trail|street|lane|track)\b")
 # Numbered steps ('1.', '2)', 'step two:') and arrows between landmarks are sequence steps.
 _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|step\s+(?:\d{1,2}|one|two|three|four|five)\s*:?)"
                         r"(?=\s)")

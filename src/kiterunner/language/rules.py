@@ -29,11 +29,12 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
 from kiterunner.language.lexicon import (ARTICLES, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, FILLER, GENERIC, GOAL,
-                                         GOAL_WORDS, ORDINALS, PATH, SIDE, SIZE_WORDS, START, SURFACES, TOKEN,
+                                         GOAL_WORDS, ORDINALS, PATH, RELATION_CUES, SIDE, SIZE_WORDS, START, SURFACES, TOKEN,
                                          VERB_ROLES, Speller, catalogue_lexicon, clean_text)
 
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
@@ -42,8 +43,11 @@ _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", 
               "beyond", "nearest", "closest to", "nearest to", "closest", "furthest from", "farthest from",
               "right next to", "to the left of", "to the right of", "on the left of", "on the right of", "left of",
               "right of",
-              "parked by", "parked next to", "at"}
+              "parked by", "parked next to", "at", *RELATION_CUES}
 _SURFACE_RELATIONS = {"through", "around"}  # 'the path through the trees' is one surface
+# A relation left without its object at a phrase's end ('the bench near'); 'at the end of the path' is whole.
+_DANGLING = {r for r in _RELATIONS | _SURFACE_RELATIONS if not r.endswith(("path", "road", "trail", "street", "lane",
+                                                                           "track"))}
 _DESCRIBERS = {"it's", "it", "which", "that", "that's", "which's", "they're", "they", "this"}
 _COPULAS = {"is", "are", "was", "were", "be", "been", "being", "looks", "seems"}
 _AUXILIARIES = {"have", "has", "had", "having", "is", "are", "was", "were", "be", "been", "do", "did", "does", "can",
@@ -61,6 +65,8 @@ class _Mention:
     name: str
     qualifier: str
     head: str
+    role: int = GOAL  # START, PATH or GOAL, as read
+    soft_avoid: bool = False  # avoided only as a stop ('don't stop at X'): a later way past it visits it
 
     @property
     def phrase(self) -> str:
@@ -101,11 +107,12 @@ class _State:
     expect_verb: bool = False  # after a relative 'that'/'which'
     keep_away: bool = False  # the negation keeps away from something ('avoid', 'stay clear of'), not a way through
     copula: bool = False  # right after 'is', 'are': a bare word here describes ('is slippery')
+    relative: bool = False  # inside a relative clause about a landmark ('the kiosk that sells papers')
 
     def reset(self) -> None:
         self.role = self.weak = self.verb_role = None
         self.neg = None
-        self.offneg = self.expect_verb = self.copula = self.keep_away = False
+        self.offneg = self.expect_verb = self.copula = self.keep_away = self.relative = False
 
 
 class RuleBasedExtractor(LandmarkExtractor):
@@ -131,7 +138,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         """(text, kind, role) tokens: kinds are the cue kinds, 'noun' (a catalogue name), 'verb', 'drop', 'det',
         'word'."""
         text = clean_text(instruction)
-        text = SIDE.sub(" ", text)
+        text = SIDE.sub(self._side_or_relation, text)
         text = DISTANCE.sub(" ", text)
         words = self._speller.correct(TOKEN.findall(text))
         out: list[tuple[str, str, int | None]] = []
@@ -154,6 +161,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                     out.append((key[0], self._word_kind(key[0]), VERB_ROLES.get(key[0])))
             i += n
         return out
+
+    def _side_or_relation(self, match: re.Match) -> str:
+        """A turn or side phrase is dropped, but 'at the end of the path' right after a landmark says where it is."""
+        before = match.string[:match.start()].split()
+        if match.group() in RELATION_CUES and before and before[-1].rstrip("s") in self._nouns:
+            return match.group()
+        return " "
 
     def _word_kind(self, word: str) -> str:
         if word in ARTICLES:
@@ -222,10 +236,12 @@ class RuleBasedExtractor(LandmarkExtractor):
             'the blue [one]' ('a short drive', 'your second the fountain')."""
             words = list(np)
             np.clear()
+            if st.relative:  # what a relative clause mentions describes its landmark: 'the signpost that points to X'
+                st.det = st.introduced = False
+                return
             introduced, had_article = st.introduced or st.det, st.det or any(w in ARTICLES for w in words)
             st.det = st.introduced = False
-            while words and (words[-1] in _RELATIONS | _SURFACE_RELATIONS or words[-1] in ARTICLES
-                             or words[-1] == "and"):
+            while words and (words[-1] in _DANGLING or words[-1] in ARTICLES or words[-1] == "and"):
                 words.pop()
             if words and words[-1].endswith("'s") and len(words[-1]) > 2:  # 'the slide's left side'
                 words[-1] = words[-1][:-2]
@@ -289,7 +305,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             role = st.role
             if role is None:
                 role = st.verb_role if st.verb_role is not None else st.weak
-            clause().phrases.append((GOAL if role is None else role, mention))
+            mention.role = GOAL if role is None else role
+            clause().phrases.append((mention.role, mention))
 
         def new_clause(kind: str = "main", after_comma: bool = False) -> None:
             close_np()
@@ -340,6 +357,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 j = i + 1  # 'It's next to the fountain.': a qualifier of the landmark just named
                 while j < len(tokens) and tokens[j][0] in ("is", "are", "'s", "stands", "sits", "lies"):
                     j += 1
+                if j < len(tokens) and tokens[j][0] in ("past", "after") and text in ("it's", "it", "that's", "this"):
+                    clause().rel = "way"  # 'Find the booth. It's past the bench.': the bench comes on the way
+                    i = j - 1
+                    continue
                 if j < len(tokens) and tokens[j][0] in _RELATIONS - {"of", "with", "at", "in", "on"}:
                     describing = memory["positive"]
                     k = j + 1
@@ -369,6 +390,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                     new_clause(after_comma=True)
                 else:
                     close_np()
+                    st.relative = False
                     if st.neg == "short":
                         st.neg = None
             elif kind == "and":
@@ -495,8 +517,12 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np(before_word=text in DIRECTIONS)  # 'the second right' is a turn, not 'the second kiosk'
             elif kind == "det":
                 if text in ("that", "which") and np:
-                    close_np()  # a relative clause: 'the trail that runs past the hut'
+                    # A relative clause: about a surface it describes the way ('the trail that runs past the hut'),
+                    # about a landmark it only describes the landmark ('the kiosk that sells papers').
+                    about_surface = np[-1] in SURFACES
+                    close_np()
                     st.expect_verb = True
+                    st.relative = not about_surface
                     continue
                 if np and np[-1] not in _RELATIONS | _SURFACE_RELATIONS and np[-1] != "and":
                     close_np(before_word=True)
@@ -627,7 +653,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 else:
                     placed.extend(landmarks)
         goal_names = {m.phrase for m in pinned} | {m.head for m in pinned}
-        route = [m for m in placed if not (pinned and m.phrase in goal_names)] + pinned
+        # A start named again as the goal ('begin at the bus stop, ..., finish at the bus stop') is a round trip.
+        route = [m for m in placed if not (pinned and m.phrase in goal_names and m.role != START)] + pinned
         out: list[_Mention] = []
         for m in route:
             if not out or out[-1].phrase != m.phrase:
