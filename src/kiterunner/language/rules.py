@@ -52,6 +52,8 @@ _DESCRIBERS = {"it's", "it", "which", "that", "that's", "which's", "they're", "t
 _COPULAS = {"is", "are", "was", "were", "be", "been", "being", "looks", "seems"}
 _AUXILIARIES = {"have", "has", "had", "having", "is", "are", "was", "were", "be", "been", "do", "did", "does", "can",
                 "could", "will", "would", "should", "must", "may", "need"}
+_STOP_VERBS = {"stop", "halt", "pause", "wait"}
+_WHEN = {"when", "once", "as soon as", "whenever"}
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
 _CLAUSE_STARTERS = ("verb", "after", "before", "seq", "lead", "neg", "negshort", "offneg", "first", "way", "pin",
                     "before_ref", "but")
@@ -108,11 +110,12 @@ class _State:
     keep_away: bool = False  # the negation keeps away from something ('avoid', 'stay clear of'), not a way through
     copula: bool = False  # right after 'is', 'are': a bare word here describes ('is slippery')
     relative: bool = False  # inside a relative clause about a landmark ('the kiosk that sells papers')
+    soft_neg: bool = False  # the negation forbids stopping only ('don't stop at')
 
     def reset(self) -> None:
         self.role = self.weak = self.verb_role = None
         self.neg = None
-        self.offneg = self.expect_verb = self.copula = self.keep_away = self.relative = False
+        self.offneg = self.expect_verb = self.copula = self.keep_away = self.relative = self.soft_neg = False
 
 
 class RuleBasedExtractor(LandmarkExtractor):
@@ -190,7 +193,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         for i in range(1, len(words)):
             for n in (2, 1):
                 rel = " ".join(words[i:i + n])
-                if rel in _RELATIONS and rel != "of":
+                if (rel in _RELATIONS and rel != "of") or rel in ("before", "after"):
                     if any(" ".join(words[j:k]) in self._names for j in range(i) for k in range(i + 1, len(words) + 1)):
                         continue
                     return words[:i], words[i:]
@@ -208,8 +211,12 @@ class RuleBasedExtractor(LandmarkExtractor):
 
     def parse(self, instruction: str) -> InstructionParse:
         segments, avoid, stay_on = self._clauses(instruction)
+        route = self._assemble(segments)
+        # 'Don't stop at the kiosk; go past it': a landmark not to stop at that the route goes by is visited.
+        visited = {m.phrase for m in route}
+        avoid = [m for m in avoid if not (m.soft_avoid and m.phrase in visited)]
         excluded = {m.phrase for m in avoid}  # 'visit A, B and C, except B': what is avoided is not visited
-        order = [m for m in self._assemble(segments) if m.phrase not in excluded]
+        order = [m for m in route if m.phrase not in excluded]
         seen: set[str] = set()
         avoided = []
         for m in avoid:
@@ -258,9 +265,13 @@ class RuleBasedExtractor(LandmarkExtractor):
             core = next((name[:k] for k, w in enumerate(name) if w in _SURFACE_RELATIONS and k), head)
             content = [w for w in core if w not in GENERIC or w in SURFACES]
             if content and content[-1] in SURFACES and content[-1] not in self._nouns:
+                joined = [w for w in qualifier[1:] if w not in ARTICLES] if qualifier[:1] in (["at"], ["from"]) else []
                 if not (st.neg or st.offneg):
-                    stay_on.append(phrase)
-                return
+                    stay_on.append(" ".join(name) if joined else phrase)
+                if not (set(joined) & self._lexicon_words):
+                    return
+                name, qualifier = self._split(joined)  # 'join the trail at the fence': the fence is where it starts
+                head = self._head(name)
             resolved = head[-1] in ("one", "ones") or (not before_word and all(
                 w in ORDINALS or w in self._adjectives for w in name))
             if not resolved and all(w in ORDINALS or w in self._adjectives for w in name) and not qualifier:
@@ -294,6 +305,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             mention = _Mention(" ".join(name), " ".join(qualifier), " ".join(head))
             memory["last"] = mention
             if st.neg:
+                mention.soft_avoid = st.soft_neg
                 avoid.append(mention)
                 return
             previous = memory["positive"]
@@ -302,6 +314,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                 previous.qualifier = previous.qualifier or mention.qualifier
                 return
             memory["positive"] = mention
+            add_landmark(mention)
+
+        def add_landmark(mention: _Mention) -> None:
             role = st.role
             if role is None:
                 role = st.verb_role if st.verb_role is not None else st.weak
@@ -326,6 +341,18 @@ class RuleBasedExtractor(LandmarkExtractor):
 
         def starts_clause(tok: tuple[str, str, int | None] | None) -> bool:
             return tok is not None and (tok[1] in _CLAUSE_STARTERS or (tok[1] == "prep" and tok[2] == START))
+
+        def pair_ahead(i: int) -> bool:
+            """Whether a phrase and then 'after'/'before' follow: 'X after Y, Z after X' pairs its clauses."""
+            words = 0
+            for tok in tokens[i + 1:]:
+                if tok[1] in ("det", "noun", "word"):
+                    words += 1
+                elif tok[1] in ("after", "before") and tok[0] in ("after", "before"):
+                    return words > 0
+                elif tok[1] not in ("comma", "and"):
+                    return False
+            return False
 
         def verb_ahead(i: int) -> bool:
             for tok in tokens[i + 1:]:
@@ -353,6 +380,10 @@ class RuleBasedExtractor(LandmarkExtractor):
             if text in ("it", "them") and st.keep_away and memory["last"] is not None and not np:
                 avoid.append(memory["last"])  # 'the pond is muddy, stay away from it' (not 'don't go through it')
                 continue
+            if text in ("it", "them") and not (st.neg or np) and memory["last"] is not None \
+                    and memory["last"].soft_avoid:
+                add_landmark(memory["last"])  # "don't stop at the kiosk; go past it": the kiosk is passed
+                continue
             if text in _DESCRIBERS and memory["positive"] is not None and not np:
                 j = i + 1  # 'It's next to the fountain.': a qualifier of the landmark just named
                 while j < len(tokens) and tokens[j][0] in ("is", "are", "'s", "stands", "sits", "lies"):
@@ -378,6 +409,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()
                 segments.append([_Clause(sentence=text in ".;!?")])
                 st.reset()
+            elif kind in ("comma", "and") and clause().opener == "sub" and (clause().phrases or np) and pair_ahead(i):
+                new_clause()  # 'Gate after cabin, tank after gate': the next phrase heads its own clause
             elif kind == "comma":
                 c = clause()
                 if starts_clause(next_significant(i)):
@@ -420,6 +453,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     next_significant(i) is None or next_significant(i)[1] == "hard"):
                 close_np()
                 clause().rel = clause().rel or "first"  # '... passed the statue before.': before the clause before
+            elif kind in ("after", "before") and text in ("after", "before") and set(np) & {"first", "last", "final"}:
+                np.append(text)  # 'the last kiosk before the gate' is one landmark
             elif kind in ("after", "before"):
                 after_comma = not clause().started and (clause().after_comma or len(segments[-1]) == 1)
                 if not clause().started and not clause().phrases:
@@ -429,6 +464,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     new_clause(kind=kind)
                 clause().opener = "sub"
                 clause().marker = text
+                if text in ("having first", "after first") and len(segments[-1]) > 1:
+                    clause().rel = "first"  # ', having first passed the slide': before the clause it follows
                 clause().started = True
                 st.introduced = True
             elif kind in ("first", "before_ref", "way"):
@@ -456,6 +493,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()
                 st.neg = "long" if kind == "neg" else (st.neg or "short")
                 st.keep_away = kind == "neg" and any(w in text for w in ("avoid", "away", "clear", "distance"))
+                st.soft_neg = kind == "neg" and any(w in text.split() for w in _STOP_VERBS)
                 st.introduced = True
                 clause().negated = True
                 clause().started = True
@@ -515,6 +553,12 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().started = True
             elif kind == "drop":
                 close_np(before_word=text in DIRECTIONS)  # 'the second right' is a turn, not 'the second kiosk'
+            elif kind == "det" and np and np[-1] in self._lexicon_words and clause().opener == "sub" \
+                    and clause().after_comma and not clause().phrases and text not in ("that", "which"):
+                close_np()  # 'and before the slide the fountain': a fronted clause ends without its comma
+                clause().ends_with_comma = True
+                new_clause(after_comma=True)
+                st.det = True
             elif kind == "det":
                 if text in ("that", "which") and np:
                     # A relative clause: about a surface it describes the way ('the trail that runs past the hut'),
@@ -524,7 +568,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                     st.expect_verb = True
                     st.relative = not about_surface
                     continue
-                if np and np[-1] not in _RELATIONS | _SURFACE_RELATIONS and np[-1] != "and":
+                if np and np[-1] not in _RELATIONS | _SURFACE_RELATIONS | {"before", "after", "and"}:
                     close_np(before_word=True)
                 if np:
                     np.append("the" if text == "teh" else text)
@@ -564,35 +608,51 @@ class RuleBasedExtractor(LandmarkExtractor):
         return not (added & had)
 
     @staticmethod
-    def _order(clauses: list[_Clause]) -> list[_Clause]:
-        """Travel order of a step's clauses: subordinate clauses placed around the main clause they hang on."""
+    def _hosts(clauses: list[_Clause]) -> dict[int, int]:
+        """For each subordinate clause of a step (by index), the main clause it hangs on; settles first which
+        clauses are main."""
         for c in clauses:  # '..., go via the kiosk': a main clause of passed landmarks only hangs on its neighbour
             if c.kind == "main" and c.via_first and c.phrases and all(r == PATH for r, _ in c.phrases) and any(
                     o.phrases and o.kind == "main" and o is not c for o in clauses):
                 c.kind = "after"
+        for c, nxt in zip(clauses, clauses[1:]):  # 'Stop when you see the panels': the 'when' clause says where
+            if c.kind == "main" and not c.phrases and not c.negated and nxt.kind == "after" \
+                    and nxt.marker in _WHEN and not nxt.after_comma:
+                nxt.kind = "main"
         mains = [k for k, c in enumerate(clauses) if c.kind == "main"]
         if not mains:
-            return list(clauses)
+            return {}
         # A subordinate clause does not hang on a clause that only says what to avoid.
-        hosts = [k for k in mains if clauses[k].phrases or not clauses[k].negated] or mains
-        before_host: dict[int, list[int]] = {k: [] for k in mains}
-        after_host: dict[int, list[int]] = {k: [] for k in mains}
+        candidates = [k for k in mains if clauses[k].phrases or not clauses[k].negated] or mains
+        hosts: dict[int, int] = {}
         for k, c in enumerate(clauses):
             if c.kind == "main":
                 continue
-            prev_main = max((m for m in hosts if m < k), default=None)
-            next_main = min((m for m in hosts if m > k), default=None)
-            if prev_main is None:
-                host = next_main
-            elif next_main is None:
-                host = prev_main
+            prev_main = max((m for m in candidates if m < k), default=None)
+            next_main = min((m for m in candidates if m > k), default=None)
+            if prev_main is None or next_main is None:
+                host = next_main if prev_main is None else prev_main
             else:
                 # ', after passing the hut,' hangs on what follows; ', having passed the post,' on what it follows
                 enclosed = c.after_comma and c.ends_with_comma and clauses[next_main].phrases
                 host = next_main if enclosed and not c.marker.startswith("having") else prev_main
-            (before_host if c.kind == "after" else after_host)[host].append(k)
-            if c.kind == "before" and c.refers and not c.phrases and host is not None:
+            hosts[k] = host
+            if c.kind == "before" and c.refers and not c.phrases:
                 clauses[host].rel = clauses[host].rel or "first"
+            if c.kind == "after" and clauses[host].refers and not clauses[host].phrases:
+                c.rel = c.rel or "way"  # 'take me there after the fountain': before the place 'there' names
+        return hosts
+
+    @staticmethod
+    def _order(clauses: list[_Clause], hosts: dict[int, int]) -> list[_Clause]:
+        """Travel order of a step's clauses: subordinate clauses placed around the main clause they hang on."""
+        mains = [k for k, c in enumerate(clauses) if c.kind == "main"]
+        if not mains:
+            return list(clauses)
+        before_host: dict[int, list[int]] = {k: [] for k in mains}
+        after_host: dict[int, list[int]] = {k: [] for k in mains}
+        for k, host in hosts.items():
+            (before_host if clauses[k].kind == "after" else after_host)[host].append(k)
         order: list[_Clause] = []
         for m in mains:
             order.extend(clauses[k] for k in before_host[m])
@@ -615,18 +675,25 @@ class RuleBasedExtractor(LandmarkExtractor):
                     c.opener == "via" and not c.rel and all(r != GOAL for r, _ in c.phrases) for c in with_landmarks):
                 for c in with_landmarks:  # '... the gate. But go via the cabin.'
                     c.rel = "way"
+        self._trailing_pass_on_the_way(segments)
         for segment in segments:
-            # 'and before the hay bale, the signpost' with the hay bale already placed: the signpost goes before it
-            anchors: dict[int, _Mention] = {}
+            # A subordinate clause naming only landmarks read before anchors its host: 'and before the hay bale, the
+            # signpost' puts the signpost before the hay bale, 'and the fountain after the statue' after the statue.
+            hosts = self._hosts(segment)
+            anchors: dict[int, tuple[_Mention, int]] = {}  # host clause -> (landmark, 0: before it, 1: after it)
             known = {m.phrase: m for m in placed + pinned}
             for idx, c in enumerate(segment):
-                if c.kind == "before" and c.phrases and all(m.phrase in known for _, m in c.phrases):
-                    host = next((o for o in segment[idx + 1:] if o.kind == "main" and o.phrases), None)
+                if c.kind in ("before", "after") and c.phrases and all(m.phrase in known for _, m in c.phrases):
+                    if c.kind == "before":
+                        host = next((o for o in segment[idx + 1:] if o.kind == "main" and o.phrases), None)
+                    else:
+                        host = segment[hosts[idx]] if idx in hosts and segment[hosts[idx]].phrases else None
                     if host is not None:
-                        anchors[id(host)] = known[c.ordered()[0].phrase]
+                        anchor = c.ordered()[0 if c.kind == "before" else -1]
+                        anchors[id(host)] = (known[anchor.phrase], int(c.kind == "after"))
                         c.phrases.clear()
                 known.update((m.phrase, m) for _, m in c.phrases)
-            clauses = self._order(segment)
+            clauses = self._order(segment, hosts)
             if any(c.reverse for c in clauses):
                 merged = [m for c in clauses for m in c.ordered()][::-1]
                 clauses = [_Clause(phrases=[(GOAL, m) for m in merged])]
@@ -639,7 +706,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if not landmarks:
                     continue
                 if id(c) in anchors:
-                    at = self._index(placed, anchors[id(c)])
+                    anchor, offset = anchors[id(c)]
+                    at = self._index(placed, anchor) + offset
                     placed[at:at] = landmarks
                 elif c.rel == "first" and previous:
                     names = {m.phrase for m in landmarks}
@@ -660,6 +728,16 @@ class RuleBasedExtractor(LandmarkExtractor):
             if not out or out[-1].phrase != m.phrase:
                 out.append(m)
         return out
+
+    @staticmethod
+    def _trailing_pass_on_the_way(segments: list[list[_Clause]]) -> None:
+        """'Go to the slide, ..., and pass the statue': a last clause that only passes landmarks, after a clause
+        going to one in the same step, passes them on the way to it (a 'then' or a later stop keeps the order)."""
+        with_landmarks = [[c for c in segment if c.phrases] for segment in segments]
+        last = next((cs for cs in reversed(with_landmarks) if cs), [])
+        if len(last) > 1 and last[-1].kind == last[-2].kind == "main" and not (last[-1].rel or last[-1].pin) \
+                and all(r == PATH for r, _ in last[-1].phrases) and last[-2].ordered()[-1].role == GOAL:
+            last[-1].rel = "way"
 
     @staticmethod
     def _index(items: list[_Mention], target: _Mention) -> int:
