@@ -529,6 +529,154 @@ def test_more_styles(parser, instruction, landmarks, avoid):
     assert (reading.phrases, reading.avoid_phrases) == (landmarks, avoid)
 
 
+# General constructions, written as new sentences (not from either instruction set). Conventions: 'X or Y' takes
+# the first alternative (the other is neither visited nor avoided); a correction ('no wait', 'I mean', 'or rather')
+# replaces the landmark just named; a count word ('both', 'all') is dropped but a number is kept ('two hay bales');
+# "don't stop at X" avoids X unless the route is told to go by it.
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # relative clauses: about a landmark they describe it, about a surface they describe the way
+    ("Go to the kiosk that sells ice cream and then to the gate.", ["kiosk", "gate"], []),
+    ("Stop at the bench which is by the fountain.", ["bench by the fountain"], []),
+    ("Find the statue that stands in front of the cabin.", ["statue in front of the cabin"], []),
+    ("Head for the signpost which shows the way to the car park, then the bus stop.", ["signpost", "bus stop"], []),
+    ("Follow the path that goes past the slide and stop at the phone box.", ["slide", "phone box"], []),
+    ("Go to the kiosk where they sell papers, then stop at the bench.", ["kiosk", "bench"], []),
+    # prepositional relations stay with their landmark
+    ("Park in front of the bench behind the cabin.", ["bench behind the cabin"], []),
+    ("Go to the statue between the fountain and the kiosk.", ["statue between the fountain and the kiosk"], []),
+    ("Stop at the hay bale on the other side of the fence.", ["hay bale on the other side of the fence"], []),
+    ("Drive to the water tank beyond the hut.", ["water tank beyond the hut"], []),
+    ("Wait at the bus stop across the street from the fountain.", ["bus stop across the street from the fountain"],
+     []),
+    # distances and turns are not landmarks
+    ("Turn left after the kiosk, 20 m later the bench.", ["kiosk", "bench"], []),
+    ("Go straight for about fifty metres, turn right at the statue and stop by the slide.", ["statue", "slide"], []),
+    ("Take the second left after the gate, then after 10 m you'll see the water tank; stop there.",
+     ["gate", "water tank"], []),
+    ("Head north past the signpost, then bear right towards the cabin.", ["signpost", "cabin"], []),
+    # corrections
+    ("Go to the fountain. Actually, the statue first.", ["statue", "fountain"], []),
+    ("Go to the fountain, no wait, the statue.", ["statue"], []),
+    ("Go to the kiosk, sorry, I mean the phone booth.", ["phone booth"], []),
+    ("Stop at the bench, or rather at the picnic table.", ["picnic table"], []),
+    # lists with bullets, numbers and new lines
+    ("- the gate\n- the kiosk\n- the fountain", ["gate", "kiosk", "fountain"], []),
+    ("* signpost\n* hay bale\n* cabin", ["signpost", "hay bale", "cabin"], []),
+    ("\u2022 bus stop \u2022 slide \u2022 statue", ["bus stop", "slide", "statue"], []),
+    ("1. the fountain 2. the bench 3. the car", ["fountain", "bench", "car"], []),
+    ("Route:\nfountain\nkiosk\ngate", ["fountain", "kiosk", "gate"], []),
+    ("First the hut. Second the water tank. Third the gate.", ["hut", "water tank", "gate"], []),
+    # filler words and politeness
+    ("Um, so, like, go to the fountain, uh, and then the kiosk please.", ["fountain", "kiosk"], []),
+    ("Hey robot, could you please kindly head over to the slide? Thanks a lot!", ["slide"], []),
+    ("Er, I guess go past the bench and, hmm, stop at the statue I think.", ["bench", "statue"], []),
+    # ALL CAPS and no punctuation
+    ("GO PAST THE GATE AND STOP AT THE CABIN", ["gate", "cabin"], []),
+    ("go to the fountain then the statue then the kiosk and stop", ["fountain", "statue", "kiosk"], []),
+    ("start at the gate go past the hay bale stop at the hut", ["gate", "hay bale", "hut"], []),
+    ("AVOID THE FOUNTAIN AND GO TO THE BENCH", ["bench"], ["fountain"]),
+    # sequences without 'then'
+    ("Gate, kiosk, bench.", ["gate", "kiosk", "bench"], []),
+    ("Go to the gate, go to the kiosk, stop at the bench.", ["gate", "kiosk", "bench"], []),
+    ("Fountain first, statue second, car last.", ["fountain", "statue", "car"], []),
+    ("Visit the slide. Visit the statue. Stop at the phone box.", ["slide", "statue", "phone box"], []),
+    # 'and finally', 'last but not least', 'eventually'
+    ("Go to the gate, then the kiosk, and finally the fountain.", ["gate", "kiosk", "fountain"], []),
+    ("First the slide, then the bench, and last but not least the statue.", ["slide", "bench", "statue"], []),
+    ("Last but not least, stop at the cabin; before that visit the water tank.", ["water tank", "cabin"], []),
+    ("Eventually you should end up at the bus stop, after passing the kiosk.", ["kiosk", "bus stop"], []),
+    # on the way, before reaching, once passed, until
+    ("Go to the cabin and on your way pass the hay bale.", ["hay bale", "cabin"], []),
+    ("Pass the statue before reaching the fountain.", ["statue", "fountain"], []),
+    ("Before reaching the gate, stop briefly at the signpost.", ["signpost", "gate"], []),
+    ("Once you have passed the kiosk, stop at the bench.", ["kiosk", "bench"], []),
+    ("Once you've gone by the slide, head to the phone box.", ["slide", "phone box"], []),
+    ("Keep going until you reach the gate.", ["gate"], []),
+    ("Follow the path past the kiosk until you reach the cabin.", ["kiosk", "cabin"], []),
+    ("Drive on until you see the water tank, then turn towards the hut.", ["water tank", "hut"], []),
+    # alternatives: the first one named is taken, the other is neither visited nor avoided
+    ("Go to the bench or the picnic table.", ["bench"], []),
+    ("Stop at either the kiosk or the phone booth, then go to the gate.", ["kiosk", "gate"], []),
+    # plural and counted mentions are one landmark each
+    ("Go past both benches and stop at the fountain.", ["benches", "fountain"], []),
+    ("Pass the two hay bales, then the cabin.", ["two hay bales", "cabin"], []),
+    ("Go round all the hay bales and then to the gate.", ["hay bales", "gate"], []),
+    ("Drive between the trees to the kiosk.", ["trees", "kiosk"], []),
+    # negation scope: to its clause or to the next comma
+    ("Avoid the fountain, go to the statue.", ["statue"], ["fountain"]),
+    ("Go to the kiosk but not past the statue, and then to the gate.", ["kiosk", "gate"], ["statue"]),
+    ("Don't go near the hay bales; go to the cabin and then the water tank.", ["cabin", "water tank"],
+     ["hay bales"]),
+    ("Go to the bench without passing the fountain.", ["bench"], ["fountain"]),
+    ("Head to the gate rather than the kiosk.", ["gate"], ["kiosk"]),
+    ("Never go past the slide. Stop at the bench.", ["bench"], ["slide"]),
+    ("Don't stop at the statue; drive past it to the car.", ["statue", "car"], []),
+    ("Go to the car and don't stop at the statue.", ["car"], ["statue"]),
+    # start and goal the same landmark
+    ("Start at the cabin, go around the hay bale and come back to the cabin.", ["cabin", "hay bale", "cabin"], []),
+    ("Leave from the gate, visit the kiosk, and end at the gate.", ["gate", "kiosk", "gate"], []),
+    # order by reference, combined
+    ("The bench after the statue, and the kiosk after the bench.", ["statue", "bench", "kiosk"], []),
+    ("Go to the car, having first stopped at the phone box.", ["phone box", "car"], []),
+    ("Before the statue, visit the fountain; after the statue, the kiosk.", ["fountain", "statue", "kiosk"], []),
+    ("Go to the cabin; the hay bale comes before it.", ["hay bale", "cabin"], []),
+    # a second batch, written before the parser was changed for it (34 of 38 right on the first try)
+    ("Could you nip over to the water feature and then wander to the sculpture?", ["water feature", "sculpture"], []),
+    ("Your first stop is the guidepost, your second the bale of hay, and you finish at the cistern.",
+     ["guidepost", "bale of hay", "cistern"], []),
+    ("I want you at the shed eventually, but swing by the straw bale on the way.", ["straw bale", "shed"], []),
+    ("ok robot: kiosk. then fountain. then bus stop. done.", ["kiosk", "fountain", "bus stop"], []),
+    ("From the archway head to the PV panel, keeping away from the hay bales.", ["archway", "pv panel"],
+     ["hay bales"]),
+    ("Go around the fountain basin, not through it, and stop at the sedan.", ["fountain basin", "sedan"], []),
+    ("Please head to the telephone booth. Oh, and pass the monument on the way there.",
+     ["monument", "telephone booth"], []),
+    ("The picnic bench is where I'll be; come via the play slide.", ["play slide", "picnic bench"], []),
+    ("make a loop around the water tower then end up back at the gate", ["water tower", "gate"], []),
+    ("Take a right at the red bollard, keep going straight and stop when you get to the cabin.",
+     ["red bollard", "cabin"], []),
+    ("After you pass the stall, keep left, and after about 30 metres stop at the picnic table.",
+     ["stall", "picnic table"], []),
+    ("Visit three things: the slide, the statue, and the kiosk.", ["slide", "statue", "kiosk"], []),
+    ("Go to the bench near the hedge rather than the one near the fountain.", ["bench near the hedge"],
+     ["bench near the fountain"]),
+    ("Without going past the bus shelter, drive to the fountain.", ["fountain"], ["bus shelter"]),
+    ("Go to the gateway, then, skipping the signpost, head straight for the hut.", ["gateway", "hut"],
+     ["signpost"]),
+    ("Stop at the large solar panel, the one closest to the gate.", ["large solar panel closest to the gate"], []),
+    ("Head to the blue car that's parked by the kiosk.", ["blue car parked by the kiosk"], []),
+    ("Please go first to the statue and only then to the fountain.", ["statue", "fountain"], []),
+    ("The fountain comes last. Start with the kiosk and then the slide.", ["kiosk", "slide", "fountain"], []),
+    ("Right, so, head past the booth, hang a left at the fountain, and park next to the car.",
+     ["booth", "fountain", "car"], []),
+    ("Drive to the hut; when you get there, turn around and go back to the gate.", ["hut", "gate"], []),
+    ("Go up to the signpost, then continue along the gravel path to the hay bale.", ["signpost", "hay bale"], []),
+    ("STOP AT THE KIOSK AFTER PASSING THE STATUE", ["statue", "kiosk"], []),
+    ("before you go to the cabin check the water tank", ["water tank", "cabin"], []),
+    ("i'd like u to go 2 the slide n then the phone box thx", ["slide", "phone box"], []),
+    ("Go to the statue. Then the fountain. Actually no, skip the fountain and go to the kiosk.",
+     ["statue", "kiosk"], ["fountain"]),
+    ("Drive past the first bench, turn left at the second one, and stop at the gate.",
+     ["first bench", "second bench", "gate"], []),
+    ("On the way to the bus stop you'll pass the slide and the kiosk.", ["slide", "kiosk", "bus stop"], []),
+    ("The kiosk, then the fountain, but before both of those the gate.", ["gate", "kiosk", "fountain"], []),
+    ("Head over to whichever bench is nearest to the slide.", ["bench nearest to the slide"], []),
+    ("Go down the road until the signpost, then take the trail to the cabin.", ["signpost", "cabin"], []),
+    ("Go to the fence by the water tank and wait.", ["fence by the water tank"], []),
+    ("Pass by the rock, the bush and the container before stopping at the cabin.",
+     ["rock", "bush", "container", "cabin"], []),
+    ("Once the gate is behind you, look for the statue and stop there.", ["gate", "statue"], []),
+    ("Steer clear of the trash can and the light pole, and head for the bus stop.", ["bus stop"],
+     ["trash can", "light pole"]),
+    ("Go to the booth – the green one – and then to the fountain.", ["green booth", "fountain"], []),
+    ("Finish at the kiosk after visiting the statue and, before that, the slide.", ["slide", "statue", "kiosk"], []),
+    ("Go to the gate and then either the kiosk or the fountain.", ["gate", "kiosk"], []),
+])
+def test_general_constructions(parser, instruction, landmarks, avoid):
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
 @pytest.mark.parametrize("instruction, landmarks, stay_on", [
     ("Follow the dirt trail to the barn.", ["barn"], ["dirt trail"]),
     ("Stay on the paved path until you reach the well, then go to the barn.", ["well", "barn"], ["paved path"]),

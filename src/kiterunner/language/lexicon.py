@@ -27,6 +27,7 @@ START, PATH, GOAL = 0, 1, 2
 #   offneg   'stay off', 'keep off': a surface not to drive on (not modelled: dropped)
 #   negafter 'is off limits', 'should be avoided': the clause's landmarks so far are to be avoided
 #   reverse  'in reverse order'                                but     'but', 'however'
+#   or       'X or Y': the first alternative is taken          correct 'no wait', 'I mean': replaces the last one
 #   purpose  'to reach X': X is the goal
 CUES: dict[str, tuple[str, int | None]] = {}
 
@@ -38,21 +39,29 @@ def _cue(kind: str, role: int | None, *phrases: str) -> None:
 
 _cue("hard", None, "then", "and then", "after that", "and after that", "afterwards", "and afterwards", "finally",
      "and finally", "subsequently", "followed by", "from there", "from here", "after this", "after which",
-     "and after", "after it", "and after it", "then after that", ".", ";", "!", "?")
+     "and after", "after it", "and after it", "then after that", "last but not least", "and last but not least",
+     ".", ";", "!", "?")
 _cue("pin", None, "lastly", "and lastly", "last of all", "and last of all", "eventually", "and eventually",
      "in the end", "at the end", "last", "finally stop", "is where you stop", "is where you end",
      "is where you finish", "is where i parked", "where you stop", "is your goal", "is your destination",
      "is the goal", "is the destination", "is the last", "the end point is", "the endpoint is")
 _cue("next", None, "next", "second", "secondly", "third", "thirdly", "fourth", "fifth", "then next")
 _cue("comma", None, ",", ":", "-")
-_cue("and", None, "and", "or", "&", "as well as", "plus", "and also", "nor", "or even")
+_cue("and", None, "and", "&", "as well as", "plus", "and also", "nor", "or even")
+_cue("or", None, "or", "or else", "or maybe", "or perhaps")
+# A correction replaces the landmark just named: 'go to the fountain, no wait, the statue'.
+_cue("correct", None, "no wait", "no , wait", "wait , no", "wait no", "i mean", "sorry , i mean", "sorry i mean",
+     "no , i mean", "no i mean", "or rather", "scratch that", "correction :", "correction ,", "no sorry",
+     "no , sorry", "sorry , no", "my mistake", "make that", "oops", "whoops")
 _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
      "only after", "but only after", "only once", "having first", "after first")
 _cue("before", None, "before", "prior to", "on the way to", "on your way to", "on my way to", "on the way towards",
      "on your way towards", "on the way toward", "en route to", "on route to", "just before", "right before",
      "on your way back to", "on the way back to")
 _cue("before_ref", None, "before that", "before it", "before this", "before doing so", "before doing that",
-     "beforehand", "prior to that", "before then", "before the end", "first though", "first, though")
+     "beforehand", "prior to that", "before then", "before the end", "first though", "first, though",
+     "before both of those", "before all of those", "before all of that", "before all that", "before all of them",
+     "before both of them", "before both", "before all of these", "before all this", "before those", "before them")
 _cue("first", None, "first", "firstly", "but first", "first of all", "to begin with", "start by", "start with",
      "begin by", "begin with", "actually first", "but before that")
 _cue("way", None, "on the way", "along the way", "on your way", "on my way", "en route", "on the way there",
@@ -233,6 +242,7 @@ SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|righ
 # Numbered steps ('1.', '2)', 'step two:') and arrows between landmarks are sequence steps.
 _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|step\s+(?:\d{1,2}|one|two|three|four|five)\s*:?)"
                         r"(?=\s)")
+_BULLET = re.compile(r"[\n\r\u2022\u00b7\u25aa\u25e6\u2023*]+")
 _ARROW = re.compile(r"\s*(?:->|=>|\u2192|>+)\s*")
 _DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")
 _TWO_AS_TO = re.compile(r"(?<![\d.])\b2\s+(?=the\b|a\b|an\b)")
@@ -346,9 +356,10 @@ class Speller:
 
 
 def clean_text(instruction: str) -> str:
-    """The instruction lower-cased, with list markers and arrows as sentence steps, dashes as commas, and chat
-    shorthand spelt out."""
+    """The instruction lower-cased, with list markers, bullets, line breaks and arrows as sentence steps, dashes as
+    commas, and chat shorthand spelt out."""
     text = instruction.lower().replace("\u2019", "'").replace("\u2018", "'").replace("\u201c", '"')
+    text = _BULLET.sub(" . ", text)
     text = _LIST_MARK.sub(" . ", text)
     text = _TWO_AS_TO.sub("to ", text)
     text = _ALTERNATIVE.sub(r"\1", text)

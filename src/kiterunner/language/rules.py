@@ -52,6 +52,14 @@ _DESCRIBERS = {"it's", "it", "which", "that", "that's", "which's", "they're", "t
 _COPULAS = {"is", "are", "was", "were", "be", "been", "being", "looks", "seems"}
 _AUXILIARIES = {"have", "has", "had", "having", "is", "are", "was", "were", "be", "been", "do", "did", "does", "can",
                 "could", "will", "would", "should", "must", "may", "need"}
+# 'is', 'stands', 'located' between a relative pronoun and a relation: 'the bench that is located near the gate'
+_BEING = {"is", "are", "'s", "stands", "sits", "lies", "was", "located", "situated", "standing", "sitting", "lying",
+          "placed", "found"}
+_BEFORE_ALL = {"before both of those", "before all of those", "before all of that", "before all that",
+               "before all of them", "before both of them", "before both", "before all of these", "before all this"}
+_COUNTS = {"both", "all", "several", "many", "some"}  # a number is kept: 'the two benches'
+
+_RELATIVES = {"that", "which", "where", "who"}
 _STOP_VERBS = {"stop", "halt", "pause", "wait"}
 _WHEN = {"when", "once", "as soon as", "whenever"}
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
@@ -86,6 +94,7 @@ class _Clause:
     reverse: bool = False
     opener: str | None = None  # "sub" (led by 'after', 'before', ...), "lead" ('passing') or "via" ('via', 'by way of')
     verb_mark: int = 0  # how many landmarks the clause had at its last verb
+    verbs: int = 0  # how many verbs it has read
     marker: str = ""  # the subordinator that led it ('after', 'having', 'before')
     via_first: bool = False  # 'via' came before any of its landmarks ('..., go via the kiosk')
     sentence: bool = False  # opens a sentence (not a step of a sequence: 'then', 'after that')
@@ -111,11 +120,12 @@ class _State:
     copula: bool = False  # right after 'is', 'are': a bare word here describes ('is slippery')
     relative: bool = False  # inside a relative clause about a landmark ('the kiosk that sells papers')
     soft_neg: bool = False  # the negation forbids stopping only ('don't stop at')
+    alternative: bool = False  # after 'or': the next phrase is an alternative to the one before
 
     def reset(self) -> None:
         self.role = self.weak = self.verb_role = None
         self.neg = None
-        self.offneg = self.expect_verb = self.copula = self.keep_away = self.relative = self.soft_neg = False
+        self.offneg = self.expect_verb = self.copula = self.keep_away = self.relative = self.soft_neg = self.alternative = False
 
 
 class RuleBasedExtractor(LandmarkExtractor):
@@ -126,8 +136,10 @@ class RuleBasedExtractor(LandmarkExtractor):
         names, self._adjectives = catalogue_lexicon()
         self._names = names
         self._multiword_nouns = {tuple(n.split()) for n in names if " " in n}
-        self._nouns = {n.split()[-1] for n in names}
-        self._lexicon_words = {w for n in names for w in n.split()}
+        # with the '-es' plurals ('benches', 'boxes'); '-s' plurals are read by stripping the 's'
+        self._nouns = {n.split()[-1] for n in names} | {n.split()[-1] + "es" for n in names
+                                                        if n.endswith(("ch", "sh", "x", "s"))}
+        self._lexicon_words = {w for n in names for w in n.split()} | self._nouns
         self._cue_keys = {tuple(k.split()): v for k, v in CUES.items()}
         self._verb_keys = {tuple(k.split()) for k in VERB_ROLES if " " in k}
         self._max_len = max(len(k) for k in [*self._cue_keys, *self._multiword_nouns, *self._verb_keys])
@@ -241,6 +253,9 @@ class RuleBasedExtractor(LandmarkExtractor):
         def close_np(before_word: bool = False) -> None:
             """End the phrase being read; `before_word`: an article or verb follows, so an adjective alone is not
             'the blue [one]' ('a short drive', 'your second the fountain')."""
+            if not np:  # nothing read: a filler word ('past both benches') keeps the phrase introduced
+                st.det = False
+                return
             words = list(np)
             np.clear()
             if st.relative:  # what a relative clause mentions describes its landmark: 'the signpost that points to X'
@@ -256,6 +271,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             if not phrase:
                 return
             words = phrase.split()
+            while len(words) > 1 and (words[0] in _COUNTS or words[0].isdigit()):
+                words = words[1:]  # 'both benches', 'all the bales': not part of the name
             name, qualifier = self._split(words)
             head = self._head(name)
             if set(words) & GOAL_WORDS or " ".join(name) in ("final stop", "last stop", "end point"):
@@ -302,6 +319,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     st.copula or (len(name) == 1 and name[0].endswith("ing"))))):
                 return  # a bare word opening a clause is not an object ('hello'), nor a lone gerund or 'is slippery'
 
+            if st.alternative and not st.neg:
+                st.alternative = False  # 'the bench or the picnic table': the first one named is taken
+                return
             mention = _Mention(" ".join(name), " ".join(qualifier), " ".join(head))
             memory["last"] = mention
             if st.neg:
@@ -310,7 +330,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 return
             previous = memory["positive"]
             if resolved and previous is not None and previous.head == mention.head and self._refines(previous, name):
-                previous.name = mention.name  # 'the statue, the bronze one'; 'the bale, the one by the fence'
+                if mention.name != mention.head:  # 'the large panel, the one closest to the gate' stays large
+                    previous.name = mention.name  # 'the statue, the bronze one'; 'the bale, the one by the fence'
                 previous.qualifier = previous.qualifier or mention.qualifier
                 return
             memory["positive"] = mention
@@ -370,11 +391,24 @@ class RuleBasedExtractor(LandmarkExtractor):
                 continue  # 'whichever kiosk is closest to the gate'
             if text in ("that", "which", "that's", "which's") and np:
                 j = i + 1  # 'the bench that is near the statue': the relation belongs to the phrase
-                while j < len(tokens) and tokens[j][0] in ("is", "are", "'s", "stands", "sits", "lies", "was"):
+                while j < len(tokens) and tokens[j][0] in _BEING:
                     j += 1
+                if j + 1 < len(tokens) and tokens[j][0] == "parked" and tokens[j + 1][0] in _RELATIONS:
+                    i = j - 1  # 'the car that's parked by the kiosk': 'parked by' is the relation
+                    continue
                 if j < len(tokens) and tokens[j][0] in _RELATIONS:
                     i = j - 1
                     continue
+            if text in _RELATIVES and (np or (text == "which" and memory["positive"] is not None
+                                              and i + 1 < len(tokens) and tokens[i + 1][1] == "verb")):
+                # A relative clause: about a surface it describes the way ('the trail that runs past the hut'),
+                # about a landmark it only describes the landmark ('the kiosk that sells papers', ', which sells').
+                about_landmark = not np or (np[-1] not in SURFACES and bool(set(" ".join(np).split())
+                                                                                  & self._lexicon_words))
+                close_np()
+                st.expect_verb = True
+                st.relative = about_landmark
+                continue
             if text in ("there", "it"):
                 clause().refers = True
             if text in ("it", "them") and st.keep_away and memory["last"] is not None and not np:
@@ -428,8 +462,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                         st.neg = None
             elif kind == "and":
                 nxt = next_significant(i)
-                if np and all(w in self._adjectives for w in np):  # 'black and white gate'
-                    np.append(text)
+                if np and (all(w in self._adjectives for w in np) or ("between" in np and "and" not in np)):
+                    np.append(text)  # 'black and white gate', 'the statue between the fountain and the kiosk'
                 elif clause().kind != "main" and nxt is not None and nxt[1] == "verb" and nxt[0].endswith("ing"):
                     close_np()  # 'after visiting the kiosk and checking the booth': one subordinate clause
                     st.reset()
@@ -438,6 +472,15 @@ class RuleBasedExtractor(LandmarkExtractor):
                     new_clause()
                 else:
                     close_np()
+            elif kind == "or":
+                close_np()
+                st.alternative = not st.neg
+            elif kind == "correct":
+                close_np()
+                wrong = memory["positive"]
+                for c in (c for segment in segments for c in segment):
+                    c.phrases = [(r, m) for r, m in c.phrases if m is not wrong]
+                memory["positive"] = memory["last"] = None
             elif kind == "but":
                 close_np()
                 st.neg = None
@@ -473,7 +516,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 at_end = next_significant(i) is None or next_significant(i)[1] == "hard"
                 if clause().phrases and not at_end and (kind == "before_ref" or text.startswith(("but", "actually"))):
                     new_clause()
-                clause().rel = "way" if kind == "way" else "first"
+                clause().rel = "way" if kind == "way" else "all" if text in _BEFORE_ALL else "first"
                 clause().refers = clause().refers or "there" in text.split() or "it" in text.split()
             elif kind == "pin":
                 close_np()
@@ -540,6 +583,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().started = True
             elif kind == "verb" and not self._verb_is_noun(text, np, st.det, tokens[i + 1][1] if i + 1 < len(tokens)
                                                            else None):
+                c = clause()
+                if np and c.opener == "sub" and c.after_comma and c.verbs and not text.endswith(("ing", "ed")) \
+                        and text not in _AUXILIARIES:
+                    close_np()  # 'before you go to the cabin check the tank': the fronted clause ends at a verb
+                    c.ends_with_comma = True
+                    new_clause(after_comma=True)
+                clause().verbs += 1
                 close_np(before_word=True)
                 neg = st.neg
                 st.role = st.weak = None
@@ -560,14 +610,6 @@ class RuleBasedExtractor(LandmarkExtractor):
                 new_clause(after_comma=True)
                 st.det = True
             elif kind == "det":
-                if text in ("that", "which") and np:
-                    # A relative clause: about a surface it describes the way ('the trail that runs past the hut'),
-                    # about a landmark it only describes the landmark ('the kiosk that sells papers').
-                    about_surface = np[-1] in SURFACES
-                    close_np()
-                    st.expect_verb = True
-                    st.relative = not about_surface
-                    continue
                 if np and np[-1] not in _RELATIONS | _SURFACE_RELATIONS | {"before", "after", "and"}:
                     close_np(before_word=True)
                 if np:
@@ -594,7 +636,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         nouns ('car park sign'), or right after an article unless a preposition follows ('the finish is ...', not
         'have a look at')."""
         if np:  # 'car park sign': a verb word between two catalogue words
-            return verb in self._nouns or verb in SURFACES or (next_kind == "noun" and np[-1] in self._lexicon_words)
+            return verb in self._names or verb in SURFACES or (next_kind == "noun" and np[-1] in self._lexicon_words)
         return det and (verb in SURFACES or verb in self._nouns or next_kind not in ("prep", "weak", "lead"))
 
     def _refines(self, previous: _Mention, name: list[str]) -> bool:
@@ -709,6 +751,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     anchor, offset = anchors[id(c)]
                     at = self._index(placed, anchor) + offset
                     placed[at:at] = landmarks
+                elif c.rel == "all":
+                    placed[:0] = landmarks  # 'but before both of those, the gate'
                 elif c.rel == "first" and previous:
                     names = {m.phrase for m in landmarks}
                     if previous[0].phrase not in names and names <= {m.phrase for m in placed}:
