@@ -1,11 +1,14 @@
-"""Landmark extraction benchmark: exact ordered landmark lists on the people-written instruction set (its dev half,
-used to tune the parser rules, and its frozen held-out half, never used for tuning) and on the project's own
-133-instruction set; avoided-landmark recall on the instructions that name landmarks to avoid; the time per
-instruction.
+"""Landmark extraction benchmark: exact ordered landmark lists on the people-written instruction set (both halves:
+its dev half and its held-out half have been seen while tuning the parser rules), on the project's own
+133-instruction set and, when src/kiterunner/language/instructions_fresh.json exists, on that fresh set (written
+after the tuning, never seen while tuning: the honest test); avoided-landmark recall on the instructions that name
+landmarks to avoid; the time per instruction.
 
-Targets (issue 13): >= 95% exact on the people held-out half and on the project set; the avoided landmarks found in
->= 90% of the instructions that have them; <= 5 ms per instruction offline. Prints a table and a final JSON line.
-Held-out failures are listed only with --show-heldout-failures, so that looking at them is a deliberate act.
+Targets (issue 13): >= 95% exact on a held-out set never seen while tuning (the fresh set; without it the people
+held-out half stands in, which is no longer honest) and on the project set; the avoided landmarks found in >= 90%
+of the instructions that have them; <= 5 ms per instruction offline. Prints a table and a final JSON line. The fresh
+set's failures are listed only with --show-heldout-failures, so that looking at them is a deliberate act (and once
+looked at, that set is no longer an honest test).
 """
 
 from __future__ import annotations
@@ -16,12 +19,15 @@ import statistics
 import sys
 import time
 import warnings
+from pathlib import Path
 
 from kiterunner.errors import KiterunnerError
 from kiterunner.language import InstructionParse, make_extractor
-from kiterunner.language.instruction_set import load_instruction_set
+from kiterunner.language.instruction_set import load_instruction_set, packaged_set_path
 
 TARGET_EXACT, TARGET_AVOID, TARGET_MS = 0.95, 0.90, 5.0
+DEV, PEOPLE_HELD, PROJECT = "people dev (tuned on)", "people held-out half (seen during tuning)", "project (133)"
+FRESH = "fresh held-out set (never seen while tuning)"
 
 
 def _parse(extractor, instruction: str) -> InstructionParse | str:
@@ -76,15 +82,22 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backend", choices=("offline", "openai"), default="offline")
     ap.add_argument("--repeats", type=int, default=5, help="timing repeats over the whole set (offline)")
-    ap.add_argument("--show-heldout-failures", action="store_true")
+    ap.add_argument("--fresh-set", default=str(packaged_set_path("fresh")),
+                    help="the fresh held-out set, scored when the file exists (default: the packaged one)")
+    ap.add_argument("--show-heldout-failures", action="store_true", help="also list the fresh set's failures")
     args = ap.parse_args(argv)
 
     extractor = make_extractor(args.backend)
     people = load_instruction_set(name="people")
     project = load_instruction_set(name="project")
-    parts = {"people dev": [ex for ex in people if ex.split == "dev"],
-             "people held-out": [ex for ex in people if ex.split == "heldout"],
-             "project (133)": project}
+    parts = {DEV: [ex for ex in people if ex.split == "dev"], PEOPLE_HELD: [ex for ex in people if ex.split == "heldout"],
+             PROJECT: project}
+    fresh_path = Path(args.fresh_set)
+    if fresh_path.exists():
+        try:
+            parts[FRESH] = load_instruction_set(fresh_path)
+        except KiterunnerError as err:
+            sys.exit(f"benchmarks/language.py: {err}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         results = {name: score(extractor, examples) for name, examples in parts.items()}
@@ -92,33 +105,43 @@ def main(argv: list[str] | None = None) -> int:
     ms = time_per_instruction(extractor, people + project, repeats)
 
     print(f"landmark extraction, backend={args.backend}")
-    print(f"{'set':16s} {'n':>4s} {'exact':>7s} {'n_avoid':>7s} {'avoid found':>11s} {'avoid exact':>11s} "
+    width = max(len(name) for name in results)
+    print(f"{'set':{width}s} {'n':>4s} {'exact':>7s} {'n_avoid':>7s} {'avoid found':>11s} {'avoid exact':>11s} "
           f"{'false avoid':>11s} {'surfaces':>8s}")
     for name, r in results.items():
-        print(f"{name:16s} {r['n']:4d} {100 * r['exact']:6.1f}% {r['n_avoid']:7d} {100 * r['avoid_recall']:10.1f}% "
-              f"{100 * r['avoid_exact']:10.1f}% {100 * r['false_avoid']:10.1f}% {100 * r['stay_exact']:7.1f}%")
+        print(f"{name:{width}s} {r['n']:4d} {100 * r['exact']:6.1f}% {r['n_avoid']:7d} "
+              f"{100 * r['avoid_recall']:10.1f}% {100 * r['avoid_exact']:10.1f}% {100 * r['false_avoid']:10.1f}% "
+              f"{100 * r['stay_exact']:7.1f}%")
+    if FRESH not in results:
+        print(f"no fresh held-out set at {fresh_path}: the targets are checked on the people held-out half, which "
+              "was seen during tuning")
     print(f"time per instruction: {ms:.3f} ms (median of {repeats} passes over {len(people) + len(project)})")
     if caught:
         print(f"{len(caught)} warnings, e.g. {caught[0].message}")
-    shown = ["people dev", "project (133)"] + (["people held-out"] if args.show_heldout_failures else [])
-    for name in shown:
+    for name in [n for n in results if n != FRESH or args.show_heldout_failures]:
         for ex, got, avoid in results[name]["failures"]:
             print(f"  {name} #{ex.id}: {ex.instruction}\n      want {list(ex.landmarks)} avoid {list(ex.avoid)}"
                   f"\n      got  {got} avoid {avoid}")
-    if results["people held-out"]["failures"] and not args.show_heldout_failures:
-        print(f"  ({len(results['people held-out']['failures'])} held-out failures not shown; --show-heldout-failures)")
-    held, proj = results["people held-out"], results["project (133)"]
-    avoid_heldout = held["avoid_recall"]
+    if FRESH in results and results[FRESH]["failures"] and not args.show_heldout_failures:
+        print(f"  ({len(results[FRESH]['failures'])} fresh-set failures not shown; --show-heldout-failures)")
+    target_set = FRESH if FRESH in results else PEOPLE_HELD
+    held, proj = results[target_set], results[PROJECT]
+    fresh = results.get(FRESH)
     print(json.dumps({"benchmark": "language", "backend": args.backend,
-                      "exact_people_dev": round(results["people dev"]["exact"], 4),
-                      "exact_people_heldout": round(held["exact"], 4), "exact_project": round(proj["exact"], 4),
-                      "avoid_recall_people_dev": round(results["people dev"]["avoid_recall"], 4),
-                      "avoid_recall_people_heldout": round(avoid_heldout, 4),
-                      "false_avoid_people_heldout": round(held["false_avoid"], 4),
+                      "exact_people_dev": round(results[DEV]["exact"], 4),
+                      "exact_people_heldout_seen": round(results[PEOPLE_HELD]["exact"], 4),
+                      "exact_project": round(proj["exact"], 4),
+                      "exact_fresh": None if fresh is None else round(fresh["exact"], 4),
+                      "n_fresh": None if fresh is None else fresh["n"],
+                      "avoid_recall_people_dev": round(results[DEV]["avoid_recall"], 4),
+                      "avoid_recall_people_heldout_seen": round(results[PEOPLE_HELD]["avoid_recall"], 4),
+                      "avoid_recall_fresh": None if fresh is None else round(fresh["avoid_recall"], 4),
+                      "false_avoid_fresh": None if fresh is None else round(fresh["false_avoid"], 4),
                       "ms_per_instruction": round(ms, 4),
+                      "targets_checked_on": target_set,
                       "targets": {"exact": TARGET_EXACT, "avoid_recall": TARGET_AVOID, "ms": TARGET_MS},
                       "meets_targets": bool(held["exact"] >= TARGET_EXACT and proj["exact"] >= TARGET_EXACT
-                                            and avoid_heldout >= TARGET_AVOID and ms <= TARGET_MS)}))
+                                            and held["avoid_recall"] >= TARGET_AVOID and ms <= TARGET_MS)}))
     return 0
 
 

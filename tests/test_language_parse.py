@@ -5,7 +5,9 @@ people-written instruction set itself."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
+from pathlib import Path
 
 import pytest
 
@@ -745,3 +747,51 @@ def test_people_set_refuses_a_tampered_split(tmp_path):
     bad.write_text(json.dumps(raw))
     with pytest.raises(KiterunnerError, match="against the draw with seed 13"):
         load_instruction_set(bad)
+
+
+def _write_set(path, entries, **top) -> None:
+    path.write_text(json.dumps({**top, "instructions": entries}))
+
+
+def test_a_set_may_declare_itself_all_held_out(tmp_path):
+    entries = [{"id": k, "split": "heldout", "instruction": f"Go to the gate number {k}.", "landmarks": ["gate"]}
+               for k in range(1, 7)]
+    fresh = tmp_path / "fresh.json"
+    _write_set(fresh, entries, split_seed=5)
+    with pytest.raises(KiterunnerError, match="against the draw with seed 5"):  # a seeded draw holds out half
+        load_instruction_set(fresh)
+    _write_set(fresh, [*entries[:-1], {k: v for k, v in entries[-1].items() if k != "split"}], all_heldout=True)
+    assert {ex.split for ex in load_instruction_set(fresh)} == {"heldout"}
+    _write_set(fresh, [*entries[:-1], {**entries[-1], "split": "dev"}], all_heldout=True)
+    with pytest.raises(KiterunnerError, match="entry 6 is in split 'dev', against its \"all_heldout\""):
+        load_instruction_set(fresh)
+    _write_set(fresh, entries, all_heldout="yes")
+    with pytest.raises(KiterunnerError, match="all_heldout"):
+        load_instruction_set(fresh)
+
+
+def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, capsys):
+    spec = importlib.util.spec_from_file_location("language_benchmark",
+                                                  Path(__file__).parents[1] / "benchmarks" / "language.py")
+    benchmark = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(benchmark)
+    fresh = tmp_path / "fresh.json"
+    _write_set(fresh, [
+        {"id": 1, "instruction": "Go to the kiosk, avoiding the fountain.", "landmarks": ["kiosk"],
+         "avoid": ["fountain"]},
+        {"id": 2, "instruction": "Pass the statue, then the slide.", "landmarks": ["slide", "statue"]}],  # mislabelled
+        all_heldout=True)
+    benchmark.main(["--fresh-set", str(fresh), "--repeats", "1"])
+    out = capsys.readouterr().out
+    row = next(line for line in out.splitlines() if line.startswith("fresh held-out set (never seen while tuning)"))
+    assert row.split()[7:9] == ["2", "50.0%"]
+    assert "Pass the statue" not in out and "1 fresh-set failures not shown" in out
+    result = json.loads(out.splitlines()[-1])
+    assert (result["exact_fresh"], result["avoid_recall_fresh"], result["n_fresh"]) == (0.5, 1.0, 2)
+    assert result["targets_checked_on"] == "fresh held-out set (never seen while tuning)"
+    assert result["meets_targets"] is False
+    benchmark.main(["--fresh-set", str(fresh), "--repeats", "1", "--show-heldout-failures"])
+    assert "fresh held-out set (never seen while tuning) #2: Pass the statue" in capsys.readouterr().out
+    benchmark.main(["--fresh-set", str(tmp_path / "absent.json"), "--repeats", "1"])
+    absent = capsys.readouterr().out
+    assert "no fresh held-out set" in absent and json.loads(absent.splitlines()[-1])["exact_fresh"] is None

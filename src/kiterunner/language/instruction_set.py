@@ -5,7 +5,11 @@ Two sets ship with the package:
     an id rule;
   * "people" (instructions_people.json): 384 instructions written in many people's own styles, labelled also with
     the landmarks to avoid and the surfaces to keep to; half held out by a seeded random draw, frozen (committed)
-    before the parser was tuned on the other half.
+    before the parser was tuned on the other half (both halves have since been seen while tuning);
+and a third may be added:
+  * "fresh" (instructions_fresh.json): written by someone else after that tuning and never used for it; it declares
+    itself all held out (a top-level "all_heldout": true, which overrides any "split_seed"), and every entry is then
+    in split "heldout" (an entry may leave its split out).
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from pathlib import Path
 from kiterunner.errors import DatasetError
 
 SPLITS = ("dev", "heldout")
-SETS = {"project": "instructions.json", "people": "instructions_people.json"}
+SETS = {"project": "instructions.json", "people": "instructions_people.json", "fresh": "instructions_fresh.json"}
 
 
 @dataclass(frozen=True)
@@ -50,25 +54,32 @@ def _strings(entry: dict, key: str) -> tuple[str, ...]:
     return tuple(value)
 
 
+def packaged_set_path(name: str) -> Path:
+    """Where the packaged instruction set `name` lives (it may be absent: the fresh set is added separately)."""
+    if name not in SETS:
+        raise DatasetError(f"unknown instruction set {name!r}: choose one of {sorted(SETS)}")
+    return Path(str(importlib.resources.files("kiterunner") / "language" / SETS[name]))
+
+
 def load_instruction_set(path: str | Path | None = None, name: str = "project") -> list[InstructionExample]:
-    """Read an instruction set: `path`, else the packaged set `name` ('project' or 'people'); checks every entry
-    and the split (the project set's id rule, or the people set's seeded draw)."""
-    if path is None:
-        if name not in SETS:
-            raise DatasetError(f"unknown instruction set {name!r}: choose one of {sorted(SETS)}")
-        source = importlib.resources.files("kiterunner") / "language" / SETS[name]
-    else:
-        source = Path(path)
+    """Read an instruction set: `path`, else the packaged set `name` ('project', 'people' or 'fresh'); checks every
+    entry and the split (the project set's id rule, the people set's seeded draw, or, for a set declaring
+    "all_heldout": true, every entry held out)."""
+    source = packaged_set_path(name) if path is None else Path(path)
     try:
         raw = json.loads(source.read_text("utf-8"))
         entries = raw["instructions"]
         seed = raw.get("split_seed")
+        all_heldout = raw.get("all_heldout", False)
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
         raise DatasetError(f"instruction set {source} is unreadable: {exc}") from exc
+    if not isinstance(all_heldout, bool):
+        raise DatasetError(f"instruction set {source}: \"all_heldout\" must be true or false, got {all_heldout!r}")
     examples = []
     for entry in entries:
         try:
-            ex = InstructionExample(int(entry["id"]), str(entry["split"]), str(entry["instruction"]),
+            split = entry.get("split", "heldout") if all_heldout else entry["split"]  # all held out: may be implied
+            ex = InstructionExample(int(entry["id"]), str(split), str(entry["instruction"]),
                                     _strings(entry, "landmarks"), _strings(entry, "avoid"), _strings(entry, "stay_on"))
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise DatasetError(f"instruction set {source}: bad entry {entry!r}: {exc}") from exc
@@ -77,7 +88,9 @@ def load_instruction_set(path: str | Path | None = None, name: str = "project") 
         examples.append(ex)
     if len({ex.id for ex in examples}) != len(examples):
         raise DatasetError(f"instruction set {source}: duplicate ids")
-    if isinstance(seed, int):
+    if all_heldout:
+        rule, wrong = "its \"all_heldout\"", [ex.id for ex in examples if ex.split != "heldout"]
+    elif isinstance(seed, int):
         held = heldout_by_draw([ex.id for ex in examples], seed)
         rule = f"the draw with seed {seed}"
         wrong = [ex.id for ex in examples if (ex.id in held) != (ex.split == "heldout")]
