@@ -90,8 +90,8 @@ def main(argv: list[str] | None = None) -> int:
     extractor = make_extractor(args.backend)
     people = load_instruction_set(name="people")
     project = load_instruction_set(name="project")
-    parts = {DEV: [ex for ex in people if ex.split == "dev"], PEOPLE_HELD: [ex for ex in people if ex.split == "heldout"],
-             PROJECT: project}
+    parts = {DEV: [ex for ex in people if ex.split == "dev"],
+             PEOPLE_HELD: [ex for ex in people if ex.split == "heldout"], PROJECT: project}
     fresh_path = Path(args.fresh_set)
     if fresh_path.exists():
         try:

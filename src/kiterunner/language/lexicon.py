@@ -137,7 +137,9 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "the long way round", "the quickest way", "thank you", "thanks so much", "got it", "listen up",
      "off you go", "here's the plan", "the plan is", "i think", "so basically", "that'd be great",
      "the best plan is", "is to", "making sure", "a trip", "on the left", "on the right", "no detours",
-     "for the day", "you came in by", "the other way", "again", "straight back", "two stops", "three stops")
+     "for the day", "you came in by", "the other way", "again", "straight back", "two stops", "three stops",
+     "you can't miss it", "can't miss it", "you cannot miss it", "you won't miss it", "not necessarily in that order",
+     "in any order", "in whatever order")
 
 VERB_ROLES: dict[str, int | None] = {}
 for _w in ("pass", "passes", "passed", "cross", "crossing", "crossed", "circle", "circling", "skirt", "skirting",
@@ -242,6 +244,11 @@ SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|righ
 # Numbered steps ('1.', '2)', 'step two:') and arrows between landmarks are sequence steps.
 _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|step\s+(?:\d{1,2}|one|two|three|four|five)\s*:?)"
                         r"(?=\s)")
+# 'start: gate; middle - signpost; end: hut': labelled steps of a route
+_ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginning|middle|then|next|via|end|finish|goal|"
+                          r"destination)\s*[:\u2013\u2014-]\s+")
+_LABEL_AS = {"start": "start at", "beginning": "start at", "middle": "then", "then": "then", "next": "then",
+             "via": "via", "end": "end at", "finish": "end at", "goal": "end at", "destination": "end at"}
 _BULLET = re.compile(r"[\n\r\u2022\u00b7\u25aa\u25e6\u2023*]+")
 _ARROW = re.compile(r"\s*(?:->|=>|\u2192|>+)\s*")
 _DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")
@@ -360,6 +367,7 @@ def clean_text(instruction: str) -> str:
     commas, and chat shorthand spelt out."""
     text = instruction.lower().replace("\u2019", "'").replace("\u2018", "'").replace("\u201c", '"')
     text = _BULLET.sub(" . ", text)
+    text = _ROUTE_LABEL.sub(lambda m: f" {_LABEL_AS[m.group(1)]} ", text)
     text = _LIST_MARK.sub(" . ", text)
     text = _TWO_AS_TO.sub("to ", text)
     text = _ALTERNATIVE.sub(r"\1", text)

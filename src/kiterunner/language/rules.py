@@ -34,8 +34,8 @@ from dataclasses import dataclass, field
 
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
 from kiterunner.language.lexicon import (ARTICLES, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, FILLER, GENERIC, GOAL,
-                                         GOAL_WORDS, ORDINALS, PATH, RELATION_CUES, SIDE, SIZE_WORDS, START, SURFACES, TOKEN,
-                                         VERB_ROLES, Speller, catalogue_lexicon, clean_text)
+                                         GOAL_WORDS, ORDINALS, PATH, RELATION_CUES, SIDE, SIZE_WORDS, START, SURFACES,
+                                         TOKEN, VERB_ROLES, Speller, catalogue_lexicon, clean_text)
 
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
 _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing", "on", "by",
@@ -95,6 +95,7 @@ class _Clause:
     opener: str | None = None  # "sub" (led by 'after', 'before', ...), "lead" ('passing') or "via" ('via', 'by way of')
     verb_mark: int = 0  # how many landmarks the clause had at its last verb
     verbs: int = 0  # how many verbs it has read
+    avoided: list[_Mention] = field(default_factory=list)  # what its negation names
     marker: str = ""  # the subordinator that led it ('after', 'having', 'before')
     via_first: bool = False  # 'via' came before any of its landmarks ('..., go via the kiosk')
     sentence: bool = False  # opens a sentence (not a step of a sequence: 'then', 'after that')
@@ -121,11 +122,13 @@ class _State:
     relative: bool = False  # inside a relative clause about a landmark ('the kiosk that sells papers')
     soft_neg: bool = False  # the negation forbids stopping only ('don't stop at')
     alternative: bool = False  # after 'or': the next phrase is an alternative to the one before
+    existential: bool = False  # in a 'there is' clause: what it names is introduced, not visited
 
     def reset(self) -> None:
         self.role = self.weak = self.verb_role = None
         self.neg = None
-        self.offneg = self.expect_verb = self.copula = self.keep_away = self.relative = self.soft_neg = self.alternative = False
+        self.offneg = self.expect_verb = self.copula = self.keep_away = self.relative = self.soft_neg = False
+        self.alternative = self.existential = False
 
 
 class RuleBasedExtractor(LandmarkExtractor):
@@ -222,8 +225,9 @@ class RuleBasedExtractor(LandmarkExtractor):
     # -- parsing -------------------------------------------------------------------------------------------------
 
     def parse(self, instruction: str) -> InstructionParse:
-        segments, avoid, stay_on = self._clauses(instruction)
-        route = self._assemble(segments)
+        segments, avoid, stay_on, scene = self._clauses(instruction)
+        # 'There's a bench by the hedge - stop there.': a scene no later clause refers to is where to go
+        route = self._assemble(segments) or list({m.phrase: m for m in scene}.values())
         # 'Don't stop at the kiosk; go past it': a landmark not to stop at that the route goes by is visited.
         visited = {m.phrase for m in route}
         avoid = [m for m in avoid if not (m.soft_avoid and m.phrase in visited)]
@@ -238,10 +242,14 @@ class RuleBasedExtractor(LandmarkExtractor):
         return InstructionParse(tuple(Landmark(m.name, m.qualifier) for m in order), tuple(avoided),
                                 tuple(dict.fromkeys(stay_on)))
 
-    def _clauses(self, instruction: str) -> tuple[list[list[_Clause]], list[_Mention], list[str]]:
+    def _clauses(self, instruction: str) -> tuple[list[list[_Clause]], list[_Mention], list[str], list[_Mention]]:
+        """The steps' clauses, the landmarks to avoid, the surfaces, and the landmarks a 'there is' sentence only
+        introduces (the scene)."""
         tokens = self._tokens(instruction)
         segments: list[list[_Clause]] = [[_Clause()]]
         avoid: list[_Mention] = []
+        scene: list[_Mention] = []
+        listed: list[_Mention] = []  # every landmark read, for 'the former' and 'the latter'
         stay_on: list[str] = []
         np: list[str] = []
         st = _State()
@@ -322,11 +330,21 @@ class RuleBasedExtractor(LandmarkExtractor):
             if st.alternative and not st.neg:
                 st.alternative = False  # 'the bench or the picnic table': the first one named is taken
                 return
+            reference = name in (["latter"], ["former"]) and len(listed) >= (1 if name == ["latter"] else 2)
+            if reference:
+                named = listed[-1 if name == ["latter"] else -2]  # 'a kiosk and a fountain; the latter first'
+                name, qualifier, head = named.name.split(), named.qualifier.split(), named.head.split()
             mention = _Mention(" ".join(name), " ".join(qualifier), " ".join(head))
             memory["last"] = mention
+            if not reference:
+                listed.append(mention)
+            if st.existential:
+                scene.append(mention)  # 'there's a kiosk and a fountain': named, not yet visited
+                return
             if st.neg:
                 mention.soft_avoid = st.soft_neg
                 avoid.append(mention)
+                clause().avoided.append(mention)
                 return
             previous = memory["positive"]
             if resolved and previous is not None and previous.head == mention.head and self._refines(previous, name):
@@ -362,6 +380,21 @@ class RuleBasedExtractor(LandmarkExtractor):
 
         def starts_clause(tok: tuple[str, str, int | None] | None) -> bool:
             return tok is not None and (tok[1] in _CLAUSE_STARTERS or (tok[1] == "prep" and tok[2] == START))
+
+        def unsay_negation() -> bool:
+            """Whether the clause read is a negation only of order ('don't go past X before / until ...'): then its
+            landmarks are visited, not avoided."""
+            close_np()
+            host = clause()
+            if not (host.negated and host.avoided and st.neg == "long" and not st.keep_away and not host.phrases):
+                return False
+            for m in host.avoided:
+                avoid[:] = [a for a in avoid if a is not m]
+                m.role = PATH
+                host.phrases.append((PATH, m))
+            host.avoided.clear()
+            host.negated = False
+            return True
 
         def pair_ahead(i: int) -> bool:
             """Whether a phrase and then 'after'/'before' follow: 'X after Y, Z after X' pairs its clauses."""
@@ -399,8 +432,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if j < len(tokens) and tokens[j][0] in _RELATIONS:
                     i = j - 1
                     continue
-            if text in _RELATIVES and (np or (text == "which" and memory["positive"] is not None
-                                              and i + 1 < len(tokens) and tokens[i + 1][1] == "verb")):
+            if text in _RELATIVES and (np or (text == "which" and memory["positive"] is not None and i + 1 < len(tokens)
+                                              and tokens[i + 1][1] == "verb" and tokens[i + 1][0] not in _BEING)):
                 # A relative clause: about a surface it describes the way ('the trail that runs past the hut'),
                 # about a landmark it only describes the landmark ('the kiosk that sells papers', ', which sells').
                 about_landmark = not np or (np[-1] not in SURFACES and bool(set(" ".join(np).split())
@@ -414,9 +447,15 @@ class RuleBasedExtractor(LandmarkExtractor):
             if text in ("it", "them") and st.keep_away and memory["last"] is not None and not np:
                 avoid.append(memory["last"])  # 'the pond is muddy, stay away from it' (not 'don't go through it')
                 continue
-            if text in ("it", "them") and not (st.neg or np) and memory["last"] is not None \
-                    and memory["last"].soft_avoid:
-                add_landmark(memory["last"])  # "don't stop at the kiosk; go past it": the kiosk is passed
+            referent = memory["last"]
+            if text in ("it", "them", "there") and not (st.neg or np) and st.introduced and referent is not None \
+                    and (referent.soft_avoid or any(referent is m for m in scene)):
+                add_landmark(referent)  # "don't stop at the kiosk; go past it"; "there's a bench; stop there"
+                memory["positive"] = referent
+                continue
+            if (text == "there's" or (text == "there" and i + 1 < len(tokens) and tokens[i + 1][0] in ("is", "are")))\
+                    and not (np or clause().phrases):
+                st.existential = True
                 continue
             if text in _DESCRIBERS and memory["positive"] is not None and not np:
                 j = i + 1  # 'It's next to the fountain.': a qualifier of the landmark just named
@@ -498,7 +537,15 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().rel = clause().rel or "first"  # '... passed the statue before.': before the clause before
             elif kind in ("after", "before") and text in ("after", "before") and set(np) & {"first", "last", "final"}:
                 np.append(text)  # 'the last kiosk before the gate' is one landmark
-            elif kind in ("after", "before"):
+            elif kind in ("after", "before") or (kind == "seq" and text in ("until", "till", "until you")):
+                if text in ("before", "prior to", "until", "till", "until you") and unsay_negation():
+                    kind = "after"  # "don't pass the kiosk before you've seen the fountain": the fountain first
+                elif kind == "seq":
+                    new_clause()
+                    st.role = role
+                    st.introduced = True
+                    clause().started = True
+                    continue
                 after_comma = not clause().started and (clause().after_comma or len(segments[-1]) == 1)
                 if not clause().started and not clause().phrases:
                     clause().kind = kind
@@ -629,7 +676,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 np.append(text)
                 clause().started = True
         close_np()
-        return segments, avoid, stay_on
+        return segments, avoid, stay_on, scene
 
     def _verb_is_noun(self, verb: str, np: list[str], det: bool, next_kind: str | None) -> bool:
         """Whether a verb word is a noun here: a catalogue noun inside a phrase ('the bus stop'), a word between two
