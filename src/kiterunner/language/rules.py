@@ -1,17 +1,22 @@
 """The offline instruction parser: reads the instruction's own structure, no model.
 
-1. Words. The text is cleaned (list markers and arrows become steps, chat shorthand is spelt out, typos of the
-   catalogue's words are corrected) and cut into cue tokens (lexicon.CUES: connectives, subordinators, negations,
-   prepositions, verbs) and words; the catalogue serves as a lexicon of nouns, so 'stop' in 'bus stop' stays a noun.
+1. Words. The text is cleaned (list markers, bullets, line breaks, labelled steps ('start - X; end - Y') and arrows
+   become steps, chat shorthand is spelt out, typos of the catalogue's words are corrected) and cut into cue tokens
+   (lexicon.CUES: connectives, subordinators, negations, prepositions, verbs) and words; the catalogue serves as a lexicon of nouns, so 'stop' in 'bus stop' stays a noun.
 2. Clauses. Sequence steps ('then', sentence ends) hold clauses, cut at commas or 'and' before a verb and at
    subordinate markers ('after', 'before', 'once', 'on the way to'); a fronted subordinate clause ends at its comma
    ('After the gate, the fountain'). Clauses hold noun phrases cut at verbs, prepositions, directions, distances
    and filler; a phrase keeps its modifiers and its relation to another object, which becomes its qualifier
-   ('bench' + 'near the statue'). A phrase is
+   ('bench' + 'near the statue', 'the booth across the road from the kiosk', 'the last kiosk before the gate'). A
+   relative clause about a landmark only describes it ('the kiosk that sells papers'), one about a surface
+   describes the way ('the trail that runs past the hut'). 'X or Y' takes X; a correction ('no wait', 'I mean')
+   replaces the landmark just named; a 'there is' clause introduces landmarks that 'there', 'it', 'the latter'
+   refer to (and that are the route when nothing else is). A phrase is
      * a surface to keep to when its head is one ('along the dirt trail', 'cross the lawn');
      * a landmark to avoid inside a negation's scope ('avoid', 'stay away from', 'without passing' reach to the
        clause's end; 'not', 'rather than', 'instead of' to the next comma), or before 'is off limits' / 'should be
-       avoided'; 'stay away from it' avoids the phrase just read, and what is avoided is never visited;
+       avoided'; 'stay away from it' avoids the phrase just read, and what is avoided is never visited, except
+       that "don't stop at X" lets a later 'go past it' visit X and "don't pass X before Y" only orders X after Y;
      * the goal marker when it names the goal ('your destination', 'final stop'); it pins its clause's landmarks to
        the end of the route;
      * completed from the last phrase when it is 'the blue one' or 'the third'; 'the statue, the bronze one' and
@@ -20,11 +25,16 @@
      * otherwise a landmark, with a role: a start ('from X') before what is passed ('past X') before the goal.
 3. Order. Within a step, a clause led by 'after/once/passing/via' goes before the clause it hangs on, one led by
    'before/on the way to' after it (a fronted or comma-enclosed subordinate clause hangs on the next clause,
-   otherwise on the one before). Across steps, landmarks follow in sequence except that a step marked
-   'first'/'before that' goes before the previous step, one marked 'on the way'/'to get there' before the
+   otherwise on the one before; 'stop when you see X' makes X the main clause; 'having first' goes before the
+   clause it follows; a subordinate clause naming only landmarks already read anchors its host: 'and the fountain
+   after the statue' right after the statue; 'take me there after X' puts X before what 'there' names; a
+   trailing 'and pass Y' after a clause going to X passes Y on the way). Across steps, landmarks follow in sequence
+   except that a step marked 'first'/'before that' goes before the previous step ('before both of those': before
+   all of them), one marked 'on the way'/'to get there' before the
    previous step's goal, a pinned goal stays last, and 'in reverse order' reverses its step. A landmark mentioned
    again straight after itself ('go to the gate. From the gate, ...') counts once, and a later bare mention of a
-   pinned goal ('then to the car' for 'the blue car is where I parked') is that goal.
+   pinned goal ('then to the car' for 'the blue car is where I parked') is that goal, unless it was the start
+   ('begin at the bus stop, ..., finish at the bus stop' is a round trip).
 """
 
 from __future__ import annotations
