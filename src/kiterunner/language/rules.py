@@ -2,7 +2,8 @@
 
 1. Words. The text is cleaned (list markers, bullets, line breaks, labelled steps ('start - X; end - Y') and arrows
    become steps, chat shorthand is spelt out, typos of the catalogue's words are corrected) and cut into cue tokens
-   (lexicon.CUES: connectives, subordinators, negations, prepositions, verbs) and words; the catalogue serves as a lexicon of nouns, so 'stop' in 'bus stop' stays a noun.
+   (lexicon.CUES: connectives, subordinators, negations, prepositions, verbs) and words; the catalogue serves as a
+   lexicon of nouns, so 'stop' in 'bus stop' stays a noun.
 2. Clauses. Sequence steps ('then', sentence ends) hold clauses, cut at commas or 'and' before a verb and at
    subordinate markers ('after', 'before', 'once', 'on the way to'); a fronted subordinate clause ends at its comma
    ('After the gate, the fountain'). Clauses hold noun phrases cut at verbs, prepositions, directions, distances
