@@ -71,6 +71,8 @@ _BEFORE_ALL = {"before both of those", "before all of those", "before all of tha
 _COUNTS = {"both", "all", "several", "many", "some"}  # a number is kept: 'the two benches'
 
 _RELATIVES = {"that", "which", "where", "who"}
+# 'It's past the bench', ', which you'll find right after the gate': the place named comes on the way
+_ON_THE_WAY = {"past", "after", "right after", "just after", "just past", "right past", "beyond"}
 _STOP_VERBS = {"stop", "halt", "pause", "wait"}
 _WHEN = {"when", "once", "as soon as", "whenever"}
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
@@ -358,7 +360,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().avoided.append(mention)
                 return
             previous = memory["positive"]
-            if resolved and previous is not None and previous.head == mention.head and self._refines(previous, name):
+            # 'the statue, the bronze one' refines it (also in the next sentence: '... Not the large one, the small
+            # one.'); 'the bench under the tree, then the one by the fence' is another
+            same_step = segments[-1][0].sentence or any(previous is m for c in segments[-1] for _, m in c.phrases)
+            if resolved and previous is not None and previous.head == mention.head and self._refines(previous, name) \
+                    and same_step and not (previous.qualifier and mention.qualifier):
                 if mention.name != mention.head:  # 'the large panel, the one closest to the gate' stays large
                     previous.name = mention.name  # 'the statue, the bronze one'; 'the bale, the one by the fence'
                 previous.qualifier = previous.qualifier or mention.qualifier
@@ -472,7 +478,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 j = i + 1  # 'It's next to the fountain.': a qualifier of the landmark just named
                 while j < len(tokens) and tokens[j][0] in ("is", "are", "'s", "stands", "sits", "lies"):
                     j += 1
-                if j < len(tokens) and tokens[j][0] in ("past", "after") and text in ("it's", "it", "that's", "this"):
+                if j < len(tokens) and tokens[j][0] in _ON_THE_WAY and text in ("it's", "it", "that's", "this"):
                     clause().rel = "way"  # 'Find the booth. It's past the bench.': the bench comes on the way
                     i = j - 1
                     continue
@@ -486,6 +492,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                     describing.qualifier = normalise_phrase(" ".join([describing.qualifier, *words]).strip())
                     i = k - 1
                     continue
+            if st.relative and text in _ON_THE_WAY and not np:
+                new_clause()
+                clause().rel = "way"
+                st.role = PATH
+                st.introduced = True
+                clause().started = True
+                continue
             in_phrase = bool(np) or st.det
             if kind in ("pin", "first", "next") and text in ORDINALS | {"secondly", "thirdly"} and in_phrase and not np:
                 kind = "word"  # 'the last kiosk', 'the first bench'
