@@ -814,6 +814,12 @@ def test_real_words_are_not_corrected_into_catalogue_words(parser):
     assert parser.extract("Stop at the stack of tyres by the tall pine.") == ["stack of tyres by the tall pine"]
 
 
+def test_an_english_word_alone_in_a_landmarks_place_is_a_typo(parser):
+    assert parser.extract("Go to the bench and the slid.") == ["bench", "slide"]  # 'slid' is English, not a place
+    assert parser.extract("Pass the rocks, then the ledges by the shed.") == ["rocks", "ledges by the shed"]
+    assert parser.extract("Drive past the slid bench.") == ["slid bench"]  # not alone: left as written
+
+
 def test_detail_json_round_trips(parser):
     reading = parser.parse("Along the dirt trail, go past the hut to the gate, avoiding the red post.")
     data = reading.to_json()

@@ -313,19 +313,25 @@ def english_words() -> frozenset[str]:
     return frozenset(w for w in vocab.split() if w.isalpha() and len(w) > 1)
 
 
+_PHRASE_ENDS = {".", ",", ";", "!", "?", ":", "and", "then"}
+
+
 class Speller:
     """Corrects typos of the catalogue's words: a word that is neither English nor the parser's, of 5 letters or
     more, one edit (8 or more: two edits) from exactly one catalogue word becomes that word; a word next to a
-    catalogue word that it completes into a catalogue name ('phone both') is corrected too; joined names
-    ('haybale') are split and split names ('sign post') joined."""
+    catalogue word that it completes into a catalogue name ('phone both') is corrected too, and so is an English
+    word standing alone as a landmark ('the slid.': 'slide'); joined names ('haybale') are split and split names
+    ('sign post') joined."""
 
     def __init__(self, known: set[str]) -> None:
         names, adjectives = catalogue_lexicon()
         self._words = sorted({w for n in names for w in n.split() if len(w) >= 3} | set(COLOUR_WORDS))
-        self._known = known | set(self._words) | set(adjectives) | english_words()
+        self._parser_words = known | set(self._words) | set(adjectives)
+        self._known = self._parser_words | english_words()
         self._pairs = {tuple(n.split()) for n in names if len(n.split()) == 2}
         self._joined = {n.replace(" ", ""): n for n in names if " " in n}
         self._single = {n for n in names if " " not in n and len(n) >= 6}
+        self._single_names = {n for n in names if " " not in n and len(n) >= 4}
         self._cache: dict[str, str] = {}
 
     def _word(self, word: str) -> str:
@@ -350,6 +356,14 @@ class Speller:
         for i in range(len(out) - 2, -1, -1):  # 'sign post' is the catalogue's 'signpost'
             if out[i] + out[i + 1] in self._single:
                 out[i:i + 2] = [out[i] + out[i + 1]]
+        for i in range(1, len(out)):  # 'go to the slid.': an English word alone in a landmark's place
+            ends = i + 1 == len(out) or out[i + 1] in _PHRASE_ENDS
+            plural = out[i].endswith("s") and (out[i][:-1] in self._parser_words or out[i][:-2] in self._parser_words)
+            if out[i - 1] in ("the", "a") and ends and len(out[i]) >= 4 and not plural \
+                    and out[i] not in self._parser_words:
+                near = {n for n in self._single_names if _within_one_edit(out[i], n)}
+                if len(near) == 1:
+                    out[i] = near.pop()
         for i in range(len(out) - 1):
             a, b = out[i], out[i + 1]
             if (a, b) in self._pairs:
