@@ -784,6 +784,38 @@ def test_more_styles(parser, instruction, landmarks, avoid):
     ("Go to the shelter. Wait, no, go to the kiosk first, then the shelter.", ["kiosk", "shelter"], []),
     ("Can you reach the signpost without crossing the meadow?", ["signpost"], []),
     ("Go past the first hay bale and stop at the second.", ["first hay bale", "second hay bale"], []),
+    # a sixth batch (23 of 28 right on the first try: 'the starting point is X', 'take a break there', "it's just
+    # behind X", 'just short of X' were added; 'go towards X but turn off before it' was left out as ambiguous)
+    ("Destination: the phone booth. Via: the statue.", ["statue", "phone booth"], []),
+    ("My car's the destination, but go via the fountain and the slide.", ["fountain", "slide", "car"], []),
+    ("We're going to finish at the water tower, and we'll pass the hut and the gate along the way.",
+     ["hut", "gate", "water tower"], []),
+    ("The end point is the signpost; the starting point is the gate.", ["gate", "signpost"], []),
+    ("Keep off the grass, stay on the trail and stop at the straw bale.", ["straw bale"], []),
+    ("Please avoid both the fountain and the statue on your way to the kiosk.", ["kiosk"], ["fountain", "statue"]),
+    ("Go to the bench, but whatever you do, don't go near the slide.", ["bench"], ["slide"]),
+    ("Stay well clear of the car; head to the bus stop via the kiosk.", ["kiosk", "bus stop"], ["car"]),
+    ("Don't take the path past the kiosk; go round by the fountain to the gate.", ["fountain", "gate"], ["kiosk"]),
+    ("Go to the gate. Don't go to the kiosk. Go to the fountain.", ["gate", "fountain"], ["kiosk"]),
+    ("Pick up where you left off at the statue and continue to the slide.", ["statue", "slide"], []),
+    ("Roll over to the picnic table and take a break there.", ["picnic table"], []),
+    ("Head for the booth. The one with the blue roof.", ["booth with the blue roof"], []),
+    ("Approach the fountain from the north side and stop at the bench.", ["fountain", "bench"], []),
+    ("Cruise along the walkway to the guidepost, then cut through the field to the hut.", ["guidepost", "hut"], []),
+    ("Get to the hay bale; it's just behind the shed.", ["hay bale behind the shed"], []),
+    ("Drive until the road ends, then go to the gate.", ["gate"], []),
+    ("From the slide, drive to the kiosk; from the kiosk, drive to the fountain.", ["slide", "kiosk", "fountain"],
+     []),
+    ("Go to the statue, then the fountain, then back to the statue.", ["statue", "fountain", "statue"], []),
+    ("After visiting the bench near the hedge, go to the bin.", ["bench near the hedge", "bin"], []),
+    ("Take the path on the left of the fountain to reach the kiosk.", ["kiosk"], []),
+    ("stop at teh fountian", ["fountain"], []),
+    ("GATE. THEN KIOSK. THEN SLIDE!", ["gate", "kiosk", "slide"], []),
+    ("Could you go and find the bench? It's next to the big tree.", ["bench next to the big tree"], []),
+    ("Go past the car and the signpost, and keep going till you hit the statue.", ["car", "signpost", "statue"], []),
+    ("Drive past the cistern and stop just short of the hut.", ["cistern", "hut"], []),
+    ("Pass the bench on the way out and the fountain on the way back, ending at the gate.",
+     ["bench", "fountain", "gate"], []),
 ])
 def test_general_constructions(parser, instruction, landmarks, avoid):
     result = parser.parse(instruction)
@@ -797,6 +829,9 @@ def test_general_constructions(parser, instruction, landmarks, avoid):
     ("Take the path through the trees to the cabin.", ["cabin"], ["path through the trees"]),
     ("Keep off the grass and go along the gravel path to the gate.", ["gate"], ["gravel path"]),
     ("Go to the gate near the road.", ["gate near the road"], []),
+    ("Join the footpath at the kiosk, follow the footpath to the slide.", ["kiosk", "slide"], ["footpath"]),
+    ("Take the gravel track past the hut, leave the track and cross the field to the gate.", ["hut", "gate"],
+     ["gravel track", "field"]),
 ])
 def test_route_surfaces_are_not_landmarks(parser, instruction, landmarks, stay_on):
     reading = parser.parse(instruction)

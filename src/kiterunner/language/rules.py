@@ -253,7 +253,16 @@ class RuleBasedExtractor(LandmarkExtractor):
                 seen.add(m.phrase)
                 avoided.append(Landmark(m.name, m.qualifier))
         return InstructionParse(tuple(Landmark(m.name, m.qualifier) for m in order), tuple(avoided),
-                                tuple(dict.fromkeys(stay_on)))
+                                self._surfaces(stay_on))
+
+    @staticmethod
+    def _surfaces(stay_on: list[str]) -> tuple[str, ...]:
+        """Each surface once: 'the trail' after 'the dirt trail' is the same one."""
+        out: list[str] = []
+        for surface in stay_on:
+            if not any(s == surface or s.endswith(" " + surface) for s in out):
+                out.append(surface)
+        return tuple(out)
 
     def _clauses(self, instruction: str) -> tuple[list[list[_Clause]], list[_Mention], list[str], list[_Mention]]:
         """The steps' clauses, the landmarks to avoid, the surfaces, and the landmarks a 'there is' sentence only
@@ -476,7 +485,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 continue
             if text in _DESCRIBERS and memory["positive"] is not None and not np:
                 j = i + 1  # 'It's next to the fountain.': a qualifier of the landmark just named
-                while j < len(tokens) and tokens[j][0] in ("is", "are", "'s", "stands", "sits", "lies"):
+                while j < len(tokens) and tokens[j][0] in _BEING | {"just", "right", "directly", "immediately"}:
                     j += 1
                 if j < len(tokens) and tokens[j][0] in _ON_THE_WAY and text in ("it's", "it", "that's", "this"):
                     clause().rel = "way"  # 'Find the booth. It's past the bench.': the bench comes on the way
