@@ -77,8 +77,9 @@ _cue("prep", GOAL, "to", "towards", "toward", "into", "onto", "up to", "over to"
      "on to", "out to", "round to")
 _cue("prep", PATH, "past", "through", "across", "along", "around", "round", "over", "alongside", "between",
      "round the back of", "around the back of", "down", "the length of")
-_cue("prep", START, "starting point is", "start point is", "starting place is", "the start is", "from", "starting from", "starting at", "beginning at", "beginning from", "out of",
-     "start at", "start from", "begin at", "begin from")
+_cue("prep", START, "starting point is", "start point is", "starting place is", "the start is", "from",
+     "starting from", "starting at", "beginning at", "beginning from", "out of", "start at", "start from", "begin at",
+     "begin from")
 _cue("weak", GOAL, "at", "near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing",
      "on", "in", "nearby", "across from", "up", "@", "by the side of", "right in front of", "to the left of",
      "to the right of", "on the left of", "on the right of", "left of", "right of")
@@ -139,8 +140,8 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "the best plan is", "is to", "making sure", "a trip", "on the left", "on the right", "no detours",
      "for the day", "you came in by", "the other way", "again", "straight back", "two stops", "three stops",
      "take a break", "have a break", "take a rest", "have a rest", "take a photo", "take a picture",
-     "take a breather", "take a pause", "just short of", "short of", "you can't miss it", "can't miss it", "you cannot miss it", "you won't miss it", "not necessarily in that order",
-     "in any order", "in whatever order")
+     "take a breather", "take a pause", "just short of", "short of", "you can't miss it", "can't miss it",
+     "you cannot miss it", "you won't miss it", "not necessarily in that order", "in any order", "in whatever order")
 
 VERB_ROLES: dict[str, int | None] = {}
 for _w in ("pass", "passes", "passed", "cross", "crossing", "crossed", "circle", "circling", "skirt", "skirting",
@@ -210,7 +211,8 @@ GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", 
            "goal", "turn", "turning", "junction", "intersection", "crossing", "ground", "terrain", "plan", "order",
            "tour", "trip", "journey", "stops", "things", "thing", "waypoints", "waypoint", "target", "finish",
            "job", "task", "mission", "detour", "detours", "costs", "trouble", "time", "while", "moment",
-           "minute", "route", "loop", "beeline", "start", "starting", "beginning", "rest", "lot", "lots", "bunch", "kind",
+           "minute", "route", "loop", "beeline", "start", "starting", "beginning", "rest", "lot", "lots", "bunch",
+           "kind",
            "sort", "type", "step", "steps", "final", "endpoint", "idea", "plan", "list", "following", "below",
            "above", "these", "those", "some", "any", "many", "few", "several", "two", "three", "four", "five",
            "hill", "view", "signs", "arrows", "me", "stop", "halfway", "park", "day", "drive", "walk", "ride",
