@@ -66,7 +66,7 @@ _cue("first", None, "first", "firstly", "but first", "first of all", "to begin w
      "begin by", "begin with", "actually first", "but before that")
 _cue("way", None, "on the way", "along the way", "on your way", "on my way", "en route", "on the way there",
      "on your way there", "to get there", "get there", "go there", "head there", "get there by", "to reach it",
-     "to get to it")
+     "to get to it", "in between", "in between them", "on the way between")
 _cue("purpose", GOAL, "to reach", "to get to", "in order to reach", "in order to get to", "so as to reach")
 _cue("seq", GOAL, "until", "till", "up until", "until you", "until reaching", "as far as", "until you get to",
      "until you reach")

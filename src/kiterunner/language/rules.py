@@ -54,7 +54,7 @@ _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", 
               "beyond", "nearest", "closest to", "nearest to", "closest", "furthest from", "farthest from",
               "right next to", "to the left of", "to the right of", "on the left of", "on the right of", "left of",
               "right of",
-              "parked by", "parked next to", "at", *RELATION_CUES}
+              "parked by", "parked next to", "at", "overlooking", *RELATION_CUES}
 _SURFACE_RELATIONS = {"through", "around"}  # 'the path through the trees' is one surface
 # A relation left without its object at a phrase's end ('the bench near'); 'at the end of the path' is whole.
 _DANGLING = {r for r in _RELATIONS | _SURFACE_RELATIONS if not r.endswith(("path", "road", "trail", "street", "lane",
@@ -68,6 +68,7 @@ _BEING = {"is", "are", "'s", "stands", "sits", "lies", "was", "located", "situat
           "placed", "found"}
 _BEFORE_ALL = {"before both of those", "before all of those", "before all of that", "before all that",
                "before all of them", "before both of them", "before both", "before all of these", "before all this"}
+_LOCATIVE_VERBS = {"faces": "facing", "face": "facing", "overlooks": "overlooking", "overlook": "overlooking"}
 _COUNTS = {"both", "all", "several", "many", "some"}  # a number is kept: 'the two benches'
 
 _RELATIVES = {"that", "which", "where", "who"}
@@ -454,6 +455,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                     j += 1
                 if j + 1 < len(tokens) and tokens[j][0] == "parked" and tokens[j + 1][0] in _RELATIONS:
                     i = j - 1  # 'the car that's parked by the kiosk': 'parked by' is the relation
+                    continue
+                if j < len(tokens) and tokens[j][0] in _LOCATIVE_VERBS:
+                    tokens[j] = (_LOCATIVE_VERBS[tokens[j][0]], "weak", GOAL)  # 'the bench that faces the fountain'
+                    i = j - 1
                     continue
                 if j < len(tokens) and tokens[j][0] in _RELATIONS:
                     i = j - 1
