@@ -856,6 +856,26 @@ def test_more_styles(parser, instruction, landmarks, avoid):
     ("Go to the bench that faces the fountain.", ["bench facing the fountain"], []),
     ("Head to the gate on the far side of the field.", ["gate on the far side of the field"], []),
     ("Your task: reach the kiosk. Constraint: avoid the statue.", ["kiosk"], ["statue"]),
+    # an eighth batch, on what a negation governs (10 of 16 right on the first try: a bare word under a negation
+    # ("don't rush", 'not too fast') is no landmark, 'not far from' is a relation, 'no further than X' a goal, and
+    # "don't bother with X" avoids X)
+    ("Stop at the bench not far from the fountain.", ["bench not far from the fountain"], []),
+    ("Don't forget to pass the statue on your way to the kiosk.", ["statue", "kiosk"], []),
+    ("Never mind the fountain, just go to the slide.", ["slide"], ["fountain"]),
+    ("Go to the kiosk, and don't rush.", ["kiosk"], []),
+    ("Go no further than the gate.", ["gate"], []),
+    ("Head to the cabin, making sure not to touch the hay bales.", ["cabin"], ["hay bales"]),
+    ("Go to the statue; under no circumstances go near the fountain.", ["statue"], ["fountain"]),
+    ("Pass the signpost but not the gate, and stop at the hut.", ["signpost", "hut"], ["gate"]),
+    ("Don't bother with the kiosk, head straight to the bus stop.", ["bus stop"], ["kiosk"]),
+    ("Go to the water tank, not the one by the cabin but the one by the gate.", ["water tank by the gate"],
+     ["water tank by the cabin"]),
+    ("Avoid the muddy area near the hay bale and go to the shed.", ["shed"], ["muddy area near the hay bale"]),
+    ("You shouldn't go past the statue. Go to the kiosk instead.", ["kiosk"], ["statue"]),
+    ("Take any route except the one past the fountain to get to the slide.", ["slide"], ["fountain"]),
+    ("Drive to the gate, it doesn't matter which way.", ["gate"], []),
+    ("Go to the car, not too fast please.", ["car"], []),
+    ("The kiosk is closed today, so go to the fountain.", ["fountain"], ["kiosk"]),
 ])
 def test_general_constructions(parser, instruction, landmarks, avoid):
     result = parser.parse(instruction)

@@ -73,7 +73,7 @@ _cue("seq", GOAL, "until", "till", "up until", "until you", "until reaching", "a
 _cue("lead", PATH, "passing", "going past", "going through", "going by", "via", "by way of", "driving past",
      "walking past", "moving past", "passing by", "by going past", "by passing", "going around")
 # Prepositions: strong ones set the role of the next phrase; weak ones keep a verb's role ('start at X').
-_cue("prep", GOAL, "to", "towards", "toward", "into", "onto", "up to", "over to", "down to", "back to", "for",
+_cue("prep", GOAL, "no further than", "no farther than", "to", "towards", "toward", "into", "onto", "up to", "over to", "down to", "back to", "for",
      "on to", "out to", "round to")
 _cue("prep", PATH, "past", "through", "across", "along", "around", "round", "over", "alongside", "between",
      "round the back of", "around the back of", "down", "the length of")
@@ -86,7 +86,7 @@ _cue("weak", GOAL, "at", "near", "next to", "beside", "in front of", "close to",
 _cue("weak", PATH, "by", "under", "beneath", "below", "underneath")
 _cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "farthest from", "right next to")
 # Relations naming where an object is: inside a phrase its qualifier ('the booth across the road from the kiosk').
-RELATION_CUES = ("across the road from", "across the street from", "across the path from", "across the lawn from",
+RELATION_CUES = ("not far from", "not too far from", "across the road from", "across the street from", "across the path from", "across the lawn from",
                  "on the far side of", "on the other side of", "on the near side of",
                  *(f"at the {far}end of the {way}" for far in ("", "far ")
                    for way in ("path", "road", "trail", "street", "lane", "track")))
@@ -104,7 +104,8 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "keep a distance from", "stay out of", "keep out of", "don't stop at", "do not stop at", "give a wide berth to",
      "avoid going by", "bypass", "ignore", "ignoring", "under no circumstances", "on no account", "in no case",
      "bypassing",
-     "avoid going past", "avoid going near", "stay away", "keep away")
+     "avoid going past", "avoid going near", "stay away", "keep away", "don't bother with", "do not bother with",
+     "don't bother going to", "forget about", "never mind")
 # 'keep / keeping / stay / steer ... (well) clear of / away from', 'don't / do not / never go near / past / by'
 _cue("neg", None, *(f"{verb} {well}{what}" for verb in ("keep", "keeping", "stay", "staying", "steer", "steering",
                                                         "keeps", "stays", "get", "move")

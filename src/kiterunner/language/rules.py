@@ -347,8 +347,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 name, qualifier = self._split(rest)
                 head = self._head(name)
             if not (set(name) & self._lexicon_words) and (not introduced or (not had_article and (
-                    st.copula or (len(name) == 1 and name[0].endswith("ing"))))):
-                return  # a bare word opening a clause is not an object ('hello'), nor a lone gerund or 'is slippery'
+                    st.copula or (len(name) == 1 and (name[0].endswith("ing") or st.neg))))):
+                # a bare word opening a clause is not an object ('hello'), nor a lone gerund, 'is slippery', or a
+                # word a negation governs without an article ("don't rush", 'not too fast')
+                return
 
             if st.alternative and not st.neg:
                 st.alternative = False  # 'the bench or the picnic table': the first one named is taken
