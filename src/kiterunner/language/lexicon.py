@@ -73,8 +73,8 @@ _cue("seq", GOAL, "until", "till", "up until", "until you", "until reaching", "a
 _cue("lead", PATH, "passing", "going past", "going through", "going by", "via", "by way of", "driving past",
      "walking past", "moving past", "passing by", "by going past", "by passing", "going around")
 # Prepositions: strong ones set the role of the next phrase; weak ones keep a verb's role ('start at X').
-_cue("prep", GOAL, "no further than", "no farther than", "to", "towards", "toward", "into", "onto", "up to", "over to", "down to", "back to", "for",
-     "on to", "out to", "round to")
+_cue("prep", GOAL, "no further than", "no farther than", "to", "towards", "toward", "into", "onto", "up to",
+     "over to", "down to", "back to", "for", "on to", "out to", "round to")
 _cue("prep", PATH, "past", "through", "across", "along", "around", "round", "over", "alongside", "between",
      "round the back of", "around the back of", "down", "the length of")
 _cue("prep", START, "starting point is", "start point is", "starting place is", "the start is", "from",
@@ -86,8 +86,8 @@ _cue("weak", GOAL, "at", "near", "next to", "beside", "in front of", "close to",
 _cue("weak", PATH, "by", "under", "beneath", "below", "underneath")
 _cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "farthest from", "right next to")
 # Relations naming where an object is: inside a phrase its qualifier ('the booth across the road from the kiosk').
-RELATION_CUES = ("not far from", "not too far from", "across the road from", "across the street from", "across the path from", "across the lawn from",
-                 "on the far side of", "on the other side of", "on the near side of",
+RELATION_CUES = ("not far from", "not too far from", "across the road from", "across the street from",
+                 "across the path from", "across the lawn from", "on the far side of", "on the other side of", "on the near side of",
                  *(f"at the {far}end of the {way}" for far in ("", "far ")
                    for way in ("path", "road", "trail", "street", "lane", "track")))
 _cue("rel", None, *RELATION_CUES)
