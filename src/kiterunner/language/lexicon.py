@@ -87,7 +87,8 @@ _cue("weak", PATH, "by", "under", "beneath", "below", "underneath")
 _cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "farthest from", "right next to")
 # Relations naming where an object is: inside a phrase its qualifier ('the booth across the road from the kiosk').
 RELATION_CUES = ("not far from", "not too far from", "across the road from", "across the street from",
-                 "across the path from", "across the lawn from", "on the far side of", "on the other side of", "on the near side of",
+                 "across the path from", "across the lawn from", "on the far side of", "on the other side of",
+                 "on the near side of",
                  *(f"at the {far}end of the {way}" for far in ("", "far ")
                    for way in ("path", "road", "trail", "street", "lane", "track")))
 _cue("rel", None, *RELATION_CUES)
