@@ -876,6 +876,38 @@ def test_more_styles(parser, instruction, landmarks, avoid):
     ("Drive to the gate, it doesn't matter which way.", ["gate"], []),
     ("Go to the car, not too fast please.", ["car"], []),
     ("The kiosk is closed today, so go to the fountain.", ["fountain"], ["kiosk"]),
+    # a ninth batch of long chatty instructions (13 of 16 right on the first try: a word before 'you' is a verb
+    # ('sorry to bother you'), "there's X? Go there." goes to X; 'my bag at the water tank' is kept like any
+    # object the catalogue does not name, with its relation)
+    ("Hi there! So what I'd like is for you to start off by the bus shelter. From there, work your way over to the "
+     "fountain, and once you're done with that, finish up next to the phone booth. Thanks!",
+     ["bus shelter", "fountain", "phone booth"], []),
+    ("Okay, listen carefully. The kiosk is off limits today. Go past the statue, then the slide, and wait by the "
+     "picnic table.", ["statue", "slide", "picnic table"], ["kiosk"]),
+    ("We're doing a little tour: the gate first, the signpost after it, and the cabin to finish.",
+     ["gate", "signpost", "cabin"], []),
+    ("Right, robot. I left my bag at the water tank. Go get it, but on the way, check the hay bale.",
+     ["hay bale", "bag at the water tank"], []),
+    ("It would be great if you could go by the statue and then the fountain, and stop at the car when you're done.",
+     ["statue", "fountain", "car"], []),
+    ("Sorry to bother you, could you go to the slide? Oh, and avoid the benches please.", ["slide"], ["benches"]),
+    ("Head out towards the solar panels, loop around them, then return to the gate where you started.",
+     ["solar panels", "gate"], []),
+    ("The goal today is the picnic table. Along the way, you'll pass the kiosk and the statue, in that order.",
+     ["kiosk", "statue", "picnic table"], []),
+    ("So, um, there's a bench near the fountain? Go there. Then the kiosk.", ["bench near the fountain", "kiosk"],
+     []),
+    ("Please take the long way: past the cistern, round the straw bale, and up to the hut.",
+     ["cistern", "straw bale", "hut"], []),
+    ("Drive down to the sign, then follow the road past the car to the gate.", ["sign", "car", "gate"], []),
+    ("i think the best route is gate -> kiosk -> fountain but skip the statue", ["gate", "kiosk", "fountain"],
+     ["statue"]),
+    ("Go to the fountain. Once you're at the fountain, head to the statue. Once at the statue, stop.",
+     ["fountain", "statue"], []),
+    ("Visit the hut and the cabin, but the cabin first.", ["cabin", "hut"], []),
+    ("First, the water tower; next, the gate; finally, the red bollard.", ["water tower", "gate", "red bollard"], []),
+    ("You'll begin near the phone booth; your job is to reach the slide while keeping away from the fountain.",
+     ["phone booth", "slide"], ["fountain"]),
 ])
 def test_general_constructions(parser, instruction, landmarks, avoid):
     result = parser.parse(instruction)

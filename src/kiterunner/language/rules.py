@@ -69,6 +69,7 @@ _BEING = {"is", "are", "'s", "stands", "sits", "lies", "was", "located", "situat
 _BEFORE_ALL = {"before both of those", "before all of those", "before all of that", "before all that",
                "before all of them", "before both of them", "before both", "before all of these", "before all this"}
 _LOCATIVE_VERBS = {"faces": "facing", "face": "facing", "overlooks": "overlooking", "overlook": "overlooking"}
+_OBJECT_PRONOUNS = {"you", "me", "us", "him", "her", "them"}
 _COUNTS = {"both", "all", "several", "many", "some"}  # a number is kept: 'the two benches'
 
 _RELATIVES = {"that", "which", "where", "who"}
@@ -481,7 +482,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                 avoid.append(memory["last"])  # 'the pond is muddy, stay away from it' (not 'don't go through it')
                 continue
             referent = memory["last"]
-            if text in ("it", "them", "there") and not (st.neg or np) and st.introduced and referent is not None \
+            goes_there = kind == "way" and text in ("go there", "get there", "head there") and not clause().phrases
+            refers_back = (text in ("it", "them", "there") and st.introduced) or goes_there
+            if refers_back and not (st.neg or np) and referent is not None \
                     and (referent.soft_avoid or any(referent is m for m in scene)):
                 add_landmark(referent)  # "don't stop at the kiosk; go past it"; "there's a bench; stop there"
                 memory["positive"] = referent
@@ -706,8 +709,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 nxt = tokens[i + 1][1] if i + 1 < len(tokens) else None
                 if kind == "word" and not np and not st.det and (
                         st.expect_verb or (not clause().started and nxt in ("det", "prep", "weak", "drop", "lead"))
-                        or (text.endswith("ing") and nxt in ("det", "prep", "weak", "lead"))):
-                    # An unknown word opening a clause before an article or preposition is an imperative verb.
+                        or (text.endswith("ing") and nxt in ("det", "prep", "weak", "lead"))
+                        or (i + 1 < len(tokens) and tokens[i + 1][0] in _OBJECT_PRONOUNS)):
+                    # An unknown word opening a clause before an article or preposition is an imperative verb, and
+                    # so is one before an object pronoun ('sorry to bother you').
                     st.role = st.weak = st.verb_role = None
                     st.expect_verb = False
                     st.introduced = True
