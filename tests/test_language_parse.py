@@ -924,6 +924,19 @@ def test_general_constructions(parser, instruction, landmarks, avoid):
     ("Join the footpath at the kiosk, follow the footpath to the slide.", ["kiosk", "slide"], ["footpath"]),
     ("Take the gravel track past the hut, leave the track and cross the field to the gate.", ["hut", "gate"],
      ["gravel track", "field"]),
+    # new sentences, all right on the first try
+    ("Follow the dirt road past the round bale to the cistern.", ["round bale", "cistern"], ["dirt road"]),
+    ("Stick to the footpath until the signpost, then cut across the meadow to the hut.", ["signpost", "hut"],
+     ["footpath", "meadow"]),
+    ("Go along the hedge to the gate.", ["hedge", "gate"], []),
+    ("Drive on the gravel, not the grass, to the water tank.", ["water tank"], ["gravel"]),
+    ("Take the track that leads past the straw bale and stop at the shed.", ["straw bale", "shed"], ["track"]),
+    ("Head down the lane to the red bollard and stay on the tarmac.", ["red bollard"], ["lane", "tarmac"]),
+    ("Cross the field, pass the solar panel, and follow the trail to the cabin.", ["solar panel", "cabin"],
+     ["field", "trail"]),
+    ("Use the sidewalk to get to the kiosk.", ["kiosk"], ["sidewalk"]),
+    ("Keep to the path by the fountain and stop at the statue.", ["statue"], ["path by the fountain"]),
+    ("Go through the woods to the water tower.", ["water tower"], ["woods"]),
 ])
 def test_route_surfaces_are_not_landmarks(parser, instruction, landmarks, stay_on):
     reading = parser.parse(instruction)
