@@ -908,6 +908,29 @@ def test_more_styles(parser, instruction, landmarks, avoid):
     ("First, the water tower; next, the gate; finally, the red bollard.", ["water tower", "gate", "red bollard"], []),
     ("You'll begin near the phone booth; your job is to reach the slide while keeping away from the fountain.",
      ["phone booth", "slide"], ["fountain"]),
+    # a tenth batch, on order given by position words (7 of 14 right on the first try: 'before you do', 'earlier',
+    # 'between them', 'X comes after Y', 'your last stop is', 'the fountain last, the statue first, the kiosk in
+    # between', and 'once you have passed X and then Y' as one clause were added)
+    ("Go to the kiosk, but before you do, visit the statue.", ["statue", "kiosk"], []),
+    ("Before heading to the slide, stop at the bench, and before that, the fountain.",
+     ["fountain", "bench", "slide"], []),
+    ("Go to the gate only once you've been to both the hut and the water tank.", ["hut", "water tank", "gate"], []),
+    ("The statue comes after the kiosk, and the fountain comes after the statue.", ["kiosk", "statue", "fountain"],
+     []),
+    ("End at the car, start at the bus stop, and in between visit the kiosk.", ["bus stop", "kiosk", "car"], []),
+    ("Your last stop is the slide; your first is the fountain; the statue is in the middle.",
+     ["fountain", "statue", "slide"], []),
+    ("Visit the bench second and the kiosk first.", ["kiosk", "bench"], []),
+    ("Go to the hut, then to the gate, but visit the signpost between them.", ["hut", "signpost", "gate"], []),
+    ("Go past the fountain, then past the statue, and finally, after all that, stop at the kiosk.",
+     ["fountain", "statue", "kiosk"], []),
+    ("Stop at the car once you have gone past the fountain and then the slide.", ["fountain", "slide", "car"], []),
+    ("Prior to reaching the cabin, pass the hay bale.", ["hay bale", "cabin"], []),
+    ("Drive to the statue. Earlier, pass by the kiosk.", ["kiosk", "statue"], []),
+    ("The order is: fountain, bench, gate.", ["fountain", "bench", "gate"], []),
+    ("Do the fountain last, the statue first, and the kiosk in between.", ["statue", "kiosk", "fountain"], []),
+    ("Head over to the statue in the middle of the square, then the fountain.",
+     ["statue in the middle of the square", "fountain"], []),
 ])
 def test_general_constructions(parser, instruction, landmarks, avoid):
     result = parser.parse(instruction)

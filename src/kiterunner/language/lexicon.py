@@ -61,12 +61,13 @@ _cue("before", None, "before", "prior to", "on the way to", "on your way to", "o
 _cue("before_ref", None, "before that", "before it", "before this", "before doing so", "before doing that",
      "beforehand", "prior to that", "before then", "before the end", "first though", "first, though",
      "before both of those", "before all of those", "before all of that", "before all that", "before all of them",
-     "before both of them", "before both", "before all of these", "before all this", "before those", "before them")
+     "before both of them", "before both", "before all of these", "before all this", "before those", "before them",
+     "before you do", "before you do so", "before you do that", "before doing this", "earlier", "earlier on")
 _cue("first", None, "first", "firstly", "but first", "first of all", "to begin with", "start by", "start with",
      "begin by", "begin with", "actually first", "but before that")
 _cue("way", None, "on the way", "along the way", "on your way", "on my way", "en route", "on the way there",
      "on your way there", "to get there", "get there", "go there", "head there", "get there by", "to reach it",
-     "to get to it", "in between", "in between them", "on the way between")
+     "to get to it", "in between", "in between them", "on the way between", "between them", "in the middle")
 _cue("purpose", GOAL, "to reach", "to get to", "in order to reach", "in order to get to", "so as to reach")
 _cue("seq", GOAL, "until", "till", "up until", "until you", "until reaching", "as far as", "until you get to",
      "until you reach")
@@ -88,7 +89,7 @@ _cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "fa
 # Relations naming where an object is: inside a phrase its qualifier ('the booth across the road from the kiosk').
 RELATION_CUES = ("not far from", "not too far from", "across the road from", "across the street from",
                  "across the path from", "across the lawn from", "on the far side of", "on the other side of",
-                 "on the near side of",
+                 "on the near side of", "in the middle of", "in the centre of", "in the center of",
                  *(f"at the {far}end of the {way}" for far in ("", "far ")
                    for way in ("path", "road", "trail", "street", "lane", "track")))
 _cue("rel", None, *RELATION_CUES)

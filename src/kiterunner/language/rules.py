@@ -111,6 +111,7 @@ class _Clause:
     verb_mark: int = 0  # how many landmarks the clause had at its last verb
     verbs: int = 0  # how many verbs it has read
     avoided: list[_Mention] = field(default_factory=list)  # what its negation names
+    positioned: bool = False  # a position word followed its phrase ('the fountain last')
     marker: str = ""  # the subordinator that led it ('after', 'having', 'before')
     via_first: bool = False  # 'via' came before any of its landmarks ('..., go via the kiosk')
     sentence: bool = False  # opens a sentence (not a step of a sequence: 'then', 'after that')
@@ -432,6 +433,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             for tok in tokens[i + 1:]:
                 if tok[1] in ("det", "noun", "word"):
                     words += 1
+                elif tok[0] in ("comes", "come", "is", "goes") and words:
+                    continue  # 'and the fountain comes after the statue'
                 elif tok[1] in ("after", "before") and tok[0] in ("after", "before"):
                     return words > 0
                 elif tok[1] not in ("comma", "and"):
@@ -521,10 +524,15 @@ class RuleBasedExtractor(LandmarkExtractor):
             in_phrase = bool(np) or st.det
             if kind in ("pin", "first", "next") and text in ORDINALS | {"secondly", "thirdly"} and in_phrase and not np:
                 kind = "word"  # 'the last kiosk', 'the first bench'
-            if kind == "hard" or (kind == "next" and (not in_phrase or np)):  # '... fountain first, statue second'
+            if kind == "hard" and text == "and then" and clause().opener == "sub" and (clause().phrases or np) \
+                    and tokens[i - 1][1] != "comma" and i + 1 < len(tokens) and tokens[i + 1][1] in ("det", "noun"):
+                close_np()  # 'once you have passed the fountain and then the slide': one subordinate clause
+            elif kind == "hard" or (kind == "next" and (not in_phrase or np)):  # '... fountain first, statue second'
                 close_np()
                 segments.append([_Clause(sentence=text in ".;!?")])
                 st.reset()
+            elif kind == "comma" and clause().positioned:
+                new_clause()  # 'the fountain last, the statue first': each item with its own position
             elif kind in ("comma", "and") and clause().opener == "sub" and (clause().phrases or np) and pair_ahead(i):
                 new_clause()  # 'Gate after cabin, tank after gate': the next phrase heads its own clause
             elif kind == "comma":
@@ -602,6 +610,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().started = True
                 st.introduced = True
             elif kind in ("first", "before_ref", "way"):
+                clause().positioned = clause().positioned or bool(np)  # 'the statue first, and ...'
                 close_np()
                 at_end = next_significant(i) is None or next_significant(i)[1] == "hard"
                 if clause().phrases and not at_end and (kind == "before_ref" or text.startswith(("but", "actually"))):
@@ -609,6 +618,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().rel = "way" if kind == "way" else "all" if text in _BEFORE_ALL else "first"
                 clause().refers = clause().refers or "there" in text.split() or "it" in text.split()
             elif kind == "pin":
+                clause().positioned = clause().positioned or bool(np)  # 'do the fountain last, ...'
                 close_np()
                 clause().pin = True
             elif kind == "purpose":
@@ -728,7 +738,8 @@ class RuleBasedExtractor(LandmarkExtractor):
         nouns ('car park sign'), or right after an article unless a preposition follows ('the finish is ...', not
         'have a look at')."""
         if np:  # 'car park sign': a verb word between two catalogue words
-            return verb in self._names or verb in SURFACES or (next_kind == "noun" and np[-1] in self._lexicon_words)
+            return (verb in self._names or verb in SURFACES or (next_kind == "noun" and np[-1] in self._lexicon_words)
+                    or (verb in self._nouns and np[-1] in ORDINALS | {"final"}))  # 'your last stop is ...'
         return det and (verb in SURFACES or verb in self._nouns or next_kind not in ("prep", "weak", "lead"))
 
     def _refines(self, previous: _Mention, name: list[str]) -> bool:
