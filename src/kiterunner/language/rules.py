@@ -29,7 +29,8 @@
    otherwise on the one before; 'stop when you see X' makes X the main clause; 'having first' goes before the
    clause it follows; a subordinate clause naming only landmarks already read anchors its host: 'and the fountain
    after the statue' right after the statue; 'take me there after X' puts X before what 'there' names; a
-   trailing 'and pass Y' after a clause going to X passes Y on the way). Across steps, landmarks follow in sequence
+   trailing 'and pass Y' after a clause going to X passes Y on the way; a position word after a list item places
+   that item: 'the fountain last, the statue first, and the kiosk in between'). Across steps, landmarks follow in sequence
    except that a step marked 'first'/'before that' goes before the previous step ('before both of those': before
    all of them), one marked 'on the way'/'to get there' before the
    previous step's goal, a pinned goal stays last, and 'in reverse order' reverses its step. A landmark mentioned
