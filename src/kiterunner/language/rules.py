@@ -30,10 +30,10 @@
    clause it follows; a subordinate clause naming only landmarks already read anchors its host: 'and the fountain
    after the statue' right after the statue; 'take me there after X' puts X before what 'there' names; a
    trailing 'and pass Y' after a clause going to X passes Y on the way; a position word after a list item places
-   that item: 'the fountain last, the statue first, and the kiosk in between'). Across steps, landmarks follow in sequence
-   except that a step marked 'first'/'before that' goes before the previous step ('before both of those': before
-   all of them), one marked 'on the way'/'to get there' before the
-   previous step's goal, a pinned goal stays last, and 'in reverse order' reverses its step. A landmark mentioned
+   that item: 'the fountain last, the statue first, and the kiosk in between'). Across steps, landmarks follow in
+   sequence except that a step marked 'first'/'before that' goes before the previous step ('before both of those':
+   before all of them), one marked 'on the way'/'to get there' before the previous step's goal, a pinned goal
+   stays last, and 'in reverse order' reverses its step. A landmark mentioned
    again straight after itself ('go to the gate. From the gate, ...') counts once, and a later bare mention of a
    pinned goal ('then to the car' for 'the blue car is where I parked') is that goal, unless it was the start
    ('begin at the bus stop, ..., finish at the bus stop' is a round trip).
