@@ -70,11 +70,12 @@ _BEING = {"is", "are", "'s", "stands", "sits", "lies", "was", "located", "situat
 _BEFORE_ALL = {"before both of those", "before all of those", "before all of that", "before all that",
                "before all of them", "before both of them", "before both", "before all of these", "before all this"}
 _LOCATIVE_VERBS = {"faces": "facing", "face": "facing", "overlooks": "overlooking", "overlook": "overlooking"}
-_OBJECT_PRONOUNS = {"you", "me", "us", "him", "her", "them"}
+_OBJECT_PRONOUNS = {"you", "me", "us", "him", "her", "them", "it"}
 _COUNTS = {"both", "all", "several", "many", "some"}  # a number is kept: 'the two benches'
 
 _RELATIVES = {"that", "which", "where", "who"}
 # 'It's past the bench', ', which you'll find right after the gate': the place named comes on the way
+_PLACING_RELATIONS = _RELATIONS - {"of", "with", "at", "in", "on"}  # those that can describe a landmark apart
 _ON_THE_WAY = {"past", "after", "right after", "just after", "just past", "right past", "beyond"}
 _STOP_VERBS = {"stop", "halt", "pause", "wait"}
 _WHEN = {"when", "once", "as soon as", "whenever"}
@@ -413,6 +414,16 @@ class RuleBasedExtractor(LandmarkExtractor):
         def starts_clause(tok: tuple[str, str, int | None] | None) -> bool:
             return tok is not None and (tok[1] in _CLAUSE_STARTERS or (tok[1] == "prep" and tok[2] == START))
 
+        def describe(landmark: _Mention, j: int) -> int:
+            """Add the relation starting at token j ('next to the fountain') to the landmark's qualifier; returns
+            the index of its last token."""
+            k = j + 1
+            while k < len(tokens) and (tokens[k][1] in ("det", "noun", "word", "rel") or tokens[k][0] in _RELATIONS):
+                k += 1
+            words = [t[0] for t in tokens[j:k]]
+            landmark.qualifier = normalise_phrase(" ".join([landmark.qualifier, *words]).strip())
+            return k - 1
+
         def unsay_negation() -> bool:
             """Whether the clause read is a negation only of order ('don't go past X before / until ...'): then its
             landmarks are visited, not avoided."""
@@ -505,15 +516,14 @@ class RuleBasedExtractor(LandmarkExtractor):
                     clause().rel = "way"  # 'Find the booth. It's past the bench.': the bench comes on the way
                     i = j - 1
                     continue
-                if j < len(tokens) and tokens[j][0] in _RELATIONS - {"of", "with", "at", "in", "on"}:
-                    describing = memory["positive"]
-                    k = j + 1
-                    while k < len(tokens) and tokens[k][1] in ("det", "noun", "word", "rel") or (
-                            k < len(tokens) and tokens[k][0] in _RELATIONS):
-                        k += 1
-                    words = [t[0] for t in tokens[j:k]]
-                    describing.qualifier = normalise_phrase(" ".join([describing.qualifier, *words]).strip())
-                    i = k - 1
+                if j < len(tokens) and tokens[j][0] in _PLACING_RELATIONS:
+                    i = describe(memory["positive"], j)
+                    continue
+            if kind == "comma" and i + 1 < len(tokens) and tokens[i + 1][0] in _PLACING_RELATIONS - {"by"} \
+                    and not st.neg:
+                close_np()
+                if any(memory["positive"] is m for _, m in clause().phrases):
+                    i = describe(memory["positive"], i + 1)  # 'park by the fence, next to the container'
                     continue
             if st.relative and text in _ON_THE_WAY and not np:
                 new_clause()
