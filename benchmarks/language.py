@@ -138,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
                       "avoid_recall_fresh": None if fresh is None else round(fresh["avoid_recall"], 4),
                       "false_avoid_fresh": None if fresh is None else round(fresh["false_avoid"], 4),
                       "ms_per_instruction": round(ms, 4),
-                      "targets_checked_on": target_set,
+                      "targets_checked_on": target_set, "targets_checked_on_unseen_set": fresh is not None,
                       "targets": {"exact": TARGET_EXACT, "avoid_recall": TARGET_AVOID, "ms": TARGET_MS},
                       "meets_targets": bool(held["exact"] >= TARGET_EXACT and proj["exact"] >= TARGET_EXACT
                                             and held["avoid_recall"] >= TARGET_AVOID and ms <= TARGET_MS)}))

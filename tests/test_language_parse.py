@@ -1116,9 +1116,12 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     result = json.loads(out.splitlines()[-1])
     assert (result["exact_fresh"], result["avoid_recall_fresh"], result["n_fresh"]) == (0.5, 1.0, 2)
     assert result["targets_checked_on"] == "fresh held-out set (never seen while tuning)"
+    assert result["targets_checked_on_unseen_set"] is True
     assert result["meets_targets"] is False
     benchmark.main(["--fresh-set", str(fresh), "--repeats", "1", "--show-heldout-failures"])
     assert "fresh held-out set (never seen while tuning) #2: Pass the statue" in capsys.readouterr().out
     benchmark.main(["--fresh-set", str(tmp_path / "absent.json"), "--repeats", "1"])
     absent = capsys.readouterr().out
-    assert "no fresh held-out set" in absent and json.loads(absent.splitlines()[-1])["exact_fresh"] is None
+    assert "no fresh held-out set" in absent
+    assert {k: json.loads(absent.splitlines()[-1])[k] for k in ("exact_fresh", "targets_checked_on_unseen_set")} == {
+        "exact_fresh": None, "targets_checked_on_unseen_set": False}
