@@ -27,6 +27,7 @@ START, PATH, GOAL = 0, 1, 2
 #   offneg   'stay off', 'keep off': a surface not to drive on (not modelled: dropped)
 #   negafter 'is off limits', 'should be avoided': the clause's landmarks so far are to be avoided
 #   reverse  'in reverse order'                                but     'but', 'however'
+#   or       'X or Y': the first alternative is taken          correct 'no wait', 'I mean': replaces the last one
 #   purpose  'to reach X': X is the goal
 CUES: dict[str, tuple[str, int | None]] = {}
 
@@ -38,43 +39,61 @@ def _cue(kind: str, role: int | None, *phrases: str) -> None:
 
 _cue("hard", None, "then", "and then", "after that", "and after that", "afterwards", "and afterwards", "finally",
      "and finally", "subsequently", "followed by", "from there", "from here", "after this", "after which",
-     "and after", "after it", "and after it", "then after that", ".", ";", "!", "?")
+     "and after", "after it", "and after it", "then after that", "last but not least", "and last but not least",
+     ".", ";", "!", "?")
 _cue("pin", None, "lastly", "and lastly", "last of all", "and last of all", "eventually", "and eventually",
      "in the end", "at the end", "last", "finally stop", "is where you stop", "is where you end",
      "is where you finish", "is where i parked", "where you stop", "is your goal", "is your destination",
      "is the goal", "is the destination", "is the last", "the end point is", "the endpoint is")
 _cue("next", None, "next", "second", "secondly", "third", "thirdly", "fourth", "fifth", "then next")
 _cue("comma", None, ",", ":", "-")
-_cue("and", None, "and", "or", "&", "as well as", "plus", "and also", "nor", "or even")
+_cue("and", None, "and", "&", "as well as", "plus", "and also", "nor", "or even")
+_cue("or", None, "or", "or else", "or maybe", "or perhaps")
+# A correction replaces the landmark just named: 'go to the fountain, no wait, the statue'.
+_cue("correct", None, "no wait", "no , wait", "wait , no", "wait no", "i mean", "sorry , i mean", "sorry i mean",
+     "no , i mean", "no i mean", "or rather", "scratch that", "correction :", "correction ,", "no sorry",
+     "no , sorry", "sorry , no", "my mistake", "make that", "oops", "whoops")
 _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
      "only after", "but only after", "only once", "having first", "after first")
 _cue("before", None, "before", "prior to", "on the way to", "on your way to", "on my way to", "on the way towards",
      "on your way towards", "on the way toward", "en route to", "on route to", "just before", "right before",
      "on your way back to", "on the way back to")
 _cue("before_ref", None, "before that", "before it", "before this", "before doing so", "before doing that",
-     "beforehand", "prior to that", "before then", "before the end", "first though", "first, though")
+     "beforehand", "prior to that", "before then", "before the end", "first though", "first, though",
+     "before both of those", "before all of those", "before all of that", "before all that", "before all of them",
+     "before both of them", "before both", "before all of these", "before all this", "before those", "before them",
+     "before you do", "before you do so", "before you do that", "before doing this", "earlier", "earlier on")
 _cue("first", None, "first", "firstly", "but first", "first of all", "to begin with", "start by", "start with",
      "begin by", "begin with", "actually first", "but before that")
 _cue("way", None, "on the way", "along the way", "on your way", "on my way", "en route", "on the way there",
      "on your way there", "to get there", "get there", "go there", "head there", "get there by", "to reach it",
-     "to get to it")
+     "to get to it", "in between", "in between them", "on the way between", "between them", "in the middle")
 _cue("purpose", GOAL, "to reach", "to get to", "in order to reach", "in order to get to", "so as to reach")
 _cue("seq", GOAL, "until", "till", "up until", "until you", "until reaching", "as far as", "until you get to",
      "until you reach")
 _cue("lead", PATH, "passing", "going past", "going through", "going by", "via", "by way of", "driving past",
      "walking past", "moving past", "passing by", "by going past", "by passing", "going around")
 # Prepositions: strong ones set the role of the next phrase; weak ones keep a verb's role ('start at X').
-_cue("prep", GOAL, "to", "towards", "toward", "into", "onto", "up to", "over to", "down to", "back to", "for",
-     "on to", "out to", "round to")
+_cue("prep", GOAL, "no further than", "no farther than", "to", "towards", "toward", "into", "onto", "up to",
+     "over to", "down to", "back to", "for", "on to", "out to", "round to")
 _cue("prep", PATH, "past", "through", "across", "along", "around", "round", "over", "alongside", "between",
      "round the back of", "around the back of", "down", "the length of")
-_cue("prep", START, "from", "starting from", "starting at", "beginning at", "beginning from", "out of",
-     "start at", "start from", "begin at", "begin from")
+_cue("prep", START, "starting point is", "start point is", "starting place is", "the start is", "from",
+     "starting from", "starting at", "beginning at", "beginning from", "out of", "start at", "start from", "begin at",
+     "begin from")
 _cue("weak", GOAL, "at", "near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing",
      "on", "in", "nearby", "across from", "up", "@", "by the side of", "right in front of", "to the left of",
      "to the right of", "on the left of", "on the right of", "left of", "right of")
 _cue("weak", PATH, "by", "under", "beneath", "below", "underneath")
 _cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "farthest from", "right next to")
+# Relations naming where an object is: inside a phrase its qualifier ('the booth across the road from the kiosk').
+RELATION_CUES = ("not far from", "not too far from", "across the road from", "across the street from",
+                 "across the path from", "across the lawn from", "on the far side of", "on the other side of",
+                 "on the near side of", "in the middle of", "in the centre of", "in the center of",
+                 *(f"at the {far}end of the {way}" for far in ("", "far ")
+                   for way in ("path", "road", "trail", "street", "lane", "track")))
+_cue("rel", None, *RELATION_CUES)
+_cue("prep", PATH, "beyond")
 _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away from", "keep away from",
      "keeping away from", "keep well away from", "keeping well away from", "stay well away from",
      "stay clear of", "stay well clear of", "staying clear of", "keep clear of", "keeping clear of",
@@ -87,7 +106,8 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "keep a distance from", "stay out of", "keep out of", "don't stop at", "do not stop at", "give a wide berth to",
      "avoid going by", "bypass", "ignore", "ignoring", "under no circumstances", "on no account", "in no case",
      "bypassing",
-     "avoid going past", "avoid going near", "stay away", "keep away")
+     "avoid going past", "avoid going near", "stay away", "keep away", "don't bother with", "do not bother with",
+     "don't bother going to", "forget about", "never mind")
 # 'keep / keeping / stay / steer ... (well) clear of / away from', 'don't / do not / never go near / past / by'
 _cue("neg", None, *(f"{verb} {well}{what}" for verb in ("keep", "keeping", "stay", "staying", "steer", "steering",
                                                         "keeps", "stays", "get", "move")
@@ -121,7 +141,10 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "the long way round", "the quickest way", "thank you", "thanks so much", "got it", "listen up",
      "off you go", "here's the plan", "the plan is", "i think", "so basically", "that'd be great",
      "the best plan is", "is to", "making sure", "a trip", "on the left", "on the right", "no detours",
-     "for the day", "you came in by", "the other way", "again", "straight back", "two stops", "three stops")
+     "for the day", "you came in by", "the other way", "again", "straight back", "two stops", "three stops",
+     "take a break", "have a break", "take a rest", "have a rest", "take a photo", "take a picture",
+     "take a breather", "take a pause", "just short of", "short of", "you can't miss it", "can't miss it",
+     "you cannot miss it", "you won't miss it", "not necessarily in that order", "in any order", "in whatever order")
 
 VERB_ROLES: dict[str, int | None] = {}
 for _w in ("pass", "passes", "passed", "cross", "crossing", "crossed", "circle", "circling", "skirt", "skirting",
@@ -191,7 +214,8 @@ GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", 
            "goal", "turn", "turning", "junction", "intersection", "crossing", "ground", "terrain", "plan", "order",
            "tour", "trip", "journey", "stops", "things", "thing", "waypoints", "waypoint", "target", "finish",
            "job", "task", "mission", "detour", "detours", "costs", "trouble", "time", "while", "moment",
-           "minute", "route", "loop", "beeline", "start", "beginning", "rest", "lot", "lots", "bunch", "kind",
+           "minute", "route", "loop", "beeline", "start", "starting", "beginning", "rest", "lot", "lots", "bunch",
+           "kind",
            "sort", "type", "step", "steps", "final", "endpoint", "idea", "plan", "list", "following", "below",
            "above", "these", "those", "some", "any", "many", "few", "several", "two", "three", "four", "five",
            "hill", "view", "signs", "arrows", "me", "stop", "halfway", "park", "day", "drive", "walk", "ride",
@@ -220,11 +244,18 @@ DISTANCE = re.compile(rf"\b(?:for\s+)?(?:another\s+|about\s+|around\s+|roughly\s
 SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|right)(?:[- ]hand)?(?:\s+side)?\b"
                   r"(?!\s+of\b)"
                   r"|\b(?:keeping|keep)\s+(?:it|them)\s+(?:on\s+)?(?:your\s+)?(?:left|right)\b"
-                  r"|\b(?:the\s+)?(?:far|near|other|left|right|back|front)\s+(?:side|end)\s+of\b"
-                  r"|\b(?:at\s+)?the\s+end\s+of\s+the\s+(?:path|road|trail|street|lane)\b")
+                  r"|\b(?<!on )(?<!on the )(?:the\s+)?(?:far|near|other|left|right|back|front)\s+(?:side|end)\s+of\b"
+                  r"|\bon\s+the\s+(?:far|other|near)\s+side\b(?!\s+of\b)"
+                  r"|\b(?:at\s+)?the\s+(?:far\s+)?end\s+of\s+the\s+(?:path|road|trail|street|lane|track)\b")
 # Numbered steps ('1.', '2)', 'step two:') and arrows between landmarks are sequence steps.
 _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|step\s+(?:\d{1,2}|one|two|three|four|five)\s*:?)"
                         r"(?=\s)")
+# 'start: gate; middle - signpost; end: hut': labelled steps of a route
+_ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginning|middle|then|next|via|end|finish|goal|"
+                          r"destination)\s*[:\u2013\u2014-]\s+")
+_LABEL_AS = {"start": "start at", "beginning": "start at", "middle": "then", "then": "then", "next": "then",
+             "via": "via", "end": "end at", "finish": "end at", "goal": "end at", "destination": "end at"}
+_BULLET = re.compile(r"[\n\r\u2022\u00b7\u25aa\u25e6\u2023*]+")
 _ARROW = re.compile(r"\s*(?:->|=>|\u2192|>+)\s*")
 _DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")
 _TWO_AS_TO = re.compile(r"(?<![\d.])\b2\s+(?=the\b|a\b|an\b)")
@@ -288,19 +319,25 @@ def english_words() -> frozenset[str]:
     return frozenset(w for w in vocab.split() if w.isalpha() and len(w) > 1)
 
 
+_PHRASE_ENDS = {".", ",", ";", "!", "?", ":", "and", "then"}
+
+
 class Speller:
     """Corrects typos of the catalogue's words: a word that is neither English nor the parser's, of 5 letters or
     more, one edit (8 or more: two edits) from exactly one catalogue word becomes that word; a word next to a
-    catalogue word that it completes into a catalogue name ('phone both') is corrected too; joined names
-    ('haybale') are split and split names ('sign post') joined."""
+    catalogue word that it completes into a catalogue name ('phone both') is corrected too, and so is an English
+    word standing alone as a landmark ('the slid.': 'slide'); joined names ('haybale') are split and split names
+    ('sign post') joined."""
 
     def __init__(self, known: set[str]) -> None:
         names, adjectives = catalogue_lexicon()
         self._words = sorted({w for n in names for w in n.split() if len(w) >= 3} | set(COLOUR_WORDS))
-        self._known = known | set(self._words) | set(adjectives) | english_words()
+        self._parser_words = known | set(self._words) | set(adjectives)
+        self._known = self._parser_words | english_words()
         self._pairs = {tuple(n.split()) for n in names if len(n.split()) == 2}
         self._joined = {n.replace(" ", ""): n for n in names if " " in n}
         self._single = {n for n in names if " " not in n and len(n) >= 6}
+        self._single_names = {n for n in names if " " not in n and len(n) >= 4}
         self._cache: dict[str, str] = {}
 
     def _word(self, word: str) -> str:
@@ -325,6 +362,14 @@ class Speller:
         for i in range(len(out) - 2, -1, -1):  # 'sign post' is the catalogue's 'signpost'
             if out[i] + out[i + 1] in self._single:
                 out[i:i + 2] = [out[i] + out[i + 1]]
+        for i in range(1, len(out)):  # 'go to the slid.': an English word alone in a landmark's place
+            ends = i + 1 == len(out) or out[i + 1] in _PHRASE_ENDS
+            plural = out[i].endswith("s") and (out[i][:-1] in self._parser_words or out[i][:-2] in self._parser_words)
+            if out[i - 1] in ("the", "a") and ends and len(out[i]) >= 4 and not plural \
+                    and out[i] not in self._parser_words:
+                near = {n for n in self._single_names if _within_one_edit(out[i], n)}
+                if len(near) == 1:
+                    out[i] = near.pop()
         for i in range(len(out) - 1):
             a, b = out[i], out[i + 1]
             if (a, b) in self._pairs:
@@ -338,9 +383,11 @@ class Speller:
 
 
 def clean_text(instruction: str) -> str:
-    """The instruction lower-cased, with list markers and arrows as sentence steps, dashes as commas, and chat
-    shorthand spelt out."""
+    """The instruction lower-cased, with list markers, bullets, line breaks and arrows as sentence steps, dashes as
+    commas, and chat shorthand spelt out."""
     text = instruction.lower().replace("\u2019", "'").replace("\u2018", "'").replace("\u201c", '"')
+    text = _BULLET.sub(" . ", text)
+    text = _ROUTE_LABEL.sub(lambda m: f" {_LABEL_AS[m.group(1)]} ", text)
     text = _LIST_MARK.sub(" . ", text)
     text = _TWO_AS_TO.sub("to ", text)
     text = _ALTERNATIVE.sub(r"\1", text)

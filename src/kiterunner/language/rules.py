@@ -1,17 +1,23 @@
 """The offline instruction parser: reads the instruction's own structure, no model.
 
-1. Words. The text is cleaned (list markers and arrows become steps, chat shorthand is spelt out, typos of the
-   catalogue's words are corrected) and cut into cue tokens (lexicon.CUES: connectives, subordinators, negations,
-   prepositions, verbs) and words; the catalogue serves as a lexicon of nouns, so 'stop' in 'bus stop' stays a noun.
+1. Words. The text is cleaned (list markers, bullets, line breaks, labelled steps ('start - X; end - Y') and arrows
+   become steps, chat shorthand is spelt out, typos of the catalogue's words are corrected) and cut into cue tokens
+   (lexicon.CUES: connectives, subordinators, negations, prepositions, verbs) and words; the catalogue serves as a
+   lexicon of nouns, so 'stop' in 'bus stop' stays a noun.
 2. Clauses. Sequence steps ('then', sentence ends) hold clauses, cut at commas or 'and' before a verb and at
    subordinate markers ('after', 'before', 'once', 'on the way to'); a fronted subordinate clause ends at its comma
    ('After the gate, the fountain'). Clauses hold noun phrases cut at verbs, prepositions, directions, distances
    and filler; a phrase keeps its modifiers and its relation to another object, which becomes its qualifier
-   ('bench' + 'near the statue'). A phrase is
+   ('bench' + 'near the statue', 'the booth across the road from the kiosk', 'the last kiosk before the gate'). A
+   relative clause about a landmark only describes it ('the kiosk that sells papers'), one about a surface
+   describes the way ('the trail that runs past the hut'). 'X or Y' takes X; a correction ('no wait', 'I mean')
+   replaces the landmark just named; a 'there is' clause introduces landmarks that 'there', 'it', 'the latter'
+   refer to (and that are the route when nothing else is). A phrase is
      * a surface to keep to when its head is one ('along the dirt trail', 'cross the lawn');
      * a landmark to avoid inside a negation's scope ('avoid', 'stay away from', 'without passing' reach to the
        clause's end; 'not', 'rather than', 'instead of' to the next comma), or before 'is off limits' / 'should be
-       avoided'; 'stay away from it' avoids the phrase just read, and what is avoided is never visited;
+       avoided'; 'stay away from it' avoids the phrase just read, and what is avoided is never visited, except
+       that "don't stop at X" lets a later 'go past it' visit X and "don't pass X before Y" only orders X after Y;
      * the goal marker when it names the goal ('your destination', 'final stop'); it pins its clause's landmarks to
        the end of the route;
      * completed from the last phrase when it is 'the blue one' or 'the third'; 'the statue, the bronze one' and
@@ -20,21 +26,28 @@
      * otherwise a landmark, with a role: a start ('from X') before what is passed ('past X') before the goal.
 3. Order. Within a step, a clause led by 'after/once/passing/via' goes before the clause it hangs on, one led by
    'before/on the way to' after it (a fronted or comma-enclosed subordinate clause hangs on the next clause,
-   otherwise on the one before). Across steps, landmarks follow in sequence except that a step marked
-   'first'/'before that' goes before the previous step, one marked 'on the way'/'to get there' before the
-   previous step's goal, a pinned goal stays last, and 'in reverse order' reverses its step. A landmark mentioned
+   otherwise on the one before; 'stop when you see X' makes X the main clause; 'having first' goes before the
+   clause it follows; a subordinate clause naming only landmarks already read anchors its host: 'and the fountain
+   after the statue' right after the statue; 'take me there after X' puts X before what 'there' names; a
+   trailing 'and pass Y' after a clause going to X passes Y on the way; a position word after a list item places
+   that item: 'the fountain last, the statue first, and the kiosk in between'). Across steps, landmarks follow in
+   sequence except that a step marked 'first'/'before that' goes before the previous step ('before both of those':
+   before all of them), one marked 'on the way'/'to get there' before the previous step's goal, a pinned goal
+   stays last, and 'in reverse order' reverses its step. A landmark mentioned
    again straight after itself ('go to the gate. From the gate, ...') counts once, and a later bare mention of a
-   pinned goal ('then to the car' for 'the blue car is where I parked') is that goal.
+   pinned goal ('then to the car' for 'the blue car is where I parked') is that goal, unless it was the start
+   ('begin at the bus stop, ..., finish at the bus stop' is a round trip).
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
 from kiterunner.language.lexicon import (ARTICLES, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, FILLER, GENERIC, GOAL,
-                                         GOAL_WORDS, ORDINALS, PATH, SIDE, SIZE_WORDS, START, SURFACES, TOKEN,
-                                         VERB_ROLES, Speller, catalogue_lexicon, clean_text)
+                                         GOAL_WORDS, ORDINALS, PATH, RELATION_CUES, SIDE, SIZE_WORDS, START, SURFACES,
+                                         TOKEN, VERB_ROLES, Speller, catalogue_lexicon, clean_text)
 
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
 _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing", "on", "by",
@@ -42,12 +55,30 @@ _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", 
               "beyond", "nearest", "closest to", "nearest to", "closest", "furthest from", "farthest from",
               "right next to", "to the left of", "to the right of", "on the left of", "on the right of", "left of",
               "right of",
-              "parked by", "parked next to", "at"}
+              "parked by", "parked next to", "at", "overlooking", *RELATION_CUES}
 _SURFACE_RELATIONS = {"through", "around"}  # 'the path through the trees' is one surface
+# A relation left without its object at a phrase's end ('the bench near'); 'at the end of the path' is whole.
+_DANGLING = {r for r in _RELATIONS | _SURFACE_RELATIONS if not r.endswith(("path", "road", "trail", "street", "lane",
+                                                                           "track"))}
 _DESCRIBERS = {"it's", "it", "which", "that", "that's", "which's", "they're", "they", "this"}
 _COPULAS = {"is", "are", "was", "were", "be", "been", "being", "looks", "seems"}
 _AUXILIARIES = {"have", "has", "had", "having", "is", "are", "was", "were", "be", "been", "do", "did", "does", "can",
                 "could", "will", "would", "should", "must", "may", "need"}
+# 'is', 'stands', 'located' between a relative pronoun and a relation: 'the bench that is located near the gate'
+_BEING = {"is", "are", "'s", "stands", "sits", "lies", "was", "located", "situated", "standing", "sitting", "lying",
+          "placed", "found"}
+_BEFORE_ALL = {"before both of those", "before all of those", "before all of that", "before all that",
+               "before all of them", "before both of them", "before both", "before all of these", "before all this"}
+_LOCATIVE_VERBS = {"faces": "facing", "face": "facing", "overlooks": "overlooking", "overlook": "overlooking"}
+_OBJECT_PRONOUNS = {"you", "me", "us", "him", "her", "them", "it"}
+_COUNTS = {"both", "all", "several", "many", "some"}  # a number is kept: 'the two benches'
+
+_RELATIVES = {"that", "which", "where", "who"}
+# 'It's past the bench', ', which you'll find right after the gate': the place named comes on the way
+_PLACING_RELATIONS = _RELATIONS - {"of", "with", "at", "in", "on"}  # those that can describe a landmark apart
+_ON_THE_WAY = {"past", "after", "right after", "just after", "just past", "right past", "beyond"}
+_STOP_VERBS = {"stop", "halt", "pause", "wait"}
+_WHEN = {"when", "once", "as soon as", "whenever"}
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
 _CLAUSE_STARTERS = ("verb", "after", "before", "seq", "lead", "neg", "negshort", "offneg", "first", "way", "pin",
                     "before_ref", "but")
@@ -61,6 +92,8 @@ class _Mention:
     name: str
     qualifier: str
     head: str
+    role: int = GOAL  # START, PATH or GOAL, as read
+    soft_avoid: bool = False  # avoided only as a stop ('don't stop at X'): a later way past it visits it
 
     @property
     def phrase(self) -> str:
@@ -78,6 +111,9 @@ class _Clause:
     reverse: bool = False
     opener: str | None = None  # "sub" (led by 'after', 'before', ...), "lead" ('passing') or "via" ('via', 'by way of')
     verb_mark: int = 0  # how many landmarks the clause had at its last verb
+    verbs: int = 0  # how many verbs it has read
+    avoided: list[_Mention] = field(default_factory=list)  # what its negation names
+    positioned: bool = False  # a position word followed its phrase ('the fountain last')
     marker: str = ""  # the subordinator that led it ('after', 'having', 'before')
     via_first: bool = False  # 'via' came before any of its landmarks ('..., go via the kiosk')
     sentence: bool = False  # opens a sentence (not a step of a sequence: 'then', 'after that')
@@ -101,11 +137,16 @@ class _State:
     expect_verb: bool = False  # after a relative 'that'/'which'
     keep_away: bool = False  # the negation keeps away from something ('avoid', 'stay clear of'), not a way through
     copula: bool = False  # right after 'is', 'are': a bare word here describes ('is slippery')
+    relative: bool = False  # inside a relative clause about a landmark ('the kiosk that sells papers')
+    soft_neg: bool = False  # the negation forbids stopping only ('don't stop at')
+    alternative: bool = False  # after 'or': the next phrase is an alternative to the one before
+    existential: bool = False  # in a 'there is' clause: what it names is introduced, not visited
 
     def reset(self) -> None:
         self.role = self.weak = self.verb_role = None
         self.neg = None
-        self.offneg = self.expect_verb = self.copula = self.keep_away = False
+        self.offneg = self.expect_verb = self.copula = self.keep_away = self.relative = self.soft_neg = False
+        self.alternative = self.existential = False
 
 
 class RuleBasedExtractor(LandmarkExtractor):
@@ -116,8 +157,10 @@ class RuleBasedExtractor(LandmarkExtractor):
         names, self._adjectives = catalogue_lexicon()
         self._names = names
         self._multiword_nouns = {tuple(n.split()) for n in names if " " in n}
-        self._nouns = {n.split()[-1] for n in names}
-        self._lexicon_words = {w for n in names for w in n.split()}
+        # with the '-es' plurals ('benches', 'boxes'); '-s' plurals are read by stripping the 's'
+        self._nouns = {n.split()[-1] for n in names} | {n.split()[-1] + "es" for n in names
+                                                        if n.endswith(("ch", "sh", "x", "s"))}
+        self._lexicon_words = {w for n in names for w in n.split()} | self._nouns
         self._cue_keys = {tuple(k.split()): v for k, v in CUES.items()}
         self._verb_keys = {tuple(k.split()) for k in VERB_ROLES if " " in k}
         self._max_len = max(len(k) for k in [*self._cue_keys, *self._multiword_nouns, *self._verb_keys])
@@ -131,7 +174,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         """(text, kind, role) tokens: kinds are the cue kinds, 'noun' (a catalogue name), 'verb', 'drop', 'det',
         'word'."""
         text = clean_text(instruction)
-        text = SIDE.sub(" ", text)
+        text = SIDE.sub(self._side_or_relation, text)
         text = DISTANCE.sub(" ", text)
         words = self._speller.correct(TOKEN.findall(text))
         out: list[tuple[str, str, int | None]] = []
@@ -155,6 +198,13 @@ class RuleBasedExtractor(LandmarkExtractor):
             i += n
         return out
 
+    def _side_or_relation(self, match: re.Match) -> str:
+        """A turn or side phrase is dropped, but 'at the end of the path' right after a landmark says where it is."""
+        before = match.string[:match.start()].split()
+        if match.group() in RELATION_CUES and before and before[-1].rstrip("s") in self._nouns:
+            return match.group()
+        return " "
+
     def _word_kind(self, word: str) -> str:
         if word in ARTICLES:
             return "det"
@@ -176,7 +226,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         for i in range(1, len(words)):
             for n in (2, 1):
                 rel = " ".join(words[i:i + n])
-                if rel in _RELATIONS and rel != "of":
+                if (rel in _RELATIONS and rel != "of") or rel in ("before", "after"):
                     if any(" ".join(words[j:k]) in self._names for j in range(i) for k in range(i + 1, len(words) + 1)):
                         continue
                     return words[:i], words[i:]
@@ -193,9 +243,14 @@ class RuleBasedExtractor(LandmarkExtractor):
     # -- parsing -------------------------------------------------------------------------------------------------
 
     def parse(self, instruction: str) -> InstructionParse:
-        segments, avoid, stay_on = self._clauses(instruction)
+        segments, avoid, stay_on, scene = self._clauses(instruction)
+        # 'There's a bench by the hedge - stop there.': a scene no later clause refers to is where to go
+        route = self._assemble(segments) or list({m.phrase: m for m in scene}.values())
+        # 'Don't stop at the kiosk; go past it': a landmark not to stop at that the route goes by is visited.
+        visited = {m.phrase for m in route}
+        avoid = [m for m in avoid if not (m.soft_avoid and m.phrase in visited)]
         excluded = {m.phrase for m in avoid}  # 'visit A, B and C, except B': what is avoided is not visited
-        order = [m for m in self._assemble(segments) if m.phrase not in excluded]
+        order = [m for m in route if m.phrase not in excluded]
         seen: set[str] = set()
         avoided = []
         for m in avoid:
@@ -203,12 +258,25 @@ class RuleBasedExtractor(LandmarkExtractor):
                 seen.add(m.phrase)
                 avoided.append(Landmark(m.name, m.qualifier))
         return InstructionParse(tuple(Landmark(m.name, m.qualifier) for m in order), tuple(avoided),
-                                tuple(dict.fromkeys(stay_on)))
+                                self._surfaces(stay_on))
 
-    def _clauses(self, instruction: str) -> tuple[list[list[_Clause]], list[_Mention], list[str]]:
+    @staticmethod
+    def _surfaces(stay_on: list[str]) -> tuple[str, ...]:
+        """Each surface once: 'the trail' after 'the dirt trail' is the same one."""
+        out: list[str] = []
+        for surface in stay_on:
+            if not any(s == surface or s.endswith(" " + surface) for s in out):
+                out.append(surface)
+        return tuple(out)
+
+    def _clauses(self, instruction: str) -> tuple[list[list[_Clause]], list[_Mention], list[str], list[_Mention]]:
+        """The steps' clauses, the landmarks to avoid, the surfaces, and the landmarks a 'there is' sentence only
+        introduces (the scene)."""
         tokens = self._tokens(instruction)
         segments: list[list[_Clause]] = [[_Clause()]]
         avoid: list[_Mention] = []
+        scene: list[_Mention] = []
+        listed: list[_Mention] = []  # every landmark read, for 'the former' and 'the latter'
         stay_on: list[str] = []
         np: list[str] = []
         st = _State()
@@ -220,12 +288,17 @@ class RuleBasedExtractor(LandmarkExtractor):
         def close_np(before_word: bool = False) -> None:
             """End the phrase being read; `before_word`: an article or verb follows, so an adjective alone is not
             'the blue [one]' ('a short drive', 'your second the fountain')."""
+            if not np:  # nothing read: a filler word ('past both benches') keeps the phrase introduced
+                st.det = False
+                return
             words = list(np)
             np.clear()
+            if st.relative:  # what a relative clause mentions describes its landmark: 'the signpost that points to X'
+                st.det = st.introduced = False
+                return
             introduced, had_article = st.introduced or st.det, st.det or any(w in ARTICLES for w in words)
             st.det = st.introduced = False
-            while words and (words[-1] in _RELATIONS | _SURFACE_RELATIONS or words[-1] in ARTICLES
-                             or words[-1] == "and"):
+            while words and (words[-1] in _DANGLING or words[-1] in ARTICLES or words[-1] == "and"):
                 words.pop()
             if words and words[-1].endswith("'s") and len(words[-1]) > 2:  # 'the slide's left side'
                 words[-1] = words[-1][:-2]
@@ -233,6 +306,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             if not phrase:
                 return
             words = phrase.split()
+            while len(words) > 1 and (words[0] in _COUNTS or words[0].isdigit()):
+                words = words[1:]  # 'both benches', 'all the bales': not part of the name
             name, qualifier = self._split(words)
             head = self._head(name)
             if set(words) & GOAL_WORDS or " ".join(name) in ("final stop", "last stop", "end point"):
@@ -242,9 +317,13 @@ class RuleBasedExtractor(LandmarkExtractor):
             core = next((name[:k] for k, w in enumerate(name) if w in _SURFACE_RELATIONS and k), head)
             content = [w for w in core if w not in GENERIC or w in SURFACES]
             if content and content[-1] in SURFACES and content[-1] not in self._nouns:
+                joined = [w for w in qualifier[1:] if w not in ARTICLES] if qualifier[:1] in (["at"], ["from"]) else []
                 if not (st.neg or st.offneg):
-                    stay_on.append(phrase)
-                return
+                    stay_on.append(" ".join(name) if joined else phrase)
+                if not (set(joined) & self._lexicon_words):
+                    return
+                name, qualifier = self._split(joined)  # 'join the trail at the fence': the fence is where it starts
+                head = self._head(name)
             resolved = head[-1] in ("one", "ones") or (not before_word and all(
                 w in ORDINALS or w in self._adjectives for w in name))
             if not resolved and all(w in ORDINALS or w in self._adjectives for w in name) and not qualifier:
@@ -272,24 +351,49 @@ class RuleBasedExtractor(LandmarkExtractor):
                 name, qualifier = self._split(rest)
                 head = self._head(name)
             if not (set(name) & self._lexicon_words) and (not introduced or (not had_article and (
-                    st.copula or (len(name) == 1 and name[0].endswith("ing"))))):
-                return  # a bare word opening a clause is not an object ('hello'), nor a lone gerund or 'is slippery'
+                    st.copula or (len(name) == 1 and (name[0].endswith("ing") or st.neg))))):
+                # a bare word opening a clause is not an object ('hello'), nor a lone gerund, 'is slippery', or a
+                # word a negation governs without an article ("don't rush", 'not too fast')
+                return
 
+            if st.alternative and not st.neg:
+                st.alternative = False  # 'the bench or the picnic table': the first one named is taken
+                return
+            reference = name in (["latter"], ["former"]) and len(listed) >= (1 if name == ["latter"] else 2)
+            if reference:
+                named = listed[-1 if name == ["latter"] else -2]  # 'a kiosk and a fountain; the latter first'
+                name, qualifier, head = named.name.split(), named.qualifier.split(), named.head.split()
             mention = _Mention(" ".join(name), " ".join(qualifier), " ".join(head))
             memory["last"] = mention
+            if not reference:
+                listed.append(mention)
+            if st.existential:
+                scene.append(mention)  # 'there's a kiosk and a fountain': named, not yet visited
+                return
             if st.neg:
+                mention.soft_avoid = st.soft_neg
                 avoid.append(mention)
+                clause().avoided.append(mention)
                 return
             previous = memory["positive"]
-            if resolved and previous is not None and previous.head == mention.head and self._refines(previous, name):
-                previous.name = mention.name  # 'the statue, the bronze one'; 'the bale, the one by the fence'
+            # 'the statue, the bronze one' refines it (also in the next sentence: '... Not the large one, the small
+            # one.'); 'the bench under the tree, then the one by the fence' is another
+            same_step = segments[-1][0].sentence or any(previous is m for c in segments[-1] for _, m in c.phrases)
+            if resolved and previous is not None and previous.head == mention.head and self._refines(previous, name) \
+                    and same_step and not (previous.qualifier and mention.qualifier):
+                if mention.name != mention.head:  # 'the large panel, the one closest to the gate' stays large
+                    previous.name = mention.name  # 'the statue, the bronze one'; 'the bale, the one by the fence'
                 previous.qualifier = previous.qualifier or mention.qualifier
                 return
             memory["positive"] = mention
+            add_landmark(mention)
+
+        def add_landmark(mention: _Mention) -> None:
             role = st.role
             if role is None:
                 role = st.verb_role if st.verb_role is not None else st.weak
-            clause().phrases.append((GOAL if role is None else role, mention))
+            mention.role = GOAL if role is None else role
+            clause().phrases.append((mention.role, mention))
 
         def new_clause(kind: str = "main", after_comma: bool = False) -> None:
             close_np()
@@ -310,6 +414,45 @@ class RuleBasedExtractor(LandmarkExtractor):
         def starts_clause(tok: tuple[str, str, int | None] | None) -> bool:
             return tok is not None and (tok[1] in _CLAUSE_STARTERS or (tok[1] == "prep" and tok[2] == START))
 
+        def describe(landmark: _Mention, j: int) -> int:
+            """Add the relation starting at token j ('next to the fountain') to the landmark's qualifier; returns
+            the index of its last token."""
+            k = j + 1
+            while k < len(tokens) and (tokens[k][1] in ("det", "noun", "word", "rel") or tokens[k][0] in _RELATIONS):
+                k += 1
+            words = [t[0] for t in tokens[j:k]]
+            landmark.qualifier = normalise_phrase(" ".join([landmark.qualifier, *words]).strip())
+            return k - 1
+
+        def unsay_negation() -> bool:
+            """Whether the clause read is a negation only of order ('don't go past X before / until ...'): then its
+            landmarks are visited, not avoided."""
+            close_np()
+            host = clause()
+            if not (host.negated and host.avoided and st.neg == "long" and not st.keep_away and not host.phrases):
+                return False
+            for m in host.avoided:
+                avoid[:] = [a for a in avoid if a is not m]
+                m.role = PATH
+                host.phrases.append((PATH, m))
+            host.avoided.clear()
+            host.negated = False
+            return True
+
+        def pair_ahead(i: int) -> bool:
+            """Whether a phrase and then 'after'/'before' follow: 'X after Y, Z after X' pairs its clauses."""
+            words = 0
+            for tok in tokens[i + 1:]:
+                if tok[1] in ("det", "noun", "word"):
+                    words += 1
+                elif tok[0] in ("comes", "come", "is", "goes") and words:
+                    continue  # 'and the fountain comes after the statue'
+                elif tok[1] in ("after", "before") and tok[0] in ("after", "before"):
+                    return words > 0
+                elif tok[1] not in ("comma", "and"):
+                    return False
+            return False
+
         def verb_ahead(i: int) -> bool:
             for tok in tokens[i + 1:]:
                 if tok[1] == "hard":
@@ -326,37 +469,83 @@ class RuleBasedExtractor(LandmarkExtractor):
                 continue  # 'whichever kiosk is closest to the gate'
             if text in ("that", "which", "that's", "which's") and np:
                 j = i + 1  # 'the bench that is near the statue': the relation belongs to the phrase
-                while j < len(tokens) and tokens[j][0] in ("is", "are", "'s", "stands", "sits", "lies", "was"):
+                while j < len(tokens) and tokens[j][0] in _BEING:
                     j += 1
+                if j + 1 < len(tokens) and tokens[j][0] == "parked" and tokens[j + 1][0] in _RELATIONS:
+                    i = j - 1  # 'the car that's parked by the kiosk': 'parked by' is the relation
+                    continue
+                if j < len(tokens) and tokens[j][0] in _LOCATIVE_VERBS:
+                    tokens[j] = (_LOCATIVE_VERBS[tokens[j][0]], "weak", GOAL)  # 'the bench that faces the fountain'
+                    i = j - 1
+                    continue
                 if j < len(tokens) and tokens[j][0] in _RELATIONS:
                     i = j - 1
                     continue
+            if text in _RELATIVES and (np or (text == "which" and memory["positive"] is not None and i + 1 < len(tokens)
+                                              and tokens[i + 1][1] == "verb" and tokens[i + 1][0] not in _BEING)):
+                # A relative clause: about a surface it describes the way ('the trail that runs past the hut'),
+                # about a landmark it only describes the landmark ('the kiosk that sells papers', ', which sells').
+                about_landmark = not np or (np[-1] not in SURFACES and bool(set(" ".join(np).split())
+                                                                                  & self._lexicon_words))
+                close_np()
+                st.expect_verb = True
+                st.relative = about_landmark
+                continue
             if text in ("there", "it"):
                 clause().refers = True
             if text in ("it", "them") and st.keep_away and memory["last"] is not None and not np:
                 avoid.append(memory["last"])  # 'the pond is muddy, stay away from it' (not 'don't go through it')
                 continue
+            referent = memory["last"]
+            goes_there = kind == "way" and text in ("go there", "get there", "head there") and not clause().phrases
+            refers_back = (text in ("it", "them", "there") and st.introduced) or goes_there
+            if refers_back and not (st.neg or np) and referent is not None \
+                    and (referent.soft_avoid or any(referent is m for m in scene)):
+                add_landmark(referent)  # "don't stop at the kiosk; go past it"; "there's a bench; stop there"
+                memory["positive"] = referent
+                continue
+            if (text == "there's" or (text == "there" and i + 1 < len(tokens) and tokens[i + 1][0] in ("is", "are")))\
+                    and not (np or clause().phrases):
+                st.existential = True
+                continue
             if text in _DESCRIBERS and memory["positive"] is not None and not np:
                 j = i + 1  # 'It's next to the fountain.': a qualifier of the landmark just named
-                while j < len(tokens) and tokens[j][0] in ("is", "are", "'s", "stands", "sits", "lies"):
+                while j < len(tokens) and tokens[j][0] in _BEING | {"just", "right", "directly", "immediately"}:
                     j += 1
-                if j < len(tokens) and tokens[j][0] in _RELATIONS - {"of", "with", "at", "in", "on"}:
-                    describing = memory["positive"]
-                    k = j + 1
-                    while k < len(tokens) and tokens[k][1] in ("det", "noun", "word", "rel") or (
-                            k < len(tokens) and tokens[k][0] in _RELATIONS):
-                        k += 1
-                    words = [t[0] for t in tokens[j:k]]
-                    describing.qualifier = normalise_phrase(" ".join([describing.qualifier, *words]).strip())
-                    i = k - 1
+                if j < len(tokens) and tokens[j][0] in _ON_THE_WAY and text in ("it's", "it", "that's", "this"):
+                    clause().rel = "way"  # 'Find the booth. It's past the bench.': the bench comes on the way
+                    i = j - 1
                     continue
+                if j < len(tokens) and tokens[j][0] in _PLACING_RELATIONS:
+                    i = describe(memory["positive"], j)
+                    continue
+            if kind == "comma" and i + 1 < len(tokens) and tokens[i + 1][0] in _PLACING_RELATIONS - {"by"} \
+                    and not st.neg:
+                close_np()
+                if any(memory["positive"] is m for _, m in clause().phrases):
+                    i = describe(memory["positive"], i + 1)  # 'park by the fence, next to the container'
+                    continue
+            if st.relative and text in _ON_THE_WAY and not np:
+                new_clause()
+                clause().rel = "way"
+                st.role = PATH
+                st.introduced = True
+                clause().started = True
+                continue
             in_phrase = bool(np) or st.det
             if kind in ("pin", "first", "next") and text in ORDINALS | {"secondly", "thirdly"} and in_phrase and not np:
                 kind = "word"  # 'the last kiosk', 'the first bench'
-            if kind == "hard" or (kind == "next" and (not in_phrase or np)):  # '... fountain first, statue second'
+            if kind == "hard" and text == "and then" and clause().opener == "sub" and (clause().phrases or np) \
+                    and tokens[i - 1][1] != "comma" and i + 1 < len(tokens) and tokens[i + 1][1] in ("det", "noun"):
+                close_np()  # 'once you have passed the fountain and then the slide': one subordinate clause
+            elif kind == "hard" or (kind == "next" and (not in_phrase or np)):  # '... fountain first, statue second'
                 close_np()
                 segments.append([_Clause(sentence=text in ".;!?")])
                 st.reset()
+            elif kind == "comma" and clause().positioned:
+                new_clause()  # 'the fountain last, the statue first': each item with its own position
+            elif kind in ("comma", "and") and clause().opener == "sub" and (clause().phrases or np) and pair_ahead(i):
+                new_clause()  # 'Gate after cabin, tank after gate': the next phrase heads its own clause
             elif kind == "comma":
                 c = clause()
                 if starts_clause(next_significant(i)):
@@ -369,12 +558,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                     new_clause(after_comma=True)
                 else:
                     close_np()
+                    st.relative = False
                     if st.neg == "short":
                         st.neg = None
             elif kind == "and":
                 nxt = next_significant(i)
-                if np and all(w in self._adjectives for w in np):  # 'black and white gate'
-                    np.append(text)
+                if np and (all(w in self._adjectives for w in np) or ("between" in np and "and" not in np)):
+                    np.append(text)  # 'black and white gate', 'the statue between the fountain and the kiosk'
                 elif clause().kind != "main" and nxt is not None and nxt[1] == "verb" and nxt[0].endswith("ing"):
                     close_np()  # 'after visiting the kiosk and checking the booth': one subordinate clause
                     st.reset()
@@ -383,6 +573,15 @@ class RuleBasedExtractor(LandmarkExtractor):
                     new_clause()
                 else:
                     close_np()
+            elif kind == "or":
+                close_np()
+                st.alternative = not st.neg
+            elif kind == "correct":
+                close_np()
+                wrong = memory["positive"]
+                for c in (c for segment in segments for c in segment):
+                    c.phrases = [(r, m) for r, m in c.phrases if m is not wrong]
+                memory["positive"] = memory["last"] = None
             elif kind == "but":
                 close_np()
                 st.neg = None
@@ -398,7 +597,17 @@ class RuleBasedExtractor(LandmarkExtractor):
                     next_significant(i) is None or next_significant(i)[1] == "hard"):
                 close_np()
                 clause().rel = clause().rel or "first"  # '... passed the statue before.': before the clause before
-            elif kind in ("after", "before"):
+            elif kind in ("after", "before") and text in ("after", "before") and set(np) & {"first", "last", "final"}:
+                np.append(text)  # 'the last kiosk before the gate' is one landmark
+            elif kind in ("after", "before") or (kind == "seq" and text in ("until", "till", "until you")):
+                if text in ("before", "prior to", "until", "till", "until you") and unsay_negation():
+                    kind = "after"  # "don't pass the kiosk before you've seen the fountain": the fountain first
+                elif kind == "seq":
+                    new_clause()
+                    st.role = role
+                    st.introduced = True
+                    clause().started = True
+                    continue
                 after_comma = not clause().started and (clause().after_comma or len(segments[-1]) == 1)
                 if not clause().started and not clause().phrases:
                     clause().kind = kind
@@ -407,16 +616,20 @@ class RuleBasedExtractor(LandmarkExtractor):
                     new_clause(kind=kind)
                 clause().opener = "sub"
                 clause().marker = text
+                if text in ("having first", "after first") and len(segments[-1]) > 1:
+                    clause().rel = "first"  # ', having first passed the slide': before the clause it follows
                 clause().started = True
                 st.introduced = True
             elif kind in ("first", "before_ref", "way"):
+                clause().positioned = clause().positioned or bool(np)  # 'the statue first, and ...'
                 close_np()
                 at_end = next_significant(i) is None or next_significant(i)[1] == "hard"
                 if clause().phrases and not at_end and (kind == "before_ref" or text.startswith(("but", "actually"))):
                     new_clause()
-                clause().rel = "way" if kind == "way" else "first"
+                clause().rel = "way" if kind == "way" else "all" if text in _BEFORE_ALL else "first"
                 clause().refers = clause().refers or "there" in text.split() or "it" in text.split()
             elif kind == "pin":
+                clause().positioned = clause().positioned or bool(np)  # 'do the fountain last, ...'
                 close_np()
                 clause().pin = True
             elif kind == "purpose":
@@ -434,6 +647,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()
                 st.neg = "long" if kind == "neg" else (st.neg or "short")
                 st.keep_away = kind == "neg" and any(w in text for w in ("avoid", "away", "clear", "distance"))
+                st.soft_neg = kind == "neg" and any(w in text.split() for w in _STOP_VERBS)
                 st.introduced = True
                 clause().negated = True
                 clause().started = True
@@ -480,6 +694,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().started = True
             elif kind == "verb" and not self._verb_is_noun(text, np, st.det, tokens[i + 1][1] if i + 1 < len(tokens)
                                                            else None):
+                c = clause()
+                if np and c.opener == "sub" and c.after_comma and c.verbs and not text.endswith(("ing", "ed")) \
+                        and text not in _AUXILIARIES:
+                    close_np()  # 'before you go to the cabin check the tank': the fronted clause ends at a verb
+                    c.ends_with_comma = True
+                    new_clause(after_comma=True)
+                clause().verbs += 1
                 close_np(before_word=True)
                 neg = st.neg
                 st.role = st.weak = None
@@ -493,12 +714,14 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().started = True
             elif kind == "drop":
                 close_np(before_word=text in DIRECTIONS)  # 'the second right' is a turn, not 'the second kiosk'
+            elif kind == "det" and np and np[-1] in self._lexicon_words and clause().opener == "sub" \
+                    and clause().after_comma and not clause().phrases and text not in ("that", "which"):
+                close_np()  # 'and before the slide the fountain': a fronted clause ends without its comma
+                clause().ends_with_comma = True
+                new_clause(after_comma=True)
+                st.det = True
             elif kind == "det":
-                if text in ("that", "which") and np:
-                    close_np()  # a relative clause: 'the trail that runs past the hut'
-                    st.expect_verb = True
-                    continue
-                if np and np[-1] not in _RELATIONS | _SURFACE_RELATIONS and np[-1] != "and":
+                if np and np[-1] not in _RELATIONS | _SURFACE_RELATIONS | {"before", "after", "and"}:
                     close_np(before_word=True)
                 if np:
                     np.append("the" if text == "teh" else text)
@@ -507,8 +730,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 nxt = tokens[i + 1][1] if i + 1 < len(tokens) else None
                 if kind == "word" and not np and not st.det and (
                         st.expect_verb or (not clause().started and nxt in ("det", "prep", "weak", "drop", "lead"))
-                        or (text.endswith("ing") and nxt in ("det", "prep", "weak", "lead"))):
-                    # An unknown word opening a clause before an article or preposition is an imperative verb.
+                        or (text.endswith("ing") and nxt in ("det", "prep", "weak", "lead"))
+                        or (i + 1 < len(tokens) and tokens[i + 1][0] in _OBJECT_PRONOUNS)):
+                    # An unknown word opening a clause before an article or preposition is an imperative verb, and
+                    # so is one before an object pronoun ('sorry to bother you').
                     st.role = st.weak = st.verb_role = None
                     st.expect_verb = False
                     st.introduced = True
@@ -517,14 +742,15 @@ class RuleBasedExtractor(LandmarkExtractor):
                 np.append(text)
                 clause().started = True
         close_np()
-        return segments, avoid, stay_on
+        return segments, avoid, stay_on, scene
 
     def _verb_is_noun(self, verb: str, np: list[str], det: bool, next_kind: str | None) -> bool:
         """Whether a verb word is a noun here: a catalogue noun inside a phrase ('the bus stop'), a word between two
         nouns ('car park sign'), or right after an article unless a preposition follows ('the finish is ...', not
         'have a look at')."""
         if np:  # 'car park sign': a verb word between two catalogue words
-            return verb in self._nouns or verb in SURFACES or (next_kind == "noun" and np[-1] in self._lexicon_words)
+            return (verb in self._names or verb in SURFACES or (next_kind == "noun" and np[-1] in self._lexicon_words)
+                    or (verb in self._nouns and np[-1] in ORDINALS | {"final"}))  # 'your last stop is ...'
         return det and (verb in SURFACES or verb in self._nouns or next_kind not in ("prep", "weak", "lead"))
 
     def _refines(self, previous: _Mention, name: list[str]) -> bool:
@@ -538,35 +764,51 @@ class RuleBasedExtractor(LandmarkExtractor):
         return not (added & had)
 
     @staticmethod
-    def _order(clauses: list[_Clause]) -> list[_Clause]:
-        """Travel order of a step's clauses: subordinate clauses placed around the main clause they hang on."""
+    def _hosts(clauses: list[_Clause]) -> dict[int, int]:
+        """For each subordinate clause of a step (by index), the main clause it hangs on; settles first which
+        clauses are main."""
         for c in clauses:  # '..., go via the kiosk': a main clause of passed landmarks only hangs on its neighbour
             if c.kind == "main" and c.via_first and c.phrases and all(r == PATH for r, _ in c.phrases) and any(
                     o.phrases and o.kind == "main" and o is not c for o in clauses):
                 c.kind = "after"
+        for c, nxt in zip(clauses, clauses[1:]):  # 'Stop when you see the panels': the 'when' clause says where
+            if c.kind == "main" and not c.phrases and not c.negated and nxt.kind == "after" \
+                    and nxt.marker in _WHEN and not nxt.after_comma:
+                nxt.kind = "main"
         mains = [k for k, c in enumerate(clauses) if c.kind == "main"]
         if not mains:
-            return list(clauses)
+            return {}
         # A subordinate clause does not hang on a clause that only says what to avoid.
-        hosts = [k for k in mains if clauses[k].phrases or not clauses[k].negated] or mains
-        before_host: dict[int, list[int]] = {k: [] for k in mains}
-        after_host: dict[int, list[int]] = {k: [] for k in mains}
+        candidates = [k for k in mains if clauses[k].phrases or not clauses[k].negated] or mains
+        hosts: dict[int, int] = {}
         for k, c in enumerate(clauses):
             if c.kind == "main":
                 continue
-            prev_main = max((m for m in hosts if m < k), default=None)
-            next_main = min((m for m in hosts if m > k), default=None)
-            if prev_main is None:
-                host = next_main
-            elif next_main is None:
-                host = prev_main
+            prev_main = max((m for m in candidates if m < k), default=None)
+            next_main = min((m for m in candidates if m > k), default=None)
+            if prev_main is None or next_main is None:
+                host = next_main if prev_main is None else prev_main
             else:
                 # ', after passing the hut,' hangs on what follows; ', having passed the post,' on what it follows
                 enclosed = c.after_comma and c.ends_with_comma and clauses[next_main].phrases
                 host = next_main if enclosed and not c.marker.startswith("having") else prev_main
-            (before_host if c.kind == "after" else after_host)[host].append(k)
-            if c.kind == "before" and c.refers and not c.phrases and host is not None:
+            hosts[k] = host
+            if c.kind == "before" and c.refers and not c.phrases:
                 clauses[host].rel = clauses[host].rel or "first"
+            if c.kind == "after" and clauses[host].refers and not clauses[host].phrases:
+                c.rel = c.rel or "way"  # 'take me there after the fountain': before the place 'there' names
+        return hosts
+
+    @staticmethod
+    def _order(clauses: list[_Clause], hosts: dict[int, int]) -> list[_Clause]:
+        """Travel order of a step's clauses: subordinate clauses placed around the main clause they hang on."""
+        mains = [k for k, c in enumerate(clauses) if c.kind == "main"]
+        if not mains:
+            return list(clauses)
+        before_host: dict[int, list[int]] = {k: [] for k in mains}
+        after_host: dict[int, list[int]] = {k: [] for k in mains}
+        for k, host in hosts.items():
+            (before_host if clauses[k].kind == "after" else after_host)[host].append(k)
         order: list[_Clause] = []
         for m in mains:
             order.extend(clauses[k] for k in before_host[m])
@@ -589,18 +831,25 @@ class RuleBasedExtractor(LandmarkExtractor):
                     c.opener == "via" and not c.rel and all(r != GOAL for r, _ in c.phrases) for c in with_landmarks):
                 for c in with_landmarks:  # '... the gate. But go via the cabin.'
                     c.rel = "way"
+        self._trailing_pass_on_the_way(segments)
         for segment in segments:
-            # 'and before the hay bale, the signpost' with the hay bale already placed: the signpost goes before it
-            anchors: dict[int, _Mention] = {}
+            # A subordinate clause naming only landmarks read before anchors its host: 'and before the hay bale, the
+            # signpost' puts the signpost before the hay bale, 'and the fountain after the statue' after the statue.
+            hosts = self._hosts(segment)
+            anchors: dict[int, tuple[_Mention, int]] = {}  # host clause -> (landmark, 0: before it, 1: after it)
             known = {m.phrase: m for m in placed + pinned}
             for idx, c in enumerate(segment):
-                if c.kind == "before" and c.phrases and all(m.phrase in known for _, m in c.phrases):
-                    host = next((o for o in segment[idx + 1:] if o.kind == "main" and o.phrases), None)
+                if c.kind in ("before", "after") and c.phrases and all(m.phrase in known for _, m in c.phrases):
+                    if c.kind == "before":
+                        host = next((o for o in segment[idx + 1:] if o.kind == "main" and o.phrases), None)
+                    else:
+                        host = segment[hosts[idx]] if idx in hosts and segment[hosts[idx]].phrases else None
                     if host is not None:
-                        anchors[id(host)] = known[c.ordered()[0].phrase]
+                        anchor = c.ordered()[0 if c.kind == "before" else -1]
+                        anchors[id(host)] = (known[anchor.phrase], int(c.kind == "after"))
                         c.phrases.clear()
                 known.update((m.phrase, m) for _, m in c.phrases)
-            clauses = self._order(segment)
+            clauses = self._order(segment, hosts)
             if any(c.reverse for c in clauses):
                 merged = [m for c in clauses for m in c.ordered()][::-1]
                 clauses = [_Clause(phrases=[(GOAL, m) for m in merged])]
@@ -613,8 +862,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if not landmarks:
                     continue
                 if id(c) in anchors:
-                    at = self._index(placed, anchors[id(c)])
+                    anchor, offset = anchors[id(c)]
+                    at = self._index(placed, anchor) + offset
                     placed[at:at] = landmarks
+                elif c.rel == "all":
+                    placed[:0] = landmarks  # 'but before both of those, the gate'
                 elif c.rel == "first" and previous:
                     names = {m.phrase for m in landmarks}
                     if previous[0].phrase not in names and names <= {m.phrase for m in placed}:
@@ -627,12 +879,23 @@ class RuleBasedExtractor(LandmarkExtractor):
                 else:
                     placed.extend(landmarks)
         goal_names = {m.phrase for m in pinned} | {m.head for m in pinned}
-        route = [m for m in placed if not (pinned and m.phrase in goal_names)] + pinned
+        # A start named again as the goal ('begin at the bus stop, ..., finish at the bus stop') is a round trip.
+        route = [m for m in placed if not (pinned and m.phrase in goal_names and m.role != START)] + pinned
         out: list[_Mention] = []
         for m in route:
             if not out or out[-1].phrase != m.phrase:
                 out.append(m)
         return out
+
+    @staticmethod
+    def _trailing_pass_on_the_way(segments: list[list[_Clause]]) -> None:
+        """'Go to the slide, ..., and pass the statue': a last clause that only passes landmarks, after a clause
+        going to one in the same step, passes them on the way to it (a 'then' or a later stop keeps the order)."""
+        with_landmarks = [[c for c in segment if c.phrases] for segment in segments]
+        last = next((cs for cs in reversed(with_landmarks) if cs), [])
+        if len(last) > 1 and last[-1].kind == last[-2].kind == "main" and not (last[-1].rel or last[-1].pin) \
+                and all(r == PATH for r, _ in last[-1].phrases) and last[-2].ordered()[-1].role == GOAL:
+            last[-1].rel = "way"
 
     @staticmethod
     def _index(items: list[_Mention], target: _Mention) -> int:
