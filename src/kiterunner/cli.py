@@ -98,13 +98,15 @@ def build_parser() -> argparse.ArgumentParser:
     i.set_defaults(func=_cmd_data_info)
 
     # Each part of the policy registers its own subcommands (gp, lp, landmarks, graph, route, ...).
+    from kiterunner.baselines.cli import register as register_baseline
     from kiterunner.evaluation.cli import register as register_eval
     from kiterunner.global_planner.cli import register as register_gp
     from kiterunner.graph.cli import register as register_graph
     from kiterunner.language.cli import register as register_language
     from kiterunner.local_planner.cli import register as register_lp
 
-    for register in (register_gp, register_lp, register_language, register_graph, register_eval):
+    for register in (register_gp, register_lp, register_language, register_graph, register_eval,
+                     register_baseline):
         register(sub)
     return p
 

@@ -132,7 +132,8 @@ class RouteFollower:
     graph: the exploration graph; landmarks and similarity: the instruction's landmarks and their S [N, n];
     node_positions: the nodes in the map CRS; prepare: images -> the network's input; distance_fn: (context
     [1,C,3,S,S], goals [K,3,S,S], localisation [K,5]) -> expected temporal distance [K] in frames, or None for
-    GPS-only localisation; localisation_features: (dx, dy, heading) rows -> the network's localisation input;
+    GPS-only localisation; localisation_features: (dx, dy, heading) rows -> the network's localisation input (None:
+    a head on images only, given None);
     adjacency: the graph's edge lengths to route on (default: the graph's own; a method with a map may add edges)."""
 
     def __init__(self, graph: TopologicalGraph, landmarks: Sequence[str], similarity: np.ndarray,
@@ -226,7 +227,8 @@ class RouteFollower:
         lo, hi = max(0, self.current - cfg.window), min(len(r.nodes), self.current + cfg.window + 1)
         ids = list(range(lo, hi))
         if self.distance_fn is not None and context is not None:
-            loc = self.localisation_features(self.node_offsets(ids, pose, fix_ok))
+            loc = (self.localisation_features(self.node_offsets(ids, pose, fix_ok))
+                   if self.localisation_features is not None else None)
             dist = self.distance_fn(context[None], r.images[lo:hi], loc).numpy()
             margin = cfg.margin_frames
         else:

@@ -25,6 +25,22 @@ def _variant(**fixed) -> Callable[..., NavigationPolicy]:
     return build
 
 
+# The diffusion sampler's settings: the harness gives every method the same overrides, and a method that regresses
+# its trajectory (GNM, ViNT) has no sampler for them to set, so they do not concern it.
+SAMPLER_SETTINGS = ("sampler", "denoising_steps")
+
+
+def _baseline(method: str, samples: bool) -> Callable[..., NavigationPolicy]:
+    def build(**overrides) -> NavigationPolicy:
+        from kiterunner.baselines.policy import BaselinePolicy
+
+        if not samples:
+            overrides = {k: v for k, v in overrides.items() if k not in SAMPLER_SETTINGS}
+        return BaselinePolicy(method, **overrides)
+
+    return build
+
+
 # name -> (builder, one line for --help and the report)
 POLICIES: dict[str, tuple[Callable[..., NavigationPolicy], str]] = {
     "kiterunner": (_variant(candidates="local_planner", scoring="map"),
@@ -35,6 +51,12 @@ POLICIES: dict[str, tuple[Callable[..., NavigationPolicy], str]] = {
                 "Ours(LP): Local Planner candidates, the one heading best for the route (no map)"),
     "gp-only": (_variant(candidates="arc_lattice", scoring="map"),
                 "Ours(GP): a fixed lattice of arcs scored on the Global Planner's map (no Local Planner)"),
+    "vint": (_baseline("vint", samples=False),
+             "ViNT: EfficientNet-like tokens and a transformer regress the trajectory to the subgoal image (no map)"),
+    "gnm": (_baseline("gnm", samples=False),
+            "GNM: a MobileNet-like encoder of stacked context and subgoal images regresses the trajectory (no map)"),
+    "nomad": (_baseline("nomad", samples=True),
+              "NoMaD: goal-masked diffusion on images only, 8 samples, the first one driven (no map)"),
 }
 
 
