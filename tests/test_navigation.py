@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from kiterunner.baselines import METHODS as BASELINES
 from kiterunner.errors import ConfigError, KiterunnerError
 from kiterunner.evaluation.navigation import (
     HarnessConfig,
@@ -97,9 +98,10 @@ def test_every_policy_meets_the_contract(name, env_and_task):
     assert np.allclose(policy.act(later).waypoint, action.waypoint)
 
 
-@pytest.mark.parametrize("name", [n for n in policy_names() if n != "gp-only"])
+@pytest.mark.parametrize("name", [n for n in policy_names() if n != "gp-only" and n not in BASELINES])
 def test_checkpoints_round_trip_to_identical_actions(name, env_and_task, tmp_path):
-    """The policy built from re-saved copies of its checkpoints acts exactly as the one from the shipped ones."""
+    """The policy built from re-saved copies of its checkpoints acts exactly as the one from the shipped ones
+    (the baselines' own checkpoints: tests/test_baselines.py)."""
     from kiterunner.global_planner import load_planner
     from kiterunner.local_planner import default_weights
     from kiterunner.local_planner.model import LocalPlanner
