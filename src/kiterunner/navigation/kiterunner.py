@@ -30,6 +30,7 @@ import torch
 from kiterunner.errors import ConfigError, KiterunnerError
 from kiterunner.global_planner.config import ScoreConfig
 from kiterunner.global_planner.runtime import goal_weight_scores
+from kiterunner.graph.graph import TopologicalGraph
 from kiterunner.local_planner.model import localisation_tensor
 from kiterunner.navigation.base import FollowingConfig, RouteFollowingPolicy, check_sampler, sampler_steps
 from kiterunner.navigation.policy import Action, NavigationTask
@@ -126,7 +127,7 @@ def _global_map(gp_path: str | None, orthophoto: str, mtime_ns: int, path_head: 
 _MAP_ADJACENCY: dict = {}
 
 
-def _map_adjacency(folder: str, mtime_ns: int, graph, nodes: np.ndarray, global_map, radius_m: float,
+def _map_adjacency(folder: str, mtime_ns: int, graph: TopologicalGraph, nodes: np.ndarray, global_map, radius_m: float,
                    min_probability: float):
     """The graph's adjacency plus the edges the map vouches for (see KiteRunnerConfig.map_edge_radius_m); kept per
     graph and map, as every trial of a park asks for the same."""
