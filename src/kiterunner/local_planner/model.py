@@ -274,6 +274,26 @@ def make_scheduler(cfg: LocalPlannerConfig, kind: str = "ddpm"):
     raise ConfigError(f"sampler must be 'ddpm' or 'ddim', got {kind!r}")
 
 
+def denoise(noise_net: nn.Module, scheduler, steps: int, cond: torch.Tensor, per_encoding: int, horizon: int,
+            generator: torch.Generator | Sequence[torch.Generator] | None) -> torch.Tensor:
+    """Normalised trajectories [R, horizon, 2] denoised from Gaussian noise by `scheduler` in `steps`, one per row of
+    `cond` [R, D], where every `per_encoding` consecutive rows belong to one encoding. `generator` may be one per
+    encoding: each encoding's noise then comes from its own generator alone, so a robot's candidates do not depend
+    on which other robots share the batch (lockstep evaluation)."""
+    from diffusers.utils.torch_utils import randn_tensor
+
+    if isinstance(generator, Sequence):
+        if len(generator) * per_encoding != len(cond):
+            raise ConfigError(f"{len(generator)} generators for {len(cond) // per_encoding} encodings")
+        # diffusers draws each row of the batch from its own generator of a list.
+        generator = [g for g in generator for _ in range(per_encoding)]
+    scheduler.set_timesteps(steps)
+    x = randn_tensor((len(cond), horizon, 2), generator=generator)
+    for t in scheduler.timesteps:
+        x = scheduler.step(noise_net(x, t.expand(len(x)), cond), t, x, generator=generator).prev_sample
+    return x
+
+
 class LocalPlanner(nn.Module):
     """Encoder + noise predictor + temporal-distance head, with the action normaliser of its training data."""
 
@@ -328,30 +348,16 @@ class LocalPlanner(nn.Module):
     def sample(self, encoding: torch.Tensor, num_candidates: int = 8, sampler: str = "ddpm",
                steps: int | None = None, generator: torch.Generator | Sequence[torch.Generator] | None = None
                ) -> torch.Tensor:
-        """Denoise `num_candidates` trajectories per encoding, all in one batch. Returns metres [B, n, H, 2].
-
-        `generator` may be one per encoding: then each encoding's noise comes from its own generator alone, so a
-        robot's candidates do not depend on which other robots share the batch (lockstep evaluation)."""
+        """Denoise `num_candidates` trajectories per encoding, all in one batch (`generator`: one, or one per
+        encoding, see `denoise`). Returns metres [B, n, H, 2]."""
         if num_candidates < 1:
             raise ConfigError(f"num_candidates must be at least 1, got {num_candidates}")
         steps = self.config.diffusion_train_steps if steps is None else int(steps)
         if not 1 <= steps <= self.config.diffusion_train_steps:
             raise ConfigError(f"denoising steps must be within 1..{self.config.diffusion_train_steps}, got {steps}")
-        from diffusers.utils.torch_utils import randn_tensor
-
-        scheduler = make_scheduler(self.config, sampler)
-        scheduler.set_timesteps(steps)
         b = encoding.shape[0]
-        cond = encoding.repeat_interleave(num_candidates, dim=0)
-        if isinstance(generator, Sequence):
-            if len(generator) != b:
-                raise ConfigError(f"{len(generator)} generators for {b} encodings")
-            # diffusers draws each batch row from its own generator of a list (one row per candidate here).
-            generator = [g for g in generator for _ in range(num_candidates)]
-        x = randn_tensor((b * num_candidates, self.config.horizon, 2), generator=generator)
-        for t in scheduler.timesteps:
-            eps = self.noise_net(x, t.expand(x.shape[0]), cond)
-            x = scheduler.step(eps, t, x, generator=generator).prev_sample
+        x = denoise(self.noise_net, make_scheduler(self.config, sampler), steps,
+                    encoding.repeat_interleave(num_candidates, dim=0), num_candidates, self.config.horizon, generator)
         return self.normaliser.unnormalise(x).view(b, num_candidates, self.config.horizon, 2)
 
     @torch.no_grad()
