@@ -131,6 +131,29 @@ def test_route_seam_names_a_landmark_that_matches_nothing(small_park):
         plan_instruction_route(graph, landmarks=["zebra crossing"], start=0)
 
 
+def test_policy_routes_around_what_the_instruction_says_to_avoid(small_park, env_and_task, monkeypatch):
+    """The instruction's landmarks to avoid reach the route planner, with their similarity to every node."""
+    import kiterunner.navigation.follower as follower
+
+    _, _, assets = small_park
+    env, obs, _ = env_and_task
+    phrases = assets.tasks[0].phrases
+    seen = {}
+    real = follower.route_for_landmarks
+
+    def spy(*args, **kwargs):
+        seen["avoid"], seen["similarity"] = args[8:10] if len(args) > 8 else (kwargs["avoid"], kwargs["avoid_similarity"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(follower, "route_for_landmarks", spy)
+    policy = make_policy("gp-only")
+    policy.reset(NavigationTask(f"Go to the {phrases[-1]}, and stay away from the bench.", assets.graph_dir,
+                                assets.orthophoto))
+    assert policy.landmarks == [phrases[-1]] and policy.avoid == ["bench"]
+    policy.act(Observation.from_env(obs))
+    assert seen["avoid"] == ["bench"] and np.shape(seen["similarity"]) == (len(policy.graph), 1)
+
+
 def test_policy_reports_a_black_camera_and_gps_dropouts(env_and_task):
     env, obs, task = env_and_task
     policy = make_policy("kiterunner", seed=0, **FAST)

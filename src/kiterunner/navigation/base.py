@@ -203,8 +203,10 @@ class RouteFollowingPolicy(NavigationPolicy):
             raise KiterunnerError(f"{graph_dir} is not a graph folder (no graph.json)")
         graph_key = (str(graph_dir.resolve()), gjson.stat().st_mtime_ns)  # a rebuilt graph is loaded anew
         self.graph = _graph(*graph_key)
-        self.landmarks = make_extractor(cfg.extractor).extract(task.instruction)
+        reading = make_extractor(cfg.extractor).parse_with_landmarks(task.instruction)
+        self.landmarks, self.avoid = reading.phrases, reading.avoid_phrases
         S = _similarity(*graph_key, cfg.matcher, cfg.matcher_path, tuple(self.landmarks))
+        avoid_S = _similarity(*graph_key, cfg.matcher, cfg.matcher_path, tuple(self.avoid)) if self.avoid else None
         self.map = self._load_map(task)
         map_crs = self.map.crs if self.map is not None else f"EPSG:{self.graph.crs_epsg}"
         to_map = crs_transformer(self.graph.crs_epsg, map_crs)
@@ -224,7 +226,7 @@ class RouteFollowingPolicy(NavigationPolicy):
             self.graph, self.landmarks, S, nodes, prepare, cfg.follower, cfg.route, cfg.min_match_score,
             distance_fn=planner.predict_distance if planner else None,
             localisation_features=planner.localisation if planner else None,
-            adjacency=self._adjacency(graph_key, nodes))
+            adjacency=self._adjacency(graph_key, nodes), avoid=self.avoid, avoid_similarity=avoid_S)
         self.pose = PoseFilter(cfg.follower.gps_alpha, cfg.follower.gps_beta)
         span = (planner.context_frames - 1) * planner.context_stride + 1 if planner else 1
         self.frames: deque = deque(maxlen=span)

@@ -134,15 +134,19 @@ class RouteFollower:
     [1,C,3,S,S], goals [K,3,S,S], localisation [K,5]) -> expected temporal distance [K] in frames, or None for
     GPS-only localisation; localisation_features: (dx, dy, heading) rows -> the network's localisation input (None:
     a head on images only, given None);
-    adjacency: the graph's edge lengths to route on (default: the graph's own; a method with a map may add edges)."""
+    adjacency: the graph's edge lengths to route on (default: the graph's own; a method with a map may add edges);
+    avoid, avoid_similarity: landmarks the instruction says to keep away from and their similarity [N, len(avoid)]:
+    the route pays extra to pass the nodes like them."""
 
     def __init__(self, graph: TopologicalGraph, landmarks: Sequence[str], similarity: np.ndarray,
                  node_positions: np.ndarray, prepare: Callable[[list[np.ndarray]], torch.Tensor],
                  config: FollowerConfig, route_config: RouteConfig | None = None,
                  min_match_score: float | None = None, distance_fn: DistanceFn | None = None,
                  localisation_features: Callable[[Sequence[Sequence[float] | None]], torch.Tensor] | None = None,
-                 adjacency: sparse.spmatrix | None = None) -> None:
+                 adjacency: sparse.spmatrix | None = None, avoid: Sequence[str] = (),
+                 avoid_similarity: np.ndarray | None = None) -> None:
         self.graph = graph
+        self.avoid, self.avoid_similarity = list(avoid), avoid_similarity
         self.landmarks = list(landmarks)
         self.similarity = np.asarray(similarity)
         self.node_positions = np.asarray(node_positions, dtype=float)
@@ -169,7 +173,8 @@ class RouteFollower:
         start = int(np.argmin(np.hypot(*(self.node_positions - xy).T)))
         todo = list(range(self.passed, len(self.landmarks)))
         ir = route_for_landmarks(self.graph, [self.landmarks[j] for j in todo], self.similarity[:, todo], start,
-                                 self.route_config, self.min_match_score, sorted(self.blocked), self.adjacency)
+                                 self.route_config, self.min_match_score, sorted(self.blocked), self.adjacency,
+                                 self.avoid, self.avoid_similarity)
         self.last_route = ir
         path = ir.plan.path
         pos = self.node_positions[path]
