@@ -15,7 +15,8 @@ from test_navigation import FAST, env_and_task, small_config, small_park  # noqa
 
 from kiterunner.baselines import METHODS, PUBLISHED, model_class
 from kiterunner.baselines.policy import EXECUTED_SAMPLE, BaselinePolicy
-from kiterunner.baselines.train import LOSSES_FILE, train_baseline
+from kiterunner.baselines.train import train_baseline
+from kiterunner.local_planner.train import LOSSES_FILE
 from kiterunner.errors import CheckpointError, ConfigError
 from kiterunner.local_planner.model import ActionNormaliser
 from kiterunner.local_planner.train import TrainConfig

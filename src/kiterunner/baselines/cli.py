@@ -31,7 +31,8 @@ def _cmd_train(args: argparse.Namespace) -> None:
     import torch
 
     from kiterunner.baselines import model_class
-    from kiterunner.baselines.train import CURVE_FILE, train_baseline
+    from kiterunner.baselines.train import train_baseline
+    from kiterunner.local_planner.train import CURVE_FILE
     from kiterunner.local_planner.cli import _threads
     from kiterunner.local_planner.train import TrainConfig
 

@@ -7,6 +7,7 @@ import math
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import torch
@@ -54,27 +55,100 @@ class TrainConfig:
             raise ConfigError(f"time budget must be positive, got {self.time_budget_s}")
 
 
-def _save_curve(path: Path, losses: list[dict]) -> None:
+def save_loss_curve(path: Path, losses: list[dict]) -> None:
+    """One log-scale panel per loss term of the history."""
+    import io
+
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    import io
-
-    fig, ax = plt.subplots(1, 2, figsize=(9, 3.2))
+    keys = [k for k in losses[0] if k != "step"]
+    fig, axes = plt.subplots(1, len(keys), figsize=(4.5 * len(keys), 3.2), squeeze=False)
     steps = [r["step"] for r in losses]
-    for a, key in zip(ax, ("diffusion", "distance")):
-        a.plot(steps, [r[key] for r in losses])
-        a.set_xlabel("step")
-        a.set_title(f"{key} loss")
-        a.set_yscale("log")
-        a.grid(alpha=0.3)
+    for ax, key in zip(axes[0], keys):
+        ax.plot(steps, [r[key] for r in losses])
+        ax.set(xlabel="step", title=f"{key} loss", yscale="log")
+        ax.grid(alpha=0.3)
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
     plt.close(fig)
     atomic_write_bytes(path, buf.getvalue())
+
+
+def fit(model: torch.nn.Module, builder: SampleBuilder, train_config: TrainConfig, out: Path, state: dict | None,
+        describe: dict, export: Callable[[], torch.nn.Module], *, loss_keys: tuple[str, ...],
+        loss_kwargs: dict | None = None, desc: str = "train", progress: bool = True) -> tuple[int, list[dict], float]:
+    """The training loop every planner shares: AdamW with a linear warm-up, gradient clipping at 1, EMA weights,
+    seeded batches; resumed from `state` (a resume state this function wrote). Every `checkpoint_every` steps and at
+    the end it writes out/STATE_FILE (`describe` plus the optimiser, EMA and random states) and the EMA weights into
+    `export()` (a fresh model of the same configuration) saved with save_pretrained, with the loss history and
+    curve. Returns (steps done, loss history, seconds of training over all runs)."""
+    import io
+
+    from diffusers.training_utils import EMAModel
+
+    optimiser = torch.optim.AdamW(model.parameters(), lr=train_config.learning_rate,
+                                  weight_decay=train_config.weight_decay)
+    ema = EMAModel(model.parameters(), decay=train_config.ema_decay, use_ema_warmup=True, power=0.75)
+    rng = np.random.default_rng(train_config.seed)
+    generator = torch.Generator().manual_seed(train_config.seed)
+    step, losses, seconds = 0, [], 0.0
+    if state is not None:
+        model.load_state_dict(state["model"])
+        optimiser.load_state_dict(state["optimiser"])
+        ema.load_state_dict(state["ema"])
+        rng.bit_generator.state = state["numpy_rng"]
+        generator.set_state(state["torch_rng"])
+        step, losses, seconds = int(state["step"]), list(state["losses"]), float(state.get("seconds", 0.0))
+    started = time.monotonic()
+
+    def checkpoint() -> None:
+        resume = {**describe, "train_config": asdict(train_config), "batch_size": train_config.batch_size,
+                  "model": model.state_dict(), "optimiser": optimiser.state_dict(), "ema": ema.state_dict(),
+                  "numpy_rng": rng.bit_generator.state, "torch_rng": generator.get_state(), "step": step,
+                  "losses": losses, "seconds": seconds + time.monotonic() - started}
+        buf = io.BytesIO()
+        torch.save(resume, buf)
+        atomic_write_bytes(out / STATE_FILE, buf.getvalue())
+        averaged = export()
+        averaged.load_state_dict(model.state_dict())
+        ema.copy_to(averaged.parameters())
+        averaged.save_pretrained(out)
+        atomic_write_bytes(out / LOSSES_FILE, json.dumps(losses).encode())
+        if losses:
+            save_loss_curve(out / CURVE_FILE, losses)
+
+    model.train()
+    window: list[dict[str, float]] = []
+    with tqdm(total=train_config.steps, initial=step, desc=desc, unit="step", disable=not progress) as bar:
+        try:
+            while step < train_config.steps:
+                if train_config.time_budget_s is not None and time.monotonic() - started > train_config.time_budget_s:
+                    break
+                for group in optimiser.param_groups:
+                    group["lr"] = train_config.learning_rate * min(1.0, (step + 1) / train_config.warmup_steps)
+                parts = model.losses(builder.batch(train_config.batch_size, rng), generator, **(loss_kwargs or {}))
+                optimiser.zero_grad(set_to_none=True)
+                parts["loss"].backward()
+                torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+                optimiser.step()
+                ema.step(model.parameters())
+                step += 1
+                window.append({k: parts[k].item() for k in loss_keys})
+                if step % train_config.log_every == 0:
+                    mean = {k: float(np.mean([w[k] for w in window])) for k in loss_keys}
+                    losses.append({"step": step, **mean})
+                    window.clear()
+                    bar.set_postfix({k: f"{v:.4f}" for k, v in mean.items()})
+                if step % train_config.checkpoint_every == 0:
+                    checkpoint()
+                bar.update(1)
+        finally:
+            checkpoint()
+    return step, losses, seconds + time.monotonic() - started
 
 
 def park_summary(records) -> dict[str, list[int]]:
@@ -133,67 +207,11 @@ def train(data_dir: str | Path, out_dir: str | Path, model_config: LocalPlannerC
 
     torch.manual_seed(train_config.seed)
     model = LocalPlanner(model_config, normaliser)
-    from diffusers.training_utils import EMAModel
-
-    optimiser = torch.optim.AdamW(model.parameters(), lr=train_config.learning_rate,
-                                  weight_decay=train_config.weight_decay)
-    ema = EMAModel(model.parameters(), decay=train_config.ema_decay, use_ema_warmup=True, power=0.75)
-    rng = np.random.default_rng(train_config.seed)
-    generator = torch.Generator().manual_seed(train_config.seed)
-    step, losses = 0, []
-    if state is not None:
-        model.load_state_dict(state["model"])
-        optimiser.load_state_dict(state["optimiser"])
-        ema.load_state_dict(state["ema"])
-        rng.bit_generator.state = state["numpy_rng"]
-        generator.set_state(state["torch_rng"])
-        step, losses = int(state["step"]), list(state["losses"])
-
-    def save() -> None:
-        torch.save({"model_config": model_config.to_dict(), "train_config": asdict(train_config),
-                    "normaliser": normaliser.to_dict(), "model": model.state_dict(),
-                    "optimiser": optimiser.state_dict(), "ema": ema.state_dict(), "numpy_rng": rng.bit_generator.state,
-                    "torch_rng": generator.get_state(), "step": step, "losses": losses}, out / f".{STATE_FILE}.tmp")
-        (out / f".{STATE_FILE}.tmp").replace(state_path)
-        ema_model = LocalPlanner(model_config, normaliser)
-        ema_model.load_state_dict(model.state_dict())
-        ema.copy_to(ema_model.parameters())
-        ema_model.save_pretrained(out)
-        atomic_write_bytes(out / LOSSES_FILE, json.dumps(losses).encode())
-        if losses:
-            _save_curve(out / CURVE_FILE, losses)
-
-    model.train()
-    start = time.monotonic()
-    bar = tqdm(total=train_config.steps, initial=step, desc="train lp", unit="step", disable=not progress)
-    window: list[tuple[float, float]] = []
-    try:
-        while step < train_config.steps:
-            if train_config.time_budget_s is not None and time.monotonic() - start > train_config.time_budget_s:
-                break
-            lr = train_config.learning_rate * min(1.0, (step + 1) / train_config.warmup_steps)
-            for group in optimiser.param_groups:
-                group["lr"] = lr
-            batch = builder.batch(train_config.batch_size, rng)
-            parts = model.losses(batch, generator, train_config.noise_draws)
-            optimiser.zero_grad(set_to_none=True)
-            parts["loss"].backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
-            optimiser.step()
-            ema.step(model.parameters())
-            step += 1
-            window.append((parts["diffusion"].item(), parts["distance"].item()))
-            if step % train_config.log_every == 0:
-                d, c = np.mean(window, axis=0)
-                losses.append({"step": step, "diffusion": float(d), "distance": float(c)})
-                window.clear()
-                bar.set_postfix(diffusion=f"{d:.4f}", distance=f"{c:.3f}")
-            if step % train_config.checkpoint_every == 0:
-                save()
-            bar.update(1)
-    finally:
-        bar.close()
-        save()
+    step, losses, seconds = fit(
+        model, builder, train_config, out, state, {"model_config": model_config.to_dict(),
+                                                    "normaliser": normaliser.to_dict()},
+        lambda: LocalPlanner(model_config, normaliser), loss_keys=("diffusion", "distance"),
+        loss_kwargs={"noise_draws": train_config.noise_draws}, desc="train lp", progress=progress)
     return {"steps": step, "samples": len(builder), "parks": park_summary(records), "trajectories": len(records), "frames": int(len(store.frames)),
             "skipped": skipped, "metric_waypoint_spacing": model_spacing, "losses": losses[-1:] if losses else [],
-            "seconds": time.monotonic() - start}
+            "seconds": seconds}
