@@ -135,3 +135,17 @@ def load_weights(path: str | Path, error: type[KiterunnerError] = CheckpointErro
         raise error(f"{path} holds NaN or infinite weights ({len(bad)} tensor(s), e.g. {bad[0]}); the checkpoint "
                     "is unusable")
     return state
+
+
+def load_into(model, tensors: dict, what: str, error: type[KiterunnerError] = CheckpointError):
+    """Load checkpoint `tensors` into `model` (in float32, then eval mode) after checking they are exactly its
+    parameters and buffers with their shapes; `error` names `what` and the first mismatches otherwise."""
+    own = model.state_dict()
+    missing = sorted(set(own) - set(tensors))
+    unexpected = sorted(set(tensors) - set(own))
+    wrong = [k for k in own if k in tensors and tensors[k].shape != own[k].shape]
+    if missing or unexpected or wrong:
+        raise error(f"{what} does not match its config.json: missing {missing[:3]}, unexpected {unexpected[:3]}, "
+                    f"wrong shapes {wrong[:3]}")
+    model.load_state_dict({k: v.float() for k, v in tensors.items()})
+    return model.eval()

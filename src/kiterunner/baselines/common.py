@@ -287,7 +287,7 @@ class BaselineModel(nn.Module):
         configuration's tensors, or non-finite weights."""
         from safetensors import safe_open
 
-        from kiterunner.outputs import load_weights
+        from kiterunner.outputs import load_into, load_weights
 
         directory = Path(directory)
         what = f"{cls.kind} checkpoint {directory}"
@@ -308,17 +308,7 @@ class BaselineModel(nn.Module):
             kind = (f.metadata() or {}).get("kind")
         if kind != f"kiterunner-baseline-{cls.kind}":
             raise CheckpointError(f"{what} holds {kind or 'unlabelled'} weights, not kiterunner-baseline-{cls.kind}")
-        model = cls(config, ActionNormaliser.from_dict(stats))
-        own = model.state_dict()
-        missing = sorted(set(own) - set(tensors))
-        unexpected = sorted(set(tensors) - set(own))
-        wrong = [k for k in own if k in tensors and tensors[k].shape != own[k].shape]
-        if missing or unexpected or wrong:
-            raise CheckpointError(f"{what} does not match its config.json: missing {missing[:3]}, unexpected "
-                                  f"{unexpected[:3]}, wrong shapes {wrong[:3]}")
-        model.load_state_dict({k: v.float() for k, v in tensors.items()})
-        model.eval()
-        return model
+        return load_into(cls(config, ActionNormaliser.from_dict(stats)), tensors, what)
 
     def parameter_count(self) -> int:
         return sum(p.numel() for p in self.parameters())

@@ -423,7 +423,7 @@ class LocalPlanner(nn.Module):
     def from_pretrained(cls, directory: str | Path, expected_config: LocalPlannerConfig | None = None
                         ) -> "LocalPlanner":
         """Load a checkpoint folder; refuse one made for another configuration, or with missing/corrupt files."""
-        from kiterunner.outputs import load_weights
+        from kiterunner.outputs import load_into, load_weights
 
         directory = Path(directory)
         for name in (WEIGHTS_FILE, CONFIG_FILE, STATS_FILE):
@@ -443,18 +443,8 @@ class LocalPlanner(nn.Module):
                     if expected_config.to_dict()[k] != v}
             raise CheckpointError(f"local planner checkpoint {directory} was made for another configuration "
                                   f"(checkpoint vs expected: {diff})")
-        model = cls(config, ActionNormaliser.from_dict(stats))
-        tensors = load_weights(directory / WEIGHTS_FILE)
-        own = model.state_dict()
-        missing = sorted(set(own) - set(tensors))
-        unexpected = sorted(set(tensors) - set(own))
-        wrong = [k for k in own if k in tensors and tensors[k].shape != own[k].shape]
-        if missing or unexpected or wrong:
-            raise CheckpointError(f"local planner checkpoint {directory} does not match its config.json: "
-                                  f"missing {missing[:3]}, unexpected {unexpected[:3]}, wrong shapes {wrong[:3]}")
-        model.load_state_dict({k: v.float() for k, v in tensors.items()})
-        model.eval()
-        return model
+        return load_into(cls(config, ActionNormaliser.from_dict(stats)), load_weights(directory / WEIGHTS_FILE),
+                         f"local planner checkpoint {directory}")
 
 
 def localisation_tensor(features: Sequence[Sequence[float] | None], cfg: LocalPlannerConfig) -> torch.Tensor:
