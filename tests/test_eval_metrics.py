@@ -152,6 +152,15 @@ def test_reset_near_the_end_stays_on_the_route():
     assert ev.reset_pose == pytest.approx((100.0, 0.0, 0.0))
 
 
+def test_reset_at_the_end_falls_back_behind_when_every_point_ahead_is_taken():
+    """A pedestrian standing on the last metres of the route: the robot is put back on the nearest free point
+    behind them rather than into them."""
+    person = lambda x, y: not (x >= 97.0)  # noqa: E731 - the route's last 3 m are taken
+    m = InterventionMonitor(STRAIGHT, InterventionConfig(reset_ahead_m=2.0), person)
+    ev = drive(m, [(0.5 * i, 0.0) for i in range(191)], dt=0.5, collided={190})[0]  # collides at x = 95 m
+    assert ev.reset_free and ev.reset_pose == pytest.approx((96.5, 0.0, 0.0))
+
+
 def test_cap_exhausts():
     m = InterventionMonitor(STRAIGHT, InterventionConfig(max_interventions=3, grace_s=0.0))
     for i in range(3):

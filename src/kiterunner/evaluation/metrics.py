@@ -269,12 +269,13 @@ class InterventionMonitor:
 
     def _reset_point(self) -> tuple[tuple[float, float, float], float, bool]:
         """The first free route point from progress + reset_ahead_m on, in 0.5 m steps up to 20 m further (never
-        past the route's end); the first candidate when none is free."""
+        past the route's end); else, as near the route's end a pedestrian may stand on every point left, the nearest
+        free one behind it, up to 20 m back; the first candidate (not free) when there is none."""
         s0 = min(self.route.progress + self.config.reset_ahead_m, self.route.length)
-        for k in range(int(RESET_SEARCH_M / RESET_STEP_M) + 1):
-            s = s0 + k * RESET_STEP_M
-            if s > self.route.length:
-                break
+        steps = range(1, int(RESET_SEARCH_M / RESET_STEP_M) + 1)
+        ahead = [s0 + k * RESET_STEP_M for k in (0, *steps) if s0 + k * RESET_STEP_M <= self.route.length]
+        behind = [s0 - k * RESET_STEP_M for k in steps if s0 - k * RESET_STEP_M >= 0.0]
+        for s in ahead + behind:
             pose = self.route.point_at(s)
             if self._is_free(pose[0], pose[1]):
                 return pose, s, True

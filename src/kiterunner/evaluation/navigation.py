@@ -308,8 +308,9 @@ def _advance(cfg: HarnessConfig, t: _Trial, action) -> bool:
     ev = t.monitor.step(now - t.t_start, x, y, bool(info["collision"]))
     if ev is not None:
         rx, ry, ryaw = ev.reset_pose
-        t.carried_m += math.hypot(rx - x, ry - y)
-        env.teleport(rx, ry, ryaw)
+        if ev.reset_free:  # else no free place on the route near it: the robot is left where it is
+            t.carried_m += math.hypot(rx - x, ry - y)
+            env.teleport(rx, ry, ryaw)
         t.events.append({"t": round(now - t.t_start, 2), "kind": ev.kind, "x": round(x, 2), "y": round(y, 2)})
         # Carried past a landmark's approach point on the route, the robot has passed that landmark.
         passed = np.cumsum(spec.optimal.leg_lengths)
