@@ -273,3 +273,25 @@ def test_an_evaluation_worker_ends_when_its_parent_is_killed(tmp_path):
     while alive(child) and time.time() < deadline:
         time.sleep(0.1)
     assert not alive(child)
+
+
+def test_policies_and_planners_never_import_the_simulator():
+    """The wall that keeps the numbers honest: every module of the policies' packages (their command-line modules
+    aside, which sit above the harness) and every registered policy, built, load no kiterunner.world module."""
+    import subprocess
+    import sys
+
+    code = (
+        "import importlib, pkgutil, sys\n"
+        "import kiterunner\n"
+        "for pkg in ('navigation', 'baselines', 'global_planner', 'local_planner', 'language', 'graph'):\n"
+        "    mod = importlib.import_module('kiterunner.' + pkg)\n"
+        "    for info in pkgutil.walk_packages(mod.__path__, mod.__name__ + '.'):\n"
+        "        if not info.name.endswith('.cli'):\n"
+        "            importlib.import_module(info.name)\n"
+        "from kiterunner.navigation import make_policy, policy_names\n"
+        "for name in policy_names():\n"
+        "    make_policy(name)\n"
+        "bad = sorted(m for m in sys.modules if m.startswith('kiterunner.world') or m.startswith('kiterunner.evaluation'))\n"
+        "assert not bad, bad\n")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
