@@ -228,7 +228,6 @@ class ParkEnv(gymnasium.Env):
         return self._observation(), float(reward), bool(terminated), bool(truncated), self._info(res)
 
     def _observation(self) -> dict:
-        s = self.sim.state
         fix = self.sim.gps()
         gps = np.array([fix.lat, fix.lon, 1.0] if fix.valid else [0.0, 0.0, 0.0], dtype=np.float64)
         return {
