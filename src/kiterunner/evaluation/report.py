@@ -19,7 +19,7 @@ body { font-family: system-ui, -apple-system, "Segoe UI", Roboto, "DejaVu Sans",
        color: #222; max-width: 1100px; margin: 2em auto; padding: 0 1em; }
 h1 { margin-bottom: 0.2em; } .subtitle { color: #666; margin-top: 0; }
 h2 { border-bottom: 1px solid #ccc; padding-bottom: 0.2em; margin-top: 1.6em; }
-table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.92em; }
+table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.92em; display: block; overflow-x: auto; max-width: 100%; }
 th, td { border: 1px solid #999; padding: 0.25em 0.6em; text-align: left; }
 th { background: #eee; }
 dl { display: grid; grid-template-columns: max-content auto; gap: 0.2em 1.2em; }
