@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
 from pathlib import Path
 
@@ -28,20 +27,19 @@ def collection_commands(data_dir: Path, parks: dict[str, list[int]]) -> list[str
 
 
 def _cmd_train(args: argparse.Namespace) -> None:
-    import torch
-
     from kiterunner.baselines import model_class
     from kiterunner.baselines.train import train_baseline
-    from kiterunner.local_planner.train import CURVE_FILE
-    from kiterunner.local_planner.cli import _threads
+    from kiterunner.local_planner.cli import export_fp16, set_threads
+    from kiterunner.local_planner.data import parse_spacing_overrides
     from kiterunner.local_planner.train import TrainConfig
 
-    _threads(args.threads)
+    set_threads(args.threads)
     cls = model_class(args.method)
     train_cfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, learning_rate=args.lr, seed=args.seed,
                             checkpoint_every=250)
     summary = train_baseline(args.method, args.data, args.out, cls.config_class(image_size=args.image_size),
-                             train_cfg, on_error=args.on_error)
+                             train_cfg, on_error=args.on_error, splits_dir=args.splits,
+                             spacing=parse_spacing_overrides(args.spacing))
     for name, reason in summary["skipped"]:
         print(f"  skipped {name}: {reason}")
     print(f"trained {args.method} {summary['steps']} steps on {summary['trajectories']} trajectories "
@@ -49,10 +47,7 @@ def _cmd_train(args: argparse.Namespace) -> None:
           f"{Path(args.out).resolve()}")
     if not args.export:
         return
-    export = Path(args.export)
-    cls.from_pretrained(args.out).save_pretrained(export, dtype=torch.float16)
-    if (Path(args.out) / CURVE_FILE).exists():
-        shutil.copyfile(Path(args.out) / CURVE_FILE, export / CURVE_FILE)
+    export = export_fp16(cls, args.out, args.export)
     published = PUBLISHED[args.method]
     info = {
         "method": args.method,
@@ -80,20 +75,11 @@ def _cmd_train(args: argparse.Namespace) -> None:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add `baseline ...` to the top-level parser."""
+    from kiterunner.local_planner.cli import add_training_arguments
+
     b = sub.add_parser("baseline", help="the paper's baselines GNM, ViNT and NoMaD").add_subparsers(
         dest="baseline_command", required=True)
     t = b.add_parser("train", help="train a baseline on a visualnav dataset's train split (resumes from --out)")
     t.add_argument("--method", choices=METHODS, required=True)
-    t.add_argument("--data", required=True, help="visualnav dataset folder (the Local Planner's training data)")
-    t.add_argument("--out", required=True, help="checkpoint folder (EMA model, resume state, loss curve)")
-    t.add_argument("--steps", type=int, default=3000)
-    t.add_argument("--batch-size", type=int, default=64)
-    t.add_argument("--lr", type=float, default=3e-4)
-    t.add_argument("--image-size", type=int, default=64, help="model resolution (frames are resized)")
-    t.add_argument("--threads", type=int, default=1)
-    t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--on-error", choices=("skip", "raise"), default="skip",
-                   help="a trajectory missing traj_data.pkl or frames: skip it with a warning, or fail")
-    t.add_argument("--export", default=None, help="also write the EMA weights as fp16 safetensors here, with "
-                   "training.json and the loss curve")
+    add_training_arguments(t, steps=3000)
     t.set_defaults(func=_cmd_train)

@@ -171,22 +171,38 @@ def with_dataset_frame_rate(config: LocalPlannerConfig, records) -> LocalPlanner
     return replace(config, frame_rate_hz=rates.pop()) if rates else config
 
 
-def train(data_dir: str | Path, out_dir: str | Path, model_config: LocalPlannerConfig | None = None,
-          train_config: TrainConfig | None = None, *, on_error: str = "skip", progress: bool = True,
-          splits_dir: str | Path | None = None, spacing: dict[str, float] | None = None) -> dict:
-    """Train (or resume training) on the train split of a visualnav dataset (its own splits, or those in
-    `splits_dir`); the EMA model is saved in out_dir (save_pretrained format) with the resume state, loss history
-    and loss curve. `spacing` sets datasets' metric_waypoint_spacing by name (see trajectory_spacings).
-    Returns a summary."""
-    model_config = model_config or LocalPlannerConfig()
-    train_config = train_config or TrainConfig()
-    # Everything that can refuse the run is checked before the output folder is made.
-    out = check_output_dir(out_dir, PURPOSE)
-    state_path = out / STATE_FILE
-    state = None
-    if state_path.exists():
-        state = read_resume_state(state_path, "local planner training")
+@dataclass
+class TrainingData:
+    """What a planner's training run starts from (see `prepare_training`)."""
 
+    out: Path
+    state: dict | None  # the resume state, when resuming
+    records: list
+    skipped: list
+    model_config: object  # the model's config, with the data's frame rate
+    store: FrameStore
+    builder: SampleBuilder
+    normaliser: ActionNormaliser
+    spacing: float  # the model's metric_waypoint_spacing
+
+    def summary(self, steps: int, losses: list[dict], seconds: float) -> dict:
+        return {"steps": steps, "samples": len(self.builder), "parks": park_summary(self.records),
+                "trajectories": len(self.records), "frames": int(len(self.store.frames)), "skipped": self.skipped,
+                "metric_waypoint_spacing": self.spacing, "losses": losses[-1:], "seconds": seconds}
+
+
+def prepare_training(data_dir: str | Path, out_dir: str | Path, purpose: str, model_config, train_config: TrainConfig,
+                     sample_config: Callable[[object], LocalPlannerConfig], *, on_error: str = "skip",
+                     progress: bool = True, splits_dir: str | Path | None = None,
+                     spacing: dict[str, float] | None = None) -> TrainingData:
+    """The train split of a visualnav dataset (its own splits, or those in `splits_dir`; `spacing` sets datasets'
+    metric_waypoint_spacing by name, see trajectory_spacings) as training samples, and the resume state of out_dir.
+    Everything that can refuse the run (a held-out park, a resume with another configuration or batch size) is
+    checked before the output folder is made. `sample_config` gives the Local Planner config whose samples the
+    model trains on."""
+    out = check_output_dir(out_dir, purpose)
+    state_path = out / STATE_FILE
+    state = read_resume_state(state_path, purpose) if state_path.exists() else None
     records, skipped = load_dataset(data_dir, "train", on_error=on_error, splits_dir=splits_dir)
     held_out = sorted({s for seeds in park_summary(records).values() for s in seeds if s >= HELD_OUT_MIN_SEED})
     if held_out:
@@ -196,22 +212,32 @@ def train(data_dir: str | Path, out_dir: str | Path, model_config: LocalPlannerC
     if state is not None and state.get("model_config") != model_config.to_dict():
         raise CheckpointError(f"cannot resume from {out}: it was trained with another model configuration "
                               f"({state.get('model_config')}); use a new --out folder")
+    if state is not None and state.get("batch_size", train_config.batch_size) != train_config.batch_size:
+        raise CheckpointError(f"cannot resume from {out}: it was trained at batch size {state.get('batch_size')}")
     model_spacing, scales = spacing_scales(data_dir, records, spacing)
-    out = prepare_output_dir(out_dir, PURPOSE)
+    out = prepare_output_dir(out_dir, purpose)
     store = FrameStore.load(records, model_config.image_size, progress=progress)
-    builder = SampleBuilder(store, model_config, spacing_scale=scales)
-    if state is not None:
-        normaliser = ActionNormaliser.from_dict(state["normaliser"])
-    else:
-        normaliser = ActionNormaliser.fit(builder.all_waypoints(), model_spacing)
+    builder = SampleBuilder(store, sample_config(model_config), spacing_scale=scales)
+    normaliser = (ActionNormaliser.from_dict(state["normaliser"]) if state is not None
+                  else ActionNormaliser.fit(builder.all_waypoints(), model_spacing))
+    return TrainingData(out, state, records, skipped, model_config, store, builder, normaliser, model_spacing)
 
+
+def train(data_dir: str | Path, out_dir: str | Path, model_config: LocalPlannerConfig | None = None,
+          train_config: TrainConfig | None = None, *, on_error: str = "skip", progress: bool = True,
+          splits_dir: str | Path | None = None, spacing: dict[str, float] | None = None) -> dict:
+    """Train (or resume training) on the train split of a visualnav dataset (see `prepare_training`); the EMA
+    model is saved in out_dir (save_pretrained format) with the resume state, loss history and loss curve.
+    Returns a summary."""
+    train_config = train_config or TrainConfig()
+    d = prepare_training(data_dir, out_dir, PURPOSE, model_config or LocalPlannerConfig(), train_config,
+                         lambda cfg: cfg, on_error=on_error, progress=progress, splits_dir=splits_dir, spacing=spacing)
+    model_config, normaliser = d.model_config, d.normaliser
     torch.manual_seed(train_config.seed)
     model = LocalPlanner(model_config, normaliser)
     step, losses, seconds = fit(
-        model, builder, train_config, out, state, {"model_config": model_config.to_dict(),
-                                                    "normaliser": normaliser.to_dict()},
+        model, d.builder, train_config, d.out, d.state, {"model_config": model_config.to_dict(),
+                                                        "normaliser": normaliser.to_dict()},
         lambda: LocalPlanner(model_config, normaliser), loss_keys=("diffusion", "distance"),
         loss_kwargs={"noise_draws": train_config.noise_draws}, desc="train lp", progress=progress)
-    return {"steps": step, "samples": len(builder), "parks": park_summary(records), "trajectories": len(records), "frames": int(len(store.frames)),
-            "skipped": skipped, "metric_waypoint_spacing": model_spacing, "losses": losses[-1:] if losses else [],
-            "seconds": seconds}
+    return d.summary(step, losses, seconds)
