@@ -41,7 +41,7 @@ def _cmd_eval(args: argparse.Namespace) -> None:
 
 def _cmd_experiment(args: argparse.Namespace) -> None:
     from kiterunner.evaluation.experiment import ExperimentConfig, run_experiment
-    from kiterunner.evaluation.navigation import summary_line, read_records
+    from kiterunner.evaluation.tables import json_safe
 
     kinds = _names(args.kinds)
     cfg = ExperimentConfig(kinds=kinds, harness=_harness(args, kinds[0] if kinds else KINDS[0]))
@@ -50,11 +50,11 @@ def _cmd_experiment(args: argparse.Namespace) -> None:
     for name in ("table1.md", "table2.md"):
         print(f"{out / name}:\n{(out / name).read_text()}")
     print(f"report: {out / 'report.html'}")
-    lines = {k: summary_line([r for r in read_records(out / k) if r["method"] in cfg.harness.methods
-                              and r["park_seed"] == cfg.harness.park_seed and r["trial"] < cfg.harness.trials])
-             for k in kinds}
-    print(json.dumps({"experiment": str(out), "park_seed": cfg.harness.park_seed, "kinds": lines,
-                      "wall_min_this_run": summary["wall_min_this_run"]}))
+    lines = {k: {m: {"trials": g["trials"], "ic": g["ic_mean"], "pe": g["pe_mean"], "et_s": g["et_mean"],
+                     "success": g["success_rate"], "crashed": g["crashed"]} for m, g in summary["groups"][k].items()}
+             for k in summary["kinds"]}
+    print(json.dumps(json_safe({"experiment": str(out), "park_seed": cfg.harness.park_seed, "kinds": lines,
+                                "wall_min_this_run": summary["wall_min_this_run"]})))
 
 
 def _add_harness_arguments(p: argparse.ArgumentParser, methods: str) -> None:

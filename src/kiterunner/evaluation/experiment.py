@@ -143,8 +143,7 @@ def write_experiment_outputs(cfg: ExperimentConfig, out: Path, records: list[dic
     summary["config"] = json_safe({"kinds": list(cfg.kinds), **asdict(cfg.harness)})
     summary["wall_min_this_run"] = {k: round(v / 60.0, 2) for k, v in wall.items()}
     summary["time"] = time_breakdown(records)
-    write_tables(summary, out, methods)  # also summary.json, rewritten below with the timings
-    atomic_write_bytes(out / "summary.json", (json.dumps(json_safe(summary), indent=2, allow_nan=False) + "\n").encode())
+    write_tables(summary, out, methods)  # with summary.json, timings included
     atomic_write_bytes(out / "paper_comparison.md", paper_comparison_markdown(summary, methods).encode())
     box_plots(records, out / "box_plots.png", methods)
     _report(cfg, out, summary, methods)
