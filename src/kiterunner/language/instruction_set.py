@@ -6,7 +6,10 @@ Two sets ship with the package:
   * "people" (instructions_people.json): 384 instructions written in many people's own styles, labelled also with
     the landmarks to avoid and the surfaces to keep to; half held out by a seeded random draw, frozen (committed)
     before the parser was tuned on the other half (both halves have since been seen while tuning);
-and a third may be added:
+  * "tuning" (instructions_tuning.json): 338 instructions in styles unlike the other two, written and labelled for
+    the parser's second round before it was run on them, then tuned on as a whole; it declares itself so (a
+    top-level "all_dev": true: every entry is in split "dev");
+and a fourth may be added:
   * "fresh" (instructions_fresh.json): written by someone else after that tuning and never used for it; it declares
     itself all held out (a top-level "all_heldout": true, which overrides any "split_seed"), and every entry is then
     in split "heldout" (an entry may leave its split out).
@@ -23,7 +26,9 @@ from pathlib import Path
 from kiterunner.errors import DatasetError
 
 SPLITS = ("dev", "heldout")
-SETS = {"project": "instructions.json", "people": "instructions_people.json", "fresh": "instructions_fresh.json"}
+WHOLE_SET_SPLITS = {"all_heldout": "heldout", "all_dev": "dev"}  # a set's declaration that all of it is in a split
+SETS = {"project": "instructions.json", "people": "instructions_people.json", "tuning": "instructions_tuning.json",
+        "fresh": "instructions_fresh.json"}
 
 
 @dataclass(frozen=True)
@@ -62,23 +67,28 @@ def packaged_set_path(name: str) -> Path:
 
 
 def load_instruction_set(path: str | Path | None = None, name: str = "project") -> list[InstructionExample]:
-    """Read an instruction set: `path`, else the packaged set `name` ('project', 'people' or 'fresh'); checks every
-    entry and the split (the project set's id rule, the people set's seeded draw, or, for a set declaring
-    "all_heldout": true, every entry held out)."""
+    """Read an instruction set: `path`, else the packaged set `name` ('project', 'people', 'tuning' or 'fresh'); checks
+    every entry and the split (the project set's id rule, the people set's seeded draw, or, for a set declaring
+    "all_heldout": true or "all_dev": true, every entry held out or every entry tuned on)."""
     source = packaged_set_path(name) if path is None else Path(path)
     try:
         raw = json.loads(source.read_text("utf-8"))
         entries = raw["instructions"]
         seed = raw.get("split_seed")
-        all_heldout = raw.get("all_heldout", False)
+        whole = {key: raw.get(key, False) for key in WHOLE_SET_SPLITS}
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
         raise DatasetError(f"instruction set {source} is unreadable: {exc}") from exc
-    if not isinstance(all_heldout, bool):
-        raise DatasetError(f"instruction set {source}: \"all_heldout\" must be true or false, got {all_heldout!r}")
+    for key, value in whole.items():
+        if not isinstance(value, bool):
+            raise DatasetError(f"instruction set {source}: \"{key}\" must be true or false, got {value!r}")
+    if all(whole.values()):
+        raise DatasetError(f"instruction set {source}: \"all_heldout\" and \"all_dev\" cannot both be true")
+    whole_key = next((key for key, value in whole.items() if value), None)
+    whole_split = WHOLE_SET_SPLITS.get(whole_key)
     examples = []
     for entry in entries:
         try:
-            split = entry.get("split", "heldout") if all_heldout else entry["split"]  # all held out: may be implied
+            split = entry.get("split", whole_split) if whole_split else entry["split"]  # a whole set's may be implied
             ex = InstructionExample(int(entry["id"]), str(split), str(entry["instruction"]),
                                     _strings(entry, "landmarks"), _strings(entry, "avoid"), _strings(entry, "stay_on"))
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
@@ -88,8 +98,8 @@ def load_instruction_set(path: str | Path | None = None, name: str = "project") 
         examples.append(ex)
     if len({ex.id for ex in examples}) != len(examples):
         raise DatasetError(f"instruction set {source}: duplicate ids")
-    if all_heldout:
-        rule, wrong = "its \"all_heldout\"", [ex.id for ex in examples if ex.split != "heldout"]
+    if whole_split:
+        rule, wrong = f"its \"{whole_key}\"", [ex.id for ex in examples if ex.split != whole_split]
     elif isinstance(seed, int):
         held = heldout_by_draw([ex.id for ex in examples], seed)
         rule = f"the draw with seed {seed}"

@@ -52,7 +52,9 @@ _cue("or", None, "or", "or else", "or maybe", "or perhaps")
 # A correction replaces the landmark just named: 'go to the fountain, no wait, the statue'.
 _cue("correct", None, "no wait", "no , wait", "wait , no", "wait no", "i mean", "sorry , i mean", "sorry i mean",
      "no , i mean", "no i mean", "or rather", "scratch that", "correction :", "correction ,", "no sorry",
-     "no , sorry", "sorry , no", "my mistake", "make that", "oops", "whoops")
+     "no , sorry", "sorry , no", "my mistake", "make that", "oops", "whoops", "oh wait", "wait a sec",
+     "wait a second", "hang on", "actually no", "actually , no", "no , actually", "no actually", "i meant",
+     "i meant to say", "meant", "oh no", "on second thought", "on second thoughts", "change of plan")
 _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
      "only after", "but only after", "only once", "having first", "after first")
 _cue("before", None, "before", "prior to", "on the way to", "on your way to", "on my way to", "on the way towards",
@@ -94,6 +96,8 @@ RELATION_CUES = ("not far from", "not too far from", "across the road from", "ac
                    for way in ("path", "road", "trail", "street", "lane", "track")))
 _cue("rel", None, *RELATION_CUES)
 _cue("prep", PATH, "beyond")
+_cue("prep", PATH, *(f"{no} {leave}" for no in ("don't", "do not", "dont", "never", "without", "not")
+                     for leave in ("leave", "leaving", "stray from", "wander off")))
 _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away from", "keep away from",
      "keeping away from", "keep well away from", "keeping well away from", "stay well away from",
      "stay clear of", "stay well clear of", "staying clear of", "keep clear of", "keeping clear of",
@@ -144,7 +148,9 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "for the day", "you came in by", "the other way", "again", "straight back", "two stops", "three stops",
      "take a break", "have a break", "take a rest", "have a rest", "take a photo", "take a picture",
      "take a breather", "take a pause", "just short of", "short of", "you can't miss it", "can't miss it",
-     "you cannot miss it", "you won't miss it", "not necessarily in that order", "in any order", "in whatever order")
+     "you cannot miss it", "you won't miss it", "not necessarily in that order", "in any order", "in whatever order",
+     "over and out", "copy that", "roger that", "whatever you do", "say hi", "say hello", "a quick look",
+     "a quick visit", "a quick stop", "a short stop", "a brief stop", "a look")
 
 VERB_ROLES: dict[str, int | None] = {}
 for _w in ("pass", "passes", "passed", "cross", "crossing", "crossed", "circle", "circling", "skirt", "skirting",
@@ -156,7 +162,8 @@ for _w in ("reach", "reaching", "reached", "arrive", "arriving", "arrived", "get
            "finishing", "park", "parking", "meet", "hit", "locate", "pause", "stay", "rest", "enter", "entering",
            "pull", "come", "coming", "check", "checking", "checked", "look", "looking", "looked", "inspect",
            "inspecting", "photograph", "photographing", "stopped", "conclude", "wrap", "drop", "swing", "been",
-           "arrives", "ends", "finishes", "stops", "tour", "touring"):
+           "arrives", "ends", "finishes", "stops", "tour", "touring", "terminate", "terminates", "terminating",
+           "hold", "holding"):
     VERB_ROLES[_w] = GOAL
 for _w in ("start", "starting", "begin", "beginning", "leave", "leaving", "depart", "departing", "exit"):
     VERB_ROLES[_w] = START
@@ -176,7 +183,9 @@ for _w in ("go", "goes", "going", "gone", "went", "head", "heading", "walk", "wa
            "take a trip", "take a walk", "make a loop", "make a beeline", "make a detour", "make two stops",
            "make a stop", "make stops", "use", "using", "used", "prefer", "wish", "hope", "guess", "suppose",
            "reckon", "believe", "expect", "ask", "asked", "told", "tell", "wonder", "thought", "driven", "walked",
-           "ridden", "rolled", "moved", "headed", "travelled", "traveled", "returned", "continued", "followed"):
+           "ridden", "rolled", "moved", "headed", "travelled", "traveled", "returned", "continued", "followed",
+           "grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bringing",
+           "carrying", "buying", "picking", "touch", "touching", "lost", "forgot"):
     VERB_ROLES.setdefault(_w, None)
 
 DIRECTIONS = {"left", "right", "straight", "ahead", "forward", "forwards", "onward", "onwards", "backward",
@@ -203,7 +212,8 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "this", "these", "those", "such", "same", "own", "him", "her", "his", "she", "he", "one's", "anyone",
           "someone", "everyone", "nobody", "somebody", "everybody", "enough", "another", "meanwhile", "sometime",
           "whatever", "wherever", "whenever", "am", "be", "is", "are", "was", "were", "possible", "able", "ready",
-          "happy", "best", "better", "necessary", "important", "rather"}
+          "happy", "best", "better", "necessary", "important", "rather", "roger", "rover", "copy", "yesterday",
+          "hmm", "er", "erm", "yeah", "yep"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh",
             "whichever", "any"}
 # Words that name no landmark on their own ('the path', 'the second left', 'the far end').
@@ -219,14 +229,22 @@ GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", 
            "sort", "type", "step", "steps", "final", "endpoint", "idea", "plan", "list", "following", "below",
            "above", "these", "those", "some", "any", "many", "few", "several", "two", "three", "four", "five",
            "hill", "view", "signs", "arrows", "me", "stop", "halfway", "park", "day", "drive", "walk", "ride",
-           "distance"}
+           "distance", "morning", "afternoon", "evening", "night", "hour", "hours", "week", "weekend"}
 # Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
             "woods", "forest", "line", "lane", "street", "driveway", "boardwalk", "towpath", "footway", "gravel",
             "tarmac", "asphalt", "turf", "route"}
+# People: a phrase headed by one names no place ('the man at the kiosk' is at the kiosk, 'my friend' is nowhere).
+PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid", "kids", "child", "children", "boy",
+           "boys", "girl", "girls", "friend", "friends", "daughter", "son", "mum", "mom", "dad", "mother", "father",
+           "wife", "husband", "brother", "sister", "family", "people", "person", "grandma", "grandpa", "granny",
+           "baby", "dog", "partner", "colleague", "teacher", "vendor", "guard", "owner", "folks"}
+# Verbs whose object is a thing carried or bought, not a place ('grab a coffee at the kiosk': the kiosk).
+THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bring",
+               "bringing", "carry", "carrying", "buy", "buying", "pick", "picking"}
 # Words naming a phrase as the robot's goal ('your destination', 'the final stop').
-GOAL_WORDS = {"destination", "goal", "target", "finish", "endpoint", "end", "job", "task", "mission"}
+GOAL_WORDS = {"destination", "goal", "target", "finish", "endpoint", "end", "job", "task", "mission", "objective"}
 ORDINALS = {"first", "second", "third", "fourth", "fifth", "last", "other", "next", "nearest", "closest", "farthest",
             "furthest", "far", "near", "left", "right", "middle", "biggest", "smallest", "tallest", "same"}
 SIZE_WORDS = {"small", "large", "big", "tall", "short", "little", "huge", "tiny", "long", "wide", "narrow", "old",
@@ -252,9 +270,11 @@ _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|step\s+(?:\d{1
                         r"(?=\s)")
 # 'start: gate; middle - signpost; end: hut': labelled steps of a route
 _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginning|middle|then|next|via|end|finish|goal|"
-                          r"destination)\s*[:\u2013\u2014-]\s+")
+                          r"destination|objective|target|checkpoint|final|final stop|last stop)\s*[:\u2013\u2014-]\s+")
 _LABEL_AS = {"start": "start at", "beginning": "start at", "middle": "then", "then": "then", "next": "then",
-             "via": "via", "end": "end at", "finish": "end at", "goal": "end at", "destination": "end at"}
+             "via": "via", "end": "end at", "finish": "end at", "goal": "end at", "destination": "end at",
+             "objective": "end at", "target": "end at", "checkpoint": "via", "final": "end at", "final stop": "end at",
+             "last stop": "end at"}
 _BULLET = re.compile(r"[\n\r\u2022\u00b7\u25aa\u25e6\u2023*]+")
 _ARROW = re.compile(r"\s*(?:->|=>|\u2192|>+)\s*")
 _DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")

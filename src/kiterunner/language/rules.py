@@ -46,8 +46,9 @@ from dataclasses import dataclass, field
 
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
 from kiterunner.language.lexicon import (ARTICLES, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, FILLER, GENERIC, GOAL,
-                                         GOAL_WORDS, ORDINALS, PATH, RELATION_CUES, SIDE, SIZE_WORDS, START, SURFACES,
-                                         TOKEN, VERB_ROLES, Speller, catalogue_lexicon, clean_text)
+                                         GOAL_WORDS, ORDINALS, PATH, PERSONS, RELATION_CUES, SIDE, SIZE_WORDS, START,
+                                         SURFACES, THING_VERBS, TOKEN, VERB_ROLES, Speller, catalogue_lexicon,
+                                         clean_text)
 
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
 _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing", "on", "by",
@@ -141,12 +142,13 @@ class _State:
     soft_neg: bool = False  # the negation forbids stopping only ('don't stop at')
     alternative: bool = False  # after 'or': the next phrase is an alternative to the one before
     existential: bool = False  # in a 'there is' clause: what it names is introduced, not visited
+    thing: bool = False  # after a verb taking a thing ('grab', 'deliver'): its direct object is no place
 
     def reset(self) -> None:
         self.role = self.weak = self.verb_role = None
         self.neg = None
         self.offneg = self.expect_verb = self.copula = self.keep_away = self.relative = self.soft_neg = False
-        self.alternative = self.existential = False
+        self.alternative = self.existential = self.thing = False
 
 
 class RuleBasedExtractor(LandmarkExtractor):
@@ -314,6 +316,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if not set(words) & self._lexicon_words - {"stop"}:
                     clause().pin = True
                     return
+                if words[0] in GOAL_WORDS and set(name[1:]) & self._lexicon_words:
+                    clause().pin = True  # 'target solar panel': the goal, named
+                    words = words[1:]
+                    name, qualifier = self._split(words)
+                    head = self._head(name)
             core = next((name[:k] for k, w in enumerate(name) if w in _SURFACE_RELATIONS and k), head)
             content = [w for w in core if w not in GENERIC or w in SURFACES]
             if content and content[-1] in SURFACES and content[-1] not in self._nouns:
@@ -339,10 +346,12 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if name[-1] == "one" and head[-1].endswith("s") and head[-1][:-1] in self._lexicon_words:
                     head = [*head[:-1], head[-1][:-1]]  # 'the hay bales ... the one closest to the cabin'
                 name = modifiers + head
-            elif all(w in GENERIC or w[:-1] in GENERIC or w in ARTICLES or w.isdigit() for w in name):
+            elif all(w in GENERIC or w[:-1] in GENERIC or w in ARTICLES or w.isdigit() for w in name) \
+                    or self._not_a_place(name, st.thing and st.role is None and st.weak is None):
                 if not qualifier:
                     return
-                # 'the area near the kiosk', 'its trip at the shelter': the object is the qualifier's
+                # 'the area near the kiosk', 'its trip at the shelter', 'the man at the kiosk': the object is the
+                # qualifier's
                 rest = next((qualifier[n:] for n in (4, 3, 2, 1) if " ".join(qualifier[:n]) in _RELATIONS), qualifier)
                 while rest and rest[0] in ARTICLES:
                     rest = rest[1:]
@@ -351,9 +360,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                 name, qualifier = self._split(rest)
                 head = self._head(name)
             if not (set(name) & self._lexicon_words) and (not introduced or (not had_article and (
-                    st.copula or (len(name) == 1 and (name[0].endswith("ing") or st.neg))))):
-                # a bare word opening a clause is not an object ('hello'), nor a lone gerund, 'is slippery', or a
-                # word a negation governs without an article ("don't rush", 'not too fast')
+                    st.copula or (len(name) == 1 and (name[0].endswith("ing") or st.neg or (
+                        st.role is None and st.weak is None and not qualifier)))))):
+                # a bare word opening a clause is not an object ('hello'), nor a lone gerund, 'is slippery', a
+                # word a negation governs without an article ("don't rush", 'not too fast'), or one a verb takes
+                # without article or preposition ('we got lost', 'go say hi')
                 return
 
             if st.alternative and not st.neg:
@@ -707,6 +718,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.verb_role = role
                 st.neg, st.expect_verb = neg, False
                 st.copula = text in _COPULAS
+                st.thing = text in THING_VERBS
                 st.introduced = True
                 if text in _PIN_VERBS:
                     clause().pin = True
@@ -743,6 +755,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().started = True
         close_np()
         return segments, avoid, stay_on, scene
+
+    def _not_a_place(self, name: list[str], thing_object: bool) -> bool:
+        """Whether a phrase naming no catalogue object names no place either: a person ('the man at the kiosk') or a
+        thing a verb takes ('grab a coffee at the kiosk'); the place is then its qualifier's object, if any."""
+        return not set(name) & self._lexicon_words and (name[-1] in PERSONS or thing_object)
 
     def _verb_is_noun(self, verb: str, np: list[str], det: bool, next_kind: str | None) -> bool:
         """Whether a verb word is a noun here: a catalogue noun inside a phrase ('the bus stop'), a word between two
