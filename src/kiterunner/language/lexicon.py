@@ -185,7 +185,7 @@ for _w in ("go", "goes", "going", "gone", "went", "head", "heading", "walk", "wa
            "reckon", "believe", "expect", "ask", "asked", "told", "tell", "wonder", "thought", "driven", "walked",
            "ridden", "rolled", "moved", "headed", "travelled", "traveled", "returned", "continued", "followed",
            "grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bringing",
-           "carrying", "buying", "picking", "touch", "touching", "lost", "forgot"):
+           "carrying", "buying", "picking", "touch", "touching", "lost", "forgot", "pick up", "picking up"):
     VERB_ROLES.setdefault(_w, None)
 
 DIRECTIONS = {"left", "right", "straight", "ahead", "forward", "forwards", "onward", "onwards", "backward",
@@ -242,7 +242,7 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "baby", "dog", "partner", "colleague", "teacher", "vendor", "guard", "owner", "folks"}
 # Verbs whose object is a thing carried or bought, not a place ('grab a coffee at the kiosk': the kiosk).
 THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bring",
-               "bringing", "carry", "carrying", "buy", "buying", "pick", "picking"}
+               "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up"}
 # Words naming a phrase as the robot's goal ('your destination', 'the final stop').
 GOAL_WORDS = {"destination", "goal", "target", "finish", "endpoint", "end", "job", "task", "mission", "objective"}
 ORDINALS = {"first", "second", "third", "fourth", "fifth", "last", "other", "next", "nearest", "closest", "farthest",
@@ -339,6 +339,10 @@ def english_words() -> frozenset[str]:
     return frozenset(w for w in vocab.split() if w.isalpha() and len(w) > 1)
 
 
+_STRETCHED = re.compile(r"([a-z])\1{2,}")
+# An aside between commas that only stresses ('do not, under any circumstances, touch the car').
+_ASIDE = re.compile(r",\s*(?:under any circumstances|whatever happens|at any point|at any time|if possible|if you can|"
+                    r"please)\s*,")
 _PHRASE_ENDS = {".", ",", ";", "!", "?", ":", "and", "then"}
 
 
@@ -363,7 +367,11 @@ class Speller:
     def _word(self, word: str) -> str:
         if word in self._cache:
             return self._cache[word]
-        fixed = word
+        asked, fixed = word, word
+        if _STRETCHED.search(word):  # 'pleeease', 'sloooowly': a letter held for emphasis
+            shortened = [_STRETCHED.sub(r"\1" * n, word) for n in (1, 2)]
+            word = next((w for w in shortened if w in self._known), shortened[-1])
+            fixed = word
         stem = word[:-1] if word.endswith("s") and word[:-1] in self._known else word
         if stem not in self._known and word.isalpha():
             if word in self._joined:
@@ -374,7 +382,7 @@ class Speller:
                     near = [w for w in self._words if _within_two_edits(word, w)]
                 if len({w for w in near}) == 1:
                     fixed = near[0]
-        self._cache[word] = fixed
+        self._cache[asked] = fixed
         return fixed
 
     def correct(self, words: list[str]) -> list[str]:
@@ -397,7 +405,8 @@ class Speller:
             for x, y in self._pairs:
                 if x == a and b not in (y, y + "s") and len(b) >= 3 and _within_one_edit(b, y):
                     out[i + 1] = y
-                elif y == b and a != x and len(a) >= 4 and _within_one_edit(a, x):
+                elif y == b and a != x and (len(a) >= 4 or a not in self._known) and len(a) >= 3 \
+                        and _within_one_edit(a, x):
                     out[i] = x
         return out
 
@@ -406,7 +415,7 @@ def clean_text(instruction: str) -> str:
     """The instruction lower-cased, with list markers, bullets, line breaks and arrows as sentence steps, dashes as
     commas, and chat shorthand spelt out."""
     text = instruction.lower().replace("\u2019", "'").replace("\u2018", "'").replace("\u201c", '"')
-    text = _BULLET.sub(" . ", text)
+    text = _ASIDE.sub(" ", _BULLET.sub(" . ", text))
     text = _ROUTE_LABEL.sub(lambda m: f" {_LABEL_AS[m.group(1)]} ", text)
     text = _LIST_MARK.sub(" . ", text)
     text = _TWO_AS_TO.sub("to ", text)

@@ -759,7 +759,8 @@ class RuleBasedExtractor(LandmarkExtractor):
     def _not_a_place(self, name: list[str], thing_object: bool) -> bool:
         """Whether a phrase naming no catalogue object names no place either: a person ('the man at the kiosk') or a
         thing a verb takes ('grab a coffee at the kiosk'); the place is then its qualifier's object, if any."""
-        return not set(name) & self._lexicon_words and (name[-1] in PERSONS or thing_object)
+        names_object = any(w in self._nouns or w.rstrip("s") in self._nouns for w in name)  # 'snack' is no object
+        return not names_object and (name[-1] in PERSONS or thing_object)
 
     def _verb_is_noun(self, verb: str, np: list[str], det: bool, next_kind: str | None) -> bool:
         """Whether a verb word is a noun here: a catalogue noun inside a phrase ('the bus stop'), a word between two
