@@ -78,6 +78,9 @@ _RELATIVES = {"that", "which", "where", "who"}
 # 'It's past the bench', ', which you'll find right after the gate': the place named comes on the way
 _PLACING_RELATIONS = _RELATIONS - {"of", "with", "at", "in", "on"}  # those that can describe a landmark apart
 _ON_THE_WAY = {"past", "after", "right after", "just after", "just past", "right past", "beyond"}
+# Verbs never part of a name ('after kiosk go fountain' is no 'kiosk go fountain'; 'car park sign' is one).
+_NEVER_NOUNS = {"go", "goes", "proceed", "continue", "come", "get", "reach", "find", "see", "approach", "move", "drive",
+                "head"}
 _STOP_VERBS = {"stop", "halt", "pause", "wait"}
 _WHEN = {"when", "once", "as soon as", "whenever"}
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
@@ -283,6 +286,9 @@ class RuleBasedExtractor(LandmarkExtractor):
         np: list[str] = []
         st = _State()
         memory: dict[str, _Mention | None] = {"last": None, "positive": None}
+        # After a correction, the landmarks before the one it replaced that its further landmarks replace too
+        # ('visit the fountain and the kiosk. Actually, make that the statue and the kiosk').
+        correcting: dict[str, list[_Mention] | int] = {"earlier": [], "added": 0}
 
         def clause() -> _Clause:
             return segments[-1][-1]
@@ -405,6 +411,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                 role = st.verb_role if st.verb_role is not None else st.weak
             mention.role = GOAL if role is None else role
             clause().phrases.append((mention.role, mention))
+            correcting["added"] += 1
+            if correcting["added"] > 1 and correcting["earlier"]:
+                unsay(correcting["earlier"].pop(0))
+
+        def unsay(wrong: _Mention | None) -> None:
+            for c in (c for segment in segments for c in segment):
+                c.phrases = [(r, m) for r, m in c.phrases if m is not wrong]
 
         def new_clause(kind: str = "main", after_comma: bool = False) -> None:
             close_np()
@@ -546,6 +559,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             in_phrase = bool(np) or st.det
             if kind in ("pin", "first", "next") and text in ORDINALS | {"secondly", "thirdly"} and in_phrase and not np:
                 kind = "word"  # 'the last kiosk', 'the first bench'
+            if kind in ("hard", "comma") and correcting["earlier"] and (correcting["added"] or np):
+                close_np()  # the correction's list ends here
+                correcting["earlier"] = []
             if kind == "hard" and text == "and then" and clause().opener == "sub" and (clause().phrases or np) \
                     and tokens[i - 1][1] != "comma" and i + 1 < len(tokens) and tokens[i + 1][1] in ("det", "noun"):
                 close_np()  # 'once you have passed the fountain and then the slide': one subordinate clause
@@ -590,8 +606,11 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif kind == "correct":
                 close_np()
                 wrong = memory["positive"]
-                for c in (c for segment in segments for c in segment):
-                    c.phrases = [(r, m) for r, m in c.phrases if m is not wrong]
+                step = next((seg for seg in segments if any(m is wrong for c in seg for _, m in c.phrases)), [])
+                read = [m for c in step for _, m in c.phrases]
+                correcting["earlier"] = read[:next((k for k, m in enumerate(read) if m is wrong), 0)][::-1]
+                correcting["added"] = 0
+                unsay(wrong)
                 memory["positive"] = memory["last"] = None
             elif kind == "but":
                 close_np()
@@ -706,9 +725,10 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif kind == "verb" and not self._verb_is_noun(text, np, st.det, tokens[i + 1][1] if i + 1 < len(tokens)
                                                            else None):
                 c = clause()
-                if np and c.opener == "sub" and c.after_comma and c.verbs and not text.endswith(("ing", "ed")) \
-                        and text not in _AUXILIARIES:
-                    close_np()  # 'before you go to the cabin check the tank': the fronted clause ends at a verb
+                if np and c.opener == "sub" and c.after_comma and not text.endswith(("ing", "ed")) \
+                        and text not in _AUXILIARIES and (c.verbs or (np[-1] in self._nouns and not text.endswith("s"))):
+                    # 'before you go to the cabin check the tank', 'after kiosk go fountain': the fronted clause
+                    # ends at a verb (an imperative, not its subject's verb: 'once the kiosk comes into view')
                     c.ends_with_comma = True
                     new_clause(after_comma=True)
                 clause().verbs += 1
@@ -767,7 +787,8 @@ class RuleBasedExtractor(LandmarkExtractor):
         nouns ('car park sign'), or right after an article unless a preposition follows ('the finish is ...', not
         'have a look at')."""
         if np:  # 'car park sign': a verb word between two catalogue words
-            return (verb in self._names or verb in SURFACES or (next_kind == "noun" and np[-1] in self._lexicon_words)
+            return (verb in self._names or verb in SURFACES or (next_kind == "noun" and np[-1] in self._lexicon_words
+                                                                 and verb not in _NEVER_NOUNS)
                     or (verb in self._nouns and np[-1] in ORDINALS | {"final"}))  # 'your last stop is ...'
         return det and (verb in SURFACES or verb in self._nouns or next_kind not in ("prep", "weak", "lead"))
 
