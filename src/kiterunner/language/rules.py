@@ -81,6 +81,8 @@ _ON_THE_WAY = {"past", "after", "right after", "just after", "just past", "right
 # Verbs never part of a name ('after kiosk go fountain' is no 'kiosk go fountain'; 'car park sign' is one).
 _NEVER_NOUNS = {"go", "goes", "proceed", "continue", "come", "get", "reach", "find", "see", "approach", "move", "drive",
                 "head"}
+# A condition naming one of these gives a fallback plan ('if the kiosk is closed, ...').
+_FALLBACK_WORDS = {"instead", "busy", "closed", "blocked", "shut", "locked", "full", "crowded", "missing", "gone"}
 _STOP_VERBS = {"stop", "halt", "pause", "wait"}
 _WHEN = {"when", "once", "as soon as", "whenever"}
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
@@ -289,6 +291,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         # After a correction, the landmarks before the one it replaced that its further landmarks replace too
         # ('visit the fountain and the kiosk. Actually, make that the statue and the kiosk').
         correcting: dict[str, list[_Mention] | int] = {"earlier": [], "added": 0}
+        plan_b = {"on": False}  # in a sentence giving a fallback ('if it is busy, go to the fountain instead')
 
         def clause() -> _Clause:
             return segments[-1][-1]
@@ -384,6 +387,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             memory["last"] = mention
             if not reference:
                 listed.append(mention)
+            if plan_b["on"]:
+                return
             if st.existential:
                 scene.append(mention)  # 'there's a kiosk and a fountain': named, not yet visited
                 return
@@ -453,7 +458,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             landmarks are visited, not avoided."""
             close_np()
             host = clause()
-            if not (host.negated and host.avoided and st.neg == "long" and not st.keep_away and not host.phrases):
+            negated_way = st.neg == "long" or (st.neg == "short" and host.verbs > 0)  # "don't go to X before Y"
+            if not (host.negated and host.avoided and negated_way and not st.keep_away and not host.phrases):
                 return False
             for m in host.avoided:
                 avoid[:] = [a for a in avoid if a is not m]
@@ -485,10 +491,29 @@ class RuleBasedExtractor(LandmarkExtractor):
                     return True
             return False
 
+        def fallback_ahead(i: int) -> bool:
+            """Whether the sentence opened at token i gives a fallback for a route already named: 'Otherwise, ...',
+            'If the statue is busy, go to the fountain instead', "If you can't find it, stop at the kiosk"."""
+            if not any(c.phrases for segment in segments for c in segment) or (i and tokens[i - 1][0] not in ".;!?"):
+                return False
+            if tokens[i][0] in ("otherwise", "alternatively"):
+                return True
+            for tok in tokens[i + 1:]:
+                if tok[0] in ".;!?":
+                    return False
+                if tok[1] in ("neg", "negshort", "negafter") or tok[0] in _FALLBACK_WORDS:
+                    return True
+            return False
+
         i = -1
         while i + 1 < len(tokens):
             i += 1
             text, kind, role = tokens[i]
+            if text in ".;!?":
+                close_np()  # a fallback ends with its sentence
+                plan_b["on"] = False
+            elif text in ("if", "otherwise", "alternatively") and fallback_ahead(i):
+                plan_b["on"] = True
             if text in ("is", "are") and np and i + 1 < len(tokens) and tokens[i + 1][0] in _RELATIONS:
                 continue  # 'whichever kiosk is closest to the gate'
             if text in ("that", "which", "that's", "which's") and np:
@@ -523,6 +548,11 @@ class RuleBasedExtractor(LandmarkExtractor):
             referent = memory["last"]
             goes_there = kind == "way" and text in ("go there", "get there", "head there") and not clause().phrases
             refers_back = (text in ("it", "them", "there") and st.introduced) or goes_there
+            if refers_back and not (st.neg or np) and referent is not None and i + 1 < len(tokens) \
+                    and tokens[i + 1][0] == "again":
+                add_landmark(_Mention(referent.name, referent.qualifier, referent.head))  # 'then go there again'
+                memory["positive"] = referent
+                continue
             if refers_back and not (st.neg or np) and referent is not None \
                     and (referent.soft_avoid or any(referent is m for m in scene)):
                 add_landmark(referent)  # "don't stop at the kiosk; go past it"; "there's a bench; stop there"
