@@ -405,7 +405,7 @@ class Speller:
             for x, y in self._pairs:
                 if x == a and b not in (y, y + "s") and len(b) >= 3 and _within_one_edit(b, y):
                     out[i + 1] = y
-                elif y == b and a != x and (len(a) >= 4 or a not in self._known) and len(a) >= 3 \
+                elif y == b and a != x and (len(a) >= 4 or a not in self._parser_words) and len(a) >= 3 \
                         and _within_one_edit(a, x):
                     out[i] = x
         return out

@@ -83,6 +83,10 @@ _NEVER_NOUNS = {"go", "goes", "proceed", "continue", "come", "get", "reach", "fi
                 "head"}
 # A condition naming one of these gives a fallback plan ('if the kiosk is closed, ...').
 _FALLBACK_WORDS = {"instead", "busy", "closed", "blocked", "shut", "locked", "full", "crowded", "missing", "gone"}
+# A story told around the request: its subject and past-tense verbs ('I parked', 'we got lost').
+_SUBJECTS = {"i", "we", "he", "she", "they"}
+_PAST = {"left", "got", "lost", "saw", "went", "came", "forgot", "found", "took", "put", "had", "was", "were", "met",
+         "sat", "ran", "drove", "dropped", "parked", "passed", "visited", "walked"}
 _STOP_VERBS = {"stop", "halt", "pause", "wait"}
 _WHEN = {"when", "once", "as soon as", "whenever"}
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
@@ -292,6 +296,8 @@ class RuleBasedExtractor(LandmarkExtractor):
         # ('visit the fountain and the kiosk. Actually, make that the statue and the kiosk').
         correcting: dict[str, list[_Mention] | int] = {"earlier": [], "added": 0}
         plan_b = {"on": False}  # in a sentence giving a fallback ('if it is busy, go to the fountain instead')
+        # where the people a story sentence is about are ('the kids are at the slide ... meet them there')
+        story: dict[str, bool | _Mention | None] = {"on": False, "people_at": None}
 
         def clause() -> _Clause:
             return segments[-1][-1]
@@ -390,6 +396,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             if plan_b["on"]:
                 return
             if st.existential:
+                if story["on"]:
+                    story["people_at"] = _Mention(*self._place_of(mention.qualifier.split())) if \
+                        mention.qualifier.startswith("at ") and not self._names_object(name) else mention
                 scene.append(mention)  # 'there's a kiosk and a fountain': named, not yet visited
                 return
             if st.neg:
@@ -491,6 +500,19 @@ class RuleBasedExtractor(LandmarkExtractor):
                     return True
             return False
 
+        def story_ahead(i: int) -> bool:
+            """Whether the sentence opened at token i tells of the past or of other people, not what to do: 'I
+            parked my car near the kiosk', 'We got lost', 'My friend runs the news stand', 'The kids are at ...'."""
+            j = i
+            while j < len(tokens) and tokens[j][1] == "drop" and tokens[j][0] not in _SUBJECTS:
+                j += 1  # 'yesterday', 'so'
+            if j + 1 < len(tokens) and tokens[j][0] in _SUBJECTS:
+                verb = tokens[j + 1][0]
+                return verb in _PAST or (verb.endswith("ed") and len(verb) > 4)
+            if j + 2 < len(tokens) and tokens[j][1] == "det" and tokens[j + 1][0] in PERSONS:
+                return tokens[j + 2][1] in ("verb", "word") or tokens[j + 2][0] in _COPULAS | _PAST
+            return False
+
         def fallback_ahead(i: int) -> bool:
             """Whether the sentence opened at token i gives a fallback for a route already named: 'Otherwise, ...',
             'If the statue is busy, go to the fountain instead', "If you can't find it, stop at the kiosk"."""
@@ -511,7 +533,10 @@ class RuleBasedExtractor(LandmarkExtractor):
             text, kind, role = tokens[i]
             if text in ".;!?":
                 close_np()  # a fallback ends with its sentence
-                plan_b["on"] = False
+                plan_b["on"] = story["on"] = False
+            elif (i == 0 or tokens[i - 1][0] in ".;!?") and story_ahead(i):
+                st.existential = True  # 'Yesterday I parked my car near the kiosk.': the scene, not the route
+                story["on"] = True
             elif text in ("if", "otherwise", "alternatively") and fallback_ahead(i):
                 plan_b["on"] = True
             if text in ("is", "are") and np and i + 1 < len(tokens) and tokens[i + 1][0] in _RELATIONS:
@@ -548,13 +573,21 @@ class RuleBasedExtractor(LandmarkExtractor):
             referent = memory["last"]
             goes_there = kind == "way" and text in ("go there", "get there", "head there") and not clause().phrases
             refers_back = (text in ("it", "them", "there") and st.introduced) or goes_there
+            if text in ("them", "him", "her") and st.introduced and not (st.neg or np) and story["people_at"]:
+                add_landmark(story["people_at"])  # 'the kids are at the slide; go past the statue and meet them'
+                memory["last"] = memory["positive"] = story["people_at"]
+                continue
+            introduced_only = referent is not None and (referent.soft_avoid or any(referent is m for m in scene))
+            if refers_back and text != "it" and introduced_only and referent.qualifier.startswith("at ") \
+                    and not self._names_object(referent.name.split()):
+                # 'She left her scarf at the picnic table. Go there.': 'there' is a place, the picnic table
+                referent = _Mention(*self._place_of(referent.qualifier.split()))
             if refers_back and not (st.neg or np) and referent is not None and i + 1 < len(tokens) \
                     and tokens[i + 1][0] == "again":
                 add_landmark(_Mention(referent.name, referent.qualifier, referent.head))  # 'then go there again'
                 memory["positive"] = referent
                 continue
-            if refers_back and not (st.neg or np) and referent is not None \
-                    and (referent.soft_avoid or any(referent is m for m in scene)):
+            if refers_back and not (st.neg or np) and introduced_only:
                 add_landmark(referent)  # "don't stop at the kiosk; go past it"; "there's a bench; stop there"
                 memory["positive"] = referent
                 continue
@@ -809,8 +842,17 @@ class RuleBasedExtractor(LandmarkExtractor):
     def _not_a_place(self, name: list[str], thing_object: bool) -> bool:
         """Whether a phrase naming no catalogue object names no place either: a person ('the man at the kiosk') or a
         thing a verb takes ('grab a coffee at the kiosk'); the place is then its qualifier's object, if any."""
-        names_object = any(w in self._nouns or w.rstrip("s") in self._nouns for w in name)  # 'snack' is no object
-        return not names_object and (name[-1] in PERSONS or thing_object)
+        return not self._names_object(name) and (name[-1] in PERSONS or thing_object)
+
+    def _names_object(self, words: list[str]) -> bool:
+        """Whether a catalogue object's noun is among the words ('snack' alone names none)."""
+        return any(w in self._nouns or w.rstrip("s") in self._nouns for w in words)
+
+    def _place_of(self, qualifier: list[str]) -> tuple[str, str, str]:
+        """The landmark a relation names ('at the picnic table'): its name, qualifier and head."""
+        rest = [w for w in qualifier[1:] if w not in ARTICLES]
+        name, more = self._split(rest)
+        return " ".join(name), " ".join(more), " ".join(self._head(name))
 
     def _verb_is_noun(self, verb: str, np: list[str], det: bool, next_kind: str | None) -> bool:
         """Whether a verb word is a noun here: a catalogue noun inside a phrase ('the bus stop'), a word between two
