@@ -56,6 +56,7 @@ _cue("correct", None, "no wait", "no , wait", "wait , no", "wait no", "i mean", 
      "wait a second", "hang on", "actually no", "actually , no", "no , actually", "no actually", "i meant",
      "i meant to say", "meant", "oh no", "on second thought", "on second thoughts", "change of plan")
 _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
+     "on arrival at", "upon arrival at", "on arriving at", "upon arriving at", "upon reaching", "on reaching",
      "only after", "but only after", "only once", "having first", "after first")
 _cue("before", None, "before", "prior to", "on the way to", "on your way to", "on my way to", "on the way towards",
      "on your way towards", "on the way toward", "en route to", "on route to", "just before", "right before",
@@ -76,7 +77,7 @@ _cue("seq", GOAL, "until", "till", "up until", "until you", "until reaching", "a
 _cue("lead", PATH, "passing", "going past", "going through", "going by", "via", "by way of", "driving past",
      "walking past", "moving past", "passing by", "by going past", "by passing", "going around")
 # Prepositions: strong ones set the role of the next phrase; weak ones keep a verb's role ('start at X').
-_cue("prep", GOAL, "no further than", "no farther than", "to", "towards", "toward", "into", "onto", "up to",
+_cue("prep", GOAL, "in the direction of", "in direction of", "the direction of", "no further than", "no farther than", "to", "towards", "toward", "into", "onto", "up to",
      "over to", "down to", "back to", "for", "on to", "out to", "round to")
 _cue("prep", PATH, "past", "through", "across", "along", "around", "round", "over", "alongside", "between",
      "round the back of", "around the back of", "down", "the length of")
@@ -109,7 +110,8 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "without touching", "keep your distance from", "keeping your distance from", "keep a safe distance from",
      "keep a distance from", "stay out of", "keep out of", "don't stop at", "do not stop at", "give a wide berth to",
      "avoid going by", "bypass", "ignore", "ignoring", "under no circumstances", "on no account", "in no case",
-     "bypassing",
+     "bypassing", "watch out for", "look out for", "beware of", "be careful of", "careful of", "be careful around",
+     "careful around", "scratch", "cancel", "forget",
      "avoid going past", "avoid going near", "stay away", "keep away", "don't bother with", "do not bother with",
      "don't bother going to", "forget about", "never mind")
 # 'keep / keeping / stay / steer ... (well) clear of / away from', 'don't / do not / never go near / past / by'
@@ -130,7 +132,8 @@ _cue("negafter", None, *(f"{be}{what}" for be in ("", "is ", "are ", "should be 
                                                    "are to be ", "needs to be ", "need to be ", "will be ")
                          for what in ("off limits", "avoided", "skipped", "closed", "blocked", "out of bounds",
                                       "a no-go", "no-go", "not allowed", "forbidden", "off-limits",
-                                      "at a distance", "at a safe distance", "at arm's length")))
+                                      "at a distance", "at a safe distance", "at arm's length", "a wide berth",
+                                      "a miss", "plenty of room", "plenty of space")))
 _cue("offneg", None, "stay off", "keep off", "staying off", "keeping off", "stay off of", "keep off of")
 _cue("reverse", None, "in reverse order", "in the reverse order", "in reverse", "in the opposite order",
      "backwards order")
@@ -213,7 +216,7 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "someone", "everyone", "nobody", "somebody", "everybody", "enough", "another", "meanwhile", "sometime",
           "whatever", "wherever", "whenever", "am", "be", "is", "are", "was", "were", "possible", "able", "ready",
           "happy", "best", "better", "necessary", "important", "rather", "roger", "rover", "copy", "yesterday",
-          "hmm", "er", "erm", "yeah", "yep"}
+          "hmm", "er", "erm", "yeah", "yep", "they're", "we're", "they've", "there're"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh",
             "whichever", "any"}
 # Words that name no landmark on their own ('the path', 'the second left', 'the far end').
@@ -229,7 +232,7 @@ GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", 
            "sort", "type", "step", "steps", "final", "endpoint", "idea", "plan", "list", "following", "below",
            "above", "these", "those", "some", "any", "many", "few", "several", "two", "three", "four", "five",
            "hill", "view", "signs", "arrows", "me", "stop", "halfway", "park", "day", "drive", "walk", "ride",
-           "distance", "morning", "afternoon", "evening", "night", "hour", "hours", "week", "weekend"}
+           "distance", "arrival", "checkpoint", "waypoint", "morning", "afternoon", "evening", "night", "hour", "hours", "week", "weekend"}
 # Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
@@ -259,6 +262,9 @@ _UNIT = (r"(?:m|metres?|meters?|km|kilometres?|kilometers?|ft|feet|foot|yards?|y
          r"seconds?|minutes?|mins?|blocks?)")
 DISTANCE = re.compile(rf"\b(?:for\s+)?(?:another\s+|about\s+|around\s+|roughly\s+|approximately\s+|some\s+|"
                       rf"only\s+|just\s+|~\s*)?{_NUMBER}(?:\s+or\s+so)?\s*(?:more\s+)?{_UNIT}\b(?:\s+or\s+so)?")
+# Clock times are no places: 'by 5', 'at 3 pm', 'before noon'.
+CLOCK_TIME = re.compile(r"\b(?:by|at|before|after|until|till|around|for)\s+(?:\d{1,2}(?:[:.]\d{2})?\s*(?:am|pm|"
+                        r"o'clock)?|noon|midday|midnight|lunchtime|lunch|dinner|sunset|dark)(?=[\s,.;!?]|$)")
 SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|right)(?:[- ]hand)?(?:\s+side)?\b"
                   r"(?!\s+of\b)"
                   r"|\b(?:keeping|keep)\s+(?:it|them)\s+(?:on\s+)?(?:your\s+)?(?:left|right)\b"
@@ -266,7 +272,7 @@ SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|righ
                   r"|\bon\s+the\s+(?:far|other|near)\s+side\b(?!\s+of\b)"
                   r"|\b(?:at\s+)?the\s+(?:far\s+)?end\s+of\s+the\s+(?:path|road|trail|street|lane|track)\b")
 # Numbered steps ('1.', '2)', 'step two:') and arrows between landmarks are sequence steps.
-_LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|step\s+(?:\d{1,2}|one|two|three|four|five)\s*:?)"
+_LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|\(?[a-h]\)|step\s+(?:\d{1,2}|one|two|three|four|five)\s*:?)"
                         r"(?=\s)")
 # 'start: gate; middle - signpost; end: hut': labelled steps of a route
 _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginning|middle|then|next|via|end|finish|goal|"

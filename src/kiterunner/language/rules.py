@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
 from kiterunner.language.lexicon import (ARTICLES, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, FILLER, GENERIC, GOAL,
-                                         GOAL_WORDS, ORDINALS, PATH, PERSONS, RELATION_CUES, SIDE, SIZE_WORDS, START,
+                                         CLOCK_TIME, GOAL_WORDS, ORDINALS, PATH, PERSONS, RELATION_CUES, SIDE, SIZE_WORDS, START,
                                          SURFACES, THING_VERBS, TOKEN, VERB_ROLES, Speller, catalogue_lexicon,
                                          clean_text)
 
@@ -72,6 +72,7 @@ _BEFORE_ALL = {"before both of those", "before all of those", "before all of tha
                "before all of them", "before both of them", "before both", "before all of these", "before all this"}
 _LOCATIVE_VERBS = {"faces": "facing", "face": "facing", "overlooks": "overlooking", "overlook": "overlooking"}
 _OBJECT_PRONOUNS = {"you", "me", "us", "him", "her", "them", "it"}
+_NUMBER_WORDS = {"two", "three", "four", "five", "six", "several", "many"}
 _COUNTS = {"both", "all", "several", "many", "some"}  # a number is kept: 'the two benches'
 
 _RELATIVES = {"that", "which", "where", "who"}
@@ -87,6 +88,9 @@ _FALLBACK_WORDS = {"instead", "busy", "closed", "blocked", "shut", "locked", "fu
 _SUBJECTS = {"i", "we", "he", "she", "they"}
 _PAST = {"left", "got", "lost", "saw", "went", "came", "forgot", "found", "took", "put", "had", "was", "were", "met",
          "sat", "ran", "drove", "dropped", "parked", "passed", "visited", "walked"}
+# Between 'it' and where it is: 'it should be near the fountain', "it's just past the gate"
+_HEDGES = {"just", "right", "directly", "immediately", "should", "will", "must", "might", "may", "could", "be",
+           "probably", "usually", "always"}
 _STOP_VERBS = {"stop", "halt", "pause", "wait"}
 _WHEN = {"when", "once", "as soon as", "whenever"}
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
@@ -186,7 +190,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         'word'."""
         text = clean_text(instruction)
         text = SIDE.sub(self._side_or_relation, text)
-        text = DISTANCE.sub(" ", text)
+        text = CLOCK_TIME.sub(" ", DISTANCE.sub(" ", text))
         words = self._speller.correct(TOKEN.findall(text))
         out: list[tuple[str, str, int | None]] = []
         i = 0
@@ -247,7 +251,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         """The object's noun without its adjectives and ordinals ('water tank' of 'white water tank')."""
         k = 0
         while k < len(name_words) - 1 and (name_words[k] in self._adjectives or name_words[k] in ORDINALS
-                                           or name_words[k].isdigit()):
+                                           or name_words[k].isdigit() or name_words[k] in _NUMBER_WORDS):
             k += 1
         return name_words[k:]
 
@@ -374,7 +378,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     return
                 name, qualifier = self._split(rest)
                 head = self._head(name)
-            if not (set(name) & self._lexicon_words) and (not introduced or (not had_article and (
+            if not self._names_object(name) and not (set(name) & self._lexicon_words) and (
+                    not introduced or (not had_article and (
                     st.copula or (len(name) == 1 and (name[0].endswith("ing") or st.neg or (
                         st.role is None and st.weak is None and not qualifier)))))):
                 # a bare word opening a clause is not an object ('hello'), nor a lone gerund, 'is slippery', a
@@ -382,6 +387,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 # without article or preposition ('we got lost', 'go say hi')
                 return
 
+            if st.copula and not had_article and not self._names_object(name):
+                return  # 'where the car is parked', 'the kiosks are red'
             if st.alternative and not st.neg:
                 st.alternative = False  # 'the bench or the picnic table': the first one named is taken
                 return
@@ -597,7 +604,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 continue
             if text in _DESCRIBERS and memory["positive"] is not None and not np:
                 j = i + 1  # 'It's next to the fountain.': a qualifier of the landmark just named
-                while j < len(tokens) and tokens[j][0] in _BEING | {"just", "right", "directly", "immediately"}:
+                while j < len(tokens) and tokens[j][0] in _BEING | _HEDGES:
                     j += 1
                 if j < len(tokens) and tokens[j][0] in _ON_THE_WAY and text in ("it's", "it", "that's", "this"):
                     clause().rel = "way"  # 'Find the booth. It's past the bench.': the bench comes on the way
@@ -861,8 +868,10 @@ class RuleBasedExtractor(LandmarkExtractor):
         if np:  # 'car park sign': a verb word between two catalogue words
             return (verb in self._names or verb in SURFACES or (next_kind == "noun" and np[-1] in self._lexicon_words
                                                                  and verb not in _NEVER_NOUNS)
+                    or (np[-1] in ARTICLES and next_kind in ("word", "noun") and verb not in _AUXILIARIES)
                     or (verb in self._nouns and np[-1] in ORDINALS | {"final"}))  # 'your last stop is ...'
-        return det and (verb in SURFACES or verb in self._nouns or next_kind not in ("prep", "weak", "lead"))
+        return det and verb not in _AUXILIARIES and (verb in SURFACES or verb in self._nouns
+                                                     or next_kind not in ("prep", "weak", "lead"))
 
     def _refines(self, previous: _Mention, name: list[str]) -> bool:
         """Whether 'the ADJ one' adds to `previous` rather than naming another: previous has no word of the same
