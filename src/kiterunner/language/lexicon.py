@@ -110,7 +110,7 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "without touching", "keep your distance from", "keeping your distance from", "keep a safe distance from",
      "keep a distance from", "stay out of", "keep out of", "don't stop at", "do not stop at", "give a wide berth to",
      "avoid going by", "bypass", "ignore", "ignoring", "under no circumstances", "on no account", "in no case",
-     "bypassing", "watch out for", "look out for", "beware of", "be careful of", "careful of", "be careful around",
+     "bypassing", "watch out for", "beware of", "be careful of", "careful of", "be careful around",
      "careful around", "scratch", "cancel", "forget",
      "avoid going past", "avoid going near", "stay away", "keep away", "don't bother with", "do not bother with",
      "don't bother going to", "forget about", "never mind")
