@@ -73,6 +73,7 @@ _BEFORE_ALL = {"before both of those", "before all of those", "before all of tha
 _LOCATIVE_VERBS = {"faces": "facing", "face": "facing", "overlooks": "overlooking", "overlook": "overlooking"}
 _OBJECT_PRONOUNS = {"you", "me", "us", "him", "her", "them", "it"}
 _NUMBER_WORDS = {"two", "three", "four", "five", "six", "several", "many"}
+_ROUTE_POINTS = {"checkpoint", "waypoint"}  # 'proceed to checkpoint kiosk'
 _COUNTS = {"both", "all", "several", "many", "some"}  # a number is kept: 'the two benches'
 
 _RELATIVES = {"that", "which", "where", "who"}
@@ -335,11 +336,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if not set(words) & self._lexicon_words - {"stop"}:
                     clause().pin = True
                     return
-                if words[0] in GOAL_WORDS and set(name[1:]) & self._lexicon_words:
-                    clause().pin = True  # 'target solar panel': the goal, named
-                    words = words[1:]
-                    name, qualifier = self._split(words)
-                    head = self._head(name)
+            if words[0] in GOAL_WORDS | _ROUTE_POINTS and len(name) > 1 and self._names_object(name[1:]):
+                clause().pin = clause().pin or words[0] in GOAL_WORDS  # 'target solar panel': the goal, named
+                words = words[1:]  # 'checkpoint kiosk': the kiosk
+                name, qualifier = self._split(words)
+                head = self._head(name)
             core = next((name[:k] for k, w in enumerate(name) if w in _SURFACE_RELATIONS and k), head)
             content = [w for w in core if w not in GENERIC or w in SURFACES]
             if content and content[-1] in SURFACES and content[-1] not in self._nouns:
@@ -402,7 +403,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 listed.append(mention)
             if plan_b["on"]:
                 return
-            if st.existential:
+            if st.existential or story["on"]:
                 if story["on"]:
                     story["people_at"] = _Mention(*self._place_of(mention.qualifier.split())) if \
                         mention.qualifier.startswith("at ") and not self._names_object(name) else mention
@@ -511,8 +512,10 @@ class RuleBasedExtractor(LandmarkExtractor):
             """Whether the sentence opened at token i tells of the past or of other people, not what to do: 'I
             parked my car near the kiosk', 'We got lost', 'My friend runs the news stand', 'The kids are at ...'."""
             j = i
-            while j < len(tokens) and tokens[j][1] == "drop" and tokens[j][0] not in _SUBJECTS:
-                j += 1  # 'yesterday', 'so'
+            while j < len(tokens) and (tokens[j][1] == "drop" or tokens[j][0] in ("when", "while", "as")) \
+                    and tokens[j][0] not in _SUBJECTS:
+                j += 1  # 'yesterday', 'so', 'when I was here last week, I saw ...'
+
             if j + 1 < len(tokens) and tokens[j][0] in _SUBJECTS:
                 verb = tokens[j + 1][0]
                 return verb in _PAST or (verb.endswith("ed") and len(verb) > 4)
@@ -552,6 +555,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                 j = i + 1  # 'the bench that is near the statue': the relation belongs to the phrase
                 while j < len(tokens) and tokens[j][0] in _BEING:
                     j += 1
+                if j < len(tokens) and tokens[j][0] in self._adjectives and j > i + 1 and (
+                        j + 1 == len(tokens) or tokens[j + 1][1] in ("comma", "hard", "and")):
+                    np.insert(len(np) - 1, tokens[j][0])  # 'the booth that is red': the red booth
+                    i = j
+                    continue
                 if j + 1 < len(tokens) and tokens[j][0] == "parked" and tokens[j + 1][0] in _RELATIONS:
                     i = j - 1  # 'the car that's parked by the kiosk': 'parked by' is the relation
                     continue
@@ -627,6 +635,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().started = True
                 continue
             in_phrase = bool(np) or st.det
+            if kind in ("pin", "first", "next") and text in ORDINALS and in_phrase and not np and i >= 2 \
+                    and tokens[i - 1][0] == "the" and tokens[i - 2][1] == "noun" and (
+                        i + 1 == len(tokens) or tokens[i + 1][1] in ("comma", "hard", "and")):
+                st.det = in_phrase = False  # 'the fountain is the first stop, the kiosk the second': its position
             if kind in ("pin", "first", "next") and text in ORDINALS | {"secondly", "thirdly"} and in_phrase and not np:
                 kind = "word"  # 'the last kiosk', 'the first bench'
             if kind in ("hard", "comma") and correcting["earlier"] and (correcting["added"] or np):
