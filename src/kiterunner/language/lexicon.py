@@ -152,7 +152,7 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "take a break", "have a break", "take a rest", "have a rest", "take a photo", "take a picture",
      "take a breather", "take a pause", "just short of", "short of", "you can't miss it", "can't miss it",
      "you cannot miss it", "you won't miss it", "not necessarily in that order", "in any order", "in whatever order",
-     "over and out", "copy that", "roger that", "whatever you do", "say hi", "say hello", "a quick look",
+     "if there's time", "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that", "whatever you do", "say hi", "say hello", "a quick look",
      "a quick visit", "a quick stop", "a short stop", "a brief stop", "a look")
 
 VERB_ROLES: dict[str, int | None] = {}
@@ -216,7 +216,8 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "someone", "everyone", "nobody", "somebody", "everybody", "enough", "another", "meanwhile", "sometime",
           "whatever", "wherever", "whenever", "am", "be", "is", "are", "was", "were", "possible", "able", "ready",
           "happy", "best", "better", "necessary", "important", "rather", "roger", "rover", "copy", "yesterday",
-          "hmm", "er", "erm", "yeah", "yep", "they're", "we're", "they've", "there're"}
+          "hmm", "er", "erm", "yeah", "yep", "fork", "bend", "crossroads",
+          "roundabout", "clearing", "they're", "we're", "they've", "there're"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh",
             "whichever", "any"}
 # Words that name no landmark on their own ('the path', 'the second left', 'the far end').
@@ -289,7 +290,8 @@ _QUANTITY = re.compile(r"\b(?:a couple of|a pair of|a few|a bunch of|lots of|a l
                        r"several)\s+")
 _ALTERNATIVE = re.compile(r"\b([a-z]{3,})/[a-z]{3,}\b")  # 'the kiosk/booth': the first name
 _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "through", "b4": "before",
-              "w/o": "without", "nr": "near", "pls": "", "plz": "", "thx": "", "tnx": "", "asap": ""}
+              "w/o": "without", "nr": "near", "pls": "", "plz": "", "thx": "", "tnx": "", "asap": "", "adn": "and",
+              "nad": "and", "hte": "the", "thn": "then", "tehn": "then", "thne": "then", "ot": "to"}
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
 
 

@@ -372,12 +372,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                     return
                 # 'the area near the kiosk', 'its trip at the shelter', 'the man at the kiosk': the object is the
                 # qualifier's
-                rest = next((qualifier[n:] for n in (4, 3, 2, 1) if " ".join(qualifier[:n]) in _RELATIONS), qualifier)
-                while rest and rest[0] in ARTICLES:
-                    rest = rest[1:]
-                if not rest:
+                related = self._related_object(qualifier)
+                if related is None:
                     return
-                name, qualifier = self._split(rest)
+                name, qualifier = related
                 head = self._head(name)
             if not self._names_object(name) and not (set(name) & self._lexicon_words) and (
                     not introduced or (not had_article and (
@@ -405,8 +403,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 return
             if st.existential or story["on"]:
                 if story["on"]:
-                    story["people_at"] = _Mention(*self._place_of(mention.qualifier.split())) if \
-                        mention.qualifier.startswith("at ") and not self._names_object(name) else mention
+                    story["people_at"] = self._place_of(mention) or mention
                 scene.append(mention)  # 'there's a kiosk and a fountain': named, not yet visited
                 return
             if st.neg:
@@ -523,6 +520,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                 return tokens[j + 2][1] in ("verb", "word") or tokens[j + 2][0] in _COPULAS | _PAST
             return False
 
+        def imperative_at(i: int) -> bool:
+            """Whether the verb at token i has no subject: a comma, 'and' or 'but' before it ('so', 'now' aside)."""
+            j = i - 1
+            while j >= 0 and tokens[j][1] == "drop" and tokens[j][0] not in _SUBJECTS:
+                j -= 1
+            return j >= 0 and tokens[j][1] in ("comma", "and", "but")
+
         def fallback_ahead(i: int) -> bool:
             """Whether the sentence opened at token i gives a fallback for a route already named: 'Otherwise, ...',
             'If the statue is busy, go to the fountain instead', "If you can't find it, stop at the kiosk"."""
@@ -547,6 +551,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif (i == 0 or tokens[i - 1][0] in ".;!?") and story_ahead(i):
                 st.existential = True  # 'Yesterday I parked my car near the kiosk.': the scene, not the route
                 story["on"] = True
+            elif story["on"] and kind in ("verb", "way") and imperative_at(i):
+                close_np()
+                story["on"] = st.existential = False  # '..., so go there first': the request begins
             elif text in ("if", "otherwise", "alternatively") and fallback_ahead(i):
                 plan_b["on"] = True
             if text in ("is", "are") and np and i + 1 < len(tokens) and tokens[i + 1][0] in _RELATIONS:
@@ -593,10 +600,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 memory["last"] = memory["positive"] = story["people_at"]
                 continue
             introduced_only = referent is not None and (referent.soft_avoid or any(referent is m for m in scene))
-            if refers_back and text != "it" and introduced_only and referent.qualifier.startswith("at ") \
-                    and not self._names_object(referent.name.split()):
-                # 'She left her scarf at the picnic table. Go there.': 'there' is a place, the picnic table
-                referent = _Mention(*self._place_of(referent.qualifier.split()))
+            if refers_back and text != "it" and introduced_only and self._place_of(referent) is not None:
+                referent = self._place_of(referent)  # 'She left her scarf at the picnic table. Go there.'
             if refers_back and not (st.neg or np) and referent is not None and i + 1 < len(tokens) \
                     and tokens[i + 1][0] == "again":
                 add_landmark(_Mention(referent.name, referent.qualifier, referent.head))  # 'then go there again'
@@ -867,11 +872,20 @@ class RuleBasedExtractor(LandmarkExtractor):
         """Whether a catalogue object's noun is among the words ('snack' alone names none)."""
         return any(w in self._nouns or w.rstrip("s") in self._nouns for w in words)
 
-    def _place_of(self, qualifier: list[str]) -> tuple[str, str, str]:
-        """The landmark a relation names ('at the picnic table'): its name, qualifier and head."""
-        rest = [w for w in qualifier[1:] if w not in ARTICLES]
-        name, more = self._split(rest)
-        return " ".join(name), " ".join(more), " ".join(self._head(name))
+    def _related_object(self, qualifier: list[str]) -> tuple[list[str], list[str]] | None:
+        """The object a relation names ('near the kiosk'), as its name and its own qualifier; None if none."""
+        rest = next((qualifier[n:] for n in (4, 3, 2, 1) if " ".join(qualifier[:n]) in _RELATIONS), qualifier)
+        while rest and rest[0] in ARTICLES:
+            rest = rest[1:]
+        return self._split(rest) if rest else None
+
+    def _place_of(self, thing: _Mention) -> _Mention | None:
+        """Where a thing that is no landmark is ('the keys near the slide': the slide), when its qualifier says."""
+        related = self._related_object(thing.qualifier.split())
+        if self._names_object(thing.name.split()) or related is None:
+            return None
+        name, qualifier = related
+        return _Mention(" ".join(name), " ".join(qualifier), " ".join(self._head(name)))
 
     def _verb_is_noun(self, verb: str, np: list[str], det: bool, next_kind: str | None) -> bool:
         """Whether a verb word is a noun here: a catalogue noun inside a phrase ('the bus stop'), a word between two
