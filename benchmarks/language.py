@@ -1,6 +1,7 @@
 """Landmark extraction benchmark: exact ordered landmark lists on the people-written instruction set (both halves:
 its dev half and its held-out half have been seen while tuning the parser rules), on the project's own
-133-instruction set and, when src/kiterunner/language/instructions_fresh.json exists, on that fresh set (written
+133-instruction set, on the tuning set (instructions_tuning.json: styles unlike the others, written for the second
+round of parser work and tuned on as a whole) and, when src/kiterunner/language/instructions_fresh.json exists, on that fresh set (written
 after the tuning, never seen while tuning: the honest test); avoided-landmark recall on the instructions that name
 landmarks to avoid; the time per instruction.
 
@@ -27,6 +28,7 @@ from kiterunner.language.instruction_set import load_instruction_set, packaged_s
 
 TARGET_EXACT, TARGET_AVOID, TARGET_MS = 0.95, 0.90, 5.0
 DEV, PEOPLE_HELD, PROJECT = "people dev (tuned on)", "people held-out half (seen during tuning)", "project (133)"
+TUNING = "tuning set (tuned on)"
 FRESH = "fresh held-out set (never seen while tuning)"
 
 
@@ -90,8 +92,9 @@ def main(argv: list[str] | None = None) -> int:
     extractor = make_extractor(args.backend)
     people = load_instruction_set(name="people")
     project = load_instruction_set(name="project")
+    tuning = load_instruction_set(name="tuning")
     parts = {DEV: [ex for ex in people if ex.split == "dev"],
-             PEOPLE_HELD: [ex for ex in people if ex.split == "heldout"], PROJECT: project}
+             PEOPLE_HELD: [ex for ex in people if ex.split == "heldout"], PROJECT: project, TUNING: tuning}
     fresh_path = Path(args.fresh_set)
     if fresh_path.exists():
         try:
@@ -102,7 +105,8 @@ def main(argv: list[str] | None = None) -> int:
         warnings.simplefilter("always")
         results = {name: score(extractor, examples) for name, examples in parts.items()}
     repeats = args.repeats if args.backend == "offline" else 0
-    ms = time_per_instruction(extractor, people + project, repeats)
+    seen = people + project + tuning
+    ms = time_per_instruction(extractor, seen, repeats)
 
     print(f"landmark extraction, backend={args.backend}")
     width = max(len(name) for name in results)
@@ -115,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     if FRESH not in results:
         print(f"no fresh held-out set at {fresh_path}: the targets are checked on the people held-out half, which "
               "was seen during tuning")
-    print(f"time per instruction: {ms:.3f} ms (median of {repeats} passes over {len(people) + len(project)})")
+    print(f"time per instruction: {ms:.3f} ms (median of {repeats} passes over {len(seen)})")
     if caught:
         print(f"{len(caught)} warnings, e.g. {caught[0].message}")
     for name in [n for n in results if n != FRESH or args.show_heldout_failures]:
@@ -131,6 +135,7 @@ def main(argv: list[str] | None = None) -> int:
                       "exact_people_dev": round(results[DEV]["exact"], 4),
                       "exact_people_heldout_seen": round(results[PEOPLE_HELD]["exact"], 4),
                       "exact_project": round(proj["exact"], 4),
+                      "exact_tuning": round(results[TUNING]["exact"], 4), "n_tuning": results[TUNING]["n"],
                       "exact_fresh": None if fresh is None else round(fresh["exact"], 4),
                       "n_fresh": None if fresh is None else fresh["n"],
                       "avoid_recall_people_dev": round(results[DEV]["avoid_recall"], 4),

@@ -22,8 +22,29 @@ system: |
   "stay_on": surfaces the route should keep to or cross ("along the dirt trail", "stay on the paved path",
   "cross the lawn") as short phrases ("dirt trail"). They are not landmarks.
 
-  Leave out verbs, directions (left, north), distances, and words that are not places ("in that order",
-  "there", "instead"). An instruction that names no object gives empty lists.
+  Leave out verbs, directions (left, north), distances, clock times, and words that are not places ("in that
+  order", "there", "instead"). An instruction that names no object gives empty lists.
+
+  Conventions (the offline parser follows the same ones, so that both backends agree):
+  - "X or Y" (and "either X or Y", "whichever is closer, X or Y"): the landmark is X.
+  - A correction replaces what it corrects: "go to the fountain, no wait, the statue" gives the statue only;
+    "visit A and B. Actually, make that C and D" gives C, D.
+  - "Don't stop at X" puts X in "avoid" and X is not a landmark, unless the instruction also sends the robot
+    past X ("don't stop at the kiosk, go past it to the gate": kiosk, gate; nothing avoided).
+  - "Don't go to X before Y" only orders them: Y, X; nothing avoided.
+  - "X instead of Y", "X, not Y", "the yellow slide, not the blue one", "skip Y", "scratch Y", "watch out for Y",
+    "give Y a wide berth": Y goes in "avoid" (with its noun: "blue slide"). A surface to avoid or keep off
+    ("avoid the lawn", "stay off the grass") goes nowhere.
+  - A landmark visited again later counts again ("the bench, then the fountain, then the same bench again",
+    "then go there again": bench, fountain, bench); one named twice in a row counts once.
+  - People and things carried are not landmarks; where they are is: "say hello to the man at the kiosk" and
+    "grab a coffee at the kiosk" give the kiosk.
+  - A sentence telling a story ("I parked my car by the barn", "my friend runs the news stand") only sets the
+    scene: its objects are landmarks only when the request refers to them ("go there", "meet her there").
+  - A fallback is not part of the route: "go to the kiosk; if it is closed, go to the booth instead" gives the
+    kiosk only ("otherwise ..." likewise).
+  - A position word after a landmark orders it: "the fountain is the first stop, the kiosk the second".
+  - A colour said in a relative clause belongs to the name: "the booth that is red" is "red booth".
   Answer with the JSON object only.
 retry: |
   That answer is not valid: {error}. Answer again with only a JSON object of the form
