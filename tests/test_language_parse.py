@@ -1097,6 +1097,35 @@ def test_a_set_may_declare_itself_all_held_out(tmp_path):
         load_instruction_set(fresh)
 
 
+def test_a_set_may_declare_itself_all_tuned_on(tmp_path):
+    entries = [{"id": k, "instruction": f"Go to the gate number {k}.", "landmarks": ["gate"]} for k in range(1, 5)]
+    tuning = tmp_path / "tuning.json"
+    _write_set(tuning, entries, all_dev=True)
+    assert {ex.split for ex in load_instruction_set(tuning)} == {"dev"}
+    _write_set(tuning, [*entries[:-1], {**entries[-1], "split": "heldout"}], all_dev=True)
+    with pytest.raises(KiterunnerError, match="entry 4 is in split 'heldout', against its \"all_dev\""):
+        load_instruction_set(tuning)
+    _write_set(tuning, entries, all_dev=True, all_heldout=True)
+    with pytest.raises(KiterunnerError, match="cannot both be true"):
+        load_instruction_set(tuning)
+    _write_set(tuning, entries, all_dev=1)
+    with pytest.raises(KiterunnerError, match="all_dev"):
+        load_instruction_set(tuning)
+
+
+def test_tuning_set_is_big_varied_new_and_tuned_on():
+    examples = load_instruction_set(name="tuning")
+    assert len(examples) >= 300 and {ex.split for ex in examples} == {"dev"}
+    assert sum(bool(ex.avoid) for ex in examples) >= 50 and sum(bool(ex.stay_on) for ex in examples) >= 25
+    words = " ".join(" ".join(ex.landmarks) for ex in examples)
+    for kind in ("structured", "unstructured"):  # every landmark type of both park kinds, by a name or synonym
+        assert all(any(n.lower() in words for n in (t.name, *t.synonyms)) for t in landmark_types_for(kind))
+    # a landmark visited again after another counts again
+    assert any(len(set(ex.landmarks)) < len(ex.landmarks) for ex in examples)
+    older = {ex.instruction for name in ("project", "people") for ex in load_instruction_set(name=name)}
+    assert not older & {ex.instruction for ex in examples}
+
+
 def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, capsys):
     spec = importlib.util.spec_from_file_location("language_benchmark",
                                                   Path(__file__).parents[1] / "benchmarks" / "language.py")
@@ -1115,6 +1144,8 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     assert "Pass the statue" not in out and "1 fresh-set failures not shown" in out
     result = json.loads(out.splitlines()[-1])
     assert (result["exact_fresh"], result["avoid_recall_fresh"], result["n_fresh"]) == (0.5, 1.0, 2)
+    assert any(line.startswith("tuning set (tuned on)") for line in out.splitlines())
+    assert result["n_tuning"] == len(load_instruction_set(name="tuning")) and 0 < result["exact_tuning"] <= 1
     assert result["targets_checked_on"] == "fresh held-out set (never seen while tuning)"
     assert result["targets_checked_on_unseen_set"] is True
     assert result["meets_targets"] is False
@@ -1125,3 +1156,67 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     assert "no fresh held-out set" in absent
     assert {k: json.loads(absent.splitlines()[-1])[k] for k in ("exact_fresh", "targets_checked_on_unseen_set")} == {
         "exact_fresh": None, "targets_checked_on_unseen_set": False}
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # people and the things they carry name no place; where they are does
+    ("Wave to the woman at the phone box, then go to the gate.", ["phone box", "gate"], []),
+    ("Pick up the parcel at the shed and take it to the gate.", ["shed", "gate"], []),
+    ("Buy a drink at the kiosk, then stop at the bench.", ["kiosk", "bench"], []),
+    ("We got lost, so just go to the barn.", ["barn"], []),
+    # labels naming the goal or a point of the route
+    ("Target water tank. Via hay bale.", ["hay bale", "water tank"], []),
+    ("Proceed to waypoint gate, then checkpoint signpost.", ["gate", "signpost"], []),
+    ("objective: cabin. checkpoint: water tower.", ["water tower", "cabin"], []),
+    # corrections, also of several landmarks at once
+    ("Go to the barn, oh wait, the silo.", ["silo"], []),
+    ("Go to the silo. Oh wait, I meant the mill.", ["mill"], []),
+    ("Visit the pond and the mill. Actually, make that the barn and the mill.", ["barn", "mill"], []),
+    ("Drive to the gate, hmm, actually no, the shed, and then the tank.", ["shed", "tank"], []),
+    # a negation of order only; a place visited again
+    ("Don't go to the mill before the barn.", ["barn", "mill"], []),
+    ("Go to the pond, then go there again after the mill.", ["pond", "mill", "pond"], []),
+    # a fallback sentence is no part of the route, a plain condition is
+    ("Go to the barn. If the barn is locked, go to the shed instead.", ["barn"], []),
+    ("Stop at the silo. Otherwise, the mill.", ["silo"], []),
+    ("Go to the barn. If you see the silo, stop at the mill.", ["barn", "silo", "mill"], []),
+    # a story sets the scene; the request refers to it
+    ("My brother is waiting at the silo. Go past the barn and meet him there.", ["barn", "silo"], []),
+    ("I left my hat at the picnic table. Go there, then to the gate.", ["picnic table", "gate"], []),
+    ("I dropped my keys near the pond earlier, so go there first, and then to the barn.", ["pond", "barn"], []),
+    ("I parked the van by the barn this morning. Take me to the well.", ["well"], []),
+    # positions and colours said after the landmark
+    ("The barn is the first stop, the silo the second.", ["barn", "silo"], []),
+    ("Go to the van that is white.", ["white van"], []),
+    ("There are two vans; go to the red one.", ["red van"], []),
+    # how people type and talk
+    ("go to the barn pleeease", ["barn"], []),
+    ("Do not, under any circumstances, go past the silo. Head to the barn.", ["barn"], ["silo"]),
+    ("Go to the barn adn then the silo.", ["barn", "silo"], []),
+    ("go to the hai bale", ["hay bale"], []),
+    ("Go to the barn but stop at the well first.", ["well", "barn"], []),
+    ("Go to shed. After shed go gate.", ["shed", "gate"], []),
+    ("Pass the silo and terminate at the barn.", ["silo", "barn"], []),
+    ("Hold position at the barn.", ["barn"], []),
+    ("Be at the barn by 5 pm.", ["barn"], []),
+    ("On arrival at the barn, head to the silo.", ["barn", "silo"], []),
+    ("Drive in the direction of the mill and stop there.", ["mill"], []),
+    ("Visit the barn, then, if there's time, the silo.", ["barn", "silo"], []),
+    ("a) shed b) gate c) water tank", ["shed", "gate", "water tank"], []),
+    ("Go to the bench by the parking lot.", ["bench by the parking lot"], []),
+    ("Find the well, it should be behind the barn.", ["well behind the barn"], []),
+    ("Go to wherever the tractor is parked.", ["tractor"], []),
+    ("At the fork, take the track to the barn.", ["barn"], []),
+    # warnings are avoidance
+    ("Watch out for the pond on the way to the barn.", ["barn"], ["pond"]),
+    ("Give the silo a wide berth and go to the mill.", ["mill"], ["silo"]),
+    ("Scratch the mill; go to the barn.", ["barn"], ["mill"]),
+])
+def test_second_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the tuning set (instructions_tuning.json), tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+def test_a_surface_not_to_leave_is_one_to_keep_to(parser):
+    assert parser.parse("Don't leave the dirt track; drive to the barn.").stay_on == ("dirt track",)

@@ -318,7 +318,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             if st.relative:  # what a relative clause mentions describes its landmark: 'the signpost that points to X'
                 st.det = st.introduced = False
                 return
-            introduced, had_article = st.introduced or st.det, st.det or any(w in ARTICLES for w in words)
+            # a count introduces a phrase as an article does ('there are two vans')
+            introduced = st.introduced or st.det
+            had_article = st.det or any(w in ARTICLES or w in _NUMBER_WORDS or w.isdigit() for w in words)
             st.det = st.introduced = False
             while words and (words[-1] in _DANGLING or words[-1] in ARTICLES or words[-1] == "and"):
                 words.pop()
@@ -363,7 +365,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if not modifiers and not qualifier:
                     return
                 head = antecedent.head.split()
-                if name[-1] == "one" and head[-1].endswith("s") and head[-1][:-1] in self._lexicon_words:
+                plural = head[-1][:-1] in self._lexicon_words or not head[-1].endswith(("ss", "us", "is"))
+                if name[-1] == "one" and head[-1].endswith("s") and plural:
                     head = [*head[:-1], head[-1][:-1]]  # 'the hay bales ... the one closest to the cabin'
                 name = modifiers + head
             elif all(w in GENERIC or w[:-1] in GENERIC or w in ARTICLES or w.isdigit() for w in name) \
@@ -641,7 +644,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 continue
             in_phrase = bool(np) or st.det
             if kind in ("pin", "first", "next") and text in ORDINALS and in_phrase and not np and i >= 2 \
-                    and tokens[i - 1][0] == "the" and tokens[i - 2][1] == "noun" and (
+                    and tokens[i - 1][0] == "the" and tokens[i - 2][1] in ("noun", "word") and (
                         i + 1 == len(tokens) or tokens[i + 1][1] in ("comma", "hard", "and")):
                 st.det = in_phrase = False  # 'the fountain is the first stop, the kiosk the second': its position
             if kind in ("pin", "first", "next") and text in ORDINALS | {"secondly", "thirdly"} and in_phrase and not np:
