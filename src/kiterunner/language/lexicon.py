@@ -111,7 +111,7 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "keep a distance from", "stay out of", "keep out of", "don't stop at", "do not stop at", "give a wide berth to",
      "avoid going by", "bypass", "ignore", "ignoring", "under no circumstances", "on no account", "in no case",
      "bypassing", "watch out for", "beware of", "be careful of", "careful of", "be careful around",
-     "careful around", "scratch", "cancel", "forget",
+     "careful around", "scratch", "cancel", "forget", "stay from", "keep from", "staying from", "keeping from",
      "avoid going past", "avoid going near", "stay away", "keep away", "don't bother with", "do not bother with",
      "don't bother going to", "forget about", "never mind")
 # 'keep / keeping / stay / steer ... (well) clear of / away from', 'don't / do not / never go near / past / by'
@@ -261,7 +261,7 @@ _NUMBER = (r"(?:\d+(?:[.,]\d+)?|a few|a couple of|a couple|several|a|one|two|thr
            r"one hundred|two hundred)")
 _UNIT = (r"(?:m|metres?|meters?|km|kilometres?|kilometers?|ft|feet|foot|yards?|yds?|steps?|paces?|s|sec|secs|"
          r"seconds?|minutes?|mins?|blocks?)")
-DISTANCE = re.compile(rf"\b(?:for\s+)?(?:another\s+|about\s+|around\s+|roughly\s+|approximately\s+|some\s+|"
+DISTANCE = re.compile(rf"\b(?:for\s+)?(?:another\s+|about\s+|at\s+least\s+|at\s+most\s+|a\s+good\s+|around\s+|roughly\s+|approximately\s+|some\s+|"
                       rf"only\s+|just\s+|~\s*)?{_NUMBER}(?:\s+or\s+so)?\s*(?:more\s+)?{_UNIT}\b(?:\s+or\s+so)?")
 # Clock times are no places: 'by 5', 'at 3 pm', 'before noon'.
 CLOCK_TIME = re.compile(r"\b(?:by|at|before|after|until|till|around|for)\s+(?:\d{1,2}(?:[:.]\d{2})?\s*(?:am|pm|"
@@ -380,6 +380,9 @@ class Speller:
             shortened = [_STRETCHED.sub(r"\1" * n, word) for n in (1, 2)]
             word = next((w for w in shortened if w in self._known), shortened[-1])
             fixed = word
+        if "-" in word and word.replace("-", "") in self._joined.keys() | self._single:
+            word = word.replace("-", "")  # 'hay-bale', 'sign-post'
+            fixed = self._joined.get(word, word)
         stem = word[:-1] if word.endswith("s") and word[:-1] in self._known else word
         if stem not in self._known and word.isalpha():
             if word in self._joined:
@@ -413,6 +416,9 @@ class Speller:
             for x, y in self._pairs:
                 if x == a and b not in (y, y + "s") and len(b) >= 3 and _within_one_edit(b, y):
                     out[i + 1] = y
+                elif x == a and b.endswith("s") and b not in (y + "s", y + "es") and len(b) >= 4 \
+                        and _within_one_edit(b[:-1], y):
+                    out[i + 1] = y + "s"  # 'solar pannels'
                 elif y == b and a != x and (len(a) >= 4 or a not in self._parser_words) and len(a) >= 3 \
                         and _within_one_edit(a, x):
                     out[i] = x

@@ -333,6 +333,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             while len(words) > 1 and (words[0] in _COUNTS or words[0].isdigit()):
                 words = words[1:]  # 'both benches', 'all the bales': not part of the name
             name, qualifier = self._split(words)
+            while len(name) >= 2 and name[-1] in self._adjectives and self._names_object(name[-2:-1]):
+                name = [name[-1], *name[:-1]]  # 'the statue (bronze)', 'the car red': the bronze statue
             head = self._head(name)
             if set(words) & GOAL_WORDS or " ".join(name) in ("final stop", "last stop", "end point"):
                 if not set(words) & self._lexicon_words - {"stop"}:
@@ -496,6 +498,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     continue  # 'and the fountain comes after the statue'
                 elif tok[1] in ("after", "before") and tok[0] in ("after", "before"):
                     return words > 0
+                elif tok[1] == "prep" and not words:
+                    continue  # ', and to the gate after the kiosk'
                 elif tok[1] not in ("comma", "and"):
                     return False
             return False
@@ -687,7 +691,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     st.reset()
                     st.introduced = True
                 elif starts_clause(next_significant(i)) and next_significant(i)[1] not in ("negshort",):
-                    new_clause()
+                    # 'head to the tower and when you see the bales, turn left': a comma-ended subordinate clause
+                    # after 'and' leads the clause after it, as after a comma
+                    new_clause(after_comma=nxt is not None and nxt[1] in ("after", "before"))
                 else:
                     close_np()
             elif kind == "or":
@@ -853,7 +859,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if kind == "word" and not np and not st.det and (
                         st.expect_verb or (not clause().started and nxt in ("det", "prep", "weak", "drop", "lead"))
                         or (text.endswith("ing") and nxt in ("det", "prep", "weak", "lead"))
-                        or (i + 1 < len(tokens) and tokens[i + 1][0] in _OBJECT_PRONOUNS)):
+                        or (i + 1 < len(tokens) and tokens[i + 1][0] in _OBJECT_PRONOUNS)
+                        or (i and tokens[i - 1][0] in _SUBJECTS | {"it", "you"})):
                     # An unknown word opening a clause before an article or preposition is an imperative verb, and
                     # so is one before an object pronoun ('sorry to bother you').
                     st.role = st.weak = st.verb_role = None
