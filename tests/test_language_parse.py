@@ -1213,6 +1213,8 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("Drive to the solar pannels, then the hay-bale and the sign-post.", ["solar panels", "hay bale", "signpost"],
      []),
     ("Head to the kiosk (yellow), then the car (red).", ["yellow kiosk", "red car"], []),
+    ("See the silo and the barn, but the barn before the silo.", ["barn", "silo"], []),
+    ("Get a newspaper from the news stand, then go and sit on the bench.", ["news stand", "bench"], []),
     # warnings are avoidance
     ("Stay at least 10 metres from the pond on your way to the barn.", ["barn"], ["pond"]),
     ("Watch out for the pond on the way to the barn.", ["barn"], ["pond"]),

@@ -166,7 +166,7 @@ for _w in ("reach", "reaching", "reached", "arrive", "arriving", "arrived", "get
            "pull", "come", "coming", "check", "checking", "checked", "look", "looking", "looked", "inspect",
            "inspecting", "photograph", "photographing", "stopped", "conclude", "wrap", "drop", "swing", "been",
            "arrives", "ends", "finishes", "stops", "tour", "touring", "terminate", "terminates", "terminating",
-           "hold", "holding"):
+           "hold", "holding", "sit", "sitting", "relax", "relaxing"):
     VERB_ROLES[_w] = GOAL
 for _w in ("start", "starting", "begin", "beginning", "leave", "leaving", "depart", "departing", "exit"):
     VERB_ROLES[_w] = START
@@ -246,7 +246,7 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "baby", "dog", "partner", "colleague", "teacher", "vendor", "guard", "owner", "folks"}
 # Verbs whose object is a thing carried or bought, not a place ('grab a coffee at the kiosk': the kiosk).
 THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bring",
-               "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up"}
+               "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up", "get", "getting"}
 # Words naming a phrase as the robot's goal ('your destination', 'the final stop').
 GOAL_WORDS = {"destination", "goal", "target", "finish", "endpoint", "end", "job", "task", "mission", "objective"}
 ORDINALS = {"first", "second", "third", "fourth", "fifth", "last", "other", "next", "nearest", "closest", "farthest",

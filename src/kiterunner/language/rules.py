@@ -92,6 +92,7 @@ _PAST = {"left", "got", "lost", "saw", "went", "came", "forgot", "found", "took"
 # Between 'it' and where it is: 'it should be near the fountain', "it's just past the gate"
 _HEDGES = {"just", "right", "directly", "immediately", "should", "will", "must", "might", "may", "could", "be",
            "probably", "usually", "always"}
+_GO_AND = {"go", "come", "try", "run", "pop", "nip"}  # 'go and sit on the bench': a verb follows
 _STOP_VERBS = {"stop", "halt", "pause", "wait"}
 _WHEN = {"when", "once", "as soon as", "whenever"}
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
@@ -860,7 +861,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                         st.expect_verb or (not clause().started and nxt in ("det", "prep", "weak", "drop", "lead"))
                         or (text.endswith("ing") and nxt in ("det", "prep", "weak", "lead"))
                         or (i + 1 < len(tokens) and tokens[i + 1][0] in _OBJECT_PRONOUNS)
-                        or (i and tokens[i - 1][0] in _SUBJECTS | {"it", "you"})):
+                        or (i and tokens[i - 1][0] in _SUBJECTS | {"it", "you"})
+                        or (i > 1 and tokens[i - 1][1] == "and" and tokens[i - 2][0] in _GO_AND)):
                     # An unknown word opening a clause before an article or preposition is an imperative verb, and
                     # so is one before an object pronoun ('sorry to bother you').
                     st.role = st.weak = st.verb_role = None
@@ -993,11 +995,15 @@ class RuleBasedExtractor(LandmarkExtractor):
             # signpost' puts the signpost before the hay bale, 'and the fountain after the statue' after the statue.
             hosts = self._hosts(segment)
             anchors: dict[int, tuple[_Mention, int]] = {}  # host clause -> (landmark, 0: before it, 1: after it)
+            moved: set[int] = set()  # host clauses naming landmarks already placed, which they move
             known = {m.phrase: m for m in placed + pinned}
             for idx, c in enumerate(segment):
                 if c.kind in ("before", "after") and c.phrases and all(m.phrase in known for _, m in c.phrases):
                     if c.kind == "before":
                         host = next((o for o in segment[idx + 1:] if o.kind == "main" and o.phrases), None)
+                        if host is None and idx in hosts and segment[hosts[idx]].phrases:
+                            host = segment[hosts[idx]]  # '..., but the tree before the bench': it moves
+                            moved.add(id(host))
                     else:
                         host = segment[hosts[idx]] if idx in hosts and segment[hosts[idx]].phrases else None
                     if host is not None:
@@ -1019,6 +1025,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     continue
                 if id(c) in anchors:
                     anchor, offset = anchors[id(c)]
+                    names = {m.phrase for m in landmarks}
+                    if id(c) in moved and anchor.phrase not in names and names <= {m.phrase for m in placed}:
+                        placed[:] = [m for m in placed if m.phrase not in names]
                     at = self._index(placed, anchor) + offset
                     placed[at:at] = landmarks
                 elif c.rel == "all":
