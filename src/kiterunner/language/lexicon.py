@@ -123,7 +123,7 @@ _NEGATORS = ("don't", "do not", "never", "dont", "shouldn't", "should not", "not
 _cue("neg", None, *(f"{no} {go} {where}" for no in _NEGATORS
                     for go in ("go", "drive", "pass", "come", "get", "stop", "move", "walk", "head", "going")
                     for where in ("near", "past", "by", "close to", "anywhere near", "through", "next to", "at",
-                                  "via", "around", "towards", "toward")))
+                                  "via", "around", "towards", "toward", "as far as", "so far as", "all the way to")))
 _cue("negshort", None, *_NEGATORS, "neither")
 _cue("negshort", None, "not", "but not", "and not", "rather than", "instead of", "no", "never", "don't", "do not",
      "not to", "without", "not past", "not by", "not near", "not through", "not via", "not the")
@@ -256,12 +256,14 @@ SIZE_WORDS = {"small", "large", "big", "tall", "short", "little", "huge", "tiny"
 COLOUR_WORDS = {"red", "blue", "green", "yellow", "orange", "white", "black", "grey", "gray", "brown", "bronze",
                 "purple", "pink", "silver", "gold", "golden", "olive", "beige", "tan"}
 
-_NUMBER = (r"(?:\d+(?:[.,]\d+)?|a few|a couple of|a couple|several|a|one|two|three|four|five|six|seven|eight|nine|"
+# a number in words is a word of its own ('as' is no 'a' + 's'); digits may touch their unit ('50m')
+_NUMBER = (r"(?:\d+(?:[.,]\d+)?(?=\s*[a-z])|(?:a few|a couple of|a couple|several|a|one|two|three|four|five|six|seven|eight|nine|"
            r"ten|eleven|twelve|fifteen|twenty|thirty|forty|fifty|sixty|seventy|eighty|ninety|hundred|a hundred|"
-           r"one hundred|two hundred)")
+           r"one hundred|two hundred)(?=\s))")
 _UNIT = (r"(?:m|metres?|meters?|km|kilometres?|kilometers?|ft|feet|foot|yards?|yds?|steps?|paces?|s|sec|secs|"
          r"seconds?|minutes?|mins?|blocks?)")
-DISTANCE = re.compile(rf"\b(?:for\s+)?(?:another\s+|about\s+|at\s+least\s+|at\s+most\s+|a\s+good\s+|around\s+|roughly\s+|approximately\s+|some\s+|"
+DISTANCE = re.compile(rf"\b(?:for\s+)?(?:another\s+|about\s+|at\s+least\s+|at\s+most\s+|a\s+good\s+|around\s+|"
+                      rf"roughly\s+|approximately\s+|some\s+|"
                       rf"only\s+|just\s+|~\s*)?{_NUMBER}(?:\s+or\s+so)?\s*(?:more\s+)?{_UNIT}\b(?:\s+or\s+so)?")
 # Clock times are no places: 'by 5', 'at 3 pm', 'before noon'.
 CLOCK_TIME = re.compile(r"\b(?:by|at|before|after|until|till|around|for)\s+(?:\d{1,2}(?:[:.]\d{2})?\s*(?:am|pm|"
