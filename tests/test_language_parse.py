@@ -1215,6 +1215,12 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("Head to the kiosk (yellow), then the car (red).", ["yellow kiosk", "red car"], []),
     ("See the silo and the barn, but the barn before the silo.", ["barn", "silo"], []),
     ("Get a newspaper from the news stand, then go and sit on the bench.", ["news stand", "bench"], []),
+    ("Last time you went past the barn; this time go past the silo to the mill.", ["silo", "mill"], []),
+    ("My neighbour is waiting at the gate. Go and fetch her, then come back to the barn.", ["gate", "barn"], []),
+    ("Have a coffee at the kiosk, then stop at the shed right behind the silo.", ["kiosk", "shed behind the silo"],
+     []),
+    ("Go to the barn, then to the mill as well, as soon as you can.", ["barn", "mill"], []),
+    ("Travel toward the barn but don't go as far as the mill.", ["barn"], ["mill"]),
     # warnings are avoidance
     ("Stay at least 10 metres from the pond on your way to the barn.", ["barn"], ["pond"]),
     ("Watch out for the pond on the way to the barn.", ["barn"], ["pond"]),

@@ -152,7 +152,7 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "take a break", "have a break", "take a rest", "have a rest", "take a photo", "take a picture",
      "take a breather", "take a pause", "just short of", "short of", "you can't miss it", "can't miss it",
      "you cannot miss it", "you won't miss it", "not necessarily in that order", "in any order", "in whatever order",
-     "if there's time", "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that", "whatever you do", "say hi", "say hello", "a quick look",
+     "last time", "this time", "if there's time", "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that", "whatever you do", "say hi", "say hello", "a quick look",
      "a quick visit", "a quick stop", "a short stop", "a brief stop", "a look")
 
 VERB_ROLES: dict[str, int | None] = {}
@@ -243,10 +243,13 @@ SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track"
 PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid", "kids", "child", "children", "boy",
            "boys", "girl", "girls", "friend", "friends", "daughter", "son", "mum", "mom", "dad", "mother", "father",
            "wife", "husband", "brother", "sister", "family", "people", "person", "grandma", "grandpa", "granny",
-           "baby", "dog", "partner", "colleague", "teacher", "vendor", "guard", "owner", "folks"}
+           "baby", "dog", "partner", "colleague", "teacher", "vendor", "guard", "owner", "folks", "grandmother",
+           "grandfather", "grandson", "granddaughter", "aunt", "uncle", "nephew", "niece", "cousin", "neighbour",
+           "neighbor", "boss", "everyone", "somebody", "someone", "group", "team", "visitor", "visitors"}
 # Verbs whose object is a thing carried or bought, not a place ('grab a coffee at the kiosk': the kiosk).
 THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bring",
-               "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up", "get", "getting"}
+               "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up", "get", "getting",
+               "have", "having"}
 # Words naming a phrase as the robot's goal ('your destination', 'the final stop').
 GOAL_WORDS = {"destination", "goal", "target", "finish", "endpoint", "end", "job", "task", "mission", "objective"}
 ORDINALS = {"first", "second", "third", "fourth", "fifth", "last", "other", "next", "nearest", "closest", "farthest",

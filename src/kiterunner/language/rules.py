@@ -518,11 +518,11 @@ class RuleBasedExtractor(LandmarkExtractor):
             parked my car near the kiosk', 'We got lost', 'My friend runs the news stand', 'The kids are at ...'."""
             j = i
             while j < len(tokens) and (tokens[j][1] == "drop" or tokens[j][0] in ("when", "while", "as")) \
-                    and tokens[j][0] not in _SUBJECTS:
+                    and tokens[j][0] not in _SUBJECTS | {"you"}:
                 j += 1  # 'yesterday', 'so', 'when I was here last week, I saw ...'
 
-            if j + 1 < len(tokens) and tokens[j][0] in _SUBJECTS:
-                verb = tokens[j + 1][0]
+            if j + 1 < len(tokens) and tokens[j][0] in _SUBJECTS | {"you"}:
+                verb = tokens[j + 1][0]  # 'you' tells a story in the past only ('last time you went past ...')
                 return verb in _PAST or (verb.endswith("ed") and len(verb) > 4)
             if j + 2 < len(tokens) and tokens[j][1] == "det" and tokens[j + 1][0] in PERSONS:
                 return tokens[j + 2][1] in ("verb", "word") or tokens[j + 2][0] in _COPULAS | _PAST
@@ -841,6 +841,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     clause().pin = True
                 clause().verb_mark = len(clause().phrases)
                 clause().started = True
+            elif kind == "drop" and np and text in _HEDGES and i + 1 < len(tokens) and tokens[i + 1][0] in _RELATIONS:
+                continue  # 'the shed right behind the bales', 'the bench just by the gate': one phrase
             elif kind == "drop":
                 close_np(before_word=text in DIRECTIONS)  # 'the second right' is a turn, not 'the second kiosk'
             elif kind == "det" and np and np[-1] in self._lexicon_words and clause().opener == "sub" \
