@@ -1221,6 +1221,12 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
      []),
     ("Go to the barn, then to the mill as well, as soon as you can.", ["barn", "mill"], []),
     ("Travel toward the barn but don't go as far as the mill.", ["barn"], ["mill"]),
+    ("Go to the barn and the silo. Wait, the other way round.", ["silo", "barn"], []),
+    ("First the barn. Hmm, no, the silo. Then the mill.", ["silo", "mill"], []),
+    ("Go to the big barn, sorry, the small one.", ["small barn"], []),
+    ("Go to the van by the barn... I mean the one by the silo.", ["van by the silo"], []),
+    ("Go to the bench north of the barn.", ["bench north of the barn"], []),
+    ("yo go to the barn real quick then the silo k thx", ["barn", "silo"], []),
     # warnings are avoidance
     ("Stay at least 10 metres from the pond on your way to the barn.", ["barn"], ["pond"]),
     ("Watch out for the pond on the way to the barn.", ["barn"], ["pond"]),

@@ -92,7 +92,9 @@ _cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "fa
 # Relations naming where an object is: inside a phrase its qualifier ('the booth across the road from the kiosk').
 RELATION_CUES = ("not far from", "not too far from", "across the road from", "across the street from",
                  "across the path from", "across the lawn from", "on the far side of", "on the other side of",
-                 "on the near side of", "in the middle of", "in the centre of", "in the center of",
+                 "on the near side of", "in the middle of", "in the centre of", "in the center of", "north of",
+                 "south of", "east of", "west of", "to the north of", "to the south of", "to the east of",
+                 "to the west of",
                  *(f"at the {far}end of the {way}" for far in ("", "far ")
                    for way in ("path", "road", "trail", "street", "lane", "track")))
 _cue("rel", None, *RELATION_CUES)
@@ -135,7 +137,8 @@ _cue("negafter", None, *(f"{be}{what}" for be in ("", "is ", "are ", "should be 
                                       "at a distance", "at a safe distance", "at arm's length", "a wide berth",
                                       "a miss", "plenty of room", "plenty of space")))
 _cue("offneg", None, "stay off", "keep off", "staying off", "keeping off", "stay off of", "keep off of")
-_cue("reverse", None, "in reverse order", "in the reverse order", "in reverse", "in the opposite order",
+_cue("reverse", None, "the other way round", "the other way around", "other way round", "other way around",
+     "in reverse order", "in the reverse order", "in reverse", "in the opposite order",
      "backwards order")
 _cue("but", None, "but", "however", "though", "although", "but then", "yet")
 _cue("drop", None, "which means", "that means", "meaning", "which is to say", "on the way back", "don't forget to",
@@ -152,7 +155,7 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "take a break", "have a break", "take a rest", "have a rest", "take a photo", "take a picture",
      "take a breather", "take a pause", "just short of", "short of", "you can't miss it", "can't miss it",
      "you cannot miss it", "you won't miss it", "not necessarily in that order", "in any order", "in whatever order",
-     "last time", "this time", "if there's time", "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that", "whatever you do", "say hi", "say hello", "a quick look",
+     "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time", "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that", "whatever you do", "say hi", "say hello", "a quick look",
      "a quick visit", "a quick stop", "a short stop", "a brief stop", "a look")
 
 VERB_ROLES: dict[str, int | None] = {}
@@ -216,7 +219,8 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "someone", "everyone", "nobody", "somebody", "everybody", "enough", "another", "meanwhile", "sometime",
           "whatever", "wherever", "whenever", "am", "be", "is", "are", "was", "were", "possible", "able", "ready",
           "happy", "best", "better", "necessary", "important", "rather", "roger", "rover", "copy", "yesterday",
-          "hmm", "er", "erm", "yeah", "yep", "fork", "bend", "crossroads",
+          "hmm", "er", "erm", "yeah", "yep", "k", "kk", "ty", "tysm", "btw", "yo", "bro", "dude", "lemme",
+          "gimme", "tryna", "cheers", "fork", "bend", "crossroads",
           "roundabout", "clearing", "they're", "we're", "they've", "there're"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh",
             "whichever", "any"}

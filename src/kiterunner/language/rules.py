@@ -647,6 +647,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
                 clause().started = True
                 continue
+            if text in ("no", "sorry", "oops", "nope") and i + 2 < len(tokens) and tokens[i + 1][1] == "comma" \
+                    and tokens[i + 2][1] in ("det", "noun") and (clause().phrases or np or memory["positive"]):
+                kind = "correct"  # 'first the shed. Hmm, no, the cabin.', 'the big shed, sorry, the small one'
             in_phrase = bool(np) or st.det
             if kind in ("pin", "first", "next") and text in ORDINALS and in_phrase and not np and i >= 2 \
                     and tokens[i - 1][0] == "the" and tokens[i - 2][1] in ("noun", "word") and (
@@ -708,7 +711,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 correcting["earlier"] = read[:next((k for k, m in enumerate(read) if m is wrong), 0)][::-1]
                 correcting["added"] = 0
                 unsay(wrong)
-                memory["positive"] = memory["last"] = None
+                memory["positive"] = None  # 'the shed by the gate... I mean the one by the tank': 'one' is a shed
             elif kind == "but":
                 close_np()
                 st.neg = None
@@ -992,7 +995,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                 for c in with_landmarks:  # '... the gate. But go via the cabin.'
                     c.rel = "way"
         self._trailing_pass_on_the_way(segments)
+        last_step: tuple[int, int] = (0, 0)  # where the last step with landmarks went in `placed`
         for segment in segments:
+            if any(c.reverse for c in segment) and not any(c.phrases for c in segment):
+                start, end = last_step  # 'Go to the gate and the tank. Wait, the other way round.'
+                placed[start:end] = placed[start:end][::-1]
+                continue
+            placed_before = len(placed)
             # A subordinate clause naming only landmarks read before anchors its host: 'and before the hay bale, the
             # signpost' puts the signpost before the hay bale, 'and the fountain after the statue' after the statue.
             hosts = self._hosts(segment)
@@ -1017,6 +1026,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             if any(c.reverse for c in clauses):
                 merged = [m for c in clauses for m in c.ordered()][::-1]
                 clauses = [_Clause(phrases=[(GOAL, m) for m in merged])]
+            if any(c.phrases for c in clauses) and not any(c.pin for c in clauses):
+                last_step = (placed_before, len(placed) + sum(len(c.phrases) for c in clauses))
             for c in clauses:
                 landmarks = c.ordered()
                 previous = before_in_text.get(id(c), [])
