@@ -1227,6 +1227,13 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("Go to the van by the barn... I mean the one by the silo.", ["van by the silo"], []),
     ("Go to the bench north of the barn.", ["bench north of the barn"], []),
     ("yo go to the barn real quick then the silo k thx", ["barn", "silo"], []),
+    ("Go to the barn... no... the silo.", ["silo"], []),
+    ("Head for the barn, or actually the mill.", ["mill"], []),
+    ("Go to the van, the one that's painted blue.", ["blue van"], []),
+    ("Head to the big fountain in the middle of the park.", ["big fountain in the middle of the park"], []),
+    ("Thanks for your help earlier. Now please go to the barn.", ["barn"], []),
+    ("Go to the barn and/or the silo, along with the mill, and don't forget the well.",
+     ["barn", "silo", "mill", "well"], []),
     # warnings are avoidance
     ("Stay at least 10 metres from the pond on your way to the barn.", ["barn"], ["pond"]),
     ("Watch out for the pond on the way to the barn.", ["barn"], ["pond"]),

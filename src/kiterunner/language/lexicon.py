@@ -47,14 +47,16 @@ _cue("pin", None, "lastly", "and lastly", "last of all", "and last of all", "eve
      "is the goal", "is the destination", "is the last", "the end point is", "the endpoint is")
 _cue("next", None, "next", "second", "secondly", "third", "thirdly", "fourth", "fifth", "then next")
 _cue("comma", None, ",", ":", "-")
-_cue("and", None, "and", "&", "as well as", "plus", "and also", "nor", "or even")
+_cue("and", None, "and", "&", "as well as", "plus", "and also", "nor", "or even", "along with", "together with",
+     "don't forget", "do not forget", "not forgetting", "and don't forget", "and do not forget")
 _cue("or", None, "or", "or else", "or maybe", "or perhaps")
 # A correction replaces the landmark just named: 'go to the fountain, no wait, the statue'.
 _cue("correct", None, "no wait", "no , wait", "wait , no", "wait no", "i mean", "sorry , i mean", "sorry i mean",
      "no , i mean", "no i mean", "or rather", "scratch that", "correction :", "correction ,", "no sorry",
      "no , sorry", "sorry , no", "my mistake", "make that", "oops", "whoops", "oh wait", "wait a sec",
      "wait a second", "hang on", "actually no", "actually , no", "no , actually", "no actually", "i meant",
-     "i meant to say", "meant", "oh no", "on second thought", "on second thoughts", "change of plan")
+     "i meant to say", "meant", "oh no", "on second thought", "on second thoughts", "change of plan", "or actually",
+     "or rather", "or better")
 _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
      "on arrival at", "upon arrival at", "on arriving at", "upon arriving at", "upon reaching", "on reaching",
      "only after", "but only after", "only once", "having first", "after first")
@@ -155,7 +157,8 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "take a break", "have a break", "take a rest", "have a rest", "take a photo", "take a picture",
      "take a breather", "take a pause", "just short of", "short of", "you can't miss it", "can't miss it",
      "you cannot miss it", "you won't miss it", "not necessarily in that order", "in any order", "in whatever order",
-     "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time", "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that", "whatever you do", "say hi", "say hello", "a quick look",
+     "thanks for your help", "thank you for your help", "thanks for the help", "thanks for that", "last time",
+     "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time", "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that", "whatever you do", "say hi", "say hello", "a quick look",
      "a quick visit", "a quick stop", "a short stop", "a brief stop", "a look")
 
 VERB_ROLES: dict[str, int | None] = {}
@@ -438,7 +441,7 @@ def clean_text(instruction: str) -> str:
     """The instruction lower-cased, with list markers, bullets, line breaks and arrows as sentence steps, dashes as
     commas, and chat shorthand spelt out."""
     text = instruction.lower().replace("\u2019", "'").replace("\u2018", "'").replace("\u201c", '"')
-    text = _ASIDE.sub(" ", _BULLET.sub(" . ", text))
+    text = _ASIDE.sub(" ", _BULLET.sub(" . ", text)).replace("and/or", "and")
     text = _ROUTE_LABEL.sub(lambda m: f" {_LABEL_AS[m.group(1)]} ", text)
     text = _LIST_MARK.sub(" . ", text)
     text = _TWO_AS_TO.sub("to ", text)

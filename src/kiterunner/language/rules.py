@@ -67,7 +67,7 @@ _AUXILIARIES = {"have", "has", "had", "having", "is", "are", "was", "were", "be"
                 "could", "will", "would", "should", "must", "may", "need"}
 # 'is', 'stands', 'located' between a relative pronoun and a relation: 'the bench that is located near the gate'
 _BEING = {"is", "are", "'s", "stands", "sits", "lies", "was", "located", "situated", "standing", "sitting", "lying",
-          "placed", "found"}
+          "placed", "found", "painted", "coloured", "colored"}
 _BEFORE_ALL = {"before both of those", "before all of those", "before all of that", "before all that",
                "before all of them", "before both of them", "before both", "before all of these", "before all this"}
 _LOCATIVE_VERBS = {"faces": "facing", "face": "facing", "overlooks": "overlooking", "overlook": "overlooking"}
@@ -372,7 +372,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if name[-1] == "one" and head[-1].endswith("s") and plural:
                     head = [*head[:-1], head[-1][:-1]]  # 'the hay bales ... the one closest to the cabin'
                 name = modifiers + head
-            elif all(w in GENERIC or w[:-1] in GENERIC or w in ARTICLES or w.isdigit() for w in name) \
+            elif all(w in GENERIC or w[:-1] in GENERIC or w in ARTICLES or w.isdigit() or w == "of" for w in name) \
                     or self._not_a_place(name, st.thing and st.role is None and st.weak is None):
                 if not qualifier:
                     return
@@ -647,8 +647,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
                 clause().started = True
                 continue
-            if text in ("no", "sorry", "oops", "nope") and i + 2 < len(tokens) and tokens[i + 1][1] == "comma" \
-                    and tokens[i + 2][1] in ("det", "noun") and (clause().phrases or np or memory["positive"]):
+            after_pause = next((tok for tok in tokens[i + 1:] if tok[1] not in ("comma", "hard")), None)
+            if text in ("no", "sorry", "oops", "nope") and i + 2 < len(tokens) and tokens[i + 1][1] in ("comma", "hard") \
+                    and after_pause is not None and after_pause[1] in ("det", "noun") \
+                    and (clause().phrases or np or memory["positive"]):
                 kind = "correct"  # 'first the shed. Hmm, no, the cabin.', 'the big shed, sorry, the small one'
             in_phrase = bool(np) or st.det
             if kind in ("pin", "first", "next") and text in ORDINALS and in_phrase and not np and i >= 2 \
@@ -911,7 +913,8 @@ class RuleBasedExtractor(LandmarkExtractor):
         if np:  # 'car park sign': a verb word between two catalogue words
             return (verb in self._names or verb in SURFACES or (next_kind == "noun" and np[-1] in self._lexicon_words
                                                                  and verb not in _NEVER_NOUNS)
-                    or (np[-1] in ARTICLES and next_kind in ("word", "noun") and verb not in _AUXILIARIES)
+                    or (np[-1] in ARTICLES and next_kind in ("word", "noun", "hard", "comma", None)
+                        and verb not in _AUXILIARIES)
                     or (verb in self._nouns and np[-1] in ORDINALS | {"final"}))  # 'your last stop is ...'
         return det and verb not in _AUXILIARIES and (verb in SURFACES or verb in self._nouns
                                                      or next_kind not in ("prep", "weak", "lead"))
