@@ -1234,7 +1234,12 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("Thanks for your help earlier. Now please go to the barn.", ["barn"], []),
     ("Go to the barn and/or the silo, along with the mill, and don't forget the well.",
      ["barn", "silo", "mill", "well"], []),
+    ("Go to the mill; the barn comes before it, and the silo before the barn.", ["silo", "barn", "mill"], []),
+    ("Your mission: go to the barn, then the silo.", ["barn", "silo"], []),
+    ("Your task: reach the mill. Go past the barn and the silo.", ["barn", "silo", "mill"], []),
     # warnings are avoidance
+    ("Go everywhere except the pond: the barn, then the silo.", ["barn", "silo"], ["pond"]),
+    ("Go to the barn. The silo is under repair, so don't go near it.", ["barn"], ["silo"]),
     ("Stay at least 10 metres from the pond on your way to the barn.", ["barn"], ["pond"]),
     ("Watch out for the pond on the way to the barn.", ["barn"], ["pond"]),
     ("Give the silo a wide berth and go to the mill.", ["mill"], ["silo"]),

@@ -137,7 +137,9 @@ _cue("negafter", None, *(f"{be}{what}" for be in ("", "is ", "are ", "should be 
                          for what in ("off limits", "avoided", "skipped", "closed", "blocked", "out of bounds",
                                       "a no-go", "no-go", "not allowed", "forbidden", "off-limits",
                                       "at a distance", "at a safe distance", "at arm's length", "a wide berth",
-                                      "a miss", "plenty of room", "plenty of space")))
+                                      "a miss", "plenty of room", "plenty of space", "under repair", "out of order",
+                                      "under construction", "being repaired", "fenced off", "taped off",
+                                      "cordoned off", "dangerous", "unsafe")))
 _cue("offneg", None, "stay off", "keep off", "staying off", "keeping off", "stay off of", "keep off of")
 _cue("reverse", None, "the other way round", "the other way around", "other way round", "other way around",
      "in reverse order", "in the reverse order", "in reverse", "in the opposite order",
@@ -258,7 +260,9 @@ THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting",
                "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up", "get", "getting",
                "have", "having"}
 # Words naming a phrase as the robot's goal ('your destination', 'the final stop').
-GOAL_WORDS = {"destination", "goal", "target", "finish", "endpoint", "end", "job", "task", "mission", "objective"}
+GOAL_WORDS = {"destination", "goal", "target", "finish", "endpoint", "end", "objective", "job", "task", "mission"}
+# 'your task: the gate' names the goal, 'your task: the gate, then the shed' the whole route
+TASK_WORDS = {"job", "task", "mission"}
 ORDINALS = {"first", "second", "third", "fourth", "fifth", "last", "other", "next", "nearest", "closest", "farthest",
             "furthest", "far", "near", "left", "right", "middle", "biggest", "smallest", "tallest", "same"}
 SIZE_WORDS = {"small", "large", "big", "tall", "short", "little", "huge", "tiny", "long", "wide", "narrow", "old",

@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
 from kiterunner.language.lexicon import (ARTICLES, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, FILLER, GENERIC, GOAL,
                                          CLOCK_TIME, GOAL_WORDS, ORDINALS, PATH, PERSONS, RELATION_CUES, SIDE, SIZE_WORDS, START,
-                                         SURFACES, THING_VERBS, TOKEN, VERB_ROLES, Speller, catalogue_lexicon,
+                                         SURFACES, TASK_WORDS, THING_VERBS, TOKEN, VERB_ROLES, Speller, catalogue_lexicon,
                                          clean_text)
 
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
@@ -124,6 +124,7 @@ class _Clause:
     started: bool = False
     rel: str | None = None  # "first" (before the previous step) or "way" (before the previous step's goal)
     pin: bool = False  # its landmarks are where the robot stops
+    task: bool = False  # pinned by 'your task', 'your job': unpinned if its sentence goes on to other steps
     reverse: bool = False
     opener: str | None = None  # "sub" (led by 'after', 'before', ...), "lead" ('passing') or "via" ('via', 'by way of')
     verb_mark: int = 0  # how many landmarks the clause had at its last verb
@@ -340,6 +341,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             if set(words) & GOAL_WORDS or " ".join(name) in ("final stop", "last stop", "end point"):
                 if not set(words) & self._lexicon_words - {"stop"}:
                     clause().pin = True
+                    clause().task = bool(set(words) & TASK_WORDS)
                     return
             if words[0] in GOAL_WORDS | _ROUTE_POINTS and len(name) > 1 and self._names_object(name[1:]):
                 clause().pin = clause().pin or words[0] in GOAL_WORDS  # 'target solar panel': the goal, named
@@ -667,11 +669,14 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()  # 'once you have passed the fountain and then the slide': one subordinate clause
             elif kind == "hard" or (kind == "next" and (not in_phrase or np)):  # '... fountain first, statue second'
                 close_np()
+                if clause().task and text not in ".;!?":
+                    clause().pin = False  # 'your mission: go to the gate, then the shed'
                 segments.append([_Clause(sentence=text in ".;!?")])
                 st.reset()
             elif kind == "comma" and clause().positioned:
                 new_clause()  # 'the fountain last, the statue first': each item with its own position
-            elif kind in ("comma", "and") and clause().opener == "sub" and (clause().phrases or np) and pair_ahead(i):
+            elif kind in ("comma", "and") and (clause().opener == "sub" or clause().rel == "first") \
+                    and (clause().phrases or np) and pair_ahead(i):
                 new_clause()  # 'Gate after cabin, tank after gate': the next phrase heads its own clause
             elif kind == "comma":
                 c = clause()
@@ -686,8 +691,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 else:
                     close_np()
                     st.relative = False
-                    if st.neg == "short":
-                        st.neg = None
+                    if st.neg == "short" or (text == ":" and st.neg and clause().avoided):
+                        st.neg = None  # 'everywhere except the fountain: the kiosk, ...'
             elif kind == "and":
                 nxt = next_significant(i)
                 if np and (all(w in self._adjectives for w in np) or ("between" in np and "and" not in np)):
@@ -754,8 +759,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
             elif kind in ("first", "before_ref", "way"):
                 clause().positioned = clause().positioned or bool(np)  # 'the statue first, and ...'
+                said_of_phrase = kind == "before_ref" and (bool(np) or tokens[i - 1][0] in ("comes", "come", "goes", "is"))
                 close_np()
-                at_end = next_significant(i) is None or next_significant(i)[1] == "hard"
+                at_end = next_significant(i) is None or next_significant(i)[1] == "hard" or said_of_phrase
                 if clause().phrases and not at_end and (kind == "before_ref" or text.startswith(("but", "actually"))):
                     new_clause()
                 clause().rel = "way" if kind == "way" else "all" if text in _BEFORE_ALL else "first"
@@ -778,7 +784,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif kind in ("neg", "negshort"):
                 close_np()
                 st.neg = "long" if kind == "neg" else (st.neg or "short")
-                st.keep_away = kind == "neg" and any(w in text for w in ("avoid", "away", "clear", "distance"))
+                st.keep_away = kind == "neg" and any(w in text for w in ("avoid", "away", "clear", "distance", "near"))
                 st.soft_neg = kind == "neg" and any(w in text.split() for w in _STOP_VERBS)
                 st.introduced = True
                 clause().negated = True
