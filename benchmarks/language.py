@@ -1,9 +1,9 @@
 """Landmark extraction benchmark: exact ordered landmark lists on the people-written instruction set (both halves:
 its dev half and its held-out half have been seen while tuning the parser rules), on the project's own
 133-instruction set, on the tuning set (instructions_tuning.json: styles unlike the others, written for the second
-round of parser work and tuned on as a whole) and, when src/kiterunner/language/instructions_fresh.json exists, on that fresh set (written
-after the tuning, never seen while tuning: the honest test); avoided-landmark recall on the instructions that name
-landmarks to avoid; the time per instruction.
+round of parser work and tuned on as a whole) and, when src/kiterunner/language/instructions_fresh.json exists, on
+that fresh set (written after the tuning, never seen while tuning: the honest test); avoided-landmark recall on the
+instructions that name landmarks to avoid; the time per instruction.
 
 Targets (issue 13): >= 95% exact on a held-out set never seen while tuning (the fresh set; without it the people
 held-out half stands in, which is no longer honest) and on the project set; the avoided landmarks found in >= 90%

@@ -1237,6 +1237,10 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("Go to the mill; the barn comes before it, and the silo before the barn.", ["silo", "barn", "mill"], []),
     ("Your mission: go to the barn, then the silo.", ["barn", "silo"], []),
     ("Your task: reach the mill. Go past the barn and the silo.", ["barn", "silo", "mill"], []),
+    ("Need the bot at the barn asap, via the silo.", ["silo", "barn"], []),
+    ("You could go to the barn via the silo, if that works.", ["silo", "barn"], []),
+    ("Do the rounds: barn, silo, mill.", ["barn", "silo", "mill"], []),
+    ("Go up to the top of the hill by the windmill.", ["windmill"], []),
     # warnings are avoidance
     ("Go everywhere except the pond: the barn, then the silo.", ["barn", "silo"], ["pond"]),
     ("Go to the barn. The silo is under repair, so don't go near it.", ["barn"], ["silo"]),

@@ -79,7 +79,8 @@ _cue("seq", GOAL, "until", "till", "up until", "until you", "until reaching", "a
 _cue("lead", PATH, "passing", "going past", "going through", "going by", "via", "by way of", "driving past",
      "walking past", "moving past", "passing by", "by going past", "by passing", "going around")
 # Prepositions: strong ones set the role of the next phrase; weak ones keep a verb's role ('start at X').
-_cue("prep", GOAL, "in the direction of", "in direction of", "the direction of", "no further than", "no farther than", "to", "towards", "toward", "into", "onto", "up to",
+_cue("prep", GOAL, "in the direction of", "in direction of", "the direction of", "no further than", "no farther than",
+     "to", "towards", "toward", "into", "onto", "up to",
      "over to", "down to", "back to", "for", "on to", "out to", "round to")
 _cue("prep", PATH, "past", "through", "across", "along", "around", "round", "over", "alongside", "between",
      "round the back of", "around the back of", "down", "the length of")
@@ -159,9 +160,12 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "take a break", "have a break", "take a rest", "have a rest", "take a photo", "take a picture",
      "take a breather", "take a pause", "just short of", "short of", "you can't miss it", "can't miss it",
      "you cannot miss it", "you won't miss it", "not necessarily in that order", "in any order", "in whatever order",
-     "thanks for your help", "thank you for your help", "thanks for the help", "thanks for that", "last time",
-     "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time", "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that", "whatever you do", "say hi", "say hello", "a quick look",
-     "a quick visit", "a quick stop", "a short stop", "a brief stop", "a look")
+     "thanks for your help", "thank you for your help", "thanks for the help", "thanks for that", "if that works",
+     "if that's ok", "if that's okay", "if that's alright", "if you like", "if you want", "if you don't mind",
+     "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time",
+     "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that",
+     "whatever you do", "say hi", "say hello", "a quick look", "a quick visit", "a quick stop", "a short stop",
+     "a brief stop", "a look")
 
 VERB_ROLES: dict[str, int | None] = {}
 for _w in ("pass", "passes", "passed", "cross", "crossing", "crossed", "circle", "circling", "skirt", "skirting",
@@ -225,7 +229,7 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "whatever", "wherever", "whenever", "am", "be", "is", "are", "was", "were", "possible", "able", "ready",
           "happy", "best", "better", "necessary", "important", "rather", "roger", "rover", "copy", "yesterday",
           "hmm", "er", "erm", "yeah", "yep", "k", "kk", "ty", "tysm", "btw", "yo", "bro", "dude", "lemme",
-          "gimme", "tryna", "cheers", "fork", "bend", "crossroads",
+          "gimme", "tryna", "cheers", "bot", "robots", "fork", "bend", "crossroads",
           "roundabout", "clearing", "they're", "we're", "they've", "there're"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh",
             "whichever", "any"}
@@ -242,7 +246,8 @@ GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", 
            "sort", "type", "step", "steps", "final", "endpoint", "idea", "plan", "list", "following", "below",
            "above", "these", "those", "some", "any", "many", "few", "several", "two", "three", "four", "five",
            "hill", "view", "signs", "arrows", "me", "stop", "halfway", "park", "day", "drive", "walk", "ride",
-           "distance", "arrival", "checkpoint", "waypoint", "morning", "afternoon", "evening", "night", "hour", "hours", "week", "weekend"}
+           "distance", "rounds", "circuit", "lap", "top", "bottom", "arrival", "checkpoint", "waypoint", "morning",
+           "afternoon", "evening", "night", "hour", "hours", "week", "weekend"}
 # Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
@@ -257,7 +262,8 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "neighbor", "boss", "everyone", "somebody", "someone", "group", "team", "visitor", "visitors"}
 # Verbs whose object is a thing carried or bought, not a place ('grab a coffee at the kiosk': the kiosk).
 THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bring",
-               "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up", "get", "getting",
+               "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up", "get",
+               "getting",
                "have", "having"}
 # Words naming a phrase as the robot's goal ('your destination', 'the final stop').
 GOAL_WORDS = {"destination", "goal", "target", "finish", "endpoint", "end", "objective", "job", "task", "mission"}
@@ -271,7 +277,8 @@ COLOUR_WORDS = {"red", "blue", "green", "yellow", "orange", "white", "black", "g
                 "purple", "pink", "silver", "gold", "golden", "olive", "beige", "tan"}
 
 # a number in words is a word of its own ('as' is no 'a' + 's'); digits may touch their unit ('50m')
-_NUMBER = (r"(?:\d+(?:[.,]\d+)?(?=\s*[a-z])|(?:a few|a couple of|a couple|several|a|one|two|three|four|five|six|seven|eight|nine|"
+_NUMBER = (r"(?:\d+(?:[.,]\d+)?(?=\s*[a-z])|(?:a few|a couple of|a couple|several|a|one|two|three|four|five|six|seven|"
+           r"eight|nine|"
            r"ten|eleven|twelve|fifteen|twenty|thirty|forty|fifty|sixty|seventy|eighty|ninety|hundred|a hundred|"
            r"one hundred|two hundred)(?=\s))")
 _UNIT = (r"(?:m|metres?|meters?|km|kilometres?|kilometers?|ft|feet|foot|yards?|yds?|steps?|paces?|s|sec|secs|"
@@ -289,7 +296,8 @@ SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|righ
                   r"|\bon\s+the\s+(?:far|other|near)\s+side\b(?!\s+of\b)"
                   r"|\b(?:at\s+)?the\s+(?:far\s+)?end\s+of\s+the\s+(?:path|road|trail|street|lane|track)\b")
 # Numbered steps ('1.', '2)', 'step two:') and arrows between landmarks are sequence steps.
-_LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|\(?[a-h]\)|step\s+(?:\d{1,2}|one|two|three|four|five)\s*:?)"
+_LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|\(?[a-h]\)|"
+                        r"step\s+(?:\d{1,2}|one|two|three|four|five)\s*:?)"
                         r"(?=\s)")
 # 'start: gate; middle - signpost; end: hut': labelled steps of a route
 _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginning|middle|then|next|via|end|finish|goal|"
@@ -453,4 +461,5 @@ def clean_text(instruction: str) -> str:
     text = _QUANTITY.sub(" ", text)
     text = _ARROW.sub(" then ", text)
     text = _DASH.sub(" , ", text)
-    return " ".join(_SHORTHAND.get(w, w) for w in text.split())
+    return " ".join(_SHORTHAND.get(w, w) if w in _SHORTHAND else _SHORTHAND.get(w.rstrip(",.;:!?"), w.rstrip(",.;:!?"))
+                    + w[len(w.rstrip(",.;:!?")):] for w in text.split())  # 'asap,' is shorthand too

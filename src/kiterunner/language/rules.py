@@ -45,10 +45,10 @@ import re
 from dataclasses import dataclass, field
 
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
-from kiterunner.language.lexicon import (ARTICLES, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, FILLER, GENERIC, GOAL,
-                                         CLOCK_TIME, GOAL_WORDS, ORDINALS, PATH, PERSONS, RELATION_CUES, SIDE, SIZE_WORDS, START,
-                                         SURFACES, TASK_WORDS, THING_VERBS, TOKEN, VERB_ROLES, Speller, catalogue_lexicon,
-                                         clean_text)
+from kiterunner.language.lexicon import (ARTICLES, CLOCK_TIME, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, FILLER,
+                                         GENERIC, GOAL, GOAL_WORDS, ORDINALS, PATH, PERSONS, RELATION_CUES, SIDE,
+                                         SIZE_WORDS, START, SURFACES, TASK_WORDS, THING_VERBS, TOKEN, VERB_ROLES,
+                                         Speller, catalogue_lexicon, clean_text)
 
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
 _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing", "on", "by",
@@ -159,12 +159,13 @@ class _State:
     alternative: bool = False  # after 'or': the next phrase is an alternative to the one before
     existential: bool = False  # in a 'there is' clause: what it names is introduced, not visited
     thing: bool = False  # after a verb taking a thing ('grab', 'deliver'): its direct object is no place
+    listing: bool = False  # after a colon: its bare words are items ('do the rounds: barn, silo, mill')
 
     def reset(self) -> None:
         self.role = self.weak = self.verb_role = None
         self.neg = None
         self.offneg = self.expect_verb = self.copula = self.keep_away = self.relative = self.soft_neg = False
-        self.alternative = self.existential = self.thing = False
+        self.alternative = self.existential = self.thing = self.listing = False
 
 
 class RuleBasedExtractor(LandmarkExtractor):
@@ -321,7 +322,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.det = st.introduced = False
                 return
             # a count introduces a phrase as an article does ('there are two vans')
-            introduced = st.introduced or st.det
+            introduced = st.introduced or st.det or st.listing
             had_article = st.det or any(w in ARTICLES or w in _NUMBER_WORDS or w.isdigit() for w in words)
             st.det = st.introduced = False
             while words and (words[-1] in _DANGLING or words[-1] in ARTICLES or words[-1] == "and"):
@@ -388,7 +389,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             if not self._names_object(name) and not (set(name) & self._lexicon_words) and (
                     not introduced or (not had_article and (
                     st.copula or (len(name) == 1 and (name[0].endswith("ing") or st.neg or (
-                        st.role is None and st.weak is None and not qualifier)))))):
+                        st.role is None and st.weak is None and not qualifier and not st.listing)))))):
                 # a bare word opening a clause is not an object ('hello'), nor a lone gerund, 'is slippery', a
                 # word a negation governs without an article ("don't rush", 'not too fast'), or one a verb takes
                 # without article or preposition ('we got lost', 'go say hi')
@@ -649,11 +650,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
                 clause().started = True
                 continue
-            after_pause = next((tok for tok in tokens[i + 1:] if tok[1] not in ("comma", "hard")), None)
-            if text in ("no", "sorry", "oops", "nope") and i + 2 < len(tokens) and tokens[i + 1][1] in ("comma", "hard") \
-                    and after_pause is not None and after_pause[1] in ("det", "noun") \
-                    and (clause().phrases or np or memory["positive"]):
-                kind = "correct"  # 'first the shed. Hmm, no, the cabin.', 'the big shed, sorry, the small one'
+            if text in ("no", "sorry", "oops", "nope") and i + 2 < len(tokens) \
+                    and tokens[i + 1][1] in ("comma", "hard") and (clause().phrases or np or memory["positive"]):
+                after_pause = next((tok for tok in tokens[i + 1:] if tok[1] not in ("comma", "hard")), None)
+                if after_pause is not None and after_pause[1] in ("det", "noun"):
+                    kind = "correct"  # 'first the shed. Hmm, no, the cabin.', 'the big shed, sorry, the small one'
             in_phrase = bool(np) or st.det
             if kind in ("pin", "first", "next") and text in ORDINALS and in_phrase and not np and i >= 2 \
                     and tokens[i - 1][0] == "the" and tokens[i - 2][1] in ("noun", "word") and (
@@ -691,6 +692,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 else:
                     close_np()
                     st.relative = False
+                    st.listing = st.listing or text == ":"
                     if st.neg == "short" or (text == ":" and st.neg and clause().avoided):
                         st.neg = None  # 'everywhere except the fountain: the kiosk, ...'
             elif kind == "and":
@@ -759,7 +761,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
             elif kind in ("first", "before_ref", "way"):
                 clause().positioned = clause().positioned or bool(np)  # 'the statue first, and ...'
-                said_of_phrase = kind == "before_ref" and (bool(np) or tokens[i - 1][0] in ("comes", "come", "goes", "is"))
+                said_of_phrase = kind == "before_ref" and (bool(np) or tokens[i - 1][0] in ("comes", "come", "goes",
+                                                                                         "is"))
                 close_np()
                 at_end = next_significant(i) is None or next_significant(i)[1] == "hard" or said_of_phrase
                 if clause().phrases and not at_end and (kind == "before_ref" or text.startswith(("but", "actually"))):
@@ -834,7 +837,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                                                            else None):
                 c = clause()
                 if np and c.opener == "sub" and c.after_comma and not text.endswith(("ing", "ed")) \
-                        and text not in _AUXILIARIES and (c.verbs or (np[-1] in self._nouns and not text.endswith("s"))):
+                        and text not in _AUXILIARIES and (c.verbs or (np[-1] in self._nouns
+                                                                      and not text.endswith("s"))):
                     # 'before you go to the cabin check the tank', 'after kiosk go fountain': the fronted clause
                     # ends at a verb (an imperative, not its subject's verb: 'once the kiosk comes into view')
                     c.ends_with_comma = True
