@@ -1241,6 +1241,8 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("You could go to the barn via the silo, if that works.", ["silo", "barn"], []),
     ("Do the rounds: barn, silo, mill.", ["barn", "silo", "mill"], []),
     ("Go up to the top of the hill by the windmill.", ["windmill"], []),
+    ("The barn, preceded by the silo.", ["silo", "barn"], []),
+    ("Touch base at the mill, then head to the barn.", ["mill", "barn"], []),
     # warnings are avoidance
     ("Go everywhere except the pond: the barn, then the silo.", ["barn", "silo"], ["pond"]),
     ("Go to the barn. The silo is under repair, so don't go near it.", ["barn"], ["silo"]),

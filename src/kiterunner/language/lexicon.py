@@ -58,7 +58,7 @@ _cue("correct", None, "no wait", "no , wait", "wait , no", "wait no", "i mean", 
      "i meant to say", "meant", "oh no", "on second thought", "on second thoughts", "change of plan", "or actually",
      "or rather", "or better")
 _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
-     "on arrival at", "upon arrival at", "on arriving at", "upon arriving at", "upon reaching", "on reaching",
+     "preceded by", "on arrival at", "upon arrival at", "on arriving at", "upon arriving at", "upon reaching", "on reaching",
      "only after", "but only after", "only once", "having first", "after first")
 _cue("before", None, "before", "prior to", "on the way to", "on your way to", "on my way to", "on the way towards",
      "on your way towards", "on the way toward", "en route to", "on route to", "just before", "right before",
@@ -165,7 +165,7 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time",
      "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that",
      "whatever you do", "say hi", "say hello", "a quick look", "a quick visit", "a quick stop", "a short stop",
-     "a brief stop", "a look")
+     "a brief stop", "a look", "touch base")
 
 VERB_ROLES: dict[str, int | None] = {}
 for _w in ("pass", "passes", "passed", "cross", "crossing", "crossed", "circle", "circling", "skirt", "skirting",
