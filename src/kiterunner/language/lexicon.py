@@ -58,7 +58,7 @@ _cue("correct", None, "no wait", "no , wait", "wait , no", "wait no", "i mean", 
      "i meant to say", "meant", "oh no", "on second thought", "on second thoughts", "change of plan", "or actually",
      "or rather", "or better")
 _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
-     "preceded by", "on arrival at", "upon arrival at", "on arriving at", "upon arriving at", "upon reaching", "on reaching",
+     "preceded by", "not before", "but not before", "not until", "but not until", "not till", "on arrival at", "upon arrival at", "on arriving at", "upon arriving at", "upon reaching", "on reaching",
      "only after", "but only after", "only once", "having first", "after first")
 _cue("before", None, "before", "prior to", "on the way to", "on your way to", "on my way to", "on the way towards",
      "on your way towards", "on the way toward", "en route to", "on route to", "just before", "right before",
@@ -69,6 +69,7 @@ _cue("before_ref", None, "before that", "before it", "before this", "before doin
      "before both of them", "before both", "before all of these", "before all this", "before those", "before them",
      "before you do", "before you do so", "before you do that", "before doing this", "earlier", "earlier on")
 _cue("first", None, "first", "firstly", "but first", "first of all", "to begin with", "start by", "start with",
+     "at the start", "at the beginning", "in the beginning",
      "begin by", "begin with", "actually first", "but before that")
 _cue("way", None, "on the way", "along the way", "on your way", "on my way", "en route", "on the way there",
      "on your way there", "to get there", "get there", "go there", "head there", "get there by", "to reach it",
@@ -129,7 +130,7 @@ _cue("neg", None, *(f"{no} {go} {where}" for no in _NEGATORS
                     for go in ("go", "drive", "pass", "come", "get", "stop", "move", "walk", "head", "going")
                     for where in ("near", "past", "by", "close to", "anywhere near", "through", "next to", "at",
                                   "via", "around", "towards", "toward", "as far as", "so far as", "all the way to")))
-_cue("negshort", None, *_NEGATORS, "neither")
+_cue("negshort", None, *_NEGATORS, "neither", "isn't", "aren't")
 _cue("negshort", None, "not", "but not", "and not", "rather than", "instead of", "no", "never", "don't", "do not",
      "not to", "without", "not past", "not by", "not near", "not through", "not via", "not the")
 # Said after what is to be avoided: 'the fountain is off limits', 'the hay bales should be avoided'.

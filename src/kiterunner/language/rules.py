@@ -655,6 +655,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 after_pause = next((tok for tok in tokens[i + 1:] if tok[1] not in ("comma", "hard")), None)
                 if after_pause is not None and after_pause[1] in ("det", "noun"):
                     kind = "correct"  # 'first the shed. Hmm, no, the cabin.', 'the big shed, sorry, the small one'
+            if ((text == "not" and i and tokens[i - 1][0] in _COPULAS) or text in ("isn't", "aren't")) and (
+                    i + 1 == len(tokens) or tokens[i + 1][1] in ("hard", "comma")):
+                kind = "negafter"  # 'the statue is your goal; the fountain is not': its subject is avoided
+                clause().verb_mark = 0
             in_phrase = bool(np) or st.det
             if kind in ("pin", "first", "next") and text in ORDINALS and in_phrase and not np and i >= 2 \
                     and tokens[i - 1][0] == "the" and tokens[i - 2][1] in ("noun", "word") and (
@@ -770,7 +774,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().rel = "way" if kind == "way" else "all" if text in _BEFORE_ALL else "first"
                 clause().refers = clause().refers or "there" in text.split() or "it" in text.split()
             elif kind == "pin":
-                clause().positioned = clause().positioned or bool(np)  # 'do the fountain last, ...'
+                # 'do the fountain last, ...', 'the shed is last, the gate first'
+                clause().positioned = clause().positioned or bool(np) or (
+                    tokens[i - 1][0] in _COPULAS and bool(clause().phrases))
                 close_np()
                 clause().pin = True
             elif kind == "purpose":
@@ -788,7 +794,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()
                 st.neg = "long" if kind == "neg" else (st.neg or "short")
                 st.keep_away = kind == "neg" and any(w in text for w in ("avoid", "away", "clear", "distance", "near"))
-                st.soft_neg = kind == "neg" and any(w in text.split() for w in _STOP_VERBS)
+                # "don't stop at X", "don't go past X": a later 'stop there' makes X where the route ends
+                st.soft_neg = kind == "neg" and any(w in text.split() for w in _STOP_VERBS | {"past", "beyond"})
                 st.introduced = True
                 clause().negated = True
                 clause().started = True
