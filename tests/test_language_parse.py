@@ -1251,6 +1251,11 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("Go to the barn but not before the silo.", ["silo", "barn"], []),
     ("The barn is last, the silo first, the mill in between.", ["silo", "mill", "barn"], []),
     ("The barn at the end; the silo at the start; the mill in the middle.", ["silo", "mill", "barn"], []),
+    ("goto barn then goto silo", ["barn", "silo"], []),
+    ("stop at the bench nxt to the silo, then the kisok opposit the statue", ["bench next to the silo",
+                                                                            "kiosk opposite the statue"], []),
+    ("wait at the barn 4 a bit then 2 the silo", ["barn", "silo"], []),
+    ("shed / gate | water tank", ["shed", "gate", "water tank"], []),
     # warnings are avoidance
     ("Go everywhere except the pond: the barn, then the silo.", ["barn", "silo"], ["pond"]),
     ("Go to the barn. The silo is under repair, so don't go near it.", ["barn"], ["silo"]),

@@ -311,12 +311,15 @@ _BULLET = re.compile(r"[\n\r\u2022\u00b7\u25aa\u25e6\u2023*]+")
 _ARROW = re.compile(r"\s*(?:->|=>|\u2192|>+)\s*")
 _DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")
 _TWO_AS_TO = re.compile(r"(?<![\d.])\b2\s+(?=the\b|a\b|an\b)")
+_FOUR_AS_FOR = re.compile(r"(?<![\d.])\b4\s+(?=a\s+(?:bit|while|moment|minute|sec|second)\b)")  # '4 a bit'
+_SEPARATOR = re.compile(r"\s+/\s+|\s*\|\s*")  # 'fountain / kiosk / gate', 'fountain | kiosk'
+
 _QUANTITY = re.compile(r"\b(?:a couple of|a pair of|a few|a bunch of|lots of|a lot of|a number of|"
                        r"several)\s+")
 _ALTERNATIVE = re.compile(r"\b([a-z]{3,})/[a-z]{3,}\b")  # 'the kiosk/booth': the first name
 _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "through", "b4": "before",
               "w/o": "without", "nr": "near", "pls": "", "plz": "", "thx": "", "tnx": "", "asap": "", "adn": "and",
-              "nad": "and", "hte": "the", "thn": "then", "tehn": "then", "thne": "then", "ot": "to"}
+              "nad": "and", "goto": "go to", "nxt": "next", "infront": "in front", "hte": "the", "thn": "then", "tehn": "then", "thne": "then", "ot": "to"}
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
 
 
@@ -389,6 +392,7 @@ class Speller:
     def __init__(self, known: set[str]) -> None:
         names, adjectives = catalogue_lexicon()
         self._words = sorted({w for n in names for w in n.split() if len(w) >= 3} | set(COLOUR_WORDS))
+        self._cue_words = sorted({w for k in CUES for w in k.split() if len(w) >= 6 and w.isalpha()})
         self._parser_words = known | set(self._words) | set(adjectives)
         self._known = self._parser_words | english_words()
         self._pairs = {tuple(n.split()) for n in names if len(n.split()) == 2}
@@ -416,6 +420,8 @@ class Speller:
                 near = [w for w in self._words if _within_one_edit(word, w)]
                 if not near and len(word) >= 8:
                     near = [w for w in self._words if _within_two_edits(word, w)]
+                if not near:  # 'opposit', 'throught': a cue word, when no catalogue word is that near
+                    near = [w for w in self._cue_words if _within_one_edit(word, w)]
                 if len({w for w in near}) == 1:
                     fixed = near[0]
         self._cache[asked] = fixed
@@ -457,7 +463,8 @@ def clean_text(instruction: str) -> str:
     text = _ASIDE.sub(" ", _BULLET.sub(" . ", text)).replace("and/or", "and")
     text = _ROUTE_LABEL.sub(lambda m: f" {_LABEL_AS[m.group(1)]} ", text)
     text = _LIST_MARK.sub(" . ", text)
-    text = _TWO_AS_TO.sub("to ", text)
+    text = _FOUR_AS_FOR.sub("for ", _TWO_AS_TO.sub("to ", text))
+    text = _SEPARATOR.sub(" , ", text)
     text = _ALTERNATIVE.sub(r"\1", text)
     text = _QUANTITY.sub(" ", text)
     text = _ARROW.sub(" then ", text)
