@@ -1256,6 +1256,8 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
                                                                             "kiosk opposite the statue"], []),
     ("wait at the barn 4 a bit then 2 the silo", ["barn", "silo"], []),
     ("shed / gate | water tank", ["shed", "gate", "water tank"], []),
+    ("go to bin then lamp post then pond", ["bin", "lamp post", "pond"], []),
+    ("Drive to the litter bin, then the lamppost.", ["litter bin", "lamppost"], []),
     # warnings are avoidance
     ("Go everywhere except the pond: the barn, then the silo.", ["barn", "silo"], ["pond"]),
     ("Go to the barn. The silo is under repair, so don't go near it.", ["barn"], ["silo"]),

@@ -254,6 +254,12 @@ SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track"
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
             "woods", "forest", "line", "lane", "street", "driveway", "boardwalk", "towpath", "footway", "gravel",
             "tarmac", "asphalt", "turf", "route"}
+# Everyday names of park objects beside the catalogue's: read as nouns even without an article ('bin, then lamp post').
+# (the parser's nouns only: the speller corrects towards the catalogue's words alone)
+PARK_NOUNS = frozenset({"lamp post", "lamp", "street light", "bin", "trash bin", "litter bin", "rubbish bin", "dustbin",
+                        "dumpster", "boulder", "stone", "shrub", "railing", "crate", "seat", "park bench", "oak",
+                        "pine", "oak tree", "pine tree", "pond", "lake", "bridge", "sandpit", "swings", "playground",
+                        "toilets", "restroom", "cafe", "flag pole", "car park", "parking lot", "post box"})
 # People: a phrase headed by one names no place ('the man at the kiosk' is at the kiosk, 'my friend' is nowhere).
 PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid", "kids", "child", "children", "boy",
            "boys", "girl", "girls", "friend", "friends", "daughter", "son", "mum", "mom", "dad", "mother", "father",

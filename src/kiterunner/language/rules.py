@@ -46,9 +46,9 @@ from dataclasses import dataclass, field
 
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
 from kiterunner.language.lexicon import (ARTICLES, CLOCK_TIME, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, FILLER,
-                                         GENERIC, GOAL, GOAL_WORDS, ORDINALS, PATH, PERSONS, RELATION_CUES, SIDE,
-                                         SIZE_WORDS, START, SURFACES, TASK_WORDS, THING_VERBS, TOKEN, VERB_ROLES,
-                                         Speller, catalogue_lexicon, clean_text)
+                                         GENERIC, GOAL, GOAL_WORDS, ORDINALS, PARK_NOUNS, PATH, PERSONS, RELATION_CUES,
+                                         SIDE, SIZE_WORDS, START, SURFACES, TASK_WORDS, THING_VERBS, TOKEN,
+                                         VERB_ROLES, Speller, catalogue_lexicon, clean_text)
 
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
 _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing", "on", "by",
@@ -174,6 +174,7 @@ class RuleBasedExtractor(LandmarkExtractor):
 
     def __init__(self) -> None:
         names, self._adjectives = catalogue_lexicon()
+        names = names | PARK_NOUNS
         self._names = names
         self._multiword_nouns = {tuple(n.split()) for n in names if " " in n}
         # with the '-es' plurals ('benches', 'boxes'); '-s' plurals are read by stripping the 's'
