@@ -539,6 +539,22 @@ class RuleBasedExtractor(LandmarkExtractor):
                 j -= 1
             return j >= 0 and tokens[j][1] in ("comma", "and", "but")
 
+        def move_listed(pin: bool) -> bool:
+            """'Go to the tank, the gate and the hut, with the hut first (last)': a landmark named again in its own
+            list with a position word moves there, into a clause of its own; whether it was so."""
+            c = clause()
+            if len(c.phrases) < 3:
+                return False
+            again = c.phrases[-1][1]
+            listed = next((m for _, m in c.phrases[:-1] if m.phrase == again.phrase), None)
+            if listed is None:
+                return False
+            c.phrases = [(r, m) for r, m in c.phrases[:-1] if m is not listed]
+            segments[-1].append(_Clause(phrases=[(listed.role, listed)], pin=pin, rel=None if pin else "first",
+                                        started=True))
+            st.reset()
+            return True
+
         def fallback_ahead(i: int) -> bool:
             """Whether the sentence opened at token i gives a fallback for a route already named: 'Otherwise, ...',
             'If the statue is busy, go to the fountain instead', "If you can't find it, stop at the kiosk"."""
@@ -769,6 +785,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 said_of_phrase = kind == "before_ref" and (bool(np) or tokens[i - 1][0] in ("comes", "come", "goes",
                                                                                          "is"))
                 close_np()
+                if kind == "first" and move_listed(pin=False):
+                    continue
                 at_end = next_significant(i) is None or next_significant(i)[1] == "hard" or said_of_phrase
                 if clause().phrases and not at_end and (kind == "before_ref" or text.startswith(("but", "actually"))):
                     new_clause()
@@ -779,6 +797,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().positioned = clause().positioned or bool(np) or (
                     tokens[i - 1][0] in _COPULAS and bool(clause().phrases))
                 close_np()
+                if move_listed(pin=True):
+                    continue
                 clause().pin = True
             elif kind == "purpose":
                 if clause().phrases or np:
