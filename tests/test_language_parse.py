@@ -1260,6 +1260,7 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("Drive to the litter bin, then the lamppost.", ["litter bin", "lamppost"], []),
     ("Go to the shed, the gate and the hut, with the hut first.", ["hut", "shed", "gate"], []),
     ("Visit the barn, the silo and the mill, with the barn last.", ["silo", "mill", "barn"], []),
+    ("The white van is parked next to the barn. Go there.", ["white van parked next to the barn"], []),
     # warnings are avoidance
     ("Go everywhere except the pond: the barn, then the silo.", ["barn", "silo"], ["pond"]),
     ("Go to the barn. The silo is under repair, so don't go near it.", ["barn"], ["silo"]),

@@ -584,7 +584,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 story["on"] = st.existential = False  # '..., so go there first': the request begins
             elif text in ("if", "otherwise", "alternatively") and fallback_ahead(i):
                 plan_b["on"] = True
-            if text in ("is", "are") and np and i + 1 < len(tokens) and tokens[i + 1][0] in _RELATIONS:
+            if text in ("is", "are") and np and i + 1 < len(tokens) and (tokens[i + 1][0] in _RELATIONS or (
+                    tokens[i + 1][0] == "parked" and i + 2 < len(tokens) and tokens[i + 2][0] in _RELATIONS)):
                 continue  # 'whichever kiosk is closest to the gate'
             if text in ("that", "which", "that's", "which's") and np:
                 j = i + 1  # 'the bench that is near the statue': the relation belongs to the phrase
