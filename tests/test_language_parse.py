@@ -1261,6 +1261,10 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("Go to the shed, the gate and the hut, with the hut first.", ["hut", "shed", "gate"], []),
     ("Visit the barn, the silo and the mill, with the barn last.", ["silo", "mill", "barn"], []),
     ("The white van is parked next to the barn. Go there.", ["white van parked next to the barn"], []),
+    ("The mill needs to be the final stop. Go by the barn.", ["barn", "mill"], []),
+    ("There is no need to visit the mill; go to the barn.", ["barn"], ["mill"]),
+    ("Why don't you go to the barn and then the mill?", ["barn", "mill"], []),
+    ("A quick trip: the barn and back to the mill.", ["barn", "mill"], []),
     # warnings are avoidance
     ("Go everywhere except the pond: the barn, then the silo.", ["barn", "silo"], ["pond"]),
     ("Go to the barn. The silo is under repair, so don't go near it.", ["barn"], ["silo"]),

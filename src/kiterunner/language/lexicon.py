@@ -58,7 +58,8 @@ _cue("correct", None, "no wait", "no , wait", "wait , no", "wait no", "i mean", 
      "i meant to say", "meant", "oh no", "on second thought", "on second thoughts", "change of plan", "or actually",
      "or rather", "or better")
 _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
-     "preceded by", "not before", "but not before", "not until", "but not until", "not till", "on arrival at", "upon arrival at", "on arriving at", "upon arriving at", "upon reaching", "on reaching",
+     "preceded by", "not before", "but not before", "not until", "but not until", "not till", "on arrival at",
+     "upon arrival at", "on arriving at", "upon arriving at", "upon reaching", "on reaching",
      "only after", "but only after", "only once", "having first", "after first")
 _cue("before", None, "before", "prior to", "on the way to", "on your way to", "on my way to", "on the way towards",
      "on your way towards", "on the way toward", "en route to", "on route to", "just before", "right before",
@@ -133,6 +134,10 @@ _cue("neg", None, *(f"{no} {go} {where}" for no in _NEGATORS
 _cue("negshort", None, *_NEGATORS, "neither", "isn't", "aren't")
 _cue("negshort", None, "not", "but not", "and not", "rather than", "instead of", "no", "never", "don't", "do not",
      "not to", "without", "not past", "not by", "not near", "not through", "not via", "not the")
+# X is not needed: 'there is no need to visit the fountain', "you don't have to go past the kiosk"
+_cue("neg", None, *(f"{no} {verb}" for no in ("no need to", "don't need to", "do not need to", "don't have to",
+                                               "do not have to", "needn't", "need not")
+                    for verb in ("visit", "go to", "see", "stop at", "go past", "pass", "go by")))
 # Said after what is to be avoided: 'the fountain is off limits', 'the hay bales should be avoided'.
 _cue("negafter", None, *(f"{be}{what}" for be in ("", "is ", "are ", "should be ", "must be ", "is to be ",
                                                    "are to be ", "needs to be ", "need to be ", "will be ")
@@ -163,6 +168,7 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "you cannot miss it", "you won't miss it", "not necessarily in that order", "in any order", "in whatever order",
      "thanks for your help", "thank you for your help", "thanks for the help", "thanks for that", "if that works",
      "if that's ok", "if that's okay", "if that's alright", "if you like", "if you want", "if you don't mind",
+     "why don't you", "why don't we", "why not",
      "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time",
      "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that",
      "whatever you do", "say hi", "say hello", "a quick look", "a quick visit", "a quick stop", "a short stop",
@@ -201,7 +207,8 @@ for _w in ("go", "goes", "going", "gone", "went", "head", "heading", "walk", "wa
            "reckon", "believe", "expect", "ask", "asked", "told", "tell", "wonder", "thought", "driven", "walked",
            "ridden", "rolled", "moved", "headed", "travelled", "traveled", "returned", "continued", "followed",
            "grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bringing",
-           "carrying", "buying", "picking", "touch", "touching", "lost", "forgot", "pick up", "picking up"):
+           "carrying", "buying", "picking", "touch", "touching", "lost", "forgot", "pick up", "picking up",
+           "needs", "wants", "has to", "have to"):
     VERB_ROLES.setdefault(_w, None)
 
 DIRECTIONS = {"left", "right", "straight", "ahead", "forward", "forwards", "onward", "onwards", "backward",
@@ -230,7 +237,7 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "whatever", "wherever", "whenever", "am", "be", "is", "are", "was", "were", "possible", "able", "ready",
           "happy", "best", "better", "necessary", "important", "rather", "roger", "rover", "copy", "yesterday",
           "hmm", "er", "erm", "yeah", "yep", "k", "kk", "ty", "tysm", "btw", "yo", "bro", "dude", "lemme",
-          "gimme", "tryna", "cheers", "bot", "robots", "fork", "bend", "crossroads",
+          "gimme", "tryna", "cheers", "bot", "robots", "quick", "brief", "fork", "bend", "crossroads",
           "roundabout", "clearing", "they're", "we're", "they've", "there're"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh",
             "whichever", "any"}
@@ -325,7 +332,8 @@ _QUANTITY = re.compile(r"\b(?:a couple of|a pair of|a few|a bunch of|lots of|a l
 _ALTERNATIVE = re.compile(r"\b([a-z]{3,})/[a-z]{3,}\b")  # 'the kiosk/booth': the first name
 _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "through", "b4": "before",
               "w/o": "without", "nr": "near", "pls": "", "plz": "", "thx": "", "tnx": "", "asap": "", "adn": "and",
-              "nad": "and", "goto": "go to", "nxt": "next", "infront": "in front", "hte": "the", "thn": "then", "tehn": "then", "thne": "then", "ot": "to"}
+              "nad": "and", "goto": "go to", "nxt": "next", "infront": "in front", "hte": "the", "thn": "then",
+              "tehn": "then", "thne": "then", "ot": "to"}
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
 
 

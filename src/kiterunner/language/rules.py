@@ -815,6 +815,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif kind in ("neg", "negshort"):
                 close_np()
                 st.neg = "long" if kind == "neg" else (st.neg or "short")
+                st.existential = False  # 'there is no need to visit the fountain'
                 st.keep_away = kind == "neg" and any(w in text for w in ("avoid", "away", "clear", "distance", "near"))
                 # "don't stop at X", "don't go past X": a later 'stop there' makes X where the route ends
                 st.soft_neg = kind == "neg" and any(w in text.split() for w in _STOP_VERBS | {"past", "beyond"})
