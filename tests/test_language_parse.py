@@ -1265,6 +1265,7 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("There is no need to visit the mill; go to the barn.", ["barn"], ["mill"]),
     ("Why don't you go to the barn and then the mill?", ["barn", "mill"], []),
     ("A quick trip: the barn and back to the mill.", ["barn", "mill"], []),
+    ("Go to within a metre of the barn.", ["barn"], []),
     # warnings are avoidance
     ("Go everywhere except the pond: the barn, then the silo.", ["barn", "silo"], ["pond"]),
     ("Go to the barn. The silo is under repair, so don't go near it.", ["barn"], ["silo"]),

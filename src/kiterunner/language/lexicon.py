@@ -89,7 +89,9 @@ _cue("prep", PATH, "past", "through", "across", "along", "around", "round", "ove
 _cue("prep", START, "starting point is", "start point is", "starting place is", "the start is", "from",
      "starting from", "starting at", "beginning at", "beginning from", "out of", "start at", "start from", "begin at",
      "begin from")
-_cue("weak", GOAL, "at", "near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing",
+# "within a metre of X": the distance is read out first
+_cue("weak", GOAL, "within of", "within", "at", "near",
+     "next to", "beside", "in front of", "close to", "behind", "opposite", "facing",
      "on", "in", "nearby", "across from", "up", "@", "by the side of", "right in front of", "to the left of",
      "to the right of", "on the left of", "on the right of", "left of", "right of")
 _cue("weak", PATH, "by", "under", "beneath", "below", "underneath")
