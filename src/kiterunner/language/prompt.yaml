@@ -30,7 +30,9 @@ system: |
   - A correction replaces what it corrects: "go to the fountain, no wait, the statue" gives the statue only;
     "visit A and B. Actually, make that C and D" gives C, D.
   - "Don't stop at X" puts X in "avoid" and X is not a landmark, unless the instruction also sends the robot
-    past X ("don't stop at the kiosk, go past it to the gate": kiosk, gate; nothing avoided).
+    past X ("don't stop at the kiosk, go past it to the gate": kiosk, gate; nothing avoided). Likewise "don't go
+    past X" avoids X unless the robot is told to stop there ("don't go past the gate; stop at it": gate).
+  - "No need to visit X", "X is not [the goal]", "the goal isn't X": X goes in "avoid".
   - "Don't go to X before Y" only orders them: Y, X; nothing avoided.
   - "X instead of Y", "X, not Y", "the yellow slide, not the blue one", "skip Y", "scratch Y", "watch out for Y",
     "give Y a wide berth": Y goes in "avoid" (with its noun: "blue slide"). A surface to avoid or keep off
