@@ -1266,6 +1266,13 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("Why don't you go to the barn and then the mill?", ["barn", "mill"], []),
     ("A quick trip: the barn and back to the mill.", ["barn", "mill"], []),
     ("Go to within a metre of the barn.", ["barn"], []),
+    ("The farmer said the mill is stuck, so avoid it and go to the barn.", ["barn"], ["mill"]),
+    ("I think the barn is over by the big rock. Can you find it?", ["barn by the big rock"], []),
+    ("There's a red bollard at the start of the track; go past it and stop at the barn.",
+     ["red bollard at the start of the track", "barn"], []),
+    ("The barn is near the gate. Go to the barn. Then the silo.", ["barn near the gate", "silo"], []),
+    ("Go to the barn, the mill is locked.", ["barn"], ["mill"]),
+    ("The mill is locked, go to the barn instead.", ["barn"], ["mill"]),
     # warnings are avoidance
     ("Go everywhere except the pond: the barn, then the silo.", ["barn", "silo"], ["pond"]),
     ("Go to the barn. The silo is under repair, so don't go near it.", ["barn"], ["silo"]),

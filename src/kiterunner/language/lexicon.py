@@ -99,7 +99,7 @@ _cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "fa
 # Relations naming where an object is: inside a phrase its qualifier ('the booth across the road from the kiosk').
 RELATION_CUES = ("not far from", "not too far from", "across the road from", "across the street from",
                  "across the path from", "across the lawn from", "on the far side of", "on the other side of",
-                 "on the near side of", "in the middle of", "in the centre of", "in the center of", "north of",
+                 "on the near side of", "at the start of", "at the beginning of", "in the middle of", "in the centre of", "in the center of", "north of",
                  "south of", "east of", "west of", "to the north of", "to the south of", "to the east of",
                  "to the west of",
                  *(f"at the {far}end of the {way}" for far in ("", "far ")
@@ -148,7 +148,8 @@ _cue("negafter", None, *(f"{be}{what}" for be in ("", "is ", "are ", "should be 
                                       "at a distance", "at a safe distance", "at arm's length", "a wide berth",
                                       "a miss", "plenty of room", "plenty of space", "under repair", "out of order",
                                       "under construction", "being repaired", "fenced off", "taped off",
-                                      "cordoned off", "dangerous", "unsafe")))
+                                      "cordoned off", "dangerous", "unsafe", "locked", "stuck", "broken",
+                                      "flooded")))
 _cue("offneg", None, "stay off", "keep off", "staying off", "keeping off", "stay off of", "keep off of")
 _cue("reverse", None, "the other way round", "the other way around", "other way round", "other way around",
      "in reverse order", "in the reverse order", "in reverse", "in the opposite order",
@@ -275,7 +276,9 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "wife", "husband", "brother", "sister", "family", "people", "person", "grandma", "grandpa", "granny",
            "baby", "dog", "partner", "colleague", "teacher", "vendor", "guard", "owner", "folks", "grandmother",
            "grandfather", "grandson", "granddaughter", "aunt", "uncle", "nephew", "niece", "cousin", "neighbour",
-           "neighbor", "boss", "everyone", "somebody", "someone", "group", "team", "visitor", "visitors"}
+           "neighbor", "boss", "everyone", "somebody", "someone", "group", "team", "visitor", "visitors", "farmer",
+           "ranger", "gardener", "driver", "worker", "workers", "staff", "keeper", "warden", "attendant",
+           "caretaker"}
 # Verbs whose object is a thing carried or bought, not a place ('grab a coffee at the kiosk': the kiosk).
 THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bring",
                "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up", "get",

@@ -93,6 +93,7 @@ _PAST = {"left", "got", "lost", "saw", "went", "came", "forgot", "found", "took"
 _HEDGES = {"just", "right", "directly", "immediately", "should", "will", "must", "might", "may", "could", "be",
            "probably", "usually", "always"}
 _GO_AND = {"go", "come", "try", "run", "pop", "nip"}  # 'go and sit on the bench': a verb follows
+_PLACE_HEDGES = {"over", "just", "right", "located", "situated", "somewhere", "probably", "directly"}
 _STOP_VERBS = {"stop", "halt", "pause", "wait"}
 _WHEN = {"when", "once", "as soon as", "whenever"}
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
@@ -584,6 +585,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 story["on"] = st.existential = False  # '..., so go there first': the request begins
             elif text in ("if", "otherwise", "alternatively") and fallback_ahead(i):
                 plan_b["on"] = True
+            if text in ("is", "are") and np and i + 2 < len(tokens) and tokens[i + 1][0] in _PLACE_HEDGES \
+                    and tokens[i + 2][0] in _RELATIONS:
+                i += 1  # 'the shed is over by the big rock': the relation belongs to the phrase
+                continue
             if text in ("is", "are") and np and i + 1 < len(tokens) and (tokens[i + 1][0] in _RELATIONS or (
                     tokens[i + 1][0] == "parked" and i + 2 < len(tokens) and tokens[i + 2][0] in _RELATIONS)):
                 continue  # 'whichever kiosk is closest to the gate'
@@ -715,6 +720,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     close_np()
                     st.relative = False
                     st.listing = st.listing or text == ":"
+                    if c.verbs:  # 'go to the shed, the hut is locked': what follows has its own subject
+                        c.verb_mark = len(c.phrases)
                     if st.neg == "short" or (text == ":" and st.neg and clause().avoided):
                         st.neg = None  # 'everywhere except the fountain: the kiosk, ...'
             elif kind == "and":
@@ -1104,7 +1111,8 @@ class RuleBasedExtractor(LandmarkExtractor):
         route = [m for m in placed if not (pinned and m.phrase in goal_names and m.role != START)] + pinned
         out: list[_Mention] = []
         for m in route:
-            if not out or out[-1].phrase != m.phrase:
+            # 'The shed is near the gate. Go to the shed.': a bare mention right after is the same landmark
+            if not out or (out[-1].phrase != m.phrase and (m.qualifier or m.name != out[-1].name)):
                 out.append(m)
         return out
 
