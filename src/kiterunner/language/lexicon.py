@@ -171,7 +171,7 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "you cannot miss it", "you won't miss it", "not necessarily in that order", "in any order", "in whatever order",
      "thanks for your help", "thank you for your help", "thanks for the help", "thanks for that", "if that works",
      "if that's ok", "if that's okay", "if that's alright", "if you like", "if you want", "if you don't mind",
-     "why don't you", "why don't we", "why not",
+     "why don't you", "why don't we", "why not", "i'm not sure", "not sure", "not certain", "no idea",
      "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time",
      "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that",
      "whatever you do", "say hi", "say hello", "a quick look", "a quick visit", "a quick stop", "a short stop",
@@ -307,7 +307,9 @@ DISTANCE = re.compile(rf"\b(?:for\s+)?(?:another\s+|about\s+|at\s+least\s+|at\s+
                       rf"only\s+|just\s+|~\s*)?{_NUMBER}(?:\s+or\s+so)?\s*(?:more\s+)?{_UNIT}\b(?:\s+or\s+so)?")
 # Clock times are no places: 'by 5', 'at 3 pm', 'before noon'.
 CLOCK_TIME = re.compile(r"\b(?:by|at|before|after|until|till|around|for)\s+(?:\d{1,2}(?:[:.]\d{2})?\s*(?:am|pm|"
-                        r"o'clock)?|noon|midday|midnight|lunchtime|lunch|dinner|sunset|dark)(?=[\s,.;!?]|$)")
+                        r"o'clock)?|(?:one|two|three|four|five|six|seven|eight|nine|ten|eleven|twelve)\s+o'clock|"
+                        r"(?:one|two|three|four|five|six|seven|eight|nine|ten|eleven|twelve)(?=[\s]*[,.;!?]|$)|"
+                        r"noon|midday|midnight|lunchtime|lunch|dinner|sunset|dark)(?=[\s,.;!?]|$)")
 SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|right)(?:[- ]hand)?(?:\s+side)?\b"
                   r"(?!\s+of\b)"
                   r"|\b(?:keeping|keep)\s+(?:it|them)\s+(?:on\s+)?(?:your\s+)?(?:left|right)\b"

@@ -417,7 +417,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                     story["people_at"] = self._place_of(mention) or mention
                 scene.append(mention)  # 'there's a kiosk and a fountain': named, not yet visited
                 return
-            if st.neg:
+            if st.neg or st.offneg:  # 'keep off the slide': a landmark, kept away from
                 mention.soft_avoid = st.soft_neg
                 avoid.append(mention)
                 clause().avoided.append(mention)
@@ -623,8 +623,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 continue
             if text in ("there", "it"):
                 clause().refers = True
-            if text in ("it", "them") and st.keep_away and memory["last"] is not None and not np:
-                avoid.append(memory["last"])  # 'the pond is muddy, stay away from it' (not 'don't go through it')
+            if text in ("it", "them") and (st.keep_away or st.offneg) and memory["last"] is not None and not np:
+                # 'the pond is muddy, stay away from it' (not 'don't go through it'); 'the slide is wet, keep off
+                # it'; 'there's a wedding at the statue, don't go near it': the statue
+                avoid.append(self._place_of(memory["last"]) or memory["last"])
                 continue
             referent = memory["last"]
             goes_there = kind == "way" and text in ("go there", "get there", "head there") and not clause().phrases
@@ -909,6 +911,12 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if np:
                     np.append("the" if text == "teh" else text)
                 st.det = True
+            elif kind == "word" and st.det and np and np[-1] in self._nouns and text.endswith("s") \
+                    and not text.endswith(("ss", "'s")) and text[:-1] not in self._lexicon_words \
+                    and text[:-2] not in self._lexicon_words:
+                close_np(before_word=True)  # 'the red car belongs to my wife', 'the gate closes at six': its verb
+                st.role = st.weak = st.verb_role = None
+                st.introduced = True
             else:  # a noun, an unknown word or a verb used as a noun: part of a landmark phrase
                 nxt = tokens[i + 1][1] if i + 1 < len(tokens) else None
                 if kind == "word" and not np and not st.det and (
@@ -1111,8 +1119,10 @@ class RuleBasedExtractor(LandmarkExtractor):
         route = [m for m in placed if not (pinned and m.phrase in goal_names and m.role != START)] + pinned
         out: list[_Mention] = []
         for m in route:
-            # 'The shed is near the gate. Go to the shed.': a bare mention right after is the same landmark
-            if not out or (out[-1].phrase != m.phrase and (m.qualifier or m.name != out[-1].name)):
+            # 'The shed is near the gate. Go to the shed.', 'a big tree ... go to the tree': a bare mention right
+            # after is the same landmark
+            words = m.name.split()
+            if not out or (out[-1].phrase != m.phrase and (m.qualifier or words != out[-1].name.split()[-len(words):])):
                 out.append(m)
         return out
 
