@@ -99,9 +99,9 @@ _cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "fa
 # Relations naming where an object is: inside a phrase its qualifier ('the booth across the road from the kiosk').
 RELATION_CUES = ("not far from", "not too far from", "across the road from", "across the street from",
                  "across the path from", "across the lawn from", "on the far side of", "on the other side of",
-                 "on the near side of", "at the start of", "at the beginning of", "in the middle of", "in the centre of", "in the center of", "north of",
-                 "south of", "east of", "west of", "to the north of", "to the south of", "to the east of",
-                 "to the west of",
+                 "on the near side of", "at the start of", "at the beginning of", "in the middle of",
+                 "in the centre of", "in the center of", "north of", "south of", "east of", "west of",
+                 "to the north of", "to the south of", "to the east of", "to the west of",
                  *(f"at the {far}end of the {way}" for far in ("", "far ")
                    for way in ("path", "road", "trail", "street", "lane", "track")))
 _cue("rel", None, *RELATION_CUES)
