@@ -1276,6 +1276,9 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("The blue car belongs to my wife. Drive to it.", ["blue car"], []),
     ("I remember a big tree near the barn. Go to the tree.", ["big tree near the barn"], []),
     ("I'm not sure where the kiosk is, but it's near the barn I think. Take me there.", ["kiosk near the barn"], []),
+    ("The last stop is the barn; the first, the silo.", ["silo", "barn"], []),
+    ("Go to the barn, then the silo, then back to it.", ["barn", "silo", "barn"], []),
+    ("Shed (1), gate (2), water tank (3).", ["shed", "gate", "water tank"], []),
     # warnings are avoidance
     ("Go everywhere except the pond: the barn, then the silo.", ["barn", "silo"], ["pond"]),
     ("The mill is wet; keep off it and head to the barn.", ["barn"], ["mill"]),

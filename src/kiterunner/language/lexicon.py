@@ -319,7 +319,7 @@ SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|righ
 # Numbered steps ('1.', '2)', 'step two:') and arrows between landmarks are sequence steps.
 _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|\(?[a-h]\)|"
                         r"step\s+(?:\d{1,2}|one|two|three|four|five)\s*:?)"
-                        r"(?=\s)")
+                        r"(?=\s)|(?<=[a-z])\s*\(\d{1,2}\)(?=[\s,.;]|$)")  # 'hut (1), tank (2)'
 # 'start: gate; middle - signpost; end: hut': labelled steps of a route
 _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginning|middle|then|next|via|end|finish|goal|"
                           r"destination|objective|target|checkpoint|final|final stop|last stop)\s*[:\u2013\u2014-]\s+")

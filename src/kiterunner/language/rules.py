@@ -623,6 +623,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                 continue
             if text in ("there", "it"):
                 clause().refers = True
+            if text in ("it", "there") and i and tokens[i - 1][0] == "back to" and not (st.neg or np) \
+                    and memory["positive"] is not None:
+                earlier = next((m for m in reversed(listed) if m.phrase != memory["positive"].phrase), None)
+                if earlier is not None:  # 'the kiosk, then the statue, then back to it': where it came from
+                    add_landmark(_Mention(earlier.name, earlier.qualifier, earlier.head))
+                    memory["positive"] = memory["last"] = earlier
+                    continue
             if text in ("it", "them") and (st.keep_away or st.offneg) and memory["last"] is not None and not np:
                 # 'the pond is muddy, stay away from it' (not 'don't go through it'); 'the slide is wet, keep off
                 # it'; 'there's a wedding at the statue, don't go near it': the statue
@@ -689,6 +696,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     and tokens[i - 1][0] == "the" and tokens[i - 2][1] in ("noun", "word") and (
                         i + 1 == len(tokens) or tokens[i + 1][1] in ("comma", "hard", "and")):
                 st.det = in_phrase = False  # 'the fountain is the first stop, the kiosk the second': its position
+            if kind in ("pin", "first", "next") and text in ORDINALS and in_phrase and not np and i + 2 < len(tokens) \
+                    and tokens[i + 1][1] == "comma" and tokens[i + 2][1] in ("det", "noun"):
+                st.det = in_phrase = False  # 'the last stop is the phone box; the first, the bench': a position
             if kind in ("pin", "first", "next") and text in ORDINALS | {"secondly", "thirdly"} and in_phrase and not np:
                 kind = "word"  # 'the last kiosk', 'the first bench'
             if kind in ("hard", "comma") and correcting["earlier"] and (correcting["added"] or np):
