@@ -800,6 +800,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     clause().rel = "first"  # ', having first passed the slide': before the clause it follows
                 clause().started = True
                 st.introduced = True
+            elif kind == "way" and text in ("between them", "in between them") and np and len(segments) > 1 \
+                    and len(segments[-1]) == 1 and not segments[-1][0].sentence:
+                close_np()  # '..., then the statue between them': a step of the sequence, and where the statue is
             elif kind in ("first", "before_ref", "way"):
                 clause().positioned = clause().positioned or bool(np)  # 'the statue first, and ...'
                 said_of_phrase = kind == "before_ref" and (bool(np) or tokens[i - 1][0] in ("comes", "come", "goes",
