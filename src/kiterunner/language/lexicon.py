@@ -322,11 +322,14 @@ _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|\(?[a-h]\)|"
                         r"(?=\s)|(?<=[a-z])\s*\(\d{1,2}\)(?=[\s,.;]|$)")  # 'hut (1), tank (2)'
 # 'start: gate; middle - signpost; end: hut': labelled steps of a route
 _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginning|middle|then|next|via|end|finish|goal|"
-                          r"destination|objective|target|checkpoint|final|final stop|last stop)\s*[:\u2013\u2014-]\s+")
+                          r"destination|objective|target|checkpoint|final|final stop|last stop|route)\s*[:\u2013\u2014-]\s+")
 _LABEL_AS = {"start": "start at", "beginning": "start at", "middle": "then", "then": "then", "next": "then",
              "via": "via", "end": "end at", "finish": "end at", "goal": "end at", "destination": "end at",
              "objective": "end at", "target": "end at", "checkpoint": "via", "final": "end at", "final stop": "end at",
-             "last stop": "end at"}
+             "last stop": "end at", "route": "take"}
+# "the gate's the goal", "the kiosk's on the left": 's is 'is' before an article or a preposition
+_CONTRACTED_IS = re.compile(r"(?<=[a-z])'s(?=\s+(?:the|a|an|your|my|our|on|in|at|near|next|by|behind|where|over|just|"
+                            r"right|past|beyond|opposite|beside)\b)")
 _BULLET = re.compile(r"[\n\r\u2022\u00b7\u25aa\u25e6\u2023*]+")
 _ARROW = re.compile(r"\s*(?:->|=>|\u2192|>+)\s*")
 _DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")
@@ -482,7 +485,7 @@ def clean_text(instruction: str) -> str:
     commas, and chat shorthand spelt out."""
     text = instruction.lower().replace("\u2019", "'").replace("\u2018", "'").replace("\u201c", '"')
     text = _ASIDE.sub(" ", _BULLET.sub(" . ", text)).replace("and/or", "and")
-    text = _ROUTE_LABEL.sub(lambda m: f" {_LABEL_AS[m.group(1)]} ", text)
+    text = _ROUTE_LABEL.sub(lambda m: f" {_LABEL_AS[m.group(1)]} ", _CONTRACTED_IS.sub(" is", text))
     text = _LIST_MARK.sub(" . ", text)
     text = _FOUR_AS_FOR.sub("for ", _TWO_AS_TO.sub("to ", text))
     text = _SEPARATOR.sub(" , ", text)

@@ -693,7 +693,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().verb_mark = 0
             in_phrase = bool(np) or st.det
             if kind in ("pin", "first", "next") and text in ORDINALS and in_phrase and not np and i >= 2 \
-                    and tokens[i - 1][0] == "the" and tokens[i - 2][1] in ("noun", "word") and (
+                    and tokens[i - 1][0] == "the" and (tokens[i - 2][1] in ("noun", "word")
+                                                       or tokens[i - 2][0] in _COPULAS) and (
                         i + 1 == len(tokens) or tokens[i + 1][1] in ("comma", "hard", "and")):
                 st.det = in_phrase = False  # 'the fountain is the first stop, the kiosk the second': its position
             if kind in ("pin", "first", "next") and text in ORDINALS and in_phrase and not np and i + 2 < len(tokens) \
