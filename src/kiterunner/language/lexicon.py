@@ -322,7 +322,8 @@ _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|\(?[a-h]\)|"
                         r"(?=\s)|(?<=[a-z])\s*\(\d{1,2}\)(?=[\s,.;]|$)")  # 'hut (1), tank (2)'
 # 'start: gate; middle - signpost; end: hut': labelled steps of a route
 _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginning|middle|then|next|via|end|finish|goal|"
-                          r"destination|objective|target|checkpoint|final|final stop|last stop|route)\s*[:\u2013\u2014-]\s+")
+                          r"destination|objective|target|checkpoint|final|final stop|last stop|route)"
+                          r"\s*[:\u2013\u2014-]\s+")
 _LABEL_AS = {"start": "start at", "beginning": "start at", "middle": "then", "then": "then", "next": "then",
              "via": "via", "end": "end at", "finish": "end at", "goal": "end at", "destination": "end at",
              "objective": "end at", "target": "end at", "checkpoint": "via", "final": "end at", "final stop": "end at",
