@@ -1282,6 +1282,8 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("Go to the big barn, then the small one, then the silo between them.", ["big barn", "small barn", "silo"], []),
     ("The gate's the goal; the barn and the silo on the way, in that order.", ["barn", "silo", "gate"], []),
     ("The barn's the first place to go, and the silo's the second.", ["barn", "silo"], []),
+    ("After you've finished at the barn, go to the silo.", ["barn", "silo"], []),
+    ("Once you have photographed the barn and toured the silo, stop at the mill.", ["barn", "silo", "mill"], []),
     # warnings are avoidance
     ("Go everywhere except the pond: the barn, then the silo.", ["barn", "silo"], ["pond"]),
     ("The mill is wet; keep off it and head to the barn.", ["barn"], ["mill"]),

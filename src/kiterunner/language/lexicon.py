@@ -188,7 +188,8 @@ for _w in ("reach", "reaching", "reached", "arrive", "arriving", "arrived", "get
            "pull", "come", "coming", "check", "checking", "checked", "look", "looking", "looked", "inspect",
            "inspecting", "photograph", "photographing", "stopped", "conclude", "wrap", "drop", "swing", "been",
            "arrives", "ends", "finishes", "stops", "tour", "touring", "terminate", "terminates", "terminating",
-           "hold", "holding", "sit", "sitting", "relax", "relaxing"):
+           "hold", "holding", "sit", "sitting", "relax", "relaxing", "finished", "ended", "arrived", "halted",
+           "paused", "waited"):
     VERB_ROLES[_w] = GOAL
 for _w in ("start", "starting", "begin", "beginning", "leave", "leaving", "depart", "departing", "exit"):
     VERB_ROLES[_w] = START

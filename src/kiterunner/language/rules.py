@@ -92,6 +92,7 @@ _PAST = {"left", "got", "lost", "saw", "went", "came", "forgot", "found", "took"
 # Between 'it' and where it is: 'it should be near the fountain', "it's just past the gate"
 _HEDGES = {"just", "right", "directly", "immediately", "should", "will", "must", "might", "may", "could", "be",
            "probably", "usually", "always"}
+_HAVE = {"you've", "i've", "we've", "have", "has", "had", "having", "been"}  # 'after you've tidied the bench'
 _GO_AND = {"go", "come", "try", "run", "pop", "nip"}  # 'go and sit on the bench': a verb follows
 _PLACE_HEDGES = {"over", "just", "right", "located", "situated", "somewhere", "probably", "directly"}
 _STOP_VERBS = {"stop", "halt", "pause", "wait"}
@@ -903,7 +904,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.verb_role = role
                 st.neg, st.expect_verb = neg, False
                 st.copula = text in _COPULAS
-                st.thing = text in THING_VERBS
+                st.thing = text in THING_VERBS and i + 1 < len(tokens) and tokens[i + 1][1] == "det"  # not 'have seen'
                 st.introduced = True
                 if text in _PIN_VERBS:
                     clause().pin = True
@@ -938,11 +939,12 @@ class RuleBasedExtractor(LandmarkExtractor):
                         or (text.endswith("ing") and nxt in ("det", "prep", "weak", "lead"))
                         or (i + 1 < len(tokens) and tokens[i + 1][0] in _OBJECT_PRONOUNS)
                         or (i and tokens[i - 1][0] in _SUBJECTS | {"it", "you"})
-                        or (i > 1 and tokens[i - 1][1] == "and" and tokens[i - 2][0] in _GO_AND)):
+                        or (i > 1 and tokens[i - 1][1] == "and" and tokens[i - 2][0] in _GO_AND)
+                        or (text.endswith("ed") and i and tokens[i - 1][0] in _HAVE)):
                     # An unknown word opening a clause before an article or preposition is an imperative verb, and
                     # so is one before an object pronoun ('sorry to bother you').
                     st.role = st.weak = st.verb_role = None
-                    st.expect_verb = False
+                    st.expect_verb = st.thing = False
                     st.introduced = True
                     clause().started = True
                     continue
