@@ -1284,6 +1284,8 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("The barn's the first place to go, and the silo's the second.", ["barn", "silo"], []),
     ("After you've finished at the barn, go to the silo.", ["barn", "silo"], []),
     ("Once you have photographed the barn and toured the silo, stop at the mill.", ["barn", "silo", "mill"], []),
+    ("Go to the barn which is near to the silo.", ["barn near to the silo"], []),
+    ("Go to the kiosk who is yellow.", ["yellow kiosk"], []),
     # warnings are avoidance
     ("Go everywhere except the pond: the barn, then the silo.", ["barn", "silo"], ["pond"]),
     ("The mill is wet; keep off it and head to the barn.", ["barn"], ["mill"]),

@@ -97,7 +97,7 @@ _cue("weak", GOAL, "within of", "within", "at", "near",
 _cue("weak", PATH, "by", "under", "beneath", "below", "underneath")
 _cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "farthest from", "right next to")
 # Relations naming where an object is: inside a phrase its qualifier ('the booth across the road from the kiosk').
-RELATION_CUES = ("not far from", "not too far from", "across the road from", "across the street from",
+RELATION_CUES = ("near to", "not far from", "not too far from", "across the road from", "across the street from",
                  "across the path from", "across the lawn from", "on the far side of", "on the other side of",
                  "on the near side of", "at the start of", "at the beginning of", "in the middle of",
                  "in the centre of", "in the center of", "north of", "south of", "east of", "west of",
@@ -175,7 +175,7 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time",
      "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that",
      "whatever you do", "say hi", "say hello", "a quick look", "a quick visit", "a quick stop", "a short stop",
-     "a brief stop", "a look", "touch base")
+     "a brief stop", "a look", "touch base", "do the needful")
 
 VERB_ROLES: dict[str, int | None] = {}
 for _w in ("pass", "passes", "passed", "cross", "crossing", "crossed", "circle", "circling", "skirt", "skirting",

@@ -593,7 +593,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             if text in ("is", "are") and np and i + 1 < len(tokens) and (tokens[i + 1][0] in _RELATIONS or (
                     tokens[i + 1][0] == "parked" and i + 2 < len(tokens) and tokens[i + 2][0] in _RELATIONS)):
                 continue  # 'whichever kiosk is closest to the gate'
-            if text in ("that", "which", "that's", "which's") and np:
+            if text in ("that", "which", "that's", "which's", "who", "who's") and np:
                 j = i + 1  # 'the bench that is near the statue': the relation belongs to the phrase
                 while j < len(tokens) and tokens[j][0] in _BEING:
                     j += 1
