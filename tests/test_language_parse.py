@@ -1286,6 +1286,7 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     ("Once you have photographed the barn and toured the silo, stop at the mill.", ["barn", "silo", "mill"], []),
     ("Go to the barn which is near to the silo.", ["barn near to the silo"], []),
     ("Go to the kiosk who is yellow.", ["yellow kiosk"], []),
+    ("Pay the barn a visit, then hang a left at the silo and park it by the mill.", ["barn", "silo", "mill"], []),
     # warnings are avoidance
     ("Go everywhere except the pond: the barn, then the silo.", ["barn", "silo"], ["pond"]),
     ("The mill is wet; keep off it and head to the barn.", ["barn"], ["mill"]),

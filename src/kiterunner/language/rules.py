@@ -659,7 +659,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     and not (np or clause().phrases):
                 st.existential = True
                 continue
-            if text in _DESCRIBERS and memory["positive"] is not None and not np:
+            # ('park it by the bench': 'it' is an object there, not the subject of a description)
+            if text in _DESCRIBERS and memory["positive"] is not None and not np \
+                    and not (i and tokens[i - 1][1] == "verb"):
                 j = i + 1  # 'It's next to the fountain.': a qualifier of the landmark just named
                 while j < len(tokens) and tokens[j][0] in _BEING | _HEDGES:
                     j += 1
