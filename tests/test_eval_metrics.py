@@ -138,9 +138,12 @@ def test_no_progress_after_30_s_not_29():
 
 def test_blocked_reset_point_is_skipped():
     blocked = lambda x, y: not (11.0 <= x <= 13.2)  # an obstacle on the route from x = 11 to 13.2 m
-    m = InterventionMonitor(STRAIGHT, InterventionConfig(reset_ahead_m=2.0), blocked)
+    m = InterventionMonitor(STRAIGHT, InterventionConfig(reset_ahead_m=2.0, reset_clearance_m=0.0), blocked)
     fired = drive(m, [(0.1 * i, 0.0) for i in range(101)], collided={100})
     assert fired[0].reset_pose == pytest.approx((13.5, 0.0, 0.0))  # 12.0, 12.5, 13.0 are blocked
+    clear = InterventionMonitor(STRAIGHT, InterventionConfig(reset_ahead_m=2.0, reset_clearance_m=0.5), blocked)
+    fired = drive(clear, [(0.1 * i, 0.0) for i in range(101)], collided={100})
+    assert fired[0].reset_pose == pytest.approx((14.0, 0.0, 0.0))  # 13.5 is free but 0.3 m from the obstacle
     nowhere = InterventionMonitor(STRAIGHT, InterventionConfig(), lambda x, y: False)
     ev = nowhere.step(0.0, 0.0, 0.0, True)
     assert not ev.reset_free and ev.reset_pose == pytest.approx((2.0, 0.0, 0.0))
@@ -158,7 +161,18 @@ def test_reset_at_the_end_falls_back_behind_when_every_point_ahead_is_taken():
     person = lambda x, y: not (x >= 97.0)  # noqa: E731 - the route's last 3 m are taken
     m = InterventionMonitor(STRAIGHT, InterventionConfig(reset_ahead_m=2.0), person)
     ev = drive(m, [(0.5 * i, 0.0) for i in range(191)], dt=0.5, collided={190})[0]  # collides at x = 95 m
-    assert ev.reset_free and ev.reset_pose == pytest.approx((96.5, 0.0, 0.0))
+    assert ev.reset_free and ev.reset_pose == pytest.approx((96.0, 0.0, 0.0))  # 0.5 m clear of them
+
+
+def test_reset_keeps_clear_of_what_the_route_grazes_and_settles_for_free_when_nothing_is_clear():
+    bush = lambda x, y: not (14.0 <= x <= 16.0 and 0.2 <= y <= 2.0)  # noqa: E731 - beside the route, 0.2 m off it
+    m = InterventionMonitor(STRAIGHT, InterventionConfig(reset_ahead_m=2.0), bush)
+    ev = drive(m, [(0.1 * i, 0.0) for i in range(121)], collided={120})[0]  # collides at x = 12 m
+    assert ev.reset_pose == pytest.approx((16.5, 0.0, 0.0))  # 14-16 m graze the bush; ahead is searched first
+    narrow = lambda x, y: abs(y) < 0.3  # noqa: E731 - a 0.6 m wide lane: nowhere clear, everywhere on it free
+    m = InterventionMonitor(STRAIGHT, InterventionConfig(reset_ahead_m=2.0), narrow)
+    ev = drive(m, [(0.1 * i, 0.0) for i in range(121)], collided={120})[0]
+    assert ev.reset_free and ev.reset_pose == pytest.approx((14.0, 0.0, 0.0))
 
 
 def test_cap_exhausts():

@@ -168,6 +168,97 @@ def test_policy_reports_a_black_camera_and_gps_dropouts(env_and_task):
     assert "camera frame is black" in messages and "no GPS fix" in messages
 
 
+def test_pose_filter_restarts_at_a_jump_instead_of_smoothing_it():
+    from kiterunner.navigation.follower import PoseFilter
+
+    f = PoseFilter(0.35, 0.05, jump_m=6.0)
+    for k in range(10):  # standing at the origin
+        f.update(np.array([0.0, 0.0]), 0.0, 0.2 * k)
+    f.update(np.array([3.0, 0.0]), 0.0, 2.0)  # GPS noise: smoothed
+    assert not f.jumped and 0.5 < f.pose[0] < 1.5
+    f.update(np.array([40.0, 5.0]), 0.0, 2.2)  # carried away: taken as it is, without a velocity kick
+    assert f.jumped and f.pose[:2] == (40.0, 5.0) and np.allclose(f.v, 0.0)
+    f.update(np.array([40.0, 5.0]), 0.0, 2.4)
+    assert not f.jumped and f.pose[:2] == (40.0, 5.0)
+
+
+def _started(env_and_task):
+    """A GPS-only policy that has acted once on the task (its route planned), and that first observation."""
+    _, obs, task = env_and_task
+    policy = make_policy("gp-only", seed=0, **FAST)
+    policy.reset(task)
+    o = Observation.from_env(obs)
+    policy.act(o)
+    return policy, o
+
+
+def test_policy_moved_along_its_route_relocalises_and_counts_the_landmarks_passed(env_and_task):
+    policy, o = _started(env_and_task)
+    f = policy.follower
+    r = f.route
+    assert len(r.landmark_index) >= 2 and f.passed == 0
+    first = r.landmark_index[0]
+    k = min(first + 2, len(r.nodes) - 1)  # just past the first landmark's node
+    policy.act(_observation_at(policy, o, r.positions[k], 0.2))
+    assert f.current >= first and f.passed == 1
+    assert any("moved by GPS" in m for m in policy.status())
+    assert len(policy.frames) <= 1  # the view history of the old place was dropped
+
+
+def _observation_at(policy, o, xy, dt: float) -> Observation:
+    lon, lat = policy._gps_to_map.transform(*xy, direction="INVERSE")
+    return Observation(o.rgb, np.array([lat, lon, 1.0]), o.heading, o.time + dt)
+
+
+def test_the_last_landmark_seen_as_well_as_its_node_sees_it_ends_the_drive(env_and_task):
+    """Within view_m of the last landmark's node by GPS, every earlier landmark passed, a camera view matching the
+    landmark's words view_ratio times as well as the node's own views is arrival; a poorer match, or an earlier
+    landmark still to pass, changes nothing."""
+    policy, _ = _started(env_and_task)
+    f, r = policy.follower, policy.follower.route
+    last = (*(r.positions[-1] + np.array([0.5 * f.config.view_m, 0.0])), 0.0)
+    assert len(r.landmark_index) > 1 and f.last_landmark_in_reach(last, True) is None  # earlier landmarks first
+    while len(r.landmark_index) > 1:
+        f.current = r.landmark_index[0]
+        f.localise(None, (*r.positions[f.current], 0.0), True, 0.0)
+    node_s = float(f.similarity[r.nodes[-1], len(f.landmarks) - 1])
+    far = (*(r.positions[-1] + np.array([2.0 * f.config.view_m, 0.0])), 0.0)
+    assert f.last_landmark_in_reach(last, True) == (f.landmarks[-1], pytest.approx(node_s))
+    assert f.last_landmark_in_reach(far, True) is None and f.last_landmark_in_reach(last, False) is None
+    good = f.config.view_ratio * node_s
+    f.see_last_landmark(good - 0.02, node_s, 10.0)
+    assert not f.arrived(last)
+    f.see_last_landmark(good + 0.01, node_s, 11.0)
+    assert f.arrived(last) and "sees the last landmark" in f.events[-1]
+    assert f.last_landmark_in_reach(last, True) is None  # asked once, not every cycle after
+
+
+def test_policy_compares_its_view_with_the_last_landmark_when_near_it(env_and_task, monkeypatch):
+    policy, o = _started(env_and_task)
+    f = policy.follower
+    monkeypatch.setattr(f, "last_landmark_in_reach", lambda pose, fix_ok: (f.landmarks[-1], 0.3))
+    asked = []
+    monkeypatch.setattr(policy, "_view_similarity", lambda rgb, words: asked.append(words) or 0.2)
+    assert not policy.act(Observation(o.rgb, o.gps, o.heading, o.time + 0.5)).done
+    black = Observation(np.zeros_like(o.rgb), o.gps, o.heading, o.time + 1.0)
+    policy.act(black)  # nothing to compare on a black frame
+    assert asked == [f.landmarks[-1]]
+    monkeypatch.setattr(policy, "_view_similarity", lambda rgb, words: asked.append(words) or 0.4)
+    monkeypatch.setattr(f.route, "landmark_index", f.route.landmark_index[-1:])
+    assert policy.act(Observation(o.rgb, o.gps, o.heading, o.time + 1.5)).done
+
+
+def test_view_similarity_is_the_matchers_cosine_of_the_frame_and_the_words(env_and_task):
+    from kiterunner.language.matching import load_matcher
+
+    env, obs, task = env_and_task
+    policy = make_policy("gp-only", seed=0, **FAST)
+    policy.reset(task)
+    rgb = np.asarray(obs["rgb"])
+    want = float(load_matcher("kite").similarity([rgb], ["a red telephone box"])[0, 0])
+    assert policy._view_similarity(rgb, "a red telephone box") == pytest.approx(want, abs=1e-5)
+
+
 def test_policy_refuses_a_map_that_does_not_overlap_the_graph(env_and_task, tmp_path):
     from kiterunner.geo import GeoFrame, write_rgb_geotiff
 

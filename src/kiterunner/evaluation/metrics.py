@@ -15,7 +15,8 @@ pose once per control step against the task's ground-truth optimal route; a rule
   route) has not grown by `progress_m` within `no_progress_s` seconds, i.e. it is stuck, circling or lost and would
   need to be carried on.
 The operator then puts the robot back on the route `reset_ahead_m` past its progress, facing along the route (a
-little further where that spot is occupied), and no rule fires for `grace_s` seconds. After `max_interventions`
+little further where that spot is occupied or leaves less than `reset_clearance_m` of free ground around the
+robot), and no rule fires for `grace_s` seconds. After `max_interventions`
 the trial counts as failed.
 """
 
@@ -158,6 +159,10 @@ class InterventionConfig:
     max_interventions: int = 25  # the trial is failed after this many
     reset_ahead_m: float = 2.0  # the robot is put back this far along the route past its progress
     grace_s: float = 3.0  # after an intervention no rule fires for this long
+    # The operator sets the robot down with this much free ground around it (beyond the footprint the
+    # traversability test already allows for), not touching the bush the optimal route grazes; a route point
+    # without it is skipped like an occupied one (the nearest free point is taken when no point has it).
+    reset_clearance_m: float = 0.5
 
     def __post_init__(self) -> None:
         _check_number("corridor_m", self.corridor_m, 0.0, 1000.0, low_open=True)
@@ -165,6 +170,7 @@ class InterventionConfig:
         _check_number("progress_m", self.progress_m, 0.0, 1000.0, low_open=True)
         _check_number("reset_ahead_m", self.reset_ahead_m, 0.0, 1000.0)
         _check_number("grace_s", self.grace_s, 0.0, 3600.0)
+        _check_number("reset_clearance_m", self.reset_clearance_m, 0.0, 10.0)
         if not isinstance(self.collision, bool):
             raise ConfigError(f"collision must be true or false, got {self.collision!r}")
         if isinstance(self.max_interventions, bool) or not isinstance(self.max_interventions, int) \
@@ -268,15 +274,20 @@ class InterventionMonitor:
         return event
 
     def _reset_point(self) -> tuple[tuple[float, float, float], float, bool]:
-        """The first free route point from progress + reset_ahead_m on, in 0.5 m steps up to 20 m further (never
-        past the route's end); else, as near the route's end a pedestrian may stand on every point left, the nearest
-        free one behind it, up to 20 m back; the first candidate (not free) when there is none."""
+        """The first clear route point (free, with `reset_clearance_m` of free ground around it) from progress +
+        reset_ahead_m on, in 0.5 m steps up to 20 m further (never past the route's end); else, as near the route's
+        end a pedestrian may stand on every point left, the nearest clear one behind it, up to 20 m back; failing
+        those, the same search for a point that is merely free; the first candidate (not free) when there is none."""
         s0 = min(self.route.progress + self.config.reset_ahead_m, self.route.length)
         steps = range(1, int(RESET_SEARCH_M / RESET_STEP_M) + 1)
         ahead = [s0 + k * RESET_STEP_M for k in (0, *steps) if s0 + k * RESET_STEP_M <= self.route.length]
         behind = [s0 - k * RESET_STEP_M for k in steps if s0 - k * RESET_STEP_M >= 0.0]
-        for s in ahead + behind:
-            pose = self.route.point_at(s)
-            if self._is_free(pose[0], pose[1]):
-                return pose, s, True
+        c = self.config.reset_clearance_m
+        ring = [(c * math.cos(a), c * math.sin(a)) for a in np.linspace(0.0, 2 * math.pi, 8, endpoint=False)]
+        for around in ((ring if c > 0 else []), []):
+            for s in ahead + behind:
+                pose = self.route.point_at(s)
+                if self._is_free(pose[0], pose[1]) and all(self._is_free(pose[0] + dx, pose[1] + dy)
+                                                           for dx, dy in around):
+                    return pose, s, True
         return self.route.point_at(s0), s0, False

@@ -227,7 +227,7 @@ class RouteFollowingPolicy(NavigationPolicy):
             distance_fn=planner.predict_distance if planner else None,
             localisation_features=planner.localisation if planner else None,
             adjacency=self._adjacency(graph_key, nodes), avoid=self.avoid, avoid_similarity=avoid_S)
-        self.pose = PoseFilter(cfg.follower.gps_alpha, cfg.follower.gps_beta)
+        self.pose = PoseFilter(cfg.follower.gps_alpha, cfg.follower.gps_beta, cfg.follower.gps_jump_m)
         span = (planner.context_frames - 1) * planner.context_stride + 1 if planner else 1
         self.frames: deque = deque(maxlen=span)
         self._recent: deque = deque(maxlen=cfg.stuck_frames)  # small grey frames for the stuck test, every method
@@ -239,6 +239,7 @@ class RouteFollowingPolicy(NavigationPolicy):
         self._trajectory: np.ndarray | None = None
         self._done = False
         self._events: list[str] = []
+        self._texts: dict[str, np.ndarray] = {}  # landmark words -> the matcher's text embedding
         self._flags: set[str] = set()
         self._info: dict = {}
         self.compute_ms = []
@@ -310,6 +311,12 @@ class RouteFollowingPolicy(NavigationPolicy):
         else:
             self._note(f"gps{int(t // 10)}", f"t={t:.0f}s: no GPS fix; carrying the pose estimate")
         self.pose.update(fix, o.heading, o.time)
+        if self.pose.jumped and f.route is not None:
+            # Moved by someone: the frames seen before show another place, and the plan in hand starts elsewhere.
+            self.frames.clear()
+            self._recent.clear()
+            self._turn_until = self._last_plan_t = -math.inf
+            f.relocate(np.array(self.pose.pose[:2]), t)
         blind = camera_blind(o.rgb)
         period = planner.frame_period_s if planner is not None else _NO_PLANNER_FRAME_PERIOD_S
         if not blind and o.time - self._last_frame_t >= period - 1e-6:
@@ -347,6 +354,9 @@ class RouteFollowingPolicy(NavigationPolicy):
                        + ("planning on the map alone" if self.map is not None else "stopping (no map to plan on)"))
             context = None
         f.localise(context, pose, fix_ok, t)
+        seen = None if blind else f.last_landmark_in_reach(pose, fix_ok)
+        if seen is not None:
+            f.see_last_landmark(self._view_similarity(o.rgb, seen[0]), seen[1], t)
         if f.arrived(pose):
             self._done = True
             return Action.stop(done=True, status="arrived"), None
@@ -362,6 +372,13 @@ class RouteFollowingPolicy(NavigationPolicy):
             return self._plan_without_planner(blind), None
         loc = planner.localisation(f.node_offsets([sub], pose, fix_ok))
         return None, _PlanRequest(context, f.route.images[sub], None if loc is None else loc[0], self.generator)
+
+    def _view_similarity(self, rgb: np.ndarray, words: str) -> float:
+        """The VLP matcher's cosine between the camera frame and a landmark's words (texts embedded once)."""
+        matcher = _matcher(self.config.matcher, self.config.matcher_path)
+        if words not in self._texts:
+            self._texts[words] = matcher.encode_texts([words])[0]
+        return float(matcher.encode_images([np.asarray(rgb, dtype=np.uint8)])[0] @ self._texts[words])
 
     def _turn_on_spot(self, towards_left: float) -> None:
         """Rotate in place towards the side `towards_left` gives (> 0: left): the controller turns on the spot

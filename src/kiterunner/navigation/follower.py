@@ -41,6 +41,10 @@ class FollowerConfig:
     gps_alpha: float = 0.35  # alpha-beta filter gains (per fix)
     gps_beta: float = 0.05
     gps_timeout_s: float = 5.0  # without a fix for longer, the GPS offsets are not given to the planner
+    # A fix this far from the filter's prediction means the robot was moved (carried back by an operator): the
+    # filter restarts at the fix (no velocity kick from the jump) and the robot relocalises along the whole route.
+    # Consumer GPS wanders by a few metres at most between fixes, so 6 m is far outside its noise.
+    gps_jump_m: float = 6.0
     relocalise_m: float = 10.0
     relocalise_ahead: int = 12  # route nodes past the current one that GPS relocalisation may jump to
     replan_m: float = 18.0
@@ -51,6 +55,12 @@ class FollowerConfig:
     # this close by GPS, and the robot heads on to the node after it instead of into the landmark.
     landmark_pass_m: float = 5.0
     arrive_frames: float = 2.0  # ... or the distance head puts it this few frames away
+    # ... or, within this of the last landmark's node by GPS, the camera's view matches the landmark's words at
+    # least `view_ratio` times as well as that node's own views do (the VLP's matcher on the live frame): the
+    # robot sees the landmark as the node saw it, whatever GPS says, and stops instead of pushing on into it.
+    # 0 turns it off. 1.1 (tuning park 900; 1.0 stopped two trials of six just beyond the 8 m of success).
+    view_m: float = 10.0
+    view_ratio: float = 1.1
     turn_in_place_deg: float = 100.0  # a subgoal further off the heading is turned towards on the spot
 
     def __post_init__(self) -> None:
@@ -58,11 +68,14 @@ class FollowerConfig:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ConfigError(f"FollowerConfig.{name} must be a positive integer, got {v!r}")
-        for name in ("margin_frames", "margin_m", "gps_timeout_s", "relocalise_m", "replan_m", "goal_ahead_m",
-                     "arrive_m", "landmark_pass_m", "arrive_frames", "turn_in_place_deg"):
+        for name in ("margin_frames", "margin_m", "gps_timeout_s", "gps_jump_m", "relocalise_m",
+                     "replan_m", "goal_ahead_m", "arrive_m", "landmark_pass_m", "arrive_frames", "turn_in_place_deg",
+                     "view_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ConfigError(f"FollowerConfig.{name} must be a non-negative number, got {v!r}")
+        if not (isinstance(self.view_ratio, (int, float)) and 0 < self.view_ratio <= 10):
+            raise ConfigError(f"FollowerConfig.view_ratio must be within (0, 10], got {self.view_ratio!r}")
         if not (0 < self.gps_alpha <= 1 and 0 <= self.gps_beta <= 1):
             raise ConfigError("FollowerConfig.gps_alpha must be within (0, 1] and gps_beta within [0, 1]")
         if self.replan_m < self.relocalise_m:
@@ -70,10 +83,12 @@ class FollowerConfig:
 
 
 class PoseFilter:
-    """Alpha-beta filter of GPS positions (map CRS) with the compass heading; predicts through dropouts."""
+    """Alpha-beta filter of GPS positions (map CRS) with the compass heading; predicts through dropouts. A fix more
+    than `jump_m` from the prediction restarts the filter there and sets `jumped` (cleared by the next update)."""
 
-    def __init__(self, alpha: float, beta: float) -> None:
-        self.alpha, self.beta = alpha, beta
+    def __init__(self, alpha: float, beta: float, jump_m: float = math.inf) -> None:
+        self.alpha, self.beta, self.jump_m = alpha, beta, jump_m
+        self.jumped = False
         self.xy: np.ndarray | None = None
         self.v = np.zeros(2)
         self.t: float | None = None
@@ -82,6 +97,7 @@ class PoseFilter:
 
     def update(self, xy: np.ndarray | None, yaw: float, t: float) -> None:
         self.yaw = float(yaw)
+        self.jumped = False
         if self.xy is None:
             if xy is not None:
                 self.xy, self.t, self.last_fix_t = np.asarray(xy, float).copy(), t, t
@@ -94,6 +110,9 @@ class PoseFilter:
             self.v *= 0.98  # without fixes, trust the old velocity less and less
             return
         r = np.asarray(xy, float) - pred
+        if float(np.hypot(*r)) > self.jump_m:
+            self.xy, self.v, self.last_fix_t, self.jumped = np.asarray(xy, float).copy(), np.zeros(2), t, True
+            return
         self.xy = pred + self.alpha * r
         if dt > 0:
             self.v = self.v + self.beta / dt * r
@@ -160,6 +179,7 @@ class RouteFollower:
         self.current = 0
         self.last_distances: dict[int, float] = {}  # the localiser's last distances of the nodes it compared
         self.passed = 0  # landmarks passed so far (of self.landmarks)
+        self.view_arrived = False  # the camera has seen the last landmark (see_last_landmark)
         self.events: list[str] = []
         self.plans = 0
         self.last_route: InstructionRoute | None = None
@@ -214,6 +234,23 @@ class RouteFollower:
         except KiterunnerError:  # no way round: keep the route (the blocked edges stay blocked)
             self.events.append(f"t={t:.0f}s: no route around the blocked edges; keeping the route")
 
+    def relocate(self, xy: np.ndarray, t: float) -> None:
+        """The robot was moved (a GPS jump): localise by position on the nearest of the route nodes from the current
+        one to `relocalise_ahead` past it (an operator carries a robot on, never back to where its route has been:
+        on a route out to a landmark and back, the way out is behind it), and count the landmarks before it as
+        passed; nothing near: plan anew from here."""
+        r, cfg = self.route, self.config
+        lo = self.current
+        hi = min(len(r.nodes), self.current + cfg.relocalise_ahead + 1)
+        d = np.hypot(*(r.positions[lo:hi] - xy).T)
+        if d.min() > cfg.replan_m:
+            self.plan(xy, t)
+            return
+        k = lo + int(np.argmin(d))
+        self.events.append(f"t={t:.0f}s: moved by GPS; relocalised from route node {self.current} to {k}")
+        self.current = k
+        self._pass_landmarks()
+
     # --- localisation --------------------------------------------------------------------------------------
 
     def node_offsets(self, ids: Sequence[int], pose: tuple[float, float, float], fix_ok: bool
@@ -261,11 +298,35 @@ class RouteFollower:
         if len(r.landmark_index) > 1 and fix_ok and \
                 np.hypot(*(r.positions[r.landmark_index[0]] - xy)) <= cfg.landmark_pass_m:
             self.current = max(self.current, r.landmark_index[0])
-        while self.route.landmark_index and self.current >= self.route.landmark_index[0] and \
-                len(self.route.landmark_index) > 1:
-            self.route.landmark_index.pop(0)
-            self.passed += 1
+        self._pass_landmarks()
         return self.current
+
+    def _pass_landmarks(self) -> None:
+        """Every landmark but the last whose node the localised one has reached is passed."""
+        r = self.route
+        while len(r.landmark_index) > 1 and self.current >= r.landmark_index[0]:
+            r.landmark_index.pop(0)
+            self.passed += 1
+
+    def last_landmark_in_reach(self, pose: tuple[float, float, float], fix_ok: bool) -> tuple[str, float] | None:
+        """(words, the node's similarity) of the last landmark when every earlier one is passed and its node lies
+        within `view_m` by GPS, else None: the view is then worth comparing with the words (`see_last_landmark`)."""
+        r, cfg = self.route, self.config
+        if cfg.view_m <= 0 or not fix_ok or len(r.landmark_index) != 1 or self.view_arrived:
+            return None
+        if np.hypot(*(r.positions[r.landmark_index[0]] - np.array(pose[:2]))) > cfg.view_m:
+            return None
+        j = len(self.landmarks) - 1
+        return self.landmarks[j], float(self.similarity[r.nodes[r.landmark_index[0]], j])
+
+    def see_last_landmark(self, view_similarity: float, node_similarity: float, t: float) -> None:
+        """The live view's similarity to the last landmark's words: as good as its node's (times `view_ratio`), the
+        robot has arrived. (Intermediate landmarks are not passed this way: seen from afar, a landmark would be
+        ticked off before the robot has been there.)"""
+        if view_similarity >= self.config.view_ratio * node_similarity and not self.view_arrived:
+            self.events.append(f"t={t:.0f}s: sees the last landmark ({self.landmarks[-1]!r}, "
+                               f"{view_similarity:.2f} >= {node_similarity:.2f}); arrived")
+            self.view_arrived = True
 
     # --- goals ---------------------------------------------------------------------------------------------
 
@@ -287,8 +348,13 @@ class RouteFollower:
         return r.positions[k] + f * (r.positions[k + 1] - r.positions[k])
 
     def arrived(self, pose: tuple[float, float, float]) -> bool:
-        """On the last route node (every earlier landmark passed) and close to it by GPS or by the distance head."""
-        if self.current != self.last_index or len(self.route.landmark_index) > 1:
+        """Every earlier landmark passed, and the camera has seen the last one (see_last_landmark), or the robot is on the
+        last route node and close to it by GPS or by the distance head."""
+        if len(self.route.landmark_index) > 1:
+            return False
+        if self.view_arrived:
+            return True
+        if self.current != self.last_index:
             return False
         near = np.hypot(*(self.route.positions[-1] - np.array(pose[:2]))) <= self.config.arrive_m
         frames = self.last_distances.get(self.last_index, math.inf)
