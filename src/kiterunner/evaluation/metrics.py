@@ -284,7 +284,7 @@ class InterventionMonitor:
         behind = [s0 - k * RESET_STEP_M for k in steps if s0 - k * RESET_STEP_M >= 0.0]
         c = self.config.reset_clearance_m
         ring = [(c * math.cos(a), c * math.sin(a)) for a in np.linspace(0.0, 2 * math.pi, 8, endpoint=False)]
-        for around in ((ring if c > 0 else []), []):
+        for around in ([ring, []] if c > 0 else [[]]):
             for s in ahead + behind:
                 pose = self.route.point_at(s)
                 if self._is_free(pose[0], pose[1]) and all(self._is_free(pose[0] + dx, pose[1] + dy)

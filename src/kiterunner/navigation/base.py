@@ -239,7 +239,6 @@ class RouteFollowingPolicy(NavigationPolicy):
         self._trajectory: np.ndarray | None = None
         self._done = False
         self._events: list[str] = []
-        self._texts: dict[str, np.ndarray] = {}  # landmark words -> the matcher's text embedding
         self._flags: set[str] = set()
         self._info: dict = {}
         self.compute_ms = []
@@ -374,11 +373,9 @@ class RouteFollowingPolicy(NavigationPolicy):
         return None, _PlanRequest(context, f.route.images[sub], None if loc is None else loc[0], self.generator)
 
     def _view_similarity(self, rgb: np.ndarray, words: str) -> float:
-        """The VLP matcher's cosine between the camera frame and a landmark's words (texts embedded once)."""
+        """The VLP matcher's cosine between the camera frame and a landmark's words."""
         matcher = _matcher(self.config.matcher, self.config.matcher_path)
-        if words not in self._texts:
-            self._texts[words] = matcher.encode_texts([words])[0]
-        return float(matcher.encode_images([np.asarray(rgb, dtype=np.uint8)])[0] @ self._texts[words])
+        return float(matcher.similarity([np.asarray(rgb, dtype=np.uint8)], [words])[0, 0])
 
     def _turn_on_spot(self, towards_left: float) -> None:
         """Rotate in place towards the side `towards_left` gives (> 0: left): the controller turns on the spot

@@ -42,7 +42,7 @@ class FollowerConfig:
     gps_beta: float = 0.05
     gps_timeout_s: float = 5.0  # without a fix for longer, the GPS offsets are not given to the planner
     # A fix this far from the filter's prediction means the robot was moved (carried back by an operator): the
-    # filter restarts at the fix (no velocity kick from the jump) and the robot relocalises along the whole route.
+    # filter restarts at the fix (no velocity kick from the jump) and the robot relocalises ahead on its route.
     # Consumer GPS wanders by a few metres at most between fixes, so 6 m is far outside its noise.
     gps_jump_m: float = 6.0
     relocalise_m: float = 10.0
@@ -323,9 +323,10 @@ class RouteFollower:
         """The live view's similarity to the last landmark's words: as good as its node's (times `view_ratio`), the
         robot has arrived. (Intermediate landmarks are not passed this way: seen from afar, a landmark would be
         ticked off before the robot has been there.)"""
-        if view_similarity >= self.config.view_ratio * node_similarity and not self.view_arrived:
+        needed = self.config.view_ratio * node_similarity
+        if view_similarity >= needed and not self.view_arrived:
             self.events.append(f"t={t:.0f}s: sees the last landmark ({self.landmarks[-1]!r}, "
-                               f"{view_similarity:.2f} >= {node_similarity:.2f}); arrived")
+                               f"{view_similarity:.2f} >= {needed:.2f}); arrived")
             self.view_arrived = True
 
     # --- goals ---------------------------------------------------------------------------------------------
@@ -348,8 +349,8 @@ class RouteFollower:
         return r.positions[k] + f * (r.positions[k + 1] - r.positions[k])
 
     def arrived(self, pose: tuple[float, float, float]) -> bool:
-        """Every earlier landmark passed, and the camera has seen the last one (see_last_landmark), or the robot is on the
-        last route node and close to it by GPS or by the distance head."""
+        """Every earlier landmark passed, and the camera has seen the last one (see_last_landmark), or the robot is
+        on the last route node and close to it by GPS or by the distance head."""
         if len(self.route.landmark_index) > 1:
             return False
         if self.view_arrived:
