@@ -6,11 +6,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import torch
-
 from kiterunner.baselines import model_class
 from kiterunner.baselines.common import BaselineConfig, BaselineModel
-from kiterunner.local_planner.train import TrainConfig, fit, prepare_training
+from kiterunner.local_planner.train import TrainConfig, prepare_training
 
 
 def _purpose(method: str) -> str:
@@ -28,13 +26,8 @@ def train_baseline(method: str, data_dir: str | Path, out_dir: str | Path, model
     d = prepare_training(data_dir, out_dir, _purpose(method), model_config or cls.config_class(), train_config,
                          lambda cfg: cfg.sample_config(), on_error=on_error, progress=progress,
                          splits_dir=splits_dir, spacing=spacing)
-    model_config, normaliser = d.model_config, d.normaliser
-    torch.manual_seed(train_config.seed)
-    model = cls(model_config, normaliser)
-    step, losses, seconds = fit(
-        model, d.builder, train_config, d.out, d.state, {"model_config": model_config.to_dict(),
-                                                        "normaliser": normaliser.to_dict()},
-        lambda: cls(model_config, normaliser), loss_keys=("action", "distance"),
+    model, step, losses, seconds = d.fit(
+        cls, train_config, loss_keys=("action", "distance"),
         loss_kwargs={"noise_draws": train_config.noise_draws} if cls.samples else {}, desc=f"train {method}",
         progress=progress)
     return {"method": method, **d.summary(step, losses, seconds), "parameters": model.parameter_count()}

@@ -185,6 +185,18 @@ class TrainingData:
     normaliser: ActionNormaliser
     spacing: float  # the model's metric_waypoint_spacing
 
+    def fit(self, model_class, train_config: TrainConfig,
+            **fit_kwargs) -> tuple[torch.nn.Module, int, list[dict], float]:
+        """`fit` a `model_class(model_config, normaliser)` built after seeding (so that a run's initial weights follow
+        from its seed), described in its resume state by its config and normaliser; returns (model, steps done, loss
+        history, seconds)."""
+        torch.manual_seed(train_config.seed)
+        model = model_class(self.model_config, self.normaliser)
+        describe = {"model_config": self.model_config.to_dict(), "normaliser": self.normaliser.to_dict()}
+        step, losses, seconds = fit(model, self.builder, train_config, self.out, self.state, describe,
+                                    lambda: model_class(self.model_config, self.normaliser), **fit_kwargs)
+        return model, step, losses, seconds
+
     def summary(self, steps: int, losses: list[dict], seconds: float) -> dict:
         return {"steps": steps, "samples": len(self.builder), "parks": park_summary(self.records),
                 "trajectories": len(self.records), "frames": int(len(self.store.frames)), "skipped": self.skipped,
@@ -232,12 +244,7 @@ def train(data_dir: str | Path, out_dir: str | Path, model_config: LocalPlannerC
     train_config = train_config or TrainConfig()
     d = prepare_training(data_dir, out_dir, PURPOSE, model_config or LocalPlannerConfig(), train_config,
                          lambda cfg: cfg, on_error=on_error, progress=progress, splits_dir=splits_dir, spacing=spacing)
-    model_config, normaliser = d.model_config, d.normaliser
-    torch.manual_seed(train_config.seed)
-    model = LocalPlanner(model_config, normaliser)
-    step, losses, seconds = fit(
-        model, d.builder, train_config, d.out, d.state, {"model_config": model_config.to_dict(),
-                                                        "normaliser": normaliser.to_dict()},
-        lambda: LocalPlanner(model_config, normaliser), loss_keys=("diffusion", "distance"),
-        loss_kwargs={"noise_draws": train_config.noise_draws}, desc="train lp", progress=progress)
+    _, step, losses, seconds = d.fit(LocalPlanner, train_config, loss_keys=("diffusion", "distance"),
+                                     loss_kwargs={"noise_draws": train_config.noise_draws}, desc="train lp",
+                                     progress=progress)
     return d.summary(step, losses, seconds)
