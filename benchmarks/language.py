@@ -1,15 +1,16 @@
 """Landmark extraction benchmark: exact ordered landmark lists on the people-written instruction set (both halves:
 its dev half and its held-out half have been seen while tuning the parser rules), on the project's own
 133-instruction set, on the tuning set (instructions_tuning.json: styles unlike the others, written for the second
-round of parser work and tuned on as a whole) and, when src/kiterunner/language/instructions_fresh.json exists, on
-that fresh set (written after the tuning, never seen while tuning: the honest test); avoided-landmark recall on the
-instructions that name landmarks to avoid; the time per instruction.
+and third rounds of parser work and tuned on as a whole) and, when they exist, on the two fresh sets
+(src/kiterunner/language/instructions_fresh.json, written after the second round's tuning, and
+instructions_fresh2.json, written and frozen before the third round's; neither seen while tuning: the honest tests);
+avoided-landmark recall on the instructions that name landmarks to avoid; the time per instruction.
 
-Targets (issue 13): >= 95% exact on a held-out set never seen while tuning (the fresh set; without it the people
-held-out half stands in, which is no longer honest) and on the project set; the avoided landmarks found in >= 90%
-of the instructions that have them; <= 5 ms per instruction offline. Prints a table and a final JSON line. The fresh
-set's failures are listed only with --show-heldout-failures, so that looking at them is a deliberate act (and once
-looked at, that set is no longer an honest test).
+Targets (issue 13): >= 95% exact on the held-out sets never seen while tuning (every fresh set present; without
+any, the people held-out half stands in, which is no longer honest) and on the project set; the avoided landmarks
+found in >= 90% of the instructions that have them; <= 5 ms per instruction offline. Prints a table and a final JSON
+line. The fresh sets' failures are listed only with --show-heldout-failures, so that looking at them is a deliberate
+act (and once looked at, a set is no longer an honest test).
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ TARGET_EXACT, TARGET_AVOID, TARGET_MS = 0.95, 0.90, 5.0
 DEV, PEOPLE_HELD, PROJECT = "people dev (tuned on)", "people held-out half (seen during tuning)", "project (133)"
 TUNING = "tuning set (tuned on)"
 FRESH = "fresh held-out set (never seen while tuning)"
+FRESH2 = "second fresh held-out set (frozen before round 3)"
+FRESH_KEYS = {FRESH: "fresh", FRESH2: "fresh2"}  # the JSON line's suffix for each fresh set
 
 
 def _parse(extractor, instruction: str) -> InstructionParse | str:
@@ -86,7 +89,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=5, help="timing repeats over the whole set (offline)")
     ap.add_argument("--fresh-set", default=str(packaged_set_path("fresh")),
                     help="the fresh held-out set, scored when the file exists (default: the packaged one)")
-    ap.add_argument("--show-heldout-failures", action="store_true", help="also list the fresh set's failures")
+    ap.add_argument("--fresh2-set", default=str(packaged_set_path("fresh2")),
+                    help="the second fresh held-out set, scored when the file exists (default: the packaged one)")
+    ap.add_argument("--show-heldout-failures", action="store_true", help="also list the fresh sets' failures")
     args = ap.parse_args(argv)
 
     extractor = make_extractor(args.backend)
@@ -95,12 +100,13 @@ def main(argv: list[str] | None = None) -> int:
     tuning = load_instruction_set(name="tuning")
     parts = {DEV: [ex for ex in people if ex.split == "dev"],
              PEOPLE_HELD: [ex for ex in people if ex.split == "heldout"], PROJECT: project, TUNING: tuning}
-    fresh_path = Path(args.fresh_set)
-    if fresh_path.exists():
-        try:
-            parts[FRESH] = load_instruction_set(fresh_path)
-        except KiterunnerError as err:
-            sys.exit(f"benchmarks/language.py: {err}")
+    fresh_paths = {FRESH: Path(args.fresh_set), FRESH2: Path(args.fresh2_set)}
+    for name, fresh_path in fresh_paths.items():
+        if fresh_path.exists():
+            try:
+                parts[name] = load_instruction_set(fresh_path)
+            except KiterunnerError as err:
+                sys.exit(f"benchmarks/language.py: {err}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         results = {name: score(extractor, examples) for name, examples in parts.items()}
@@ -116,37 +122,44 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:{width}s} {r['n']:4d} {100 * r['exact']:6.1f}% {r['n_avoid']:7d} "
               f"{100 * r['avoid_recall']:10.1f}% {100 * r['avoid_exact']:10.1f}% {100 * r['false_avoid']:10.1f}% "
               f"{100 * r['stay_exact']:7.1f}%")
-    if FRESH not in results:
-        print(f"no fresh held-out set at {fresh_path}: the targets are checked on the people held-out half, which "
-              "was seen during tuning")
+    fresh_names = [name for name in FRESH_KEYS if name in results]
+    if not fresh_names:
+        print(f"no fresh held-out set at {' or '.join(map(str, fresh_paths.values()))}: the targets are checked on "
+              "the people held-out half, which was seen during tuning")
     print(f"time per instruction: {ms:.3f} ms (median of {repeats} passes over {len(seen)})")
     if caught:
         print(f"{len(caught)} warnings, e.g. {caught[0].message}")
-    for name in [n for n in results if n != FRESH or args.show_heldout_failures]:
+    for name in [n for n in results if n not in FRESH_KEYS or args.show_heldout_failures]:
         for ex, got, avoid in results[name]["failures"]:
             print(f"  {name} #{ex.id}: {ex.instruction}\n      want {list(ex.landmarks)} avoid {list(ex.avoid)}"
                   f"\n      got  {got} avoid {avoid}")
-    if FRESH in results and results[FRESH]["failures"] and not args.show_heldout_failures:
-        print(f"  ({len(results[FRESH]['failures'])} fresh-set failures not shown; --show-heldout-failures)")
-    target_set = FRESH if FRESH in results else PEOPLE_HELD
-    held, proj = results[target_set], results[PROJECT]
-    fresh = results.get(FRESH)
+    for name in fresh_names:
+        if results[name]["failures"] and not args.show_heldout_failures:
+            print(f"  ({len(results[name]['failures'])} {FRESH_KEYS[name]}-set failures not shown; "
+                  "--show-heldout-failures)")
+    target_sets = fresh_names or [PEOPLE_HELD]
+    proj = results[PROJECT]
+    fresh_figures = {}
+    for name, key in FRESH_KEYS.items():
+        r = results.get(name)
+        fresh_figures |= {f"exact_{key}": None if r is None else round(r["exact"], 4),
+                          f"n_{key}": None if r is None else r["n"],
+                          f"avoid_recall_{key}": None if r is None else round(r["avoid_recall"], 4),
+                          f"false_avoid_{key}": None if r is None else round(r["false_avoid"], 4)}
     print(json.dumps({"benchmark": "language", "backend": args.backend,
                       "exact_people_dev": round(results[DEV]["exact"], 4),
                       "exact_people_heldout_seen": round(results[PEOPLE_HELD]["exact"], 4),
                       "exact_project": round(proj["exact"], 4),
                       "exact_tuning": round(results[TUNING]["exact"], 4), "n_tuning": results[TUNING]["n"],
-                      "exact_fresh": None if fresh is None else round(fresh["exact"], 4),
-                      "n_fresh": None if fresh is None else fresh["n"],
+                      **fresh_figures,
                       "avoid_recall_people_dev": round(results[DEV]["avoid_recall"], 4),
                       "avoid_recall_people_heldout_seen": round(results[PEOPLE_HELD]["avoid_recall"], 4),
-                      "avoid_recall_fresh": None if fresh is None else round(fresh["avoid_recall"], 4),
-                      "false_avoid_fresh": None if fresh is None else round(fresh["false_avoid"], 4),
                       "ms_per_instruction": round(ms, 4),
-                      "targets_checked_on": target_set, "targets_checked_on_unseen_set": fresh is not None,
+                      "targets_checked_on": target_sets, "targets_checked_on_unseen_set": bool(fresh_names),
                       "targets": {"exact": TARGET_EXACT, "avoid_recall": TARGET_AVOID, "ms": TARGET_MS},
-                      "meets_targets": bool(held["exact"] >= TARGET_EXACT and proj["exact"] >= TARGET_EXACT
-                                            and held["avoid_recall"] >= TARGET_AVOID and ms <= TARGET_MS)}))
+                      "meets_targets": bool(proj["exact"] >= TARGET_EXACT and ms <= TARGET_MS and all(
+                          results[name]["exact"] >= TARGET_EXACT and results[name]["avoid_recall"] >= TARGET_AVOID
+                          for name in target_sets))}))
     return 0
 
 

@@ -1126,18 +1126,37 @@ def test_tuning_set_is_big_varied_new_and_tuned_on():
     assert not older & {ex.instruction for ex in examples}
 
 
-def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, capsys):
+def _language_benchmark():
     spec = importlib.util.spec_from_file_location("language_benchmark",
                                                   Path(__file__).parents[1] / "benchmarks" / "language.py")
     benchmark = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(benchmark)
+    return benchmark
+
+
+def test_second_fresh_set_is_big_held_out_and_new():
+    """Only its size, split and labels' coverage are checked here: the parser is never run on it in the tests."""
+    examples = load_instruction_set(name="fresh2")
+    assert len(examples) >= 300 and {ex.split for ex in examples} == {"heldout"}
+    assert sum(bool(ex.avoid) for ex in examples) >= 30 and sum(bool(ex.stay_on) for ex in examples) >= 20
+    words = " ".join(" ".join(ex.landmarks) for ex in examples)
+    for kind in ("structured", "unstructured"):
+        assert all(any(n.lower() in words for n in (t.name, *t.synonyms)) for t in landmark_types_for(kind))
+    tuned_on = {ex.instruction.lower() for name in ("project", "people", "tuning")
+                for ex in load_instruction_set(name=name)}
+    assert not tuned_on & {ex.instruction.lower() for ex in examples}
+
+
+def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, capsys):
+    benchmark = _language_benchmark()
     fresh = tmp_path / "fresh.json"
     _write_set(fresh, [
         {"id": 1, "instruction": "Go to the kiosk, avoiding the fountain.", "landmarks": ["kiosk"],
          "avoid": ["fountain"]},
         {"id": 2, "instruction": "Pass the statue, then the slide.", "landmarks": ["slide", "statue"]}],  # mislabelled
         all_heldout=True)
-    benchmark.main(["--fresh-set", str(fresh), "--repeats", "1"])
+    no_fresh2 = ["--fresh2-set", str(tmp_path / "absent2.json")]  # the packaged second fresh set is not scored here
+    benchmark.main(["--fresh-set", str(fresh), "--repeats", "1", *no_fresh2])
     out = capsys.readouterr().out
     row = next(line for line in out.splitlines() if line.startswith("fresh held-out set (never seen while tuning)"))
     assert row.split()[7:9] == ["2", "50.0%"]
@@ -1146,16 +1165,34 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     assert (result["exact_fresh"], result["avoid_recall_fresh"], result["n_fresh"]) == (0.5, 1.0, 2)
     assert any(line.startswith("tuning set (tuned on)") for line in out.splitlines())
     assert result["n_tuning"] == len(load_instruction_set(name="tuning")) and 0 < result["exact_tuning"] <= 1
-    assert result["targets_checked_on"] == "fresh held-out set (never seen while tuning)"
-    assert result["targets_checked_on_unseen_set"] is True
+    assert result["targets_checked_on"] == ["fresh held-out set (never seen while tuning)"]
+    assert result["targets_checked_on_unseen_set"] is True and result["exact_fresh2"] is None
     assert result["meets_targets"] is False
-    benchmark.main(["--fresh-set", str(fresh), "--repeats", "1", "--show-heldout-failures"])
+    benchmark.main(["--fresh-set", str(fresh), "--repeats", "1", "--show-heldout-failures", *no_fresh2])
     assert "fresh held-out set (never seen while tuning) #2: Pass the statue" in capsys.readouterr().out
-    benchmark.main(["--fresh-set", str(tmp_path / "absent.json"), "--repeats", "1"])
+    benchmark.main(["--fresh-set", str(tmp_path / "absent.json"), "--repeats", "1", *no_fresh2])
     absent = capsys.readouterr().out
     assert "no fresh held-out set" in absent
     assert {k: json.loads(absent.splitlines()[-1])[k] for k in ("exact_fresh", "targets_checked_on_unseen_set")} == {
         "exact_fresh": None, "targets_checked_on_unseen_set": False}
+
+
+def test_benchmark_checks_the_targets_on_both_fresh_sets_and_hides_both_sets_failures(tmp_path, capsys):
+    benchmark = _language_benchmark()
+    fresh, fresh2 = tmp_path / "fresh.json", tmp_path / "fresh2.json"
+    _write_set(fresh, [{"id": 1, "instruction": "Go to the kiosk.", "landmarks": ["kiosk"]}], all_heldout=True)
+    _write_set(fresh2, [{"id": 1, "instruction": "Go to the gate.", "landmarks": ["gate"]},
+                        {"id": 2, "instruction": "Pass the statue, then the slide.", "landmarks": ["slide"]}],
+               all_heldout=True)  # the second entry is mislabelled: a failure, never shown by default
+    benchmark.main(["--fresh-set", str(fresh), "--fresh2-set", str(fresh2), "--repeats", "1"])
+    out = capsys.readouterr().out
+    assert "Pass the statue" not in out and "1 fresh2-set failures not shown" in out
+    result = json.loads(out.splitlines()[-1])
+    assert (result["exact_fresh"], result["exact_fresh2"], result["n_fresh2"]) == (1.0, 0.5, 2)
+    assert len(result["targets_checked_on"]) == 2 and result["meets_targets"] is False
+    benchmark.main(["--fresh-set", str(fresh), "--fresh2-set", str(fresh2), "--repeats", "1",
+                    "--show-heldout-failures"])
+    assert "second fresh held-out set (frozen before round 3) #2: Pass the statue" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("instruction, landmarks, avoid", [

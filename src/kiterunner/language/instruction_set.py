@@ -9,10 +9,11 @@ Two sets ship with the package:
   * "tuning" (instructions_tuning.json): 1372 instructions in styles unlike the other two, written for the parser's
     second round in batches, each labelled before the parser was run on it, then tuned on as a whole; it declares
     itself so (a top-level "all_dev": true: every entry is in split "dev");
-and a fourth may be added:
+and fresh held-out sets may be added:
   * "fresh" (instructions_fresh.json): written by someone else after that tuning and never used for it; it declares
     itself all held out (a top-level "all_heldout": true, which overrides any "split_seed"), and every entry is then
-    in split "heldout" (an entry may leave its split out).
+    in split "heldout" (an entry may leave its split out);
+  * "fresh2" (instructions_fresh2.json): written the same way and frozen before the parser's third round of tuning.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from kiterunner.errors import DatasetError
 SPLITS = ("dev", "heldout")
 WHOLE_SET_SPLITS = {"all_heldout": "heldout", "all_dev": "dev"}  # a set's declaration that all of it is in a split
 SETS = {"project": "instructions.json", "people": "instructions_people.json", "tuning": "instructions_tuning.json",
-        "fresh": "instructions_fresh.json"}
+        "fresh": "instructions_fresh.json", "fresh2": "instructions_fresh2.json"}
 
 
 @dataclass(frozen=True)
@@ -60,14 +61,14 @@ def _strings(entry: dict, key: str) -> tuple[str, ...]:
 
 
 def packaged_set_path(name: str) -> Path:
-    """Where the packaged instruction set `name` lives (it may be absent: the fresh set is added separately)."""
+    """Where the packaged instruction set `name` lives (it may be absent: the fresh sets are added separately)."""
     if name not in SETS:
         raise DatasetError(f"unknown instruction set {name!r}: choose one of {sorted(SETS)}")
     return Path(str(importlib.resources.files("kiterunner") / "language" / SETS[name]))
 
 
 def load_instruction_set(path: str | Path | None = None, name: str = "project") -> list[InstructionExample]:
-    """Read an instruction set: `path`, else the packaged set `name` ('project', 'people', 'tuning' or 'fresh'); checks
+    """Read an instruction set: `path`, else the packaged set `name` ('project', 'people', 'tuning', 'fresh' or 'fresh2'); checks
     every entry and the split (the project set's id rule, the people set's seeded draw, or, for a set declaring
     "all_heldout": true or "all_dev": true, every entry held out or every entry tuned on)."""
     source = packaged_set_path(name) if path is None else Path(path)
