@@ -122,6 +122,8 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "bypassing", "watch out for", "beware of", "be careful of", "careful of", "be careful around",
      "careful around", "scratch", "cancel", "forget", "stay from", "keep from", "staying from", "keeping from",
      "avoid going past", "avoid going near", "stay away", "keep away", "don't bother with", "do not bother with",
+     "anywhere but", "anything but", "everywhere but", "anywhere except", "anything except", "anywhere other than",
+     "other than",
      "don't bother going to", "forget about", "never mind")
 # 'keep / keeping / stay / steer ... (well) clear of / away from', 'don't / do not / never go near / past / by'
 _cue("neg", None, *(f"{verb} {well}{what}" for verb in ("keep", "keeping", "stay", "staying", "steer", "steering",
@@ -153,7 +155,8 @@ _cue("negafter", None, *(f"{be}{what}" for be in ("", "is ", "are ", "should be 
 _cue("offneg", None, "stay off", "keep off", "staying off", "keeping off", "stay off of", "keep off of")
 _cue("reverse", None, "the other way round", "the other way around", "other way round", "other way around",
      "in reverse order", "in the reverse order", "in reverse", "in the opposite order",
-     "backwards order")
+     "backwards order", "reverse that order", "reverse the order", "reverse that", "reversed", "but reversed",
+     "in opposite order")
 _cue("but", None, "but", "however", "though", "although", "but then", "yet")
 _cue("drop", None, "which means", "that means", "meaning", "which is to say", "on the way back", "don't forget to",
      "do not forget to", "remember to", "be sure to",
@@ -252,7 +255,8 @@ GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", 
            "main", "edge", "front", "middle", "centre", "center", "point", "position", "location", "destination",
            "goal", "turn", "turning", "junction", "intersection", "crossing", "ground", "terrain", "plan", "order",
            "tour", "trip", "journey", "stops", "things", "thing", "waypoints", "waypoint", "target", "finish",
-           "job", "task", "mission", "detour", "detours", "costs", "trouble", "time", "while", "moment",
+           "job", "task", "mission", "detour", "detours", "shortcut", "shortcuts", "deal", "costs", "trouble", "time",
+           "while", "moment",
            "minute", "route", "loop", "beeline", "start", "starting", "beginning", "rest", "lot", "lots", "bunch",
            "kind",
            "sort", "type", "step", "steps", "final", "endpoint", "idea", "plan", "list", "following", "below",
@@ -264,7 +268,7 @@ GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", 
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
             "woods", "forest", "line", "lane", "street", "driveway", "boardwalk", "towpath", "footway", "gravel",
-            "tarmac", "asphalt", "turf", "route"}
+            "tarmac", "asphalt", "turf", "route", "bank", "riverbank", "bridleway", "cycleway", "verge"}
 # Everyday names of park objects beside the catalogue's: read as nouns even without an article ('bin, then lamp post').
 # (the parser's nouns only: the speller corrects towards the catalogue's words alone)
 PARK_NOUNS = frozenset({"lamp post", "lamp", "street light", "bin", "trash bin", "litter bin", "rubbish bin", "dustbin",
@@ -404,7 +408,8 @@ def english_words() -> frozenset[str]:
 _STRETCHED = re.compile(r"([a-z])\1{2,}")
 # An aside between commas that only stresses ('do not, under any circumstances, touch the car').
 _ASIDE = re.compile(r",\s*(?:under any circumstances|whatever happens|at any point|at any time|if possible|if you can|"
-                    r"please)\s*,")
+                    r"please|however|though|of course|in fact|by the way|again|also|too|as well|ideally|"
+                    r"if you would|if you could|mind you)\s*,")
 _PHRASE_ENDS = {".", ",", ";", "!", "?", ":", "and", "then"}
 
 

@@ -352,6 +352,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 words = words[1:]  # 'checkpoint kiosk': the kiosk
                 name, qualifier = self._split(words)
                 head = self._head(name)
+            part = name.index("of") if "of" in name[1:-1] else 0
+            if part and all(w in GENERIC or w in ORDINALS for w in name[:part]) and self._names_object(name[part:]):
+                name, qualifier = self._split([w for w in name[part + 1:] if w not in ARTICLES] + qualifier)
+                head = self._head(name)  # 'a lap of the fountain', 'the back of the cabin': the fountain, the cabin
             core = next((name[:k] for k, w in enumerate(name) if w in _SURFACE_RELATIONS and k), head)
             content = [w for w in core if w not in GENERIC or w in SURFACES]
             if content and content[-1] in SURFACES and content[-1] not in self._nouns:
@@ -831,6 +835,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if clause().phrases or np:
                     new_clause()
                 close_np()
+                st.neg = None  # 'avoiding the meadow, to get to the gate': what a purpose names is gone to
                 clause().pin = True
                 st.role = role
                 st.introduced = True
