@@ -177,7 +177,8 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "why don't you", "why don't we", "why not", "i'm not sure", "not sure", "not certain", "no idea",
      "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time",
      "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that",
-     "whatever you do", "say hi", "say hello", "a quick look", "a quick visit", "a quick stop", "a short stop",
+     "whatever you do", "say hi", "say hello", "do me a favour", "do me a favor", "at any point", "at any time",
+     "at all", "at any stage", "a quick look", "a quick visit", "a quick stop", "a short stop",
      "a brief stop", "a look", "touch base", "do the needful", "a visit", "a call", "over yonder", "yonder")
 
 VERB_ROLES: dict[str, int | None] = {}
@@ -245,7 +246,8 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "happy", "best", "better", "necessary", "important", "rather", "roger", "rover", "copy", "yesterday",
           "hmm", "er", "erm", "yeah", "yep", "k", "kk", "ty", "tysm", "btw", "yo", "bro", "dude", "lemme",
           "gimme", "tryna", "cheers", "bot", "robots", "quick", "brief", "fork", "bend", "crossroads",
-          "roundabout", "clearing", "they're", "we're", "they've", "there're"}
+          "roundabout", "clearing", "they're", "we're", "they've", "there're", "free", "busy", "empty",
+          "crowded", "quiet"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh",
             "whichever", "any"}
 # Words that name no landmark on their own ('the path', 'the second left', 'the far end').
@@ -284,6 +286,11 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "neighbor", "boss", "everyone", "somebody", "someone", "group", "team", "visitor", "visitors", "farmer",
            "ranger", "gardener", "driver", "worker", "workers", "staff", "keeper", "warden", "attendant",
            "caretaker"}
+# Things carried, eaten or done, which name no place ('a photo at the statue', 'see the fish': where they are does).
+THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
+          "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
+          "birds", "parcel", "package", "letter", "newspaper", "paper", "ticket", "tickets", "view", "sunset",
+          "weather", "sun", "shade", "break", "breather", "look", "chat", "word"}
 # Verbs whose object is a thing carried or bought, not a place ('grab a coffee at the kiosk': the kiosk).
 THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bring",
                "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up", "get",

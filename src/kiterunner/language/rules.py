@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
 from kiterunner.language.lexicon import (ARTICLES, CLOCK_TIME, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, FILLER,
                                          GENERIC, GOAL, GOAL_WORDS, ORDINALS, PARK_NOUNS, PATH, PERSONS, RELATION_CUES,
-                                         SIDE, SIZE_WORDS, START, SURFACES, TASK_WORDS, THING_VERBS, TOKEN,
+                                         SIDE, SIZE_WORDS, START, SURFACES, TASK_WORDS, THING_VERBS, THINGS, TOKEN,
                                          VERB_ROLES, Speller, catalogue_lexicon, clean_text)
 
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
@@ -888,11 +888,14 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
                 clause().started = True
             elif kind == "verb" and text.endswith("ing") and not clause().started and clause().after_comma \
-                    and not clause().phrases and not np and role != GOAL:
+                    and not clause().phrases and not np and (role != GOAL or (
+                        text not in _PIN_VERBS and len(segments[-1]) > 1
+                        and any(r == GOAL for r, _ in segments[-1][-2].phrases))):
+                # '..., making a detour round the fountain'; 'head to the cabin, stopping by the tank': on the way
                 st.role = st.weak = None
-                st.verb_role = PATH if role is None else role
+                st.verb_role = PATH if role in (None, GOAL) else role
                 st.introduced = True
-                clause().via_first = True  # '..., making a detour round the fountain': on the way
+                clause().via_first = True
                 clause().started = True
             elif kind == "verb" and not self._verb_is_noun(text, np, st.det, tokens[i + 1][1] if i + 1 < len(tokens)
                                                            else None):
@@ -961,9 +964,11 @@ class RuleBasedExtractor(LandmarkExtractor):
         return segments, avoid, stay_on, scene
 
     def _not_a_place(self, name: list[str], thing_object: bool) -> bool:
-        """Whether a phrase naming no catalogue object names no place either: a person ('the man at the kiosk') or a
-        thing a verb takes ('grab a coffee at the kiosk'); the place is then its qualifier's object, if any."""
-        return not self._names_object(name) and (name[-1] in PERSONS or thing_object)
+        """Whether a phrase naming no catalogue object names no place either: a person ('the man at the kiosk'), a
+        thing ('a photo at the statue') or one a verb takes ('grab a coffee at the kiosk'), or a generic word however
+        described ('a sunny day', 'a quick stop'); the place is then its qualifier's object, if any."""
+        return not self._names_object(name) and (name[-1] in PERSONS or name[-1] in THINGS or thing_object or (
+            name[-1] in GENERIC and name[-1] not in SURFACES and not set(name) & self._lexicon_words))
 
     def _names_object(self, words: list[str]) -> bool:
         """Whether a catalogue object's noun is among the words ('snack' alone names none)."""
