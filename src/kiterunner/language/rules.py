@@ -303,6 +303,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         np: list[str] = []
         st = _State()
         memory: dict[str, _Mention | None] = {"last": None, "positive": None}
+        closed_at = {"positive": -1}  # the token that ended the last landmark's phrase
         # After a correction, the landmarks before the one it replaced that its further landmarks replace too
         # ('visit the fountain and the kiosk. Actually, make that the statue and the kiosk').
         correcting: dict[str, list[_Mention] | int] = {"earlier": [], "added": 0}
@@ -437,7 +438,15 @@ class RuleBasedExtractor(LandmarkExtractor):
                     previous.name = mention.name  # 'the statue, the bronze one'; 'the bale, the one by the fence'
                 previous.qualifier = previous.qualifier or mention.qualifier
                 return
+            # 'the booth, the phone booth', 'the bench, the bench by the hedge': the same landmark said more exactly
+            appositive = closed_at["positive"] >= 0 and tokens[closed_at["positive"]][1] == "comma" and all(
+                tokens[k][1] in ("det", "noun", "word", "rel", "weak") for k in range(closed_at["positive"] + 1, i))
+            if appositive and previous is not None and not resolved and same_step and self._restates(previous, mention):
+                previous.name, previous.head = mention.name, mention.head
+                previous.qualifier = mention.qualifier or previous.qualifier
+                return
             memory["positive"] = mention
+            closed_at["positive"] = i
             add_landmark(mention)
 
         def add_landmark(mention: _Mention) -> None:
@@ -1011,6 +1020,15 @@ class RuleBasedExtractor(LandmarkExtractor):
         added = kinds([w for w in name if w not in previous.head.split()])
         had = kinds([w for w in previous.name.split() if w not in previous.head.split()])
         return not (added & had)
+
+    @staticmethod
+    def _restates(previous: _Mention, mention: _Mention) -> bool:
+        """Whether `mention` names `previous` again with more words: its name holds previous's and its head is
+        previous's ('phone booth' after 'booth'), or it adds a qualifier to the same name."""
+        words, earlier = mention.name.split(), previous.name.split()
+        if not set(earlier) <= set(words) or words[-1] != earlier[-1]:
+            return False
+        return len(words) > len(earlier) or bool(mention.qualifier and not previous.qualifier)
 
     @staticmethod
     def _hosts(clauses: list[_Clause]) -> dict[int, int]:
