@@ -128,7 +128,8 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
 # 'keep / keeping / stay / steer ... (well) clear of / away from', 'don't / do not / never go near / past / by'
 _cue("neg", None, *(f"{verb} {well}{what}" for verb in ("keep", "keeping", "stay", "staying", "steer", "steering",
                                                         "keeps", "stays", "get", "move")
-                    for well in ("", "well ", "far ", "right ") for what in ("clear of", "away from")))
+                    for well in ("", "well ", "far ", "right ") for what in ("clear of", "away from")),
+     *(f"{verb} far from" for verb in ("keep", "keeping", "stay", "staying", "steer", "steering")))
 _NEGATORS = ("don't", "do not", "never", "dont", "shouldn't", "should not", "not", "didn't", "mustn't", "must not",
              "won't", "can't", "cannot", "please don't")
 _cue("neg", None, *(f"{no} {go} {where}" for no in _NEGATORS
@@ -229,7 +230,7 @@ DIRECTIONS = {"left", "right", "straight", "ahead", "forward", "forwards", "onwa
 FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "way", "you", "you've", "you're",
           "you'll", "your", "yourself", "i", "i'd", "i'm", "me", "my", "we", "us", "our", "it", "its", "it's",
           "there", "here", "robot", "ok", "okay", "so", "which", "who", "soon", "too", "even", "very", "bit",
-          "while", "as", "if", "has", "had", "been", "being", "yes", "hey", "hi", "hello", "thanks", "thank",
+          "while", "whilst", "as", "if", "has", "had", "been", "being", "yes", "hey", "hi", "hello", "thanks", "thank",
           "thx", "pls", "plz", "off", "out", "side", "hand", "them", "they", "where", "what", "hmm", "hm", "um",
           "uh", "oh", "ah", "right", "alright", "actually", "maybe", "perhaps", "probably", "basically",
           "really", "then", "sure", "much", "more", "less", "only", "instead", "whole", "both", "each", "every",

@@ -644,6 +644,12 @@ class RuleBasedExtractor(LandmarkExtractor):
                     add_landmark(_Mention(earlier.name, earlier.qualifier, earlier.head))
                     memory["positive"] = memory["last"] = earlier
                     continue
+            going_there = text in ("go there", "head there", "get there") or (
+                text == "there" and i and tokens[i - 1][0] in ("go", "drive", "walk", "head", "come", "going"))
+            if going_there and st.neg and not st.keep_away and memory["last"] is not None and not np and (
+                    i + 1 == len(tokens) or tokens[i + 1][1] in ("hard", "comma") or tokens[i + 1][0] == "at all"):
+                avoid.append(self._place_of(memory["last"]) or memory["last"])  # 'the slide is wet; don't go there'
+                continue
             if text in ("it", "them") and (st.keep_away or st.offneg) and memory["last"] is not None and not np:
                 # 'the pond is muddy, stay away from it' (not 'don't go through it'); 'the slide is wet, keep off
                 # it'; 'there's a wedding at the statue, don't go near it': the statue
