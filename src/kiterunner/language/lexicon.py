@@ -44,7 +44,9 @@ _cue("hard", None, "then", "and then", "after that", "and after that", "afterwar
 _cue("pin", None, "lastly", "and lastly", "last of all", "and last of all", "eventually", "and eventually",
      "in the end", "at the end", "last", "finally stop", "is where you stop", "is where you end",
      "is where you finish", "is where i parked", "where you stop", "is your goal", "is your destination",
-     "is the goal", "is the destination", "is the last", "the end point is", "the endpoint is")
+     "is the goal", "is the destination", "is the last", "the end point is", "the endpoint is",
+     *(f"is {det} {goal}" for det in ("the", "my", "our", "your") for goal in ("aim", "objective", "target", "end point",
+                                                                          "endpoint", "final destination")))
 _cue("next", None, "next", "second", "secondly", "third", "thirdly", "fourth", "fifth", "then next")
 _cue("comma", None, ",", ":", "-")
 _cue("and", None, "and", "&", "as well as", "plus", "and also", "nor", "or even", "along with", "together with",
@@ -143,6 +145,11 @@ _cue("negshort", None, "not", "but not", "and not", "rather than", "instead of",
 _cue("neg", None, *(f"{no} {verb}" for no in ("no need to", "don't need to", "do not need to", "don't have to",
                                                "do not have to", "needn't", "need not")
                     for verb in ("visit", "go to", "see", "stop at", "go past", "pass", "go by")))
+# 'the kiosk must not be passed', 'the slide is not to be touched'
+_cue("negafter", None, *(f"{modal} {be} {verb}" for modal in ("must not", "mustn't", "should not", "shouldn't",
+                                                              "is not to", "are not to", "cannot", "can't")
+                         for be in ("be",) for verb in ("passed", "visited", "touched", "approached", "entered",
+                                                        "used", "disturbed", "gone near", "driven past")))
 # Said after what is to be avoided: 'the fountain is off limits', 'the hay bales should be avoided'.
 _cue("negafter", None, *(f"{be}{what}" for be in ("", "is ", "are ", "should be ", "must be ", "is to be ",
                                                    "are to be ", "needs to be ", "need to be ", "will be ")
@@ -290,7 +297,7 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
 # Things carried, eaten or done, which name no place ('a photo at the statue', 'see the fish': where they are does).
 THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
-          "birds", "parcel", "package", "letter", "newspaper", "paper", "ticket", "tickets", "view", "sunset",
+          "birds", "bag", "bags", "suitcase", "luggage", "shopping", "parcel", "package", "letter", "newspaper", "paper", "ticket", "tickets", "view", "sunset",
           "weather", "sun", "shade", "break", "breather", "look", "chat", "word"}
 # Verbs whose object is a thing carried or bought, not a place ('grab a coffee at the kiosk': the kiosk).
 THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bring",
@@ -298,7 +305,8 @@ THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting",
                "getting",
                "have", "having"}
 # Words naming a phrase as the robot's goal ('your destination', 'the final stop').
-GOAL_WORDS = {"destination", "goal", "target", "finish", "endpoint", "end", "objective", "job", "task", "mission"}
+GOAL_WORDS = {"destination", "goal", "target", "finish", "endpoint", "end", "objective", "job", "task", "mission",
+              "aim"}
 # 'your task: the gate' names the goal, 'your task: the gate, then the shed' the whole route
 TASK_WORDS = {"job", "task", "mission"}
 ORDINALS = {"first", "second", "third", "fourth", "fifth", "last", "other", "next", "nearest", "closest", "farthest",

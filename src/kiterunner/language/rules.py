@@ -246,7 +246,9 @@ class RuleBasedExtractor(LandmarkExtractor):
         """A phrase's words before its first relation (the object) and from it (the qualifier), keeping a
         catalogue name whole ('bale of hay', 'figure on a pedestal')."""
         for i in range(1, len(words)):
-            for n in (2, 1):
+            for n in (7, 6, 5, 4, 3, 2, 1):  # the longest relation first: 'to the left of', 'in front of'
+                if i + n > len(words):
+                    continue
                 rel = " ".join(words[i:i + n])
                 if (rel in _RELATIONS and rel != "of") or rel in ("before", "after"):
                     if any(" ".join(words[j:k]) in self._names for j in range(i) for k in range(i + 1, len(words) + 1)):
@@ -682,8 +684,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             if text in _DESCRIBERS and memory["positive"] is not None and not np \
                     and not (i and tokens[i - 1][1] == "verb"):
                 j = i + 1  # 'It's next to the fountain.': a qualifier of the landmark just named
-                while j < len(tokens) and tokens[j][0] in _BEING | _HEDGES:
-                    j += 1
+                while j < len(tokens) and (tokens[j][0] in _BEING | _HEDGES | {"there"} or (
+                        tokens[j][1] == "comma" and tokens[j - 1][0] == "there")):
+                    j += 1  # "it's there, next to the statue"
                 if j < len(tokens) and tokens[j][0] in _ON_THE_WAY and text in ("it's", "it", "that's", "this"):
                     clause().rel = "way"  # 'Find the booth. It's past the bench.': the bench comes on the way
                     i = j - 1
@@ -959,6 +962,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
             else:  # a noun, an unknown word or a verb used as a noun: part of a landmark phrase
                 nxt = tokens[i + 1][1] if i + 1 < len(tokens) else None
+                if kind == "word" and not np and not st.det and nxt == "det" and i and tokens[i - 1][0] == "to" \
+                        and not self._names_object([text]):
+                    # 'to catch the bus', 'to feed the ducks': an infinitive, whose object is a thing, not a place
+                    st.role = st.weak = st.verb_role = None
+                    st.thing = st.introduced = True
+                    clause().started = True
+                    continue
                 if kind == "word" and not np and not st.det and (
                         st.expect_verb or (not clause().started and nxt in ("det", "prep", "weak", "drop", "lead"))
                         or (text.endswith("ing") and nxt in ("det", "prep", "weak", "lead"))
