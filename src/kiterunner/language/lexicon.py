@@ -58,7 +58,8 @@ _cue("correct", None, "no wait", "no , wait", "wait , no", "wait no", "i mean", 
      "no , sorry", "sorry , no", "my mistake", "make that", "oops", "whoops", "oh wait", "wait a sec",
      "wait a second", "hang on", "actually no", "actually , no", "no , actually", "no actually", "i meant",
      "i meant to say", "meant", "oh no", "on second thought", "on second thoughts", "change of plan", "or actually",
-     "or rather", "or better")
+     "or rather", "or better", "actually , make it", "actually make it", "no , make it", "no make it",
+     "or make it")
 _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
      "preceded by", "not before", "but not before", "not until", "but not until", "not till", "on arrival at",
      "upon arrival at", "on arriving at", "upon arriving at", "upon reaching", "on reaching",
@@ -164,7 +165,8 @@ _cue("offneg", None, "stay off", "keep off", "staying off", "keeping off", "stay
 _cue("reverse", None, "the other way round", "the other way around", "other way round", "other way around",
      "in reverse order", "in the reverse order", "in reverse", "in the opposite order",
      "backwards order", "reverse that order", "reverse the order", "reverse that", "reversed", "but reversed",
-     "in opposite order")
+     "in opposite order", "swap those", "swap them", "swap them round", "swap them around", "swap the order",
+     "switch those", "switch them", "switch the order", "switch them round", "other way about")
 _cue("but", None, "but", "however", "though", "although", "but then", "yet")
 _cue("drop", None, "which means", "that means", "meaning", "which is to say", "on the way back", "don't forget to",
      "do not forget to", "remember to", "be sure to",
@@ -185,7 +187,7 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "why don't you", "why don't we", "why not", "i'm not sure", "not sure", "not certain", "no idea",
      "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time",
      "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that",
-     "whatever you do", "say hi", "say hello", "do me a favour", "do me a favor", "at any point", "at any time",
+     "whatever you do", "say hi", "say hello", "too far", "gone too far", "way too far", "do me a favour", "do me a favor", "at any point", "at any time",
      "at all", "at any stage", "a quick look", "a quick visit", "a quick stop", "a short stop",
      "a brief stop", "a look", "touch base", "do the needful", "a visit", "a call", "over yonder", "yonder")
 
@@ -274,6 +276,12 @@ GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", 
            "hill", "view", "signs", "arrows", "me", "stop", "halfway", "park", "day", "drive", "walk", "ride",
            "distance", "rounds", "circuit", "lap", "top", "bottom", "arrival", "checkpoint", "waypoint", "morning",
            "afternoon", "evening", "night", "hour", "hours", "week", "weekend"}
+# Generic words that name no place however described ('a sunny day', 'a quick stop', 'the long way'), unlike 'centre'.
+NO_PLACES = {"day", "time", "while", "moment", "minute", "trip", "journey", "walk", "drive", "ride", "tour", "plan",
+             "idea", "thing", "things", "kind", "sort", "type", "order", "list", "lot", "bunch", "costs", "trouble",
+             "rest", "morning", "afternoon", "evening", "night", "hour", "hours", "week", "weekend", "loop", "lap",
+             "circuit", "rounds", "beeline", "detour", "detours", "shortcut", "shortcuts", "deal", "job", "task",
+             "mission", "step", "steps", "way", "route", "turn", "turning", "distance", "view"}
 # Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",

@@ -47,7 +47,8 @@ from dataclasses import dataclass, field
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
 from kiterunner.language.lexicon import (ARTICLES, CLOCK_TIME, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, FILLER,
                                          GENERIC, GOAL, GOAL_WORDS, ORDINALS, PARK_NOUNS, PATH, PERSONS, RELATION_CUES,
-                                         SIDE, SIZE_WORDS, START, SURFACES, TASK_WORDS, THING_VERBS, THINGS, TOKEN,
+                                         NO_PLACES, SIDE, SIZE_WORDS, START, SURFACES, TASK_WORDS, THING_VERBS, THINGS,
+                                         TOKEN,
                                          VERB_ROLES, Speller, catalogue_lexicon, clean_text)
 
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
@@ -73,6 +74,7 @@ _BEFORE_ALL = {"before both of those", "before all of those", "before all of tha
 _LOCATIVE_VERBS = {"faces": "facing", "face": "facing", "overlooks": "overlooking", "overlook": "overlooking"}
 _OBJECT_PRONOUNS = {"you", "me", "us", "him", "her", "them", "it"}
 _NUMBER_WORDS = {"two", "three", "four", "five", "six", "several", "many"}
+_COUNTED = {"first", "second", "third", "fourth", "fifth", "last", "final", "next"}  # 'the third tree after the gate'
 _ROUTE_POINTS = {"checkpoint", "waypoint"}  # 'proceed to checkpoint kiosk'
 _COUNTS = {"both", "all", "several", "many", "some"}  # a number is kept: 'the two benches'
 
@@ -112,6 +114,7 @@ class _Mention:
     head: str
     role: int = GOAL  # START, PATH or GOAL, as read
     soft_avoid: bool = False  # avoided only as a stop ('don't stop at X'): a later way past it visits it
+    presented: bool = False  # introduced by a 'there is' clause ('there's a bench behind the statue')
 
     @property
     def phrase(self) -> str:
@@ -274,7 +277,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         visited = {m.phrase for m in route}
         avoid = [m for m in avoid if not (m.soft_avoid and m.phrase in visited)]
         excluded = {m.phrase for m in avoid}  # 'visit A, B and C, except B': what is avoided is not visited
-        order = [m for m in route if m.phrase not in excluded]
+        order = [self._as_presented(m, scene) for m in route if m.phrase not in excluded]
         seen: set[str] = set()
         avoided = []
         for m in avoid:
@@ -283,6 +286,16 @@ class RuleBasedExtractor(LandmarkExtractor):
                 avoided.append(Landmark(m.name, m.qualifier))
         return InstructionParse(tuple(Landmark(m.name, m.qualifier) for m in order), tuple(avoided),
                                 self._surfaces(stay_on))
+
+    @staticmethod
+    def _as_presented(mention: _Mention, scene: list[_Mention]) -> _Mention:
+        """'There's a bench behind the statue. Go to that bench.': a bare mention of a landmark a 'there is' clause
+        presented is that landmark, with its description."""
+        if mention.qualifier:
+            return mention
+        words = set(mention.name.split())
+        return next((m for m in scene if m.presented and m.head == mention.head and words <= set(m.name.split())
+                     and (m.qualifier or m.name != mention.name)), mention)
 
     @staticmethod
     def _surfaces(stay_on: list[str]) -> tuple[str, ...]:
@@ -423,6 +436,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             if st.existential or story["on"]:
                 if story["on"]:
                     story["people_at"] = self._place_of(mention) or mention
+                mention.presented = not story["on"]
                 scene.append(mention)  # 'there's a kiosk and a fountain': named, not yet visited
                 return
             if st.neg or st.offneg:  # 'keep off the slide': a landmark, kept away from
@@ -803,7 +817,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                     next_significant(i) is None or next_significant(i)[1] == "hard"):
                 close_np()
                 clause().rel = clause().rel or "first"  # '... passed the statue before.': before the clause before
-            elif kind in ("after", "before") and text in ("after", "before") and set(np) & {"first", "last", "final"}:
+            elif kind in ("after", "before") and text in ("after", "before") and set(np) & _COUNTED:
                 np.append(text)  # 'the last kiosk before the gate' is one landmark
             elif kind in ("after", "before") or (kind == "seq" and text in ("until", "till", "until you")):
                 if text in ("before", "prior to", "until", "till", "until you") and unsay_negation():
@@ -860,6 +874,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().started = True
             elif kind == "reverse":
                 close_np()
+                if len(segments) > 1 and sum(len(c.phrases) for c in segments[-1]) == 1:
+                    segments.append([_Clause()])  # 'the fountain then the statue, swap those': all the steps before
                 clause().reverse = True
             elif kind in ("neg", "negshort"):
                 close_np()
@@ -941,7 +957,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif kind == "drop" and np and text in _HEDGES and i + 1 < len(tokens) and tokens[i + 1][0] in _RELATIONS:
                 continue  # 'the shed right behind the bales', 'the bench just by the gate': one phrase
             elif kind == "drop":
-                close_np(before_word=text in DIRECTIONS)  # 'the second right' is a turn, not 'the second kiosk'
+                # 'the second right' is a turn, 'the other side' a side: neither is 'the second / other kiosk'
+                close_np(before_word=text in DIRECTIONS or text in GENERIC)
             elif kind == "det" and np and np[-1] in self._lexicon_words and clause().opener == "sub" \
                     and clause().after_comma and not clause().phrases and text not in ("that", "which"):
                 close_np()  # 'and before the slide the fountain': a fronted clause ends without its comma
@@ -993,7 +1010,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         thing ('a photo at the statue') or one a verb takes ('grab a coffee at the kiosk'), or a generic word however
         described ('a sunny day', 'a quick stop'); the place is then its qualifier's object, if any."""
         return not self._names_object(name) and (name[-1] in PERSONS or name[-1] in THINGS or thing_object or (
-            name[-1] in GENERIC and name[-1] not in SURFACES and not set(name) & self._lexicon_words))
+            name[-1] in NO_PLACES and not set(name) & self._lexicon_words))
 
     def _names_object(self, words: list[str]) -> bool:
         """Whether a catalogue object's noun is among the words ('snack' alone names none)."""
@@ -1119,6 +1136,8 @@ class RuleBasedExtractor(LandmarkExtractor):
         for segment in segments:
             if any(c.reverse for c in segment) and not any(c.phrases for c in segment):
                 start, end = last_step  # 'Go to the gate and the tank. Wait, the other way round.'
+                if end - start < 2:
+                    start = 0  # 'the fountain, then the statue - no, swap those': the steps before, all of them
                 placed[start:end] = placed[start:end][::-1]
                 continue
             placed_before = len(placed)
