@@ -923,13 +923,16 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().started = True
             elif kind == "verb" and text.endswith("ing") and not clause().started and clause().after_comma \
                     and not clause().phrases and not np and (role != GOAL or (
-                        text not in _PIN_VERBS and len(segments[-1]) > 1
+                        text not in _PIN_VERBS | {"swing", "bring"} and len(segments[-1]) > 1
                         and any(r == GOAL for r, _ in segments[-1][-2].phrases))):
                 # '..., making a detour round the fountain'; 'head to the cabin, stopping by the tank': on the way
                 st.role = st.weak = None
-                st.verb_role = PATH if role in (None, GOAL) else role
+                st.verb_role = PATH if role is None else role
                 st.introduced = True
-                clause().via_first = True
+                if role == GOAL:
+                    clause().rel = "way"  # a stop on the way: before the goal, after any start
+                else:
+                    clause().via_first = True
                 clause().started = True
             elif kind == "verb" and not self._verb_is_noun(text, np, st.det, tokens[i + 1][1] if i + 1 < len(tokens)
                                                            else None):
