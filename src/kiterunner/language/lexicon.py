@@ -45,8 +45,8 @@ _cue("pin", None, "lastly", "and lastly", "last of all", "and last of all", "eve
      "in the end", "at the end", "last", "finally stop", "is where you stop", "is where you end",
      "is where you finish", "is where i parked", "where you stop", "is your goal", "is your destination",
      "is the goal", "is the destination", "is the last", "the end point is", "the endpoint is",
-     *(f"is {det} {goal}" for det in ("the", "my", "our", "your") for goal in ("aim", "objective", "target", "end point",
-                                                                          "endpoint", "final destination")))
+     *(f"is {det} {goal}" for det in ("the", "my", "our", "your")
+       for goal in ("aim", "objective", "target", "end point", "endpoint", "final destination")))
 _cue("next", None, "next", "second", "secondly", "third", "thirdly", "fourth", "fifth", "then next")
 _cue("comma", None, ",", ":", "-")
 _cue("and", None, "and", "&", "as well as", "plus", "and also", "nor", "or even", "along with", "together with",
@@ -99,14 +99,16 @@ _cue("weak", GOAL, "within of", "within", "at", "near",
      "to the right of", "on the left of", "on the right of", "left of", "right of")
 _cue("weak", PATH, "by", "under", "beneath", "below", "underneath")
 _cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "farthest from", "right next to")
+# what 'at the (far) end of the ...' can be said of
+END_WAYS = ("path", "road", "trail", "street", "lane", "track", "park", "field", "square", "lawn", "meadow", "garden",
+             "plaza", "car park")
 # Relations naming where an object is: inside a phrase its qualifier ('the booth across the road from the kiosk').
 RELATION_CUES = ("near to", "not far from", "not too far from", "across the road from", "across the street from",
                  "across the path from", "across the lawn from", "on the far side of", "on the other side of",
                  "on the near side of", "at the start of", "at the beginning of", "in the middle of",
                  "in the centre of", "in the center of", "north of", "south of", "east of", "west of",
                  "to the north of", "to the south of", "to the east of", "to the west of",
-                 *(f"at the {far}end of the {way}" for far in ("", "far ")
-                   for way in ("path", "road", "trail", "street", "lane", "track")))
+                 *(f"at the {far}end of the {way}" for far in ("", "far ", "other ", "near ") for way in END_WAYS))
 _cue("rel", None, *RELATION_CUES)
 _cue("prep", PATH, "beyond")
 _cue("prep", PATH, *(f"{no} {leave}" for no in ("don't", "do not", "dont", "never", "without", "not")
@@ -123,7 +125,8 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "keep a distance from", "stay out of", "keep out of", "don't stop at", "do not stop at", "give a wide berth to",
      "avoid going by", "bypass", "ignore", "ignoring", "under no circumstances", "on no account", "in no case",
      "bypassing", "watch out for", "beware of", "be careful of", "careful of", "be careful around",
-     "careful around", "scratch", "cancel", "forget", "stay from", "keep from", "staying from", "keeping from",
+     "careful around", "careful near", "be careful near", "careful with", "be careful with", "mind out for",
+     "scratch", "cancel", "forget", "stay from", "keep from", "staying from", "keeping from",
      "avoid going past", "avoid going near", "stay away", "keep away", "don't bother with", "do not bother with",
      "anywhere but", "anything but", "everywhere but", "anywhere except", "anything except", "anywhere other than",
      "other than",
@@ -187,8 +190,8 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "why don't you", "why don't we", "why not", "i'm not sure", "not sure", "not certain", "no idea",
      "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time",
      "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that",
-     "whatever you do", "say hi", "say hello", "too far", "gone too far", "way too far", "do me a favour", "do me a favor", "at any point", "at any time",
-     "at all", "at any stage", "a quick look", "a quick visit", "a quick stop", "a short stop",
+     "whatever you do", "say hi", "say hello", "too far", "gone too far", "way too far", "do me a favour",
+     "do me a favor", "at any point", "at any time", "at all", "at any stage", "a quick look", "a quick visit", "a quick stop", "a short stop",
      "a brief stop", "a look", "touch base", "do the needful", "a visit", "a call", "over yonder", "yonder")
 
 VERB_ROLES: dict[str, int | None] = {}
@@ -306,7 +309,8 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
 THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
           "birds", "parcel", "package", "letter", "newspaper", "paper", "ticket", "tickets", "view", "sunset",
-          "weather", "sun", "shade", "break", "breather", "look", "chat", "word"}
+          "weather", "sun", "shade", "break", "breather", "look", "chat", "word", "lock", "handle", "bucket", "tools",
+          "rake", "map", "maps"}
 # Verbs whose object is a thing carried or bought, not a place ('grab a coffee at the kiosk': the kiosk).
 THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bring",
                "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up", "get",
@@ -344,7 +348,7 @@ SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|righ
                   r"|\b(?:keeping|keep)\s+(?:it|them)\s+(?:on\s+)?(?:your\s+)?(?:left|right)\b"
                   r"|\b(?<!on )(?<!on the )(?:the\s+)?(?:far|near|other|left|right|back|front)\s+(?:side|end)\s+of\b"
                   r"|\bon\s+the\s+(?:far|other|near)\s+side\b(?!\s+of\b)"
-                  r"|\b(?:at\s+)?the\s+(?:far\s+)?end\s+of\s+the\s+(?:path|road|trail|street|lane|track)\b")
+                  rf"|\b(?:at\s+)?the\s+(?:(?:far|other|near)\s+)?end\s+of\s+the\s+(?:{'|'.join(END_WAYS)})\b")
 # Numbered steps ('1.', '2)', 'step two:') and arrows between landmarks are sequence steps.
 _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|\(?[a-h]\)|"
                         r"step\s+(?:\d{1,2}|one|two|three|four|five)\s*:?)"

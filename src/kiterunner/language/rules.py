@@ -45,11 +45,11 @@ import re
 from dataclasses import dataclass, field
 
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
-from kiterunner.language.lexicon import (ARTICLES, CLOCK_TIME, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, FILLER,
-                                         GENERIC, GOAL, GOAL_WORDS, ORDINALS, PARK_NOUNS, PATH, PERSONS, RELATION_CUES,
-                                         NO_PLACES, SIDE, SIZE_WORDS, START, SURFACES, TASK_WORDS, THING_VERBS, THINGS,
-                                         TOKEN,
-                                         VERB_ROLES, Speller, catalogue_lexicon, clean_text)
+from kiterunner.language.lexicon import (ARTICLES, CLOCK_TIME, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, END_WAYS,
+                                         FILLER, GENERIC, GOAL, GOAL_WORDS, NO_PLACES, ORDINALS, PARK_NOUNS, PATH,
+                                         PERSONS, RELATION_CUES, SIDE, SIZE_WORDS, START, SURFACES, Speller,
+                                         TASK_WORDS, THINGS, THING_VERBS, TOKEN, VERB_ROLES, catalogue_lexicon,
+                                         clean_text)
 
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
 _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing", "on", "by",
@@ -60,8 +60,7 @@ _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", 
               "parked by", "parked next to", "at", "overlooking", *RELATION_CUES}
 _SURFACE_RELATIONS = {"through", "around"}  # 'the path through the trees' is one surface
 # A relation left without its object at a phrase's end ('the bench near'); 'at the end of the path' is whole.
-_DANGLING = {r for r in _RELATIONS | _SURFACE_RELATIONS if not r.endswith(("path", "road", "trail", "street", "lane",
-                                                                           "track"))}
+_DANGLING = {r for r in _RELATIONS | _SURFACE_RELATIONS if not r.endswith(END_WAYS)}
 _DESCRIBERS = {"it's", "it", "which", "that", "that's", "which's", "they're", "they", "this"}
 _COPULAS = {"is", "are", "was", "were", "be", "been", "being", "looks", "seems"}
 _AUXILIARIES = {"have", "has", "had", "having", "is", "are", "was", "were", "be", "been", "do", "did", "does", "can",
@@ -226,7 +225,8 @@ class RuleBasedExtractor(LandmarkExtractor):
     def _side_or_relation(self, match: re.Match) -> str:
         """A turn or side phrase is dropped, but 'at the end of the path' right after a landmark says where it is."""
         before = match.string[:match.start()].split()
-        if match.group() in RELATION_CUES and before and before[-1].rstrip("s") in self._nouns:
+        if match.group() in RELATION_CUES and before and (before[-1].rstrip("s") in self._nouns
+                                                           or before[-1] in ("one", "ones")):
             return match.group()
         return " "
 
@@ -982,9 +982,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
             else:  # a noun, an unknown word or a verb used as a noun: part of a landmark phrase
                 nxt = tokens[i + 1][1] if i + 1 < len(tokens) else None
-                if kind == "word" and not np and not st.det and nxt == "det" and i and tokens[i - 1][0] == "to" \
-                        and not self._names_object([text]):
-                    # 'to catch the bus', 'to feed the ducks': an infinitive, whose object is a thing, not a place
+                then_det = nxt == "det" or (i + 2 < len(tokens) and tokens[i + 1][0] in ("up", "out", "down", "off")
+                                            and tokens[i + 2][1] == "det")
+                if kind == "word" and not np and not st.det and then_det and i and tokens[i - 1][0] in ("to", "and") \
+                        and not self._names_object([text]) and text not in self._lexicon_words:
+                    # 'to catch the bus', 'and fill up the bucket': a verb, whose object is a thing, not a place
                     st.role = st.weak = st.verb_role = None
                     st.thing = st.introduced = True
                     clause().started = True
