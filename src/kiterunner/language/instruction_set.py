@@ -68,9 +68,9 @@ def packaged_set_path(name: str) -> Path:
 
 
 def load_instruction_set(path: str | Path | None = None, name: str = "project") -> list[InstructionExample]:
-    """Read an instruction set: `path`, else the packaged set `name` ('project', 'people', 'tuning', 'fresh' or 'fresh2'); checks
-    every entry and the split (the project set's id rule, the people set's seeded draw, or, for a set declaring
-    "all_heldout": true or "all_dev": true, every entry held out or every entry tuned on)."""
+    """Read an instruction set: `path`, else the packaged set `name` ('project', 'people', 'tuning', 'fresh' or
+    'fresh2'); checks every entry and the split (the project set's id rule, the people set's seeded draw, or, for a set
+    declaring "all_heldout": true or "all_dev": true, every entry held out or every entry tuned on)."""
     source = packaged_set_path(name) if path is None else Path(path)
     try:
         raw = json.loads(source.read_text("utf-8"))

@@ -191,7 +191,8 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time",
      "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that",
      "whatever you do", "say hi", "say hello", "too far", "gone too far", "way too far", "do me a favour",
-     "do me a favor", "at any point", "at any time", "at all", "at any stage", "a quick look", "a quick visit", "a quick stop", "a short stop",
+     "do me a favor", "at any point", "at any time", "at all", "at any stage", "a quick look", "a quick visit",
+     "a quick stop", "a short stop",
      "a brief stop", "a look", "touch base", "do the needful", "a visit", "a call", "over yonder", "yonder")
 
 VERB_ROLES: dict[str, int | None] = {}
