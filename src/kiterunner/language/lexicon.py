@@ -122,7 +122,11 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "do not touch", "don't go anywhere near", "do not go anywhere near", "don't go by", "do not go by",
      "without going near", "without passing", "without going past", "without going by", "without going through",
      "without touching", "keep your distance from", "keeping your distance from", "keep a safe distance from",
-     "keep a distance from", "stay out of", "keep out of", "don't stop at", "do not stop at", "give a wide berth to",
+     "keep a distance from", "maintain distance from", "maintaining distance from", "maintain a distance from",
+     "maintaining a distance from", "maintain a safe distance from", "maintaining a safe distance from",
+     *(f"{keep} {who} {away}" for keep in ("keep", "keeping") for who in ("him", "her", "it", "them", "us", "me")
+       for away in ("away from", "well away from", "clear of", "well clear of")), "stay out of", "keep out of",
+     "don't stop at", "do not stop at", "give a wide berth to",
      "avoid going by", "bypass", "ignore", "ignoring", "under no circumstances", "on no account", "in no case",
      "bypassing", "watch out for", "beware of", "be careful of", "careful of", "be careful around",
      "careful around", "careful near", "be careful near", "careful with", "be careful with", "mind out for",
@@ -261,7 +265,7 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "hmm", "er", "erm", "yeah", "yep", "k", "kk", "ty", "tysm", "btw", "yo", "bro", "dude", "lemme",
           "gimme", "tryna", "cheers", "bot", "robots", "quick", "brief", "fork", "bend", "crossroads",
           "roundabout", "clearing", "they're", "we're", "they've", "there're", "free", "busy", "empty",
-          "crowded", "quiet"}
+          "crowded", "quiet", "sharpish", "pronto", "asap"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh",
             "whichever", "any"}
 # Words that name no landmark on their own ('the path', 'the second left', 'the far end').
@@ -279,7 +283,7 @@ GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", 
            "above", "these", "those", "some", "any", "many", "few", "several", "two", "three", "four", "five",
            "hill", "view", "signs", "arrows", "me", "stop", "halfway", "park", "day", "drive", "walk", "ride",
            "distance", "rounds", "circuit", "lap", "top", "bottom", "arrival", "checkpoint", "waypoint", "morning",
-           "afternoon", "evening", "night", "hour", "hours", "week", "weekend"}
+           "afternoon", "evening", "night", "hour", "hours", "week", "weekend", "base", "hq", "headquarters"}
 # Generic words that name no place however described ('a sunny day', 'a quick stop', 'the long way'), unlike 'centre'.
 NO_PLACES = {"day", "time", "while", "moment", "minute", "trip", "journey", "walk", "drive", "ride", "tour", "plan",
              "idea", "thing", "things", "kind", "sort", "type", "order", "list", "lot", "bunch", "costs", "trouble",
@@ -311,7 +315,7 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
           "birds", "parcel", "package", "letter", "newspaper", "paper", "ticket", "tickets", "view", "sunset",
           "weather", "sun", "shade", "break", "breather", "look", "chat", "word", "lock", "handle", "bucket", "tools",
-          "rake", "map", "maps"}
+          "rake", "map", "maps", "shot", "snap", "legs", "feet", "knees", "eyes"}
 # Verbs whose object is a thing carried or bought, not a place ('grab a coffee at the kiosk': the kiosk).
 THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bring",
                "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up", "get",
@@ -356,15 +360,17 @@ _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|\(?[a-h]\)|"
                         r"(?=\s)|(?<=[a-z])\s*\(\d{1,2}\)(?=[\s,.;]|$)")  # 'hut (1), tank (2)'
 # 'start: gate; middle - signpost; end: hut': labelled steps of a route
 _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginning|middle|then|next|via|end|finish|goal|"
-                          r"destination|objective|target|checkpoint|final|final stop|last stop|route)"
+                          r"destination|objective|target|checkpoint|final|final stop|last stop|route|route plan|origin|"
+                          r"hazards?|dangers?|no-go|no go)"
                           r"\s*[:\u2013\u2014-]\s+")
 _LABEL_AS = {"start": "start at", "beginning": "start at", "middle": "then", "then": "then", "next": "then",
              "via": "via", "end": "end at", "finish": "end at", "goal": "end at", "destination": "end at",
              "objective": "end at", "target": "end at", "checkpoint": "via", "final": "end at", "final stop": "end at",
-             "last stop": "end at", "route": "take"}
+             "last stop": "end at", "route": "take", "route plan": "take", "origin": "start at", "hazard": "avoid",
+             "hazards": "avoid", "danger": "avoid", "dangers": "avoid", "no-go": "avoid", "no go": "avoid"}
 # "the gate's the goal", "the kiosk's on the left": 's is 'is' before an article or a preposition
 _CONTRACTED_IS = re.compile(r"(?<=[a-z])'s(?=\s+(?:the|a|an|your|my|our|on|in|at|near|next|by|behind|where|over|just|"
-                            r"right|past|beyond|opposite|beside)\b)")
+                            r"right|past|beyond|opposite|beside|shut|open|closed|locked|free|busy|empty|full|clear)\b)")
 _BULLET = re.compile(r"[\n\r\u2022\u00b7\u25aa\u25e6\u2023*]+")
 _ARROW = re.compile(r"\s*(?:->|=>|\u2192|>+)\s*")
 _DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")
@@ -516,11 +522,18 @@ class Speller:
         return out
 
 
+def _aside(match: re.Match) -> str:
+    """An aside goes; after a negation the words it parted join ('do not, please, touch'), after others a comma
+    stays between them ('the statue and the fountain, please, the statue first')."""
+    before = match.string[:match.start()].split()
+    return " " if before and (before[-1] in ("not", "never", "no") or before[-1].endswith("n't")) else " , "
+
+
 def clean_text(instruction: str) -> str:
     """The instruction lower-cased, with list markers, bullets, line breaks and arrows as sentence steps, dashes as
     commas, and chat shorthand spelt out."""
     text = instruction.lower().replace("\u2019", "'").replace("\u2018", "'").replace("\u201c", '"')
-    text = _ASIDE.sub(" ", _BULLET.sub(" . ", text)).replace("and/or", "and")
+    text = _ASIDE.sub(_aside, _BULLET.sub(" . ", text)).replace("and/or", "and")
     text = _ROUTE_LABEL.sub(lambda m: f" {_LABEL_AS[m.group(1)]} ", _CONTRACTED_IS.sub(" is", text))
     text = _LIST_MARK.sub(" . ", text)
     text = _FOUR_AS_FOR.sub("for ", _TWO_AS_TO.sub("to ", text))

@@ -74,7 +74,7 @@ _LOCATIVE_VERBS = {"faces": "facing", "face": "facing", "overlooks": "overlookin
 _OBJECT_PRONOUNS = {"you", "me", "us", "him", "her", "them", "it"}
 _NUMBER_WORDS = {"two", "three", "four", "five", "six", "several", "many"}
 _COUNTED = {"first", "second", "third", "fourth", "fifth", "last", "final", "next"}  # 'the third tree after the gate'
-_ROUTE_POINTS = {"checkpoint", "waypoint"}  # 'proceed to checkpoint kiosk'
+_ROUTE_POINTS = {"checkpoint", "waypoint", "origin"}  # 'proceed to checkpoint kiosk'
 _COUNTS = {"both", "all", "several", "many", "some"}  # a number is kept: 'the two benches'
 
 _RELATIVES = {"that", "which", "where", "who"}
@@ -369,9 +369,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 name, qualifier = self._split(words)
                 head = self._head(name)
             part = name.index("of") if "of" in name[1:-1] else 0
-            if part and all(w in GENERIC or w in ORDINALS for w in name[:part]) and self._names_object(name[part:]):
+            if part and all(w in GENERIC or w in ORDINALS or w in THINGS for w in name[:part]) \
+                    and self._names_object(name[part:]):
                 name, qualifier = self._split([w for w in name[part + 1:] if w not in ARTICLES] + qualifier)
-                head = self._head(name)  # 'a lap of the fountain', 'the back of the cabin': the fountain, the cabin
+                head = self._head(name)  # 'a lap of the fountain', 'a photo of the statue': the fountain, the statue
             core = next((name[:k] for k, w in enumerate(name) if w in _SURFACE_RELATIONS and k), head)
             content = [w for w in core if w not in GENERIC or w in SURFACES]
             if content and content[-1] in SURFACES and content[-1] not in self._nouns:
@@ -615,6 +616,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                 story["on"] = st.existential = False  # '..., so go there first': the request begins
             elif text in ("if", "otherwise", "alternatively") and fallback_ahead(i):
                 plan_b["on"] = True
+            elif text in ("while", "whilst") and i + 1 < len(tokens) and tokens[i + 1][0] in _SUBJECTS:
+                close_np()
+                st.existential = True  # 'take the little one to the slide while I wait at the bench': not the route
             if text in ("is", "are") and np and i + 2 < len(tokens) and tokens[i + 1][0] in _PLACE_HEDGES \
                     and tokens[i + 2][0] in _RELATIONS:
                 i += 1  # 'the shed is over by the big rock': the relation belongs to the phrase
