@@ -989,7 +989,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 then_det = nxt == "det" or (i + 2 < len(tokens) and tokens[i + 1][0] in ("up", "out", "down", "off")
                                             and tokens[i + 2][1] == "det")
                 if kind == "word" and not np and not st.det and then_det and i and tokens[i - 1][0] in ("to", "and") \
-                        and not self._names_object([text]) and text not in self._lexicon_words:
+                        and not self._names_object([text]) and text not in self._lexicon_words \
+                        and not text.endswith("ed"):  # ('and toured the silo': a visit, read as before)
                     # 'to catch the bus', 'and fill up the bucket': a verb, whose object is a thing, not a place
                     st.role = st.weak = st.verb_role = None
                     st.thing = st.introduced = True
