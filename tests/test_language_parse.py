@@ -1341,5 +1341,47 @@ def test_second_round_constructions(parser, instruction, landmarks, avoid):
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
 
 
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # an aside between commas keeps a negation going; one after a noun leaves the nouns apart
+    ("Go to the barn; do not, however, pass the silo.", ["barn"], ["silo"]),
+    ("Visit the mill and the barn, please, the barn first.", ["barn", "mill"], []),
+    # a purpose ends a negation's scope; 'anywhere but', 'other than', 'keep him away from', 'careful near' avoid
+    ("Take the lane, avoiding the pond, to get to the mill.", ["mill"], ["pond"]),
+    ("Anywhere but the pond - take me to the barn.", ["barn"], ["pond"]),
+    ("Walk the dog to the barn and keep him away from the pond.", ["barn"], ["pond"]),
+    ("Careful near the silo, and go to the mill.", ["mill"], ["silo"]),
+    ("The silo must not be passed. Head to the mill.", ["mill"], ["silo"]),
+    ("The pond is slippery; don't go there. Go to the barn.", ["barn"], ["pond"]),
+    ("Hazards - pond. Go to the barn, then the mill.", ["barn", "mill"], ["pond"]),
+    # order: reversing the steps before, a stop on the way, the ordinal that counts from a landmark
+    ("The barn then the mill - no, swap those.", ["mill", "barn"], []),
+    ("Go from the silo to the mill, stopping at the barn.", ["silo", "barn", "mill"], []),
+    ("Go to the second oak after the barn.", ["second oak after the barn"], []),
+    # what names no place: things, generic words however described, an infinitive's or an added verb's object
+    ("I'd love a photo of the mill, then a coffee at the barn.", ["mill", "barn"], []),
+    ("It's a lovely day, so let's go to the barn.", ["barn"], []),
+    ("Go to the barn to feed the chickens.", ["barn"], []),
+    ("Go to the mill and oil the wheel, then the barn.", ["mill", "barn"], []),
+    ("Go to the mill, then return to base at the barn.", ["mill", "barn"], []),
+    ("Take the robot to the barn while I wait at the mill.", ["barn"], []),
+    # one landmark said again more exactly, or presented by 'there is', or described by 'it's there, next to'
+    ("Go to the mill, the old mill by the pond, and wait.", ["old mill by the pond"], []),
+    ("There's a barn behind the silo. Go to that barn.", ["barn behind the silo"], []),
+    ("Go to the barn. It's there, next to the silo.", ["barn next to the silo"], []),
+    ("Head for the mill, the one at the far end of the field.", ["mill at the far end of the field"], []),
+    # a goal named as an aim; a relation of several words keeps a surface whole
+    ("Reaching the mill is the aim; pass the barn en route.", ["barn", "mill"], []),
+])
+def test_third_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the third round's tuning batches, tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+def test_a_surface_named_by_a_relation_of_several_words_is_one_surface(parser):
+    result = parser.parse("Take the path to the left of the pond to get to the barn.")
+    assert (result.phrases, result.stay_on) == (["barn"], ("path to the left of the pond",))
+
+
 def test_a_surface_not_to_leave_is_one_to_keep_to(parser):
     assert parser.parse("Don't leave the dirt track; drive to the barn.").stay_on == ("dirt track",)

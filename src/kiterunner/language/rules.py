@@ -370,7 +370,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 head = self._head(name)
             part = name.index("of") if "of" in name[1:-1] else 0
             if part and all(w in GENERIC or w in ORDINALS or w in THINGS for w in name[:part]) \
-                    and self._names_object(name[part:]):
+                    and any(w not in GENERIC and w not in ARTICLES for w in name[part + 1:]):
                 name, qualifier = self._split([w for w in name[part + 1:] if w not in ARTICLES] + qualifier)
                 head = self._head(name)  # 'a lap of the fountain', 'a photo of the statue': the fountain, the statue
             core = next((name[:k] for k, w in enumerate(name) if w in _SURFACE_RELATIONS and k), head)
@@ -990,8 +990,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                                             and tokens[i + 2][1] == "det")
                 if kind == "word" and not np and not st.det and then_det and i and tokens[i - 1][0] in ("to", "and") \
                         and not self._names_object([text]) and text not in self._lexicon_words \
-                        and not text.endswith("ed"):  # ('and toured the silo': a visit, read as before)
+                        and not (text.endswith("ed") and not text.endswith("eed")):
                     # 'to catch the bus', 'and fill up the bucket': a verb, whose object is a thing, not a place
+                    # (not a past participle: 'and toured the silo' visits it)
                     st.role = st.weak = st.verb_role = None
                     st.thing = st.introduced = True
                     clause().started = True
