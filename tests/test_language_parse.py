@@ -1334,14 +1334,7 @@ def test_benchmark_checks_the_targets_on_both_fresh_sets_and_hides_both_sets_fai
     ("Watch out for the pond on the way to the barn.", ["barn"], ["pond"]),
     ("Give the silo a wide berth and go to the mill.", ["mill"], ["silo"]),
     ("Scratch the mill; go to the barn.", ["barn"], ["mill"]),
-])
-def test_second_round_constructions(parser, instruction, landmarks, avoid):
-    """Constructions found by the tuning set (instructions_tuning.json), tried on sentences in no instruction set."""
-    result = parser.parse(instruction)
-    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
-
-
-@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # found by the third round's tuning batches:
     # an aside between commas keeps a negation going; one after a noun leaves the nouns apart
     ("Go to the barn; do not, however, pass the silo.", ["barn"], ["silo"]),
     ("Visit the mill and the barn, please, the barn first.", ["barn", "mill"], []),
@@ -1372,8 +1365,9 @@ def test_second_round_constructions(parser, instruction, landmarks, avoid):
     # a goal named as an aim; a relation of several words keeps a surface whole
     ("Reaching the mill is the aim; pass the barn en route.", ["barn", "mill"], []),
 ])
-def test_third_round_constructions(parser, instruction, landmarks, avoid):
-    """Constructions found by the third round's tuning batches, tried on sentences in no instruction set."""
+def test_second_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the tuning set (instructions_tuning.json; the second round's batches and the third's),
+    tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
 
