@@ -211,7 +211,7 @@ for _w in ("reach", "reaching", "reached", "arrive", "arriving", "arrived", "get
            "inspecting", "photograph", "photographing", "stopped", "conclude", "wrap", "drop", "swing", "been",
            "arrives", "ends", "finishes", "stops", "tour", "touring", "terminate", "terminates", "terminating",
            "hold", "holding", "sit", "sitting", "relax", "relaxing", "finished", "ended", "arrived", "halted",
-           "paused", "waited"):
+           "paused", "waited", "stand", "standing", "stood", "wait up", "settle", "linger", "idle"):
     VERB_ROLES[_w] = GOAL
 for _w in ("start", "starting", "begin", "beginning", "leave", "leaving", "depart", "departing", "exit"):
     VERB_ROLES[_w] = START
@@ -265,7 +265,7 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "hmm", "er", "erm", "yeah", "yep", "k", "kk", "ty", "tysm", "btw", "yo", "bro", "dude", "lemme",
           "gimme", "tryna", "cheers", "bot", "robots", "quick", "brief", "fork", "bend", "crossroads",
           "roundabout", "clearing", "they're", "we're", "they've", "there're", "free", "busy", "empty",
-          "crowded", "quiet", "sharpish", "pronto", "asap"}
+          "crowded", "quiet", "halfway", "midway", "sharpish", "pronto", "asap"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh",
             "whichever", "any"}
 # Words that name no landmark on their own ('the path', 'the second left', 'the far end').
