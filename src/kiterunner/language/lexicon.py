@@ -76,6 +76,7 @@ _cue("first", None, "first", "firstly", "but first", "first of all", "to begin w
      "at the start", "at the beginning", "in the beginning",
      "begin by", "begin with", "actually first", "but before that")
 _cue("way", None, "on the way", "along the way", "on your way", "on my way", "en route", "on the way there",
+     "as you go", "as you go along", "as you go by", "as you drive", "as you drive along",
      "on your way there", "to get there", "get there", "go there", "head there", "get there by", "to reach it",
      "to get to it", "in between", "in between them", "on the way between", "between them", "in the middle")
 _cue("purpose", GOAL, "to reach", "to get to", "in order to reach", "in order to get to", "so as to reach")
@@ -127,7 +128,7 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      *(f"{keep} {who} {away}" for keep in ("keep", "keeping") for who in ("him", "her", "it", "them", "us", "me")
        for away in ("away from", "well away from", "clear of", "well clear of")), "stay out of", "keep out of",
      "don't stop at", "do not stop at", "give a wide berth to",
-     "avoid going by", "bypass", "ignore", "ignoring", "under no circumstances", "on no account", "in no case",
+     "avoid going by", "dodge", "dodging", "evade", "evading", "bypass", "ignore", "ignoring", "under no circumstances", "on no account", "in no case",
      "bypassing", "watch out for", "beware of", "be careful of", "careful of", "be careful around",
      "careful around", "careful near", "be careful near", "careful with", "be careful with", "mind out for",
      "scratch", "cancel", "forget", "stay from", "keep from", "staying from", "keeping from",

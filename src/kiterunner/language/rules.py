@@ -616,6 +616,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                 story["on"] = st.existential = False  # '..., so go there first': the request begins
             elif text in ("if", "otherwise", "alternatively") and fallback_ahead(i):
                 plan_b["on"] = True
+            elif text in ("otherwise", "alternatively", "failing that", "unless") and i and (
+                    any(c.phrases for segment in segments for c in segment) or np):
+                close_np()  # 'go to the kiosk if it's open, otherwise the booth', '... unless there's a queue'
+                plan_b["on"] = True
+                continue
             elif text in ("while", "whilst") and i + 1 < len(tokens) and tokens[i + 1][0] in _SUBJECTS:
                 close_np()
                 st.existential = True  # 'take the little one to the slide while I wait at the bench': not the route
