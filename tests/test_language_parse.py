@@ -1362,6 +1362,12 @@ def test_benchmark_checks_the_targets_on_both_fresh_sets_and_hides_both_sets_fai
     ("There's a barn behind the silo. Go to that barn.", ["barn behind the silo"], []),
     ("Go to the barn. It's there, next to the silo.", ["barn next to the silo"], []),
     ("Head for the mill, the one at the far end of the field.", ["mill at the far end of the field"], []),
+    # 'them' after a 'there are' list is all of it; a fallback or exception after a comma is no part of the route
+    ("There are two things to see: the barn and the mill. Visit them in reverse order.", ["mill", "barn"], []),
+    ("Go to the barn if it's open, otherwise the mill.", ["barn"], []),
+    ("Go to the mill unless there's a crowd.", ["mill"], []),
+    ("Dodge the puddles and go to the barn.", ["barn"], ["puddles"]),
+    ("Head to the mill; you'll see the barn on your left as you go.", ["barn", "mill"], []),
     # a goal named as an aim; a relation of several words keeps a surface whole
     ("Reaching the mill is the aim; pass the barn en route.", ["barn", "mill"], []),
 ])

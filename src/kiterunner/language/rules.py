@@ -313,6 +313,8 @@ class RuleBasedExtractor(LandmarkExtractor):
         segments: list[list[_Clause]] = [[_Clause()]]
         avoid: list[_Mention] = []
         scene: list[_Mention] = []
+        scene_sentence: dict[int, int] = {}  # the sentence each scene landmark was named in
+        sentences = {"read": 0}
         listed: list[_Mention] = []  # every landmark read, for 'the former' and 'the latter'
         stay_on: list[str] = []
         np: list[str] = []
@@ -439,6 +441,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                     story["people_at"] = self._place_of(mention) or mention
                 mention.presented = not story["on"]
                 scene.append(mention)  # 'there's a kiosk and a fountain': named, not yet visited
+                scene_sentence[id(mention)] = sentences["read"]
                 return
             if st.neg or st.offneg:  # 'keep off the slide': a landmark, kept away from
                 mention.soft_avoid = st.soft_neg
@@ -607,6 +610,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             text, kind, role = tokens[i]
             if text in ".;!?":
                 close_np()  # a fallback ends with its sentence
+                sentences["read"] += 1
                 plan_b["on"] = story["on"] = False
             elif (i == 0 or tokens[i - 1][0] in ".;!?") and story_ahead(i):
                 st.existential = True  # 'Yesterday I parked my car near the kiosk.': the scene, not the route
@@ -696,7 +700,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                 memory["positive"] = referent
                 continue
             if refers_back and not (st.neg or np) and introduced_only:
-                add_landmark(referent)  # "don't stop at the kiosk; go past it"; "there's a bench; stop there"
+                # "don't stop at the kiosk; go past it"; "there's a bench; stop there"; 'there are three things to
+                # see: the fountain, the statue and the kiosk. Do them in that order': all of them
+                together = [m for m in scene if scene_sentence[id(m)] == scene_sentence.get(id(referent))]
+                for m in together if text == "them" and len(together) > 1 else [referent]:
+                    add_landmark(m)
                 memory["positive"] = referent
                 continue
             if (text == "there's" or (text == "there" and i + 1 < len(tokens) and tokens[i + 1][0] in ("is", "are")))\
