@@ -725,8 +725,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if j < len(tokens) and tokens[j][0] in _PLACING_RELATIONS:
                     i = describe(memory["positive"], j)
                     continue
+            counting = tokens[i + 1][0] == "next to" if i + 1 < len(tokens) else False
+            counting = counting and any(t[0] in ("first", "firstly") for t in tokens[:i])  # 'first to X, next to Y'
             if kind == "comma" and i + 1 < len(tokens) and tokens[i + 1][0] in _PLACING_RELATIONS - {"by"} \
-                    and not st.neg:
+                    and not st.neg and not counting:
                 close_np()
                 if any(memory["positive"] is m for _, m in clause().phrases):
                     i = describe(memory["positive"], i + 1)  # 'park by the fence, next to the container'
@@ -889,6 +891,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.role = role
                 st.introduced = True
                 clause().started = True
+            elif kind == "reverse" and i and tokens[i - 1][1] == "negshort":
+                close_np()  # 'that order, not the other way round': as given
             elif kind == "reverse":
                 close_np()
                 if len(segments) > 1 and sum(len(c.phrases) for c in segments[-1]) == 1:
