@@ -1175,6 +1175,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             anchors: dict[int, tuple[_Mention, int]] = {}  # host clause -> (landmark, 0: before it, 1: after it)
             moved: set[int] = set()  # host clauses naming landmarks already placed, which they move
             known = {m.phrase: m for m in placed + pinned}
+            in_subordinate: set[str] = set()  # the landmarks this step's subordinate clauses named so far
             for idx, c in enumerate(segment):
                 if c.kind in ("before", "after") and c.phrases and all(m.phrase in known for _, m in c.phrases):
                     if c.kind == "before":
@@ -1188,7 +1189,17 @@ class RuleBasedExtractor(LandmarkExtractor):
                         anchor = c.ordered()[0 if c.kind == "before" else -1]
                         anchors[id(host)] = (known[anchor.phrase], int(c.kind == "after"))
                         c.phrases.clear()
-                known.update((m.phrase, m) for _, m in c.phrases)
+                elif c.kind == "main" and len(c.phrases) == 1 and c.phrases[0][1].phrase in in_subordinate:
+                    # 'the gate after the fountain, and the fountain after the kiosk': the fountain named again
+                    # places what its own subordinate clause names, next to where it already is
+                    subs = [segment[j] for j, h in hosts.items() if h == idx and segment[j].phrases
+                            and not any(m.phrase in known for _, m in segment[j].phrases)]
+                    if len(subs) == 1 and subs[0].kind in ("before", "after"):
+                        anchors[id(subs[0])] = (known[c.phrases[0][1].phrase], int(subs[0].kind == "before"))
+                        c.phrases.clear()
+                known.update((m.phrase, m) for _, m in c.phrases if m.phrase not in known)
+                if c.kind in ("before", "after"):
+                    in_subordinate.update(m.phrase for _, m in c.phrases)
             clauses = self._order(segment, hosts)
             if any(c.reverse for c in clauses):
                 merged = [m for c in clauses for m in c.ordered()][::-1]
