@@ -1351,7 +1351,7 @@ def test_benchmark_checks_the_targets_on_both_fresh_sets_and_hides_both_sets_fai
     ("Go from the silo to the mill, stopping at the barn.", ["silo", "barn", "mill"], []),
     ("Go to the second oak after the barn.", ["second oak after the barn"], []),
     ("Go to the mill after the silo, and to the silo after the barn.", ["barn", "silo", "mill"], []),
-    ("Barn first, then the mill. That order, not the other way round.", ["barn", "mill"], []),
+    ("The barn, then the mill. That order, not the other way round.", ["barn", "mill"], []),
     # what names no place: things, generic words however described, an infinitive's or an added verb's object
     ("I'd love a photo of the mill, then a coffee at the barn.", ["mill", "barn"], []),
     ("It's a lovely day, so let's go to the barn.", ["barn"], []),
