@@ -1370,6 +1370,9 @@ def test_benchmark_checks_the_targets_on_both_fresh_sets_and_hides_both_sets_fai
     ("Go to the mill unless there's a crowd.", ["mill"], []),
     ("Dodge the puddles and go to the barn.", ["barn"], ["puddles"]),
     ("Head to the mill; you'll see the barn on your left as you go.", ["barn", "mill"], []),
+    ("Steer clear of the silo as you head to the barn.", ["barn"], ["silo"]),
+    ("Go to the mill that's not broken.", ["mill"], []),
+    ("Avoid the crowd by the silo and head to the barn.", ["barn"], ["silo"]),
     # a goal named as an aim; a relation of several words keeps a surface whole
     ("Reaching the mill is the aim; pass the barn en route.", ["barn", "mill"], []),
 ])
@@ -1378,6 +1381,11 @@ def test_second_round_constructions(parser, instruction, landmarks, avoid):
     tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+def test_a_surface_said_to_be_wet_is_no_way_to_keep_to(parser):
+    result = parser.parse("The lawn is wet, so take the path to the barn.")
+    assert (result.phrases, result.stay_on) == (["barn"], ("path",))
 
 
 def test_a_surface_named_by_a_relation_of_several_words_is_one_surface(parser):

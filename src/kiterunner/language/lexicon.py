@@ -295,7 +295,8 @@ NO_PLACES = {"day", "time", "while", "moment", "minute", "trip", "journey", "wal
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
             "woods", "forest", "line", "lane", "street", "driveway", "boardwalk", "towpath", "footway", "gravel",
-            "tarmac", "asphalt", "turf", "route", "bank", "riverbank", "bridleway", "cycleway", "verge"}
+            "tarmac", "asphalt", "turf", "route", "bank", "riverbank", "bridleway", "cycleway", "verge", "slope",
+            "square", "plaza", "courtyard", "stream", "creek", "river"}
 # Everyday names of park objects beside the catalogue's: read as nouns even without an article ('bin, then lamp post').
 # (the parser's nouns only: the speller corrects towards the catalogue's words alone)
 PARK_NOUNS = frozenset({"lamp post", "lamp", "street light", "bin", "trash bin", "litter bin", "rubbish bin", "dustbin",
@@ -310,7 +311,7 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "grandfather", "grandson", "granddaughter", "aunt", "uncle", "nephew", "niece", "cousin", "neighbour",
            "neighbor", "boss", "everyone", "somebody", "someone", "group", "team", "visitor", "visitors", "farmer",
            "ranger", "gardener", "driver", "worker", "workers", "staff", "keeper", "warden", "attendant",
-           "caretaker"}
+           "caretaker", "crowd", "crowds", "queue", "queues", "tourists", "joggers", "cyclists", "passers-by"}
 # Things carried, eaten or done, which name no place ('a photo at the statue', 'see the fish': where they are does).
 THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",

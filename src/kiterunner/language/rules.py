@@ -379,7 +379,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             content = [w for w in core if w not in GENERIC or w in SURFACES]
             if content and content[-1] in SURFACES and content[-1] not in self._nouns:
                 joined = [w for w in qualifier[1:] if w not in ARTICLES] if qualifier[:1] in (["at"], ["from"]) else []
-                if not (st.neg or st.offneg):
+                said_of = i < len(tokens) and (tokens[i][0] in _COPULAS | {"has", "have"} or tokens[i][1] == "negafter")
+                state = said_of and st.role is None and st.verb_role is None and st.weak is None
+                if not (st.neg or st.offneg or state):  # ('the lawn is wet': no way to keep to)
                     stay_on.append(" ".join(name) if joined else phrase)
                 if not (set(joined) & self._lexicon_words):
                     return
@@ -625,6 +627,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()  # 'go to the kiosk if it's open, otherwise the booth', '... unless there's a queue'
                 plan_b["on"] = True
                 continue
+            elif text == "as" and i + 1 < len(tokens) and tokens[i + 1][0] in ("you", "we") and st.neg:
+                close_np()
+                st.neg = None  # 'steer clear of the fence as you head to the container': the negation ends
             elif text in ("while", "whilst") and i + 1 < len(tokens) and tokens[i + 1][0] in _SUBJECTS:
                 close_np()
                 st.existential = True  # 'take the little one to the slide while I wait at the bench': not the route
@@ -898,6 +903,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if len(segments) > 1 and sum(len(c.phrases) for c in segments[-1]) == 1:
                     segments.append([_Clause()])  # 'the fountain then the statue, swap those': all the steps before
                 clause().reverse = True
+            elif kind == "negshort" and i and tokens[i - 1][0] in ("that's", "which's", "that", "which", "who's") \
+                    and i + 1 < len(tokens) and tokens[i + 1][1] in ("word", "negafter"):
+                close_np()  # 'the bench that's not broken': a description, no negation
+                i += 1
             elif kind in ("neg", "negshort"):
                 close_np()
                 st.neg = "long" if kind == "neg" else (st.neg or "short")
