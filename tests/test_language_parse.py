@@ -1373,6 +1373,10 @@ def test_benchmark_checks_the_targets_on_both_fresh_sets_and_hides_both_sets_fai
     ("Steer clear of the silo as you head to the barn.", ["barn"], ["silo"]),
     ("Go to the mill that's not broken.", ["mill"], []),
     ("Avoid the crowd by the silo and head to the barn.", ["barn"], ["silo"]),
+    ("Go down the lane past the silo, avoiding the pond, to the barn.", ["silo", "barn"], ["pond"]),
+    ("There should be a mill after the barn; go to it, then to the silo.", ["mill after the barn", "silo"], []),
+    ("Head to the barn. Go past the silo; it's on the way.", ["silo", "barn"], []),
+    ("For the love of god, go to the barn already.", ["barn"], []),
     # a goal named as an aim; a relation of several words keeps a surface whole
     ("Reaching the mill is the aim; pass the barn en route.", ["barn", "mill"], []),
 ])

@@ -195,7 +195,8 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "why don't you", "why don't we", "why not", "i'm not sure", "not sure", "not certain", "no idea",
      "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time",
      "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that",
-     "whatever you do", "say hi", "say hello", "too far", "gone too far", "way too far", "do me a favour",
+     "whatever you do", "say hi", "say hello", "for the love of god", "for goodness sake", "for goodness' sake",
+     "for heaven's sake", "for god's sake", "for crying out loud", "too far", "gone too far", "way too far", "do me a favour",
      "do me a favor", "at any point", "at any time", "at all", "at any stage", "a quick look", "a quick visit",
      "a quick stop", "a short stop",
      "a brief stop", "a look", "touch base", "do the needful", "a visit", "a call", "over yonder", "yonder")
@@ -266,7 +267,7 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "hmm", "er", "erm", "yeah", "yep", "k", "kk", "ty", "tysm", "btw", "yo", "bro", "dude", "lemme",
           "gimme", "tryna", "cheers", "bot", "robots", "quick", "brief", "fork", "bend", "crossroads",
           "roundabout", "clearing", "they're", "we're", "they've", "there're", "free", "busy", "empty",
-          "crowded", "quiet", "halfway", "midway", "sharpish", "pronto", "asap"}
+          "crowded", "quiet", "halfway", "midway", "already", "anyway", "anyhow", "sharpish", "pronto", "asap"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh",
             "whichever", "any"}
 # Words that name no landmark on their own ('the path', 'the second left', 'the far end').

@@ -712,7 +712,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     add_landmark(m)
                 memory["positive"] = referent
                 continue
-            if (text == "there's" or (text == "there" and i + 1 < len(tokens) and tokens[i + 1][0] in ("is", "are")))\
+            if (text == "there's" or (text == "there" and i + 1 < len(tokens) and tokens[i + 1][0] in (
+                    "is", "are", "should", "will", "might", "may", "must", "could", "ought"))) \
                     and not (np or clause().phrases):
                 st.existential = True
                 continue
@@ -798,8 +799,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                     st.listing = st.listing or text == ":"
                     if c.verbs:  # 'go to the shed, the hut is locked': what follows has its own subject
                         c.verb_mark = len(c.phrases)
-                    if st.neg == "short" or (text == ":" and st.neg and clause().avoided):
-                        st.neg = None  # 'everywhere except the fountain: the kiosk, ...'
+                    ahead = next_significant(i)
+                    if st.neg == "short" or (text == ":" and st.neg and clause().avoided) or (
+                            st.neg and ahead is not None and ahead[1] == "prep" and ahead[2] in (GOAL, START)):
+                        st.neg = None  # 'everywhere except the fountain: the kiosk, ...'; ', avoiding X, to Y'
             elif kind == "and":
                 nxt = next_significant(i)
                 if np and (all(w in self._adjectives for w in np) or ("between" in np and "and" not in np)):
@@ -841,7 +844,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     next_significant(i) is None or next_significant(i)[1] == "hard"):
                 close_np()
                 clause().rel = clause().rel or "first"  # '... passed the statue before.': before the clause before
-            elif kind in ("after", "before") and text in ("after", "before") and set(np) & _COUNTED:
+            elif kind in ("after", "before") and text in ("after", "before") and np and (
+                    set(np) & _COUNTED or st.existential):  # 'there should be a signpost after the cabin': where
                 np.append(text)  # 'the last kiosk before the gate' is one landmark
             elif kind in ("after", "before") or (kind == "seq" and text in ("until", "till", "until you")):
                 if text in ("before", "prior to", "until", "till", "until you") and unsay_negation():
@@ -867,6 +871,11 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif kind == "way" and text in ("between them", "in between them") and np and len(segments) > 1 \
                     and len(segments[-1]) == 1 and not segments[-1][0].sentence:
                 close_np()  # '..., then the statue between them': a step of the sequence, and where the statue is
+            elif kind == "way" and text == "on the way" and not (np or clause().phrases) and (
+                    i + 1 == len(tokens) or tokens[i + 1][1] == "hard") and len(segments) > 2 and any(
+                    c.phrases for c in segments[-2]) and any(c.phrases for c in segments[-3]):
+                close_np()  # 'Head to the fountain. Go past the statue; it's on the way.': before the fountain
+                next(c for c in reversed(segments[-2]) if c.phrases).rel = "way"
             elif kind in ("first", "before_ref", "way"):
                 clause().positioned = clause().positioned or bool(np)  # 'the statue first, and ...'
                 said_of_phrase = kind == "before_ref" and (bool(np) or tokens[i - 1][0] in ("comes", "come", "goes",
