@@ -1377,6 +1377,10 @@ def test_benchmark_checks_the_targets_on_both_fresh_sets_and_hides_both_sets_fai
     ("There should be a mill after the barn; go to it, then to the silo.", ["mill after the barn", "silo"], []),
     ("Head to the barn. Go past the silo; it's on the way.", ["silo", "barn"], []),
     ("For the love of god, go to the barn already.", ["barn"], []),
+    ("Drive to the barn at a slow pace, then at 5 km/h to the mill.", ["barn", "mill"], []),
+    ("Go to the barn after the rain stops.", ["barn"], []),
+    ("Somebody left a crate by the mill; go to the barn.", ["barn"], []),
+    ("Last week we went to the mill. This week, go to the barn.", ["barn"], []),
     # a goal named as an aim; a relation of several words keeps a surface whole
     ("Reaching the mill is the aim; pass the barn en route.", ["barn", "mill"], []),
 ])

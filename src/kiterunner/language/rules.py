@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
 from kiterunner.language.lexicon import (ARTICLES, CLOCK_TIME, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, END_WAYS,
                                          FILLER, GENERIC, GOAL, GOAL_WORDS, NO_PLACES, ORDINALS, PARK_NOUNS, PATH,
-                                         PERSONS, RELATION_CUES, SIDE, SIZE_WORDS, START, SURFACES, Speller,
+                                         PERSONS, RELATION_CUES, SIDE, SIZE_WORDS, SPEED, START, SURFACES, Speller,
                                          TASK_WORDS, THINGS, THING_VERBS, TOKEN, VERB_ROLES, catalogue_lexicon,
                                          clean_text)
 
@@ -73,6 +73,8 @@ _BEFORE_ALL = {"before both of those", "before all of those", "before all of tha
 _LOCATIVE_VERBS = {"faces": "facing", "face": "facing", "overlooks": "overlooking", "overlook": "overlooking"}
 _OBJECT_PRONOUNS = {"you", "me", "us", "him", "her", "them", "it"}
 _NUMBER_WORDS = {"two", "three", "four", "five", "six", "several", "many"}
+# what a subject that is no landmark does ('the bus leaves at five', 'after the rain stops'): it names no place
+_EVENT_VERBS = {"leaves", "arrives", "departs", "opens", "closes", "starts", "begins", "finishes", "stops", "ends"}
 _COUNTED = {"first", "second", "third", "fourth", "fifth", "last", "final", "next"}  # 'the third tree after the gate'
 _ROUTE_POINTS = {"checkpoint", "waypoint", "origin"}  # 'proceed to checkpoint kiosk'
 _COUNTS = {"both", "all", "several", "many", "some"}  # a number is kept: 'the two benches'
@@ -199,7 +201,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         'word'."""
         text = clean_text(instruction)
         text = SIDE.sub(self._side_or_relation, text)
-        text = CLOCK_TIME.sub(" ", DISTANCE.sub(" ", text))
+        text = CLOCK_TIME.sub(" ", DISTANCE.sub(" ", SPEED.sub(" ", text)))
         words = self._speller.correct(TOKEN.findall(text))
         out: list[tuple[str, str, int | None]] = []
         i = 0
@@ -559,12 +561,12 @@ class RuleBasedExtractor(LandmarkExtractor):
             parked my car near the kiosk', 'We got lost', 'My friend runs the news stand', 'The kids are at ...'."""
             j = i
             while j < len(tokens) and (tokens[j][1] == "drop" or tokens[j][0] in ("when", "while", "as")) \
-                    and tokens[j][0] not in _SUBJECTS | {"you"}:
+                    and tokens[j][0] not in _SUBJECTS | {"you"} | PERSONS:
                 j += 1  # 'yesterday', 'so', 'when I was here last week, I saw ...'
 
-            if j + 1 < len(tokens) and tokens[j][0] in _SUBJECTS | {"you"}:
+            if j + 1 < len(tokens) and tokens[j][0] in _SUBJECTS | {"you"} | PERSONS:
                 verb = tokens[j + 1][0]  # 'you' tells a story in the past only ('last time you went past ...')
-                return verb in _PAST or (verb.endswith("ed") and len(verb) > 4)
+                return verb in _PAST or (verb.endswith("ed") and len(verb) > 4)  # ('somebody left a bag by ...')
             if j + 2 < len(tokens) and tokens[j][1] == "det" and tokens[j + 1][0] in PERSONS:
                 return tokens[j + 2][1] in ("verb", "word") or tokens[j + 2][0] in _COPULAS | _PAST
             return False
@@ -984,6 +986,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     c.ends_with_comma = True
                     new_clause(after_comma=True)
                 clause().verbs += 1
+                if text in _EVENT_VERBS and st.det and np and not set(np) & self._lexicon_words:
+                    np.clear()  # 'after the rain stops': a subject, no landmark
                 close_np(before_word=True)
                 neg = st.neg
                 st.role = st.weak = None
@@ -1013,9 +1017,12 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if np:
                     np.append("the" if text == "teh" else text)
                 st.det = True
-            elif kind == "word" and st.det and np and np[-1] in self._nouns and text.endswith("s") \
+            elif kind == "word" and st.det and np and (np[-1] in self._nouns or text in _EVENT_VERBS) \
+                    and text.endswith("s") \
                     and not text.endswith(("ss", "'s")) and text[:-1] not in self._lexicon_words \
                     and text[:-2] not in self._lexicon_words:
+                if text in _EVENT_VERBS and not set(np) & self._lexicon_words:
+                    np.clear()  # 'the bus leaves at five': a subject, no landmark
                 close_np(before_word=True)  # 'the red car belongs to my wife', 'the gate closes at six': its verb
                 st.role = st.weak = st.verb_role = None
                 st.introduced = True
