@@ -1381,6 +1381,8 @@ def test_benchmark_checks_the_targets_on_both_fresh_sets_and_hides_both_sets_fai
     ("Go to the barn after the rain stops.", ["barn"], []),
     ("Somebody left a crate by the mill; go to the barn.", ["barn"], []),
     ("Last week we went to the mill. This week, go to the barn.", ["barn"], []),
+    ("Destination gate, waypoint signpost, avoid bollard.", ["signpost", "gate"], ["bollard"]),
+    ("End: barn | Start: silo | Via: mill", ["silo", "mill", "barn"], []),
     # a goal named as an aim; a relation of several words keeps a surface whole
     ("Reaching the mill is the aim; pass the barn en route.", ["barn", "mill"], []),
 ])

@@ -292,7 +292,8 @@ NO_PLACES = {"day", "time", "while", "moment", "minute", "trip", "journey", "wal
              "idea", "thing", "things", "kind", "sort", "type", "order", "list", "lot", "bunch", "costs", "trouble",
              "rest", "morning", "afternoon", "evening", "night", "hour", "hours", "week", "weekend", "loop", "lap",
              "circuit", "rounds", "beeline", "detour", "detours", "shortcut", "shortcuts", "deal", "job", "task",
-             "mission", "step", "steps", "way", "route", "turn", "turning", "distance", "view", "position", "location"}
+             "mission", "step", "steps", "way", "route", "turn", "turning", "distance", "view", "position", "location",
+             "pick-up", "pickup", "drop-off", "dropoff"}
 # Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",

@@ -368,7 +368,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                     clause().task = bool(set(words) & TASK_WORDS)
                     return
             if words[0] in GOAL_WORDS | _ROUTE_POINTS and len(name) > 1 and self._names_object(name[1:]):
+                if clause().phrases:  # 'destination kiosk, waypoint statue': each labelled item on its own
+                    segments[-1].append(_Clause(started=True))
                 clause().pin = clause().pin or words[0] in GOAL_WORDS  # 'target solar panel': the goal, named
+                st.role = START if words[0] == "origin" else st.role
                 words = words[1:]  # 'checkpoint kiosk': the kiosk
                 name, qualifier = self._split(words)
                 head = self._head(name)
@@ -1226,6 +1229,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if c.kind in ("before", "after"):
                     in_subordinate.update(m.phrase for _, m in c.phrases)
             clauses = self._order(segment, hosts)
+            # 'End: cabin | Start: gate | Via: hay bale': a clause naming only where to start goes first
+            start = next((c for c in clauses if c.kind == "main" and not c.pin and c.phrases
+                          and all(r == START for r, _ in c.phrases)), None)
+            if start is not None:
+                clauses = [start] + [c for c in clauses if c is not start]
             if any(c.reverse for c in clauses):
                 merged = [m for c in clauses for m in c.ordered()][::-1]
                 clauses = [_Clause(phrases=[(GOAL, m) for m in merged])]
