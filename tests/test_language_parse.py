@@ -1383,6 +1383,10 @@ def test_benchmark_checks_the_targets_on_both_fresh_sets_and_hides_both_sets_fai
     ("Last week we went to the mill. This week, go to the barn.", ["barn"], []),
     ("Destination gate, waypoint signpost, avoid bollard.", ["signpost", "gate"], ["bollard"]),
     ("End: barn | Start: silo | Via: mill", ["silo", "mill", "barn"], []),
+    ("The robot is requested to avoid the silo and to go to the barn.", ["barn"], ["silo"]),
+    ("Make sure the robot does not pass the pond on its way to the barn.", ["barn"], ["pond"]),
+    ("i) the barn ii) the mill", ["barn", "mill"], []),
+    ("go past da mill to da barn", ["mill", "barn"], []),
     # a goal named as an aim; a relation of several words keeps a surface whole
     ("Reaching the mill is the aim; pass the barn en route.", ["barn", "mill"], []),
 ])

@@ -66,6 +66,7 @@ _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever",
      "only after", "but only after", "only once", "having first", "after first")
 _cue("before", None, "before", "prior to", "on the way to", "on your way to", "on my way to", "on the way towards",
      "on your way towards", "on the way toward", "en route to", "on route to", "just before", "right before",
+     "on its way to", "on its way towards", "on their way to", "on our way to",
      "on your way back to", "on the way back to")
 _cue("before_ref", None, "before that", "before it", "before this", "before doing so", "before doing that",
      "beforehand", "prior to that", "before then", "before the end", "first though", "first, though",
@@ -216,7 +217,8 @@ for _w in ("reach", "reaching", "reached", "arrive", "arriving", "arrived", "get
            "hold", "holding", "sit", "sitting", "relax", "relaxing", "finished", "ended", "arrived", "halted",
            "paused", "waited", "stand", "standing", "stood", "wait up", "settle", "linger", "idle"):
     VERB_ROLES[_w] = GOAL
-for _w in ("start", "starting", "begin", "beginning", "leave", "leaving", "depart", "departing", "exit"):
+for _w in ("start", "starting", "begin", "beginning", "leave", "leaving", "depart", "departing", "exit", "commence",
+           "commences", "commencing"):
     VERB_ROLES[_w] = START
 for _w in ("go", "goes", "going", "gone", "went", "head", "heading", "walk", "walking", "drive", "driving", "move",
            "moving", "proceed", "proceeding", "continue", "continuing", "keep", "keeping", "turn", "turning",
@@ -363,9 +365,10 @@ SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|righ
                   r"|\bon\s+the\s+(?:far|other|near)\s+side\b(?!\s+of\b)"
                   rf"|\b(?:at\s+)?the\s+(?:(?:far|other|near)\s+)?end\s+of\s+the\s+(?:{'|'.join(END_WAYS)})\b")
 # Numbered steps ('1.', '2)', 'step two:') and arrows between landmarks are sequence steps.
-_LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|\(?[a-h]\)|"
+_LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|\(?[a-h]\)|\(?(?:i|ii|iii|iv|v|vi)\)|"
                         r"step\s+(?:\d{1,2}|one|two|three|four|five)\s*:?)"
-                        r"(?=\s)|(?<=[a-z])\s*\(\d{1,2}\)(?=[\s,.;]|$)")  # 'hut (1), tank (2)'
+                        r"(?=\s)|(?<=[a-z])\s*\(\d{1,2}\)(?=[\s,.;]|$)"  # 'hut (1), tank (2)'
+                        r"|(?:^|(?<=\s))\d{1,2}-(?=[a-z])")  # '1-gate 2-cabin'
 # 'start: gate; middle - signpost; end: hut': labelled steps of a route
 _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginning|middle|then|next|via|end|finish|goal|"
                           r"destination|objective|target|checkpoint|final|final stop|last stop|route|route plan|origin|"
@@ -392,7 +395,7 @@ _ALTERNATIVE = re.compile(r"\b([a-z]{3,})/[a-z]{3,}\b")  # 'the kiosk/booth': th
 _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "through", "b4": "before",
               "w/o": "without", "nr": "near", "pls": "", "plz": "", "thx": "", "tnx": "", "asap": "", "adn": "and",
               "nad": "and", "goto": "go to", "nxt": "next", "infront": "in front", "hte": "the", "thn": "then",
-              "tehn": "then", "thne": "then", "ot": "to"}
+              "tehn": "then", "thne": "then", "ot": "to", "da": "the", "tha": "the"}
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
 
 

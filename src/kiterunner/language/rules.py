@@ -816,6 +816,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     close_np()  # 'after visiting the kiosk and checking the booth': one subordinate clause
                     st.reset()
                     st.introduced = True
+                elif st.neg and i + 2 < len(tokens) and tokens[i + 1][0] == "to" and tokens[i + 2][1] == "verb":
+                    new_clause()  # 'avoid the slide and to go to the bench': the negation ends
                 elif starts_clause(next_significant(i)) and next_significant(i)[1] not in ("negshort",):
                     # 'head to the tower and when you see the bales, turn left': a comma-ended subordinate clause
                     # after 'and' leads the clause after it, as after a comma
