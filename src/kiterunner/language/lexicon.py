@@ -129,7 +129,8 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      *(f"{keep} {who} {away}" for keep in ("keep", "keeping") for who in ("him", "her", "it", "them", "us", "me")
        for away in ("away from", "well away from", "clear of", "well clear of")), "stay out of", "keep out of",
      "don't stop at", "do not stop at", "give a wide berth to",
-     "avoid going by", "dodge", "dodging", "evade", "evading", "bypass", "ignore", "ignoring", "under no circumstances", "on no account", "in no case",
+     "avoid going by", "dodge", "dodging", "evade", "evading", "bypass", "ignore", "ignoring",
+     "under no circumstances", "on no account", "in no case",
      "bypassing", "watch out for", "beware of", "be careful of", "careful of", "be careful around",
      "careful around", "careful near", "be careful near", "careful with", "be careful with", "mind out for",
      "scratch", "cancel", "forget", "stay from", "keep from", "staying from", "keeping from",
@@ -197,8 +198,9 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time",
      "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that",
      "whatever you do", "say hi", "say hello", "last week", "last night", "last month", "last year",
-     "last summer", "last weekend", "the other day", "this week", "this morning", "this afternoon", "earlier today", "for the love of god", "for goodness sake", "for goodness' sake",
-     "for heaven's sake", "for god's sake", "for crying out loud", "too far", "gone too far", "way too far", "do me a favour",
+     "last summer", "last weekend", "the other day", "this week", "this morning", "this afternoon", "earlier today",
+     "for the love of god", "for goodness sake", "for goodness' sake", "for heaven's sake", "for god's sake",
+     "for crying out loud", "too far", "gone too far", "way too far", "do me a favour",
      "do me a favor", "at any point", "at any time", "at all", "at any stage", "a quick look", "a quick visit",
      "a quick stop", "a short stop",
      "a brief stop", "a look", "touch base", "do the needful", "a visit", "a call", "over yonder", "yonder")
@@ -352,8 +354,8 @@ DISTANCE = re.compile(rf"\b(?:for\s+)?(?:another\s+|about\s+|at\s+least\s+|at\s+
                       rf"only\s+|just\s+|~\s*)?{_NUMBER}(?:\s+or\s+so)?\s*(?:more\s+)?{_UNIT}\b(?:\s+or\s+so)?")
 # Clock times are no places: 'by 5', 'at 3 pm', 'before noon'.
 # a speed or a pace: 'at 2 km/h', 'at full speed', 'at a slow pace'
-SPEED = re.compile(r"\b(?:at\s+)?(?:\d+(?:[.,]\d+)?\s*(?:km/h|kmh|kph|mph|m/s)\b|(?:a\s+)?(?:slow|steady|gentle|walking|"
-                   r"brisk|low|high|full|top|normal|reduced|safe|crawling)\s+(?:pace|speed)\b|a\s+crawl\b)")
+SPEED = re.compile(r"\b(?:at\s+)?(?:\d+(?:[.,]\d+)?\s*(?:km/h|kmh|kph|mph|m/s)\b|(?:a\s+)?(?:slow|steady|gentle|"
+                   r"walking|brisk|low|high|full|top|normal|reduced|safe|crawling)\s+(?:pace|speed)\b|a\s+crawl\b)")
 CLOCK_TIME = re.compile(r"\b(?:by|at|before|after|until|till|around|for)\s+(?:\d{1,2}(?:[:.]\d{2})?\s*(?:am|pm|"
                         r"o'clock)?|(?:one|two|three|four|five|six|seven|eight|nine|ten|eleven|twelve)\s+o'clock|"
                         r"(?:one|two|three|four|five|six|seven|eight|nine|ten|eleven|twelve)(?=[\s]*[,.;!?]|$)|"
