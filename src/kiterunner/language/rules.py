@@ -37,6 +37,16 @@
    again straight after itself ('go to the gate. From the gate, ...') counts once, and a later bare mention of a
    pinned goal ('then to the car' for 'the blue car is where I parked') is that goal, unless it was the start
    ('begin at the bus stop, ..., finish at the bus stop' is a round trip).
+4. Also (issue 13's third round): an aside between commas keeps a negation going ('do not, however, go near X'); a
+   negation ends at a purpose ('to get to'), at 'and to go', at 'as you head' and, between commas, before a
+   preposition naming where to go; "don't go there" avoids what was just named. A verb after 'and' or 'to' taking an
+   article takes a thing ('and fill up the bucket', 'to catch the bus'); things ('a photo of the mill'), generic words
+   however described ('a sunny day'), speeds, subjects that are no landmark ('the bus leaves at five') and what
+   happens 'while I wait at X', after ', otherwise' or in an 'unless' clause name no place of the route. An appositive
+   ('the booth, the phone booth') refines the landmark; a bare mention of a landmark a 'there is' clause presented
+   takes its description, and 'them' is all of that clause's list. '..., stopping at X' is a stop on the way; a
+   clause naming only a start goes first in its step; 'swap those' after a one-landmark step reverses the steps
+   before; 'the gate after the fountain, and the fountain after the kiosk' chains the pairs.
 """
 
 from __future__ import annotations
