@@ -1387,6 +1387,10 @@ def test_benchmark_checks_the_targets_on_both_fresh_sets_and_hides_both_sets_fai
     ("Make sure the robot does not pass the pond on its way to the barn.", ["barn"], ["pond"]),
     ("i) the barn ii) the mill", ["barn", "mill"], []),
     ("go past da mill to da barn", ["mill", "barn"], []),
+    ("As a tourist, I'd love to see the mill and then the barn.", ["mill", "barn"], []),
+    ("The kiosk man said the toilets are behind the barn. Take me to the toilets.", ["toilets behind the barn"], []),
+    ("Meet my friend at the mill; she's wearing red. Then go to the barn.", ["mill", "barn"], []),
+    ("Our picnic is at the table by the mill. Get there via the barn.", ["barn", "table by the mill"], []),
     # a goal named as an aim; a relation of several words keeps a surface whole
     ("Reaching the mill is the aim; pass the barn en route.", ["barn", "mill"], []),
 ])

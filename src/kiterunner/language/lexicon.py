@@ -271,7 +271,7 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "happy", "best", "better", "necessary", "important", "rather", "roger", "rover", "copy", "yesterday",
           "hmm", "er", "erm", "yeah", "yep", "k", "kk", "ty", "tysm", "btw", "yo", "bro", "dude", "lemme",
           "gimme", "tryna", "cheers", "bot", "robots", "quick", "brief", "fork", "bend", "crossroads",
-          "roundabout", "clearing", "they're", "we're", "they've", "there're", "free", "busy", "empty",
+          "roundabout", "clearing", "they're", "we're", "they've", "there're", "robot's", "free", "busy", "empty",
           "crowded", "quiet", "halfway", "midway", "already", "anyway", "anyhow", "sharpish", "pronto", "asap"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh",
             "whichever", "any"}
@@ -318,13 +318,14 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "grandfather", "grandson", "granddaughter", "aunt", "uncle", "nephew", "niece", "cousin", "neighbour",
            "neighbor", "boss", "everyone", "somebody", "someone", "group", "team", "visitor", "visitors", "farmer",
            "ranger", "gardener", "driver", "worker", "workers", "staff", "keeper", "warden", "attendant",
-           "caretaker", "crowd", "crowds", "queue", "queues", "tourists", "joggers", "cyclists", "passers-by"}
+           "caretaker", "crowd", "crowds", "queue", "queues", "tourists", "tourist", "joggers", "cyclists", "passers-by"}
 # Things carried, eaten or done, which name no place ('a photo at the statue', 'see the fish': where they are does).
 THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
           "birds", "parcel", "package", "letter", "newspaper", "paper", "ticket", "tickets", "view", "sunset",
           "weather", "sun", "shade", "break", "breather", "look", "chat", "word", "lock", "handle", "bucket", "tools",
-          "rake", "map", "maps", "shot", "snap", "legs", "feet", "knees", "eyes"}
+          "rake", "map", "maps", "shot", "snap", "legs", "feet", "knees", "eyes", "picnic", "picnics", "hunt", "clue",
+          "clues", "game", "games", "race", "treasure"}
 # Verbs whose object is a thing carried or bought, not a place ('grab a coffee at the kiosk': the kiosk).
 THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bring",
                "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up", "get",

@@ -577,6 +577,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     and tokens[j][0] not in _SUBJECTS | {"you"} | PERSONS:
                 j += 1  # 'yesterday', 'so', 'when I was here last week, I saw ...'
 
+            if j < len(tokens) and tokens[j][0] in ("she's", "he's", "they're", "she'll", "he'll", "they'll"):
+                return True  # 'she's wearing red': about someone else
             if j + 1 < len(tokens) and tokens[j][0] in _SUBJECTS | {"you"} | PERSONS:
                 verb = tokens[j + 1][0]  # 'you' tells a story in the past only ('last time you went past ...')
                 return verb in _PAST or (verb.endswith("ed") and len(verb) > 4)  # ('somebody left a bag by ...')
@@ -1077,7 +1079,9 @@ class RuleBasedExtractor(LandmarkExtractor):
         """Whether a phrase naming no catalogue object names no place either: a person ('the man at the kiosk'), a
         thing ('a photo at the statue') or one a verb takes ('grab a coffee at the kiosk'), or a generic word however
         described ('a sunny day', 'a quick stop'); the place is then its qualifier's object, if any."""
-        return not self._names_object(name) and (name[-1] in PERSONS or name[-1] in THINGS or thing_object or (
+        if name[-1] in PERSONS and "of" not in name:
+            return True  # 'the kiosk man' (not 'the statue of the man')
+        return not self._names_object(name) and (name[-1] in THINGS or thing_object or (
             name[-1] in NO_PLACES and not set(name) & self._lexicon_words))
 
     def _names_object(self, words: list[str]) -> bool:
