@@ -318,7 +318,8 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "grandfather", "grandson", "granddaughter", "aunt", "uncle", "nephew", "niece", "cousin", "neighbour",
            "neighbor", "boss", "everyone", "somebody", "someone", "group", "team", "visitor", "visitors", "farmer",
            "ranger", "gardener", "driver", "worker", "workers", "staff", "keeper", "warden", "attendant",
-           "caretaker", "crowd", "crowds", "queue", "queues", "tourists", "tourist", "joggers", "cyclists", "passers-by"}
+           "caretaker", "crowd", "crowds", "queue", "queues", "tourists", "tourist", "joggers", "cyclists",
+           "passers-by"}
 # Things carried, eaten or done, which name no place ('a photo at the statue', 'see the fish': where they are does).
 THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
