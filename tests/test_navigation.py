@@ -205,15 +205,35 @@ def test_policy_moved_along_its_route_relocalises_and_counts_the_landmarks_passe
     assert len(policy.frames) <= 1  # the view history of the old place was dropped
 
 
+def test_the_map_gate_prefers_candidates_with_clearance_then_any_drivable_one(env_and_task, monkeypatch):
+    policy, _ = _started(env_and_task)
+    m, cands = policy.map, policy.lattice
+    k = len(cands)
+    monkeypatch.setattr(m, "score", lambda *a, **kw: np.arange(k, dtype=float))  # the last candidate scores best
+    with_margin, plain = np.zeros(k), np.zeros(k)
+    with_margin[2], plain[[2, 5]] = 1.0, 1.0
+    margins = []
+    monkeypatch.setattr(m, "min_probability",
+                        lambda c, pose, margin_m=0.0: margins.append(margin_m) or (with_margin if margin_m else plain))
+    policy._choose(cands)
+    assert policy._info["chosen"] == 2 and margins == [policy.config.clearance_m]
+    with_margin[:] = 0.0  # nothing keeps the clearance: the plain gate
+    policy._choose(cands)
+    assert policy._info["chosen"] == 5
+    plain[:] = 0.0  # nothing drivable at all: the plain sum decides
+    policy._choose(cands)
+    assert policy._info["chosen"] == k - 1
+
+
 def _observation_at(policy, o, xy, dt: float) -> Observation:
     lon, lat = policy._gps_to_map.transform(*xy, direction="INVERSE")
     return Observation(o.rgb, np.array([lat, lon, 1.0]), o.heading, o.time + dt)
 
 
 def test_the_last_landmark_seen_as_well_as_its_node_sees_it_ends_the_drive(env_and_task):
-    """Within view_m of the last landmark's node by GPS, every earlier landmark passed, a camera view matching the
-    landmark's words view_ratio times as well as the node's own views is arrival; a poorer match, or an earlier
-    landmark still to pass, changes nothing."""
+    """Within view_m of the last landmark's node by GPS, every earlier landmark passed, camera views matching the
+    landmark's words view_ratio times as well as the node's own views on view_cycles planning cycles in a row are
+    arrival; fewer, a poorer match in between, leaving the reach, or an earlier landmark still to pass are not."""
     policy, _ = _started(env_and_task)
     f, r = policy.follower, policy.follower.route
     last = (*(r.positions[-1] + np.array([0.5 * f.config.view_m, 0.0])), 0.0)
@@ -226,9 +246,18 @@ def test_the_last_landmark_seen_as_well_as_its_node_sees_it_ends_the_drive(env_a
     assert f.last_landmark_in_reach(last, True) == (f.landmarks[-1], pytest.approx(node_s))
     assert f.last_landmark_in_reach(far, True) is None and f.last_landmark_in_reach(last, False) is None
     good = f.config.view_ratio * node_s
-    f.see_last_landmark(good - 0.02, node_s, 10.0)
+    n = f.config.view_cycles
+    assert n > 1
+    for k in range(n - 1):  # matching cycles, one short of enough, then a poorer one: the count starts again
+        f.see_last_landmark(good + 0.01, node_s, 10.0 + k)
+    f.see_last_landmark(good - 0.02, node_s, 10.0 + n)
     assert not f.arrived(last)
-    f.see_last_landmark(good + 0.01, node_s, 11.0)
+    for k in range(n - 1):
+        f.see_last_landmark(good + 0.01, node_s, 20.0 + k)
+    assert not f.arrived(last) and f.last_landmark_in_reach(far, True) is None  # out of reach: starts again too
+    for k in range(n):
+        assert not f.arrived(last)
+        f.see_last_landmark(good + 0.01, node_s, 30.0 + k)
     assert f.arrived(last) and "sees the last landmark" in f.events[-1]
     assert f.last_landmark_in_reach(last, True) is None  # asked once, not every cycle after
 
@@ -245,7 +274,10 @@ def test_policy_compares_its_view_with_the_last_landmark_when_near_it(env_and_ta
     assert asked == [f.landmarks[-1]]
     monkeypatch.setattr(policy, "_view_similarity", lambda rgb, words: asked.append(words) or 0.4)
     monkeypatch.setattr(f.route, "landmark_index", f.route.landmark_index[-1:])
-    assert policy.act(Observation(o.rgb, o.gps, o.heading, o.time + 1.5)).done
+    n = f.config.view_cycles
+    monkeypatch.setattr(policy, "_stuck", lambda: False)  # the same frame again and again is not being stuck here
+    done = [policy.act(Observation(o.rgb, o.gps, o.heading, o.time + 1.5 + 0.5 * k)).done for k in range(n)]
+    assert done == [False] * (n - 1) + [True]
 
 
 def test_view_similarity_is_the_matchers_cosine_of_the_frame_and_the_words(env_and_task):

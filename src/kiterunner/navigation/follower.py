@@ -58,13 +58,18 @@ class FollowerConfig:
     # ... or, within this of the last landmark's node by GPS, the camera's view matches the landmark's words at
     # least `view_ratio` times as well as that node's own views do (the VLP's matcher on the live frame): the
     # robot sees the landmark as the node saw it, whatever GPS says, and stops instead of pushing on into it.
-    # 0 turns it off. 1.1 (tuning park 900; 1.0 stopped two trials of six just beyond the 8 m of success).
-    view_m: float = 10.0
+    # 0 turns it off. 1.1 (tuning park 900; 1.0 stopped two trials of six just beyond the 8 m of success). The view
+    # must match on `view_cycles` planning cycles in a row: a single frame can match by chance while the landmark
+    # is still far, a landmark truly in view stays there. 8 m is twice a consumer GPS's 95 % error (~4 m): nearer,
+    # GPS cannot say the robot is not at the node; a large landmark (a gate, an archway) seen from further out would
+    # match as well as from its node while still 10 m away (3 cycles and 8 m: tuning parks 0 and 900).
+    view_m: float = 8.0
     view_ratio: float = 1.1
+    view_cycles: int = 3
     turn_in_place_deg: float = 100.0  # a subgoal further off the heading is turned towards on the spot
 
     def __post_init__(self) -> None:
-        for name in ("window", "subgoal_ahead", "relocalise_ahead"):
+        for name in ("window", "subgoal_ahead", "relocalise_ahead", "view_cycles"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ConfigError(f"FollowerConfig.{name} must be a positive integer, got {v!r}")
@@ -180,6 +185,7 @@ class RouteFollower:
         self.last_distances: dict[int, float] = {}  # the localiser's last distances of the nodes it compared
         self.passed = 0  # landmarks passed so far (of self.landmarks)
         self.view_arrived = False  # the camera has seen the last landmark (see_last_landmark)
+        self._view_matches = 0  # planning cycles in a row whose view matched the last landmark
         self.events: list[str] = []
         self.plans = 0
         self.last_route: InstructionRoute | None = None
@@ -240,6 +246,7 @@ class RouteFollower:
         on a route out to a landmark and back, the way out is behind it), and count the landmarks before it as
         passed; nothing near: plan anew from here."""
         r, cfg = self.route, self.config
+        self._view_matches = 0  # what the camera saw was of the old place
         lo = self.current
         hi = min(len(r.nodes), self.current + cfg.relocalise_ahead + 1)
         d = np.hypot(*(r.positions[lo:hi] - xy).T)
@@ -315,16 +322,18 @@ class RouteFollower:
         if cfg.view_m <= 0 or not fix_ok or len(r.landmark_index) != 1 or self.view_arrived:
             return None
         if np.hypot(*(r.positions[r.landmark_index[0]] - np.array(pose[:2]))) > cfg.view_m:
+            self._view_matches = 0
             return None
         j = len(self.landmarks) - 1
         return self.landmarks[j], float(self.similarity[r.nodes[r.landmark_index[0]], j])
 
     def see_last_landmark(self, view_similarity: float, node_similarity: float, t: float) -> None:
-        """The live view's similarity to the last landmark's words: as good as its node's (times `view_ratio`), the
-        robot has arrived. (Intermediate landmarks are not passed this way: seen from afar, a landmark would be
-        ticked off before the robot has been there.)"""
+        """The live view's similarity to the last landmark's words: as good as its node's (times `view_ratio`) on
+        `view_cycles` planning cycles in a row, the robot has arrived. (Intermediate landmarks are not passed this
+        way: seen from afar, a landmark would be ticked off before the robot has been there.)"""
         needed = self.config.view_ratio * node_similarity
-        if view_similarity >= needed and not self.view_arrived:
+        self._view_matches = self._view_matches + 1 if view_similarity >= needed else 0
+        if self._view_matches >= self.config.view_cycles and not self.view_arrived:
             self.events.append(f"t={t:.0f}s: sees the last landmark ({self.landmarks[-1]!r}, "
                                f"{view_similarity:.2f} >= {needed:.2f}); arrived")
             self.view_arrived = True
