@@ -33,7 +33,6 @@ from kiterunner.global_planner.inference import overlay_png, predict_tensor
 from kiterunner.global_planner.labels import NEGATIVE, POSITIVE, UNLABELLED, load_training_maps
 from kiterunner.global_planner.model import focal_loss_logits
 from kiterunner.global_planner.raster import to_model_input
-from kiterunner.global_planner.scoring import sample_bilinear
 from kiterunner.global_planner.train import CropSampler, colour_stats, train, training_loss
 
 torch.set_num_threads(1)
@@ -375,19 +374,6 @@ def test_candidate_through_free_space_beats_one_through_an_obstacle():
     around = np.stack([np.linspace(0.6, 5.0, 8), np.concatenate([np.linspace(-0.4, -1.8, 4), np.full(4, -1.8)])], 1)
     scores = score_candidates(pmap, np.stack([through, around]), pose, goal)
     assert scores[1] > scores[0]
-
-
-def test_eroded_map_keeps_clearance_from_obstacles():
-    pmap = obstacle_map()  # an obstacle disc of radius 1 m at (10, 13), 0.1 m pixels
-    eroded = pmap.eroded(1.0)
-    at = lambda m, x, y: float(sample_bilinear(m.probs, *m.world_to_pixel(np.array([x]), np.array([y])))[0][0])  # noqa: E731
-    # 1.5 m from the centre: free on the plain map, within a metre of the obstacle on the eroded one
-    assert at(pmap, 11.5, 13.0) == pytest.approx(0.95) and at(eroded, 11.5, 13.0) == pytest.approx(0.02)
-    assert at(eroded, 12.3, 13.0) == pytest.approx(0.95)  # 2.3 m from the centre: more than a metre clear
-    assert at(eroded, 0.5, 13.0) == pytest.approx(0.0)  # within a metre of the map's edge: off the map is blocked
-    assert pmap.eroded(0.0) is pmap
-    with pytest.raises(ConfigError, match="clearance margin"):
-        pmap.eroded(-1.0)
 
 
 def test_candidate_towards_the_goal_beats_one_heading_away():

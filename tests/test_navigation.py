@@ -205,26 +205,6 @@ def test_policy_moved_along_its_route_relocalises_and_counts_the_landmarks_passe
     assert len(policy.frames) <= 1  # the view history of the old place was dropped
 
 
-def test_the_map_gate_prefers_candidates_with_clearance_then_any_drivable_one(env_and_task, monkeypatch):
-    policy, _ = _started(env_and_task)
-    m, cands = policy.map, policy.lattice
-    k = len(cands)
-    monkeypatch.setattr(m, "score", lambda *a, **kw: np.arange(k, dtype=float))  # the last candidate scores best
-    with_margin, plain = np.zeros(k), np.zeros(k)
-    with_margin[2], plain[[2, 5]] = 1.0, 1.0
-    margins = []
-    monkeypatch.setattr(m, "min_probability",
-                        lambda c, pose, margin_m=0.0: margins.append(margin_m) or (with_margin if margin_m else plain))
-    policy._choose(cands)
-    assert policy._info["chosen"] == 2 and margins == [policy.config.clearance_m]
-    with_margin[:] = 0.0  # nothing keeps the clearance: the plain gate
-    policy._choose(cands)
-    assert policy._info["chosen"] == 5
-    plain[:] = 0.0  # nothing drivable at all: the plain sum decides
-    policy._choose(cands)
-    assert policy._info["chosen"] == k - 1
-
-
 def _observation_at(policy, o, xy, dt: float) -> Observation:
     lon, lat = policy._gps_to_map.transform(*xy, direction="INVERSE")
     return Observation(o.rgb, np.array([lat, lon, 1.0]), o.heading, o.time + dt)

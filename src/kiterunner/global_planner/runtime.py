@@ -42,7 +42,6 @@ class GlobalMap:
         probs = predict_array(model, stats, rgb, valid, info.resolution_m)
         self.probability_map = ProbabilityMap(probs, info.transform)
         self.bounds = _bounds(info.transform, info.rows, info.cols)
-        self._eroded: dict[float, ProbabilityMap] = {}
         self._features = None
         if path_head:
             shape = model_grid_shape(info.rows, info.cols, info.resolution_m, model.config.resolution_m)
@@ -74,18 +73,14 @@ class GlobalMap:
         col, row = self.probability_map.world_to_pixel(p[:, 0], p[:, 1])
         return sample_bilinear(self.probability_map.probs, col, row)[0]
 
-    def min_probability(self, candidates: np.ndarray, pose, margin_m: float = 0.0) -> np.ndarray:
+    def min_probability(self, candidates: np.ndarray, pose) -> np.ndarray:
         """[K] the lowest P_m along each robot-frame candidate [K,N,2] (its waypoints and the midpoints between them,
-        from the robot on), for a robot at pose (x, y, yaw) in the raster CRS; with `margin_m`, the lowest within that
-        distance of the candidate (`ProbabilityMap.eroded`)."""
-        if margin_m not in self._eroded:
-            self._eroded[margin_m] = self.probability_map.eroded(margin_m)
-        pmap = self._eroded[margin_m]
+        from the robot on), for a robot at pose (x, y, yaw) in the raster CRS."""
         cand = np.asarray(candidates, dtype=np.float64)
         pts = np.concatenate([np.zeros((len(cand), 1, 2)), cand], axis=1)
         dense = np.concatenate([pts[:, 1:], 0.5 * (pts[:, 1:] + pts[:, :-1])], axis=1)
-        col, row = pmap.world_to_pixel(*np.moveaxis(_world(dense, pose), -1, 0))
-        return sample_bilinear(pmap.probs, col, row)[0].min(axis=1)
+        world = _world(dense, pose)
+        return self.probability_at(world.reshape(-1, 2)).reshape(dense.shape[:2]).min(axis=1)
 
     def score(self, candidates: np.ndarray, pose, goal, config: ScoreConfig | None = None, *,
               use_path_head: bool = False) -> np.ndarray:

@@ -42,21 +42,6 @@ class ProbabilityMap:
         e0, n0 = frame.origin_utm
         return ProbabilityMap(self.probs, _shifted(self.transform, e0, n0))
 
-    def eroded(self, margin_m: float) -> ProbabilityMap:
-        """Each pixel's lowest P_m within `margin_m` metres (a disc): a path that is drivable on this map keeps that
-        much clearance from what the plain map marks as blocked (0: the map itself)."""
-        if not (isinstance(margin_m, (int, float)) and math.isfinite(margin_m) and margin_m >= 0):
-            raise ConfigError(f"a clearance margin must be a non-negative number of metres, got {margin_m!r}")
-        t = self.transform
-        rx, ry = margin_m / math.hypot(t.a, t.d), margin_m / math.hypot(t.b, t.e)  # in pixels (cols, rows)
-        if rx < 0.5 and ry < 0.5:
-            return self
-        from scipy.ndimage import minimum_filter
-
-        yy, xx = np.mgrid[-math.floor(ry):math.floor(ry) + 1, -math.floor(rx):math.floor(rx) + 1]
-        disc = (xx / max(rx, 1e-9)) ** 2 + (yy / max(ry, 1e-9)) ** 2 <= 1.0
-        return ProbabilityMap(minimum_filter(self.probs, footprint=disc, mode="constant", cval=0.0), t)
-
     def world_to_pixel(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         i = self._inv
         return i.a * x + i.b * y + i.c, i.d * x + i.e * y + i.f

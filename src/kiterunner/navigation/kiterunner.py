@@ -54,10 +54,6 @@ class KiteRunnerConfig(FollowingConfig):
     # Safety gate of the map score: candidates passing a waypoint whose P_m is below this are dropped while any
     # candidate stays above it everywhere (0 turns the gate off: the paper's plain sum).
     min_traversability: float = 0.3
-    # The gate first asks for this much clearance (metres) from what the map marks as blocked: candidates are placed
-    # on the map from a GPS pose that is off by a metre or two, so one that merely grazes an obstacle on the map may
-    # hit it. Without any such candidate the gate falls back to the plain map (0: the plain gate only).
-    clearance_m: float = 1.0
     # Graph edges the map adds: node pairs closer than this whose straight segment the Global Planner's map rates
     # drivable (P_m >= map_edge_probability all along) are joined, so routes need not follow the exploration's
     # lanes in a staircase (0: route on the exploration's edges only, as the paper does).
@@ -88,8 +84,6 @@ class KiteRunnerConfig(FollowingConfig):
         if not (isinstance(self.map_edge_probability, (int, float)) and 0.0 < self.map_edge_probability < 1.0):
             raise ConfigError("KiteRunnerConfig.map_edge_probability must be within (0, 1), got "
                               f"{self.map_edge_probability!r}")
-        if not (isinstance(self.clearance_m, (int, float)) and 0.0 <= self.clearance_m <= 5.0):
-            raise ConfigError(f"KiteRunnerConfig.clearance_m must be within 0-5 m, got {self.clearance_m!r}")
         for name in ("lattice_max_curvature", "lattice_step_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -242,11 +236,9 @@ class KiteRunnerPolicy(RouteFollowingPolicy):
             scores = self.map.score(candidates, pose, goal, cfg.score,
                                     use_path_head=cfg.scoring == "map+path_head")
             if cfg.min_traversability > 0:
-                for margin in dict.fromkeys((float(cfg.clearance_m), 0.0)):
-                    safe = self.map.min_probability(candidates, pose, margin) >= cfg.min_traversability
-                    if safe.any():
-                        scores = np.where(safe, scores, -np.inf)
-                        break
+                safe = self.map.min_probability(candidates, pose) >= cfg.min_traversability
+                if safe.any():
+                    scores = np.where(safe, scores, -np.inf)
         else:
             scores = goal_weight_scores(candidates, pose, goal, cfg.score)
         best = int(np.argmax(scores))
