@@ -176,8 +176,10 @@ def test_pose_filter_restarts_at_a_jump_instead_of_smoothing_it():
         f.update(np.array([0.0, 0.0]), 0.0, 0.2 * k)
     f.update(np.array([3.0, 0.0]), 0.0, 2.0)  # GPS noise: smoothed
     assert not f.jumped and 0.5 < f.pose[0] < 1.5
+    before = f.pose[:2]
     f.update(np.array([40.0, 5.0]), 0.0, 2.2)  # carried away: taken as it is, without a velocity kick
     assert f.jumped and f.pose[:2] == (40.0, 5.0) and np.allclose(f.v, 0.0)
+    assert np.allclose(f.jumped_from, before, atol=0.2)  # where it believed it was
     f.update(np.array([40.0, 5.0]), 0.0, 2.4)
     assert not f.jumped and f.pose[:2] == (40.0, 5.0)
 
@@ -211,9 +213,10 @@ def _observation_at(policy, o, xy, dt: float) -> Observation:
 
 
 def test_the_last_landmark_seen_as_well_as_its_node_sees_it_ends_the_drive(env_and_task):
-    """Within view_m of the last landmark's node by GPS, every earlier landmark passed, camera views matching the
-    landmark's words view_ratio times as well as the node's own views on view_cycles planning cycles in a row are
-    arrival; fewer, a poorer match in between, leaving the reach, or an earlier landmark still to pass are not."""
+    """Once carried back from the last stretch, within view_m of the last landmark's node by GPS, every earlier
+    landmark passed, camera views matching the landmark's words view_ratio times as well as the node's own views on
+    view_cycles planning cycles in a row are arrival; before such a carry, fewer cycles, a poorer match in between,
+    leaving the reach, or an earlier landmark still to pass are not."""
     policy, _ = _started(env_and_task)
     f, r = policy.follower, policy.follower.route
     last = (*(r.positions[-1] + np.array([0.5 * f.config.view_m, 0.0])), 0.0)
@@ -223,6 +226,11 @@ def test_the_last_landmark_seen_as_well_as_its_node_sees_it_ends_the_drive(env_a
         f.localise(None, (*r.positions[f.current], 0.0), True, 0.0)
     node_s = float(f.similarity[r.nodes[-1], len(f.landmarks) - 1])
     far = (*(r.positions[-1] + np.array([2.0 * f.config.view_m, 0.0])), 0.0)
+    assert f.last_landmark_in_reach(last, True) is None  # not carried back yet: it drives on to the node
+    f.relocate(r.positions[-2], 39.0, came_from=np.array(far[:2]))  # carried from further off: nothing changes
+    assert not f.view_armed and f.last_landmark_in_reach(last, True) is None
+    f.relocate(r.positions[-2], 40.0, came_from=np.array(last[:2]))  # carried back from near the last landmark
+    assert f.view_armed and "carried back from near the last landmark" in f.events[-2]
     assert f.last_landmark_in_reach(last, True) == (f.landmarks[-1], pytest.approx(node_s))
     assert f.last_landmark_in_reach(far, True) is None and f.last_landmark_in_reach(last, False) is None
     good = f.config.view_ratio * node_s

@@ -315,7 +315,7 @@ class RouteFollowingPolicy(NavigationPolicy):
             self.frames.clear()
             self._recent.clear()
             self._turn_until = self._last_plan_t = -math.inf
-            f.relocate(np.array(self.pose.pose[:2]), t)
+            f.relocate(np.array(self.pose.pose[:2]), t, came_from=self.pose.jumped_from)
         blind = camera_blind(o.rgb)
         period = planner.frame_period_s if planner is not None else _NO_PLANNER_FRAME_PERIOD_S
         if not blind and o.time - self._last_frame_t >= period - 1e-6:

@@ -55,14 +55,14 @@ class FollowerConfig:
     # this close by GPS, and the robot heads on to the node after it instead of into the landmark.
     landmark_pass_m: float = 5.0
     arrive_frames: float = 2.0  # ... or the distance head puts it this few frames away
-    # ... or, within this of the last landmark's node by GPS, the camera's view matches the landmark's words at
-    # least `view_ratio` times as well as that node's own views do (the VLP's matcher on the live frame): the
-    # robot sees the landmark as the node saw it, whatever GPS says, and stops instead of pushing on into it.
-    # 0 turns it off. 1.1 (tuning park 900; 1.0 stopped two trials of six just beyond the 8 m of success). The view
-    # must match on `view_cycles` planning cycles in a row: a single frame can match by chance while the landmark
-    # is still far, a landmark truly in view stays there. 8 m is twice a consumer GPS's 95 % error (~4 m): nearer,
-    # GPS cannot say the robot is not at the node; a large landmark (a gate, an archway) seen from further out would
-    # match as well as from its node while still 10 m away (3 cycles and 8 m: tuning parks 0 and 900).
+    # ... or, once the robot has been carried back from the last stretch (a GPS jump: it hit something there, the
+    # landmark itself when GPS puts its node inside it), within `view_m` of the last landmark's node by GPS, when the
+    # camera's view matches the landmark's words at least `view_ratio` times as well as that node's own views do (the
+    # VLP's matcher on the live frame) on `view_cycles` planning cycles in a row: the robot then stops where it sees
+    # the landmark as the node saw it, whatever GPS says, instead of pushing into it again. Not before such a carry:
+    # a large landmark (a gate, an archway) is seen as well as from its node while still 8-10 m away. 0 turns it
+    # off. 1.1 (tuning park 900; 1.0 stopped two trials of six just beyond the 8 m of success); 8 m is twice a
+    # consumer GPS's 95 % error (~4 m); several cycles, as a single frame can match by chance.
     view_m: float = 8.0
     view_ratio: float = 1.1
     view_cycles: int = 3
@@ -89,11 +89,13 @@ class FollowerConfig:
 
 class PoseFilter:
     """Alpha-beta filter of GPS positions (map CRS) with the compass heading; predicts through dropouts. A fix more
-    than `jump_m` from the prediction restarts the filter there and sets `jumped` (cleared by the next update)."""
+    than `jump_m` from the prediction restarts the filter there, sets `jumped` (cleared by the next update) and keeps
+    in `jumped_from` where the filter believed the robot was."""
 
     def __init__(self, alpha: float, beta: float, jump_m: float = math.inf) -> None:
         self.alpha, self.beta, self.jump_m = alpha, beta, jump_m
         self.jumped = False
+        self.jumped_from: np.ndarray | None = None
         self.xy: np.ndarray | None = None
         self.v = np.zeros(2)
         self.t: float | None = None
@@ -116,6 +118,7 @@ class PoseFilter:
             return
         r = np.asarray(xy, float) - pred
         if float(np.hypot(*r)) > self.jump_m:
+            self.jumped_from = pred
             self.xy, self.v, self.last_fix_t, self.jumped = np.asarray(xy, float).copy(), np.zeros(2), t, True
             return
         self.xy = pred + self.alpha * r
@@ -186,6 +189,7 @@ class RouteFollower:
         self.passed = 0  # landmarks passed so far (of self.landmarks)
         self.view_arrived = False  # the camera has seen the last landmark (see_last_landmark)
         self._view_matches = 0  # planning cycles in a row whose view matched the last landmark
+        self.view_armed = False  # carried back from the last stretch: the view may end the drive
         self.events: list[str] = []
         self.plans = 0
         self.last_route: InstructionRoute | None = None
@@ -240,13 +244,18 @@ class RouteFollower:
         except KiterunnerError:  # no way round: keep the route (the blocked edges stay blocked)
             self.events.append(f"t={t:.0f}s: no route around the blocked edges; keeping the route")
 
-    def relocate(self, xy: np.ndarray, t: float) -> None:
-        """The robot was moved (a GPS jump): localise by position on the nearest of the route nodes from the current
-        one to `relocalise_ahead` past it (an operator carries a robot on, never back to where its route has been:
-        on a route out to a landmark and back, the way out is behind it), and count the landmarks before it as
-        passed; nothing near: plan anew from here."""
+    def relocate(self, xy: np.ndarray, t: float, came_from: np.ndarray | None = None) -> None:
+        """The robot was moved (a GPS jump) from `came_from` (where it believed it was, if known) to `xy`: localise by
+        position on the nearest of the route nodes from the current one to `relocalise_ahead` past it (an operator
+        carries a robot on, never back to where its route has been: on a route out to a landmark and back, the way
+        out is behind it), and count the landmarks before it as passed; nothing near: plan anew from here. Carried
+        from within `view_m` of the last landmark's node, the view may end the drive from now on."""
         r, cfg = self.route, self.config
         self._view_matches = 0  # what the camera saw was of the old place
+        if (cfg.view_m > 0 and came_from is not None and len(r.landmark_index) == 1 and not self.view_armed
+                and np.hypot(*(r.positions[r.landmark_index[0]] - came_from)) <= cfg.view_m):
+            self.view_armed = True
+            self.events.append(f"t={t:.0f}s: carried back from near the last landmark; it will stop where it sees it")
         lo = self.current
         hi = min(len(r.nodes), self.current + cfg.relocalise_ahead + 1)
         d = np.hypot(*(r.positions[lo:hi] - xy).T)
@@ -316,10 +325,11 @@ class RouteFollower:
             self.passed += 1
 
     def last_landmark_in_reach(self, pose: tuple[float, float, float], fix_ok: bool) -> tuple[str, float] | None:
-        """(words, the node's similarity) of the last landmark when every earlier one is passed and its node lies
-        within `view_m` by GPS, else None: the view is then worth comparing with the words (`see_last_landmark`)."""
+        """(words, the node's similarity) of the last landmark when every earlier one is passed, the robot has been
+        carried back from near it (`relocate`) and its node lies within `view_m` by GPS, else None: the view is then
+        worth comparing with the words (`see_last_landmark`)."""
         r, cfg = self.route, self.config
-        if cfg.view_m <= 0 or not fix_ok or len(r.landmark_index) != 1 or self.view_arrived:
+        if not self.view_armed or not fix_ok or len(r.landmark_index) != 1 or self.view_arrived:
             return None
         if np.hypot(*(r.positions[r.landmark_index[0]] - np.array(pose[:2]))) > cfg.view_m:
             self._view_matches = 0
