@@ -88,12 +88,12 @@ def run_demo(out: str | Path = "runs/demo", seed: int = 0, instruction: str = IN
     bar.update()
 
     extent = park.size_m
-    stops = [(float(x), float(y), f"{k + 1}. {p}") for k, ((x, y), p) in enumerate(zip(spec.landmark_xy, spec.phrases))]
+    stops = [(float(x), float(y), p) for (x, y), p in zip(spec.landmark_xy, spec.phrases)]  # paths_on_map numbers them
     written["driven path vs optimal"] = paths_on_map(
         ortho, extent, out / "paths.png", reference=spec.optimal.points, paths={"KiteRunner": [np.asarray(record["path"])]},
         landmarks=stops, interventions=[(ev["x"], ev["y"]) for ev in record["intervention_events"]], start=spec.start)
     written["drive (GIF)"] = drive_gif(frames, ortho, extent, out / "drive.gif", route=spec.optimal.points,
-                                       landmarks=stops)
+                                       landmarks=[(x, y, f"{k + 1}. {p}") for k, (x, y, p) in enumerate(stops)])
     written["local planner candidates"] = candidates_sheet(frames, out / "candidates.png")
     written["first-person strip"] = save_png(out / "fpv_strip.png", frame_strip([f.rgb for f in frames[::10]], 8, 2))
     metrics = {

@@ -506,8 +506,7 @@ def write_outputs(out: Path, records: list[dict], methods: Sequence[str], assets
             if not mine:
                 continue
             paths = {m: [np.asarray(r["path"]) for r in mine if r["method"] == m] for m in methods}
-            stops = [(float(x), float(y), f"{k + 1}. {p}") for k, ((x, y), p) in
-                     enumerate(zip(spec.landmark_xy, spec.phrases))]
+            stops = [(float(x), float(y), p) for (x, y), p in zip(spec.landmark_xy, spec.phrases)]  # numbered there
             crosses = [(e["x"], e["y"]) for r in mine for e in r["intervention_events"]]
             written.append(paths_on_map(rgb, extent, out / f"paths_task{spec.index}.png", reference=spec.optimal.points,
                                         paths={m: p for m, p in paths.items() if p}, landmarks=stops,
