@@ -61,8 +61,9 @@ class FollowerConfig:
     # VLP's matcher on the live frame) on `view_cycles` planning cycles in a row: the robot then stops where it sees
     # the landmark as the node saw it, whatever GPS says, instead of pushing into it again. Not before such a carry:
     # a large landmark (a gate, an archway) is seen as well as from its node while still 8-10 m away. 0 turns it
-    # off. 1.1 (tuning park 900; 1.0 stopped two trials of six just beyond the 8 m of success); 8 m is twice a
-    # consumer GPS's 95 % error (~4 m); several cycles, as a single frame can match by chance.
+    # off. 1.1 (tuning park 900, chosen while the view could end any drive: 1.0 stopped two trials of six just beyond
+    # the 8 m of success); 8 m is twice a consumer GPS's 95 % error (~4 m); several cycles, as a single frame can
+    # match by chance.
     view_m: float = 8.0
     view_ratio: float = 1.1
     view_cycles: int = 3
