@@ -32,7 +32,8 @@ DEV, PEOPLE_HELD, PROJECT = "people dev (tuned on)", "people held-out half (seen
 TUNING = "tuning set (tuned on)"
 FRESH = "fresh held-out set (never seen while tuning)"
 FRESH2 = "second fresh held-out set (frozen before round 3)"
-FRESH_KEYS = {FRESH: "fresh", FRESH2: "fresh2"}  # the JSON line's suffix for each fresh set
+FRESH3 = "third fresh held-out set (frozen before round 4)"
+FRESH_KEYS = {FRESH: "fresh", FRESH2: "fresh2", FRESH3: "fresh3"}  # the JSON line's suffix for each fresh set
 
 
 def _parse(extractor, instruction: str) -> InstructionParse | str:
@@ -91,6 +92,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="the fresh held-out set, scored when the file exists (default: the packaged one)")
     ap.add_argument("--fresh2-set", default=str(packaged_set_path("fresh2")),
                     help="the second fresh held-out set, scored when the file exists (default: the packaged one)")
+    ap.add_argument("--fresh3-set", default=str(packaged_set_path("fresh3")),
+                    help="the third fresh held-out set, scored when the file exists (default: the packaged one)")
     ap.add_argument("--show-heldout-failures", action="store_true", help="also list the fresh sets' failures")
     args = ap.parse_args(argv)
 
@@ -100,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     tuning = load_instruction_set(name="tuning")
     parts = {DEV: [ex for ex in people if ex.split == "dev"],
              PEOPLE_HELD: [ex for ex in people if ex.split == "heldout"], PROJECT: project, TUNING: tuning}
-    fresh_paths = {FRESH: Path(args.fresh_set), FRESH2: Path(args.fresh2_set)}
+    fresh_paths = {FRESH: Path(args.fresh_set), FRESH2: Path(args.fresh2_set), FRESH3: Path(args.fresh3_set)}
     for name, fresh_path in fresh_paths.items():
         if fresh_path.exists():
             try:

@@ -1134,9 +1134,10 @@ def _language_benchmark():
     return benchmark
 
 
-def test_second_fresh_set_is_big_held_out_and_new():
-    """Only its size, split and labels' coverage are checked here: the parser is never run on it in the tests."""
-    examples = load_instruction_set(name="fresh2")
+@pytest.mark.parametrize("name", ["fresh2", "fresh3"])
+def test_later_fresh_sets_are_big_held_out_and_new(name):
+    """Only their size, split and labels' coverage are checked here: the parser is never run on them in the tests."""
+    examples = load_instruction_set(name=name)
     assert len(examples) >= 300 and {ex.split for ex in examples} == {"heldout"}
     assert sum(bool(ex.avoid) for ex in examples) >= 30 and sum(bool(ex.stay_on) for ex in examples) >= 20
     words = " ".join(" ".join(ex.landmarks) for ex in examples)
@@ -1155,8 +1156,9 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
          "avoid": ["fountain"]},
         {"id": 2, "instruction": "Pass the statue, then the slide.", "landmarks": ["slide", "statue"]}],  # mislabelled
         all_heldout=True)
-    no_fresh2 = ["--fresh2-set", str(tmp_path / "absent2.json")]  # the packaged second fresh set is not scored here
-    benchmark.main(["--fresh-set", str(fresh), "--repeats", "1", *no_fresh2])
+    # the packaged later fresh sets are not scored here
+    no_later = ["--fresh2-set", str(tmp_path / "absent2.json"), "--fresh3-set", str(tmp_path / "absent3.json")]
+    benchmark.main(["--fresh-set", str(fresh), "--repeats", "1", *no_later])
     out = capsys.readouterr().out
     row = next(line for line in out.splitlines() if line.startswith("fresh held-out set (never seen while tuning)"))
     assert row.split()[7:9] == ["2", "50.0%"]
@@ -1166,33 +1168,39 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     assert any(line.startswith("tuning set (tuned on)") for line in out.splitlines())
     assert result["n_tuning"] == len(load_instruction_set(name="tuning")) and 0 < result["exact_tuning"] <= 1
     assert result["targets_checked_on"] == ["fresh held-out set (never seen while tuning)"]
-    assert result["targets_checked_on_unseen_set"] is True and result["exact_fresh2"] is None
+    assert result["targets_checked_on_unseen_set"] is True and result["exact_fresh2"] is result["exact_fresh3"] is None
     assert result["meets_targets"] is False
-    benchmark.main(["--fresh-set", str(fresh), "--repeats", "1", "--show-heldout-failures", *no_fresh2])
+    benchmark.main(["--fresh-set", str(fresh), "--repeats", "1", "--show-heldout-failures", *no_later])
     assert "fresh held-out set (never seen while tuning) #2: Pass the statue" in capsys.readouterr().out
-    benchmark.main(["--fresh-set", str(tmp_path / "absent.json"), "--repeats", "1", *no_fresh2])
+    benchmark.main(["--fresh-set", str(tmp_path / "absent.json"), "--repeats", "1", *no_later])
     absent = capsys.readouterr().out
     assert "no fresh held-out set" in absent
     assert {k: json.loads(absent.splitlines()[-1])[k] for k in ("exact_fresh", "targets_checked_on_unseen_set")} == {
         "exact_fresh": None, "targets_checked_on_unseen_set": False}
 
 
-def test_benchmark_checks_the_targets_on_both_fresh_sets_and_hides_both_sets_failures(tmp_path, capsys):
+def test_benchmark_checks_the_targets_on_every_fresh_set_and_hides_their_failures(tmp_path, capsys):
     benchmark = _language_benchmark()
-    fresh, fresh2 = tmp_path / "fresh.json", tmp_path / "fresh2.json"
+    fresh, fresh2, fresh3 = tmp_path / "fresh.json", tmp_path / "fresh2.json", tmp_path / "fresh3.json"
     _write_set(fresh, [{"id": 1, "instruction": "Go to the kiosk.", "landmarks": ["kiosk"]}], all_heldout=True)
     _write_set(fresh2, [{"id": 1, "instruction": "Go to the gate.", "landmarks": ["gate"]},
                         {"id": 2, "instruction": "Pass the statue, then the slide.", "landmarks": ["slide"]}],
                all_heldout=True)  # the second entry is mislabelled: a failure, never shown by default
-    benchmark.main(["--fresh-set", str(fresh), "--fresh2-set", str(fresh2), "--repeats", "1"])
+    _write_set(fresh3, [{"id": 1, "instruction": "Robot three: the shed, then the hut.", "landmarks": ["hut"]}],
+               all_heldout=True)  # mislabelled too
+    sets = ["--fresh-set", str(fresh), "--fresh2-set", str(fresh2), "--fresh3-set", str(fresh3)]
+    benchmark.main([*sets, "--repeats", "1"])
     out = capsys.readouterr().out
     assert "Pass the statue" not in out and "1 fresh2-set failures not shown" in out
+    assert "Robot three" not in out and "1 fresh3-set failures not shown" in out
     result = json.loads(out.splitlines()[-1])
     assert (result["exact_fresh"], result["exact_fresh2"], result["n_fresh2"]) == (1.0, 0.5, 2)
-    assert len(result["targets_checked_on"]) == 2 and result["meets_targets"] is False
-    benchmark.main(["--fresh-set", str(fresh), "--fresh2-set", str(fresh2), "--repeats", "1",
-                    "--show-heldout-failures"])
-    assert "second fresh held-out set (frozen before round 3) #2: Pass the statue" in capsys.readouterr().out
+    assert (result["exact_fresh3"], result["n_fresh3"]) == (0.0, 1)
+    assert len(result["targets_checked_on"]) == 3 and result["meets_targets"] is False
+    benchmark.main([*sets, "--repeats", "1", "--show-heldout-failures"])
+    shown = capsys.readouterr().out
+    assert "second fresh held-out set (frozen before round 3) #2: Pass the statue" in shown
+    assert "third fresh held-out set (frozen before round 4) #1: Robot three" in shown
 
 
 @pytest.mark.parametrize("instruction, landmarks, avoid", [
