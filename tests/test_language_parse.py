@@ -886,8 +886,9 @@ def test_more_styles(parser, instruction, landmarks, avoid):
      "picnic table.", ["statue", "slide", "picnic table"], ["kiosk"]),
     ("We're doing a little tour: the gate first, the signpost after it, and the cabin to finish.",
      ["gate", "signpost", "cabin"], []),
+    # a bag is a thing carried (as in the tuning set's 'Take my bag to the cabin'): where it is is the landmark
     ("Right, robot. I left my bag at the water tank. Go get it, but on the way, check the hay bale.",
-     ["hay bale", "bag at the water tank"], []),
+     ["hay bale", "water tank"], []),
     ("It would be great if you could go by the statue and then the fountain, and stop at the car when you're done.",
      ["statue", "fountain", "car"], []),
     ("Sorry to bother you, could you go to the slide? Oh, and avoid the benches please.", ["slide"], ["benches"]),
@@ -1421,3 +1422,30 @@ def test_a_surface_named_by_a_relation_of_several_words_is_one_surface(parser):
 
 def test_a_surface_not_to_leave_is_one_to_keep_to(parser):
     assert parser.parse("Don't leave the dirt track; drive to the barn.").stay_on == ("dirt track",)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # ordering verbs and 'ahead of'
+    ("The barn follows the mill.", ["mill", "barn"], []),
+    ("The mill precedes the barn.", ["mill", "barn"], []),
+    ("Do the barn ahead of the mill.", ["barn", "mill"], []),
+    ("Go to the barn but go to the mill ahead of that.", ["mill", "barn"], []),
+    # ', just X' after a negation is gone to; 'give X a wide berth' avoids only X
+    ("No need to visit the pond, just the barn.", ["barn"], ["pond"]),
+    ("Go to the barn but give the pond a wide berth.", ["barn"], ["pond"]),
+    # carried things, politeness idioms and chat shorthand name no place
+    ("Head to the barn. My bags are in it.", ["barn"], []),
+    ("Any chance you could swing past the mill before heading to the barn?", ["mill", "barn"], []),
+    ("go to barn, dnt go near pond", ["barn"], ["pond"]),
+])
+def test_fourth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the fourth round's tuning batches (instructions_tuning.json, ids 2508-2693), tried on
+    sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+def test_a_landmark_on_a_way_names_the_way_there(parser):
+    result = parser.parse("Go to the mill on the footpath, then to the barn on the pavement.")
+    assert (result.phrases, result.stay_on) == (["mill", "barn"], ("footpath", "pavement"))
+    assert parser.parse("Go to the bench on the lawn.").phrases == ["bench on the lawn"]  # a lawn is no way along

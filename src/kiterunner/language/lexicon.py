@@ -64,14 +64,18 @@ _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever",
      "preceded by", "not before", "but not before", "not until", "but not until", "not till", "on arrival at",
      "upon arrival at", "on arriving at", "upon arriving at", "upon reaching", "on reaching",
      "only after", "but only after", "only once", "having first", "after first")
+# 'the fountain follows the statue': the fountain after the statue; 'the kiosk precedes the gate'
+_cue("after", None, "follows")
+_cue("before", None, "precedes")
 _cue("before", None, "before", "prior to", "on the way to", "on your way to", "on my way to", "on the way towards",
      "on your way towards", "on the way toward", "en route to", "on route to", "just before", "right before",
      "on its way to", "on its way towards", "on their way to", "on our way to",
-     "on your way back to", "on the way back to")
+     "on your way back to", "on the way back to", "ahead of", "in advance of")
 _cue("before_ref", None, "before that", "before it", "before this", "before doing so", "before doing that",
      "beforehand", "prior to that", "before then", "before the end", "first though", "first, though",
      "before both of those", "before all of those", "before all of that", "before all that", "before all of them",
      "before both of them", "before both", "before all of these", "before all this", "before those", "before them",
+     "ahead of that", "ahead of it", "ahead of this", "in advance of that",
      "before you do", "before you do so", "before you do that", "before doing this", "earlier", "earlier on")
 _cue("first", None, "first", "firstly", "but first", "first of all", "to begin with", "start by", "start with",
      "at the start", "at the beginning", "in the beginning",
@@ -194,7 +198,8 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "you cannot miss it", "you won't miss it", "not necessarily in that order", "in any order", "in whatever order",
      "thanks for your help", "thank you for your help", "thanks for the help", "thanks for that", "if that works",
      "if that's ok", "if that's okay", "if that's alright", "if you like", "if you want", "if you don't mind",
-     "why don't you", "why don't we", "why not", "i'm not sure", "not sure", "not certain", "no idea",
+     "why don't you", "why don't we", "why not", "any chance", "is there any chance", "be a star", "be a dear",
+     "be a love", "be an angel", "i'm not sure", "not sure", "not certain", "no idea",
      "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time",
      "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that",
      "whatever you do", "say hi", "say hello", "last week", "last night", "last month", "last year",
@@ -241,7 +246,7 @@ for _w in ("go", "goes", "going", "gone", "went", "head", "heading", "walk", "wa
            "ridden", "rolled", "moved", "headed", "travelled", "traveled", "returned", "continued", "followed",
            "grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bringing",
            "carrying", "buying", "picking", "touch", "touching", "lost", "forgot", "pick up", "picking up",
-           "needs", "wants", "has to", "have to"):
+           "needs", "wants", "has to", "have to", "give", "gives", "giving"):
     VERB_ROLES.setdefault(_w, None)
 
 DIRECTIONS = {"left", "right", "straight", "ahead", "forward", "forwards", "onward", "onwards", "backward",
@@ -326,7 +331,8 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           "birds", "parcel", "package", "letter", "newspaper", "paper", "ticket", "tickets", "view", "sunset",
           "weather", "sun", "shade", "break", "breather", "look", "chat", "word", "lock", "handle", "bucket", "tools",
           "rake", "map", "maps", "shot", "snap", "legs", "feet", "knees", "eyes", "picnic", "picnics", "hunt", "clue",
-          "clues", "game", "games", "race", "treasure"}
+          "clues", "game", "games", "race", "treasure", "bag", "bags", "luggage", "suitcase", "suitcases", "keys",
+          "wallet", "coat", "umbrella"}
 # Verbs whose object is a thing carried or bought, not a place ('grab a coffee at the kiosk': the kiosk).
 THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bring",
                "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up", "get",
@@ -399,7 +405,7 @@ _ALTERNATIVE = re.compile(r"\b([a-z]{3,})/[a-z]{3,}\b")  # 'the kiosk/booth': th
 _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "through", "b4": "before",
               "w/o": "without", "nr": "near", "pls": "", "plz": "", "thx": "", "tnx": "", "asap": "", "adn": "and",
               "nad": "and", "goto": "go to", "nxt": "next", "infront": "in front", "hte": "the", "thn": "then",
-              "tehn": "then", "thne": "then", "ot": "to", "da": "the", "tha": "the"}
+              "tehn": "then", "thne": "then", "ot": "to", "da": "the", "tha": "the", "dnt": "don't"}
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
 
 

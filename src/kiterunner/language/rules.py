@@ -47,6 +47,9 @@
    takes its description, and 'them' is all of that clause's list. '..., stopping at X' is a stop on the way; a
    clause naming only a start goes first in its step; 'swap those' after a one-landmark step reverses the steps
    before; 'the gate after the fountain, and the fountain after the kiosk' chains the pairs.
+5. Also (the fourth round): 'X follows Y' and 'X precedes Y' order as 'after' and 'before' do, 'ahead of (that)' as
+   'before (that)'; ', just X' / ', only X' ends a negation (X is gone to); a landmark 'on' or 'along' a way ('the
+   kiosk on the pavement') names the way there, not a qualifier.
 """
 
 from __future__ import annotations
@@ -107,6 +110,9 @@ _HEDGES = {"just", "right", "directly", "immediately", "should", "will", "must",
            "probably", "usually", "always"}
 _HAVE = {"you've", "i've", "we've", "have", "has", "had", "having", "been"}  # 'after you've tidied the bench'
 _GO_AND = {"go", "come", "try", "run", "pop", "nip"}  # 'go and sit on the bench': a verb follows
+# ways one drives along: 'the kiosk on the pavement' names the way there ('the bench on the lawn' stays whole)
+_LINEAR_WAYS = {"path", "footpath", "pavement", "sidewalk", "road", "trail", "track", "lane", "street", "walkway"}
+_INSTEAD_FOCUS = {"just", "only", "simply", "merely"}  # ', just X' after a negation: X instead
 _PLACE_HEDGES = {"over", "just", "right", "located", "situated", "somewhere", "probably", "directly"}
 _STOP_VERBS = {"stop", "halt", "pause", "wait"}
 _WHEN = {"when", "once", "as soon as", "whenever"}
@@ -402,6 +408,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                     return
                 name, qualifier = self._split(joined)  # 'join the trail at the fence': the fence is where it starts
                 head = self._head(name)
+            way = [w for w in qualifier[1:] if w not in ARTICLES]
+            if qualifier[:1] in (["on"], ["along"]) and way and way[-1] in _LINEAR_WAYS:
+                if not (st.neg or st.offneg):  # 'to the kiosk on the pavement': the way there, no qualifier
+                    stay_on.append(" ".join(way))
+                qualifier = []
             resolved = head[-1] in ("one", "ones") or (not before_word and all(
                 w in ORDINALS or w in self._adjectives for w in name))
             if not resolved and all(w in ORDINALS or w in self._adjectives for w in name) and not qualifier:
@@ -818,8 +829,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                         c.verb_mark = len(c.phrases)
                     ahead = next_significant(i)
                     if st.neg == "short" or (text == ":" and st.neg and clause().avoided) or (
-                            st.neg and ahead is not None and ahead[1] == "prep" and ahead[2] in (GOAL, START)):
-                        st.neg = None  # 'everywhere except the fountain: the kiosk, ...'; ', avoiding X, to Y'
+                            st.neg and ahead is not None and ahead[1] == "prep" and ahead[2] in (GOAL, START)) or (
+                            st.neg and i + 1 < len(tokens) and tokens[i + 1][0] in _INSTEAD_FOCUS):
+                        # 'everywhere except the fountain: the kiosk, ...'; ', avoiding X, to Y'; 'no need to visit
+                        # the fountain, just the kiosk': what the focus word names is gone to
+                        st.neg = None
             elif kind == "and":
                 nxt = next_significant(i)
                 if np and (all(w in self._adjectives for w in np) or ("between" in np and "and" not in np)):
