@@ -1449,3 +1449,39 @@ def test_a_landmark_on_a_way_names_the_way_there(parser):
     result = parser.parse("Go to the mill on the footpath, then to the barn on the pavement.")
     assert (result.phrases, result.stay_on) == (["mill", "barn"], ("footpath", "pavement"))
     assert parser.parse("Go to the bench on the lawn.").phrases == ["bench on the lawn"]  # a lawn is no way along
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # a negation without punctuation ends where a new request begins
+    ("dont stop at the pond just go to the barn", ["barn"], ["pond"]),
+    ("no not the fountain go to the barn", ["barn"], ["fountain"]),
+    # a purpose ends at its verb; a position or 'just before it' said of a clause's subject places it alone
+    ("To reach the barn you must first pass the mill and then the well.", ["mill", "well", "barn"], []),
+    ("The barn should be visited last, the mill first.", ["mill", "barn"], []),
+    ("The barn is the final stop, and the well is just before it.", ["well", "barn"], []),
+    # a fallback after ', but if' when the sentence says 'instead'
+    ("Go to the barn, but if the queue is long, go to the mill instead.", ["barn"], []),
+    # position labels in any order
+    ("The barn is stop number two; the mill is stop number one.", ["mill", "barn"], []),
+    ("The barn is stop 2, the mill stop 1.", ["mill", "barn"], []),
+    ("The last place is the barn and the first is the mill, with the well in between.", ["mill", "well", "barn"], []),
+    ("Your first port of call is the mill, your next the barn.", ["mill", "barn"], []),
+    # 'following' as 'after'; ', having first X' after a then-chain; a trailing 'backwards'
+    ("The barn should be visited following the mill.", ["mill", "barn"], []),
+    ("Drive to the barn, then the mill, having first visited the well.", ["well", "barn", "mill"], []),
+    ("The barn, the mill, the well, backwards.", ["well", "mill", "barn"], []),
+    # 'getting dark' describes no landmark; how busy a place is, before its name, is part of it
+    ("Drive to the barn. It's getting dark. Hurry.", ["barn"], []),
+    ("Visit the mill, but avoid the busy kiosk.", ["mill"], ["busy kiosk"]),
+    ("Visit the two barns one after another, nd then the mill.", ["two barns", "mill"], []),
+])
+def test_fifth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the fifth round's tuning batches (instructions_tuning.json, ids 2694-), tried on
+    sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+def test_a_position_label_orders_only_when_every_landmark_has_one(parser):
+    assert parser.parse("The barn is stop two, then go to the mill.").phrases == ["barn", "mill"]
+    assert parser.parse("Go to the first bench, then the mill.").phrases == ["first bench", "mill"]

@@ -76,6 +76,9 @@ _cue("before_ref", None, "before that", "before it", "before this", "before doin
      "before both of those", "before all of those", "before all of that", "before all that", "before all of them",
      "before both of them", "before both", "before all of these", "before all this", "before those", "before them",
      "ahead of that", "ahead of it", "ahead of this", "in advance of that",
+     # 'the booth is just before it' (not 'turn left just before it', a place to turn)
+     *(f"{be} {just} before {it}" for be in ("is", "comes") for just in ("just", "right", "immediately", "directly")
+       for it in ("it", "that", "this")),
      "before you do", "before you do so", "before you do that", "before doing this", "earlier", "earlier on")
 _cue("first", None, "first", "firstly", "but first", "first of all", "to begin with", "start by", "start with",
      "at the start", "at the beginning", "in the beginning",
@@ -202,6 +205,7 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "be a love", "be an angel", "i'm not sure", "not sure", "not certain", "no idea",
      "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time",
      "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that",
+     "one after another", "one after the other", "one by one", "in turn",
      "whatever you do", "say hi", "say hello", "last week", "last night", "last month", "last year",
      "last summer", "last weekend", "the other day", "this week", "this morning", "this afternoon", "earlier today",
      "for the love of god", "for goodness sake", "for goodness' sake", "for heaven's sake", "for god's sake",
@@ -402,10 +406,11 @@ _SEPARATOR = re.compile(r"\s+/\s+|\s*\|\s*")  # 'fountain / kiosk / gate', 'foun
 _QUANTITY = re.compile(r"\b(?:a couple of|a pair of|a few|a bunch of|lots of|a lot of|a number of|"
                        r"several)\s+")
 _ALTERNATIVE = re.compile(r"\b([a-z]{3,})/[a-z]{3,}\b")  # 'the kiosk/booth': the first name
+_PORT_OF_CALL = re.compile(r"\bports? of call\b")  # 'your first port of call': a stop
 _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "through", "b4": "before",
               "w/o": "without", "nr": "near", "pls": "", "plz": "", "thx": "", "tnx": "", "asap": "", "adn": "and",
               "nad": "and", "goto": "go to", "nxt": "next", "infront": "in front", "hte": "the", "thn": "then",
-              "tehn": "then", "thne": "then", "ot": "to", "da": "the", "tha": "the", "dnt": "don't"}
+              "tehn": "then", "thne": "then", "ot": "to", "da": "the", "tha": "the", "dnt": "don't", "nd": "and"}
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
 
 
@@ -559,7 +564,7 @@ def clean_text(instruction: str) -> str:
     text = _LIST_MARK.sub(" . ", text)
     text = _FOUR_AS_FOR.sub("for ", _TWO_AS_TO.sub("to ", text))
     text = _SEPARATOR.sub(" , ", text)
-    text = _ALTERNATIVE.sub(r"\1", text)
+    text = _PORT_OF_CALL.sub("stop", _ALTERNATIVE.sub(r"\1", text))
     text = _QUANTITY.sub(" ", text)
     text = _ARROW.sub(" then ", text)
     text = _DASH.sub(" , ", text)

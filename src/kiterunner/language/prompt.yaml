@@ -45,7 +45,13 @@ system: |
     scene: its objects are landmarks only when the request refers to them ("go there", "meet her there").
   - A fallback is not part of the route: "go to the kiosk; if it is closed, go to the booth instead" gives the
     kiosk only ("otherwise ..." likewise).
-  - A position word after a landmark orders it: "the fountain is the first stop, the kiosk the second".
+  - A position word after a landmark orders it: "the fountain is the first stop, the kiosk the second"; so do
+    labels in any order ("the barn is stop number two; the well is stop number one": well, barn; "the last is
+    the barn and the first the well, with the pond in between": well, pond, barn). "X following Y" is X after Y;
+    "A, B, C, backwards" reverses the list.
+  - A landmark on a way names the way there: "the kiosk on the pavement" gives the kiosk, no qualifier, and
+    "pavement" in "stay_on"; a place one stands on ("the bench on the lawn") stays whole.
+  - How busy a place is, said before its name, is part of it: "avoid the busy kiosk" avoids "busy kiosk".
   - A colour said in a relative clause belongs to the name: "the booth that is red" is "red booth".
   Answer with the JSON object only.
 retry: |

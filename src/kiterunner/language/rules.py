@@ -114,9 +114,17 @@ _GO_AND = {"go", "come", "try", "run", "pop", "nip"}  # 'go and sit on the bench
 _LINEAR_WAYS = {"path", "footpath", "pavement", "sidewalk", "road", "trail", "track", "lane", "street", "walkway"}
 _INSTEAD_FOCUS = {"just", "only", "simply", "merely"}  # ', just X' after a negation: X instead
 _PLACE_HEDGES = {"over", "just", "right", "located", "situated", "somewhere", "probably", "directly"}
+_BECOMING = {"getting", "becoming", "growing", "gets", "becomes", "grows"}
+# how busy a place is, said before its name: 'avoid the busy kiosk' (said after it, it gives a fallback)
+_STATE_WORDS = {"busy", "crowded", "quiet", "empty", "free"}
 _STOP_VERBS = {"stop", "halt", "pause", "wait"}
 _WHEN = {"when", "once", "as soon as", "whenever"}
 _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishing", "ending"}
+# Position labels: 'stop number two', 'the first stop', 'the last is X'; 99 for the last, 50 for 'in between'
+_POSITIONS = {"one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "first": 1, "second": 2, "third": 3, "fourth": 4,
+              "fifth": 5, "last": 99, "final": 99, **{str(n): n for n in range(1, 10)}}
+_CARDINALS = {"one", "two", "three", "four", "five", *(str(n) for n in range(1, 10))}
+_POSITION_NOUNS = {"stop", "place", "destination", "visit", "waypoint", "point", "landmark", "location"}
 _CLAUSE_STARTERS = ("verb", "after", "before", "seq", "lead", "neg", "negshort", "offneg", "first", "way", "pin",
                     "before_ref", "but")
 
@@ -132,6 +140,7 @@ class _Mention:
     role: int = GOAL  # START, PATH or GOAL, as read
     soft_avoid: bool = False  # avoided only as a stop ('don't stop at X'): a later way past it visits it
     presented: bool = False  # introduced by a 'there is' clause ('there's a bench behind the statue')
+    position: int | None = None  # the place in the route a label gives it ('the kiosk is stop two')
 
     @property
     def phrase(self) -> str:
@@ -144,11 +153,13 @@ class _Clause:
     after_comma: bool = False
     ends_with_comma: bool = False
     started: bool = False
-    rel: str | None = None  # "first" (before the previous step) or "way" (before the previous step's goal)
+    # "first" (before the previous step), "way" (before the previous step's goal), "all" (before every step) or
+    # "sentence" (before its sentence's first step)
+    rel: str | None = None
     pin: bool = False  # its landmarks are where the robot stops
     task: bool = False  # pinned by 'your task', 'your job': unpinned if its sentence goes on to other steps
     reverse: bool = False
-    opener: str | None = None  # "sub" (led by 'after', 'before', ...), "lead" ('passing') or "via" ('via', 'by way of')
+    opener: str | None = None  # "sub" ('after', 'before', ...), "lead" ('passing'), "via" ('via'), "purpose" ('to reach')
     verb_mark: int = 0  # how many landmarks the clause had at its last verb
     verbs: int = 0  # how many verbs it has read
     avoided: list[_Mention] = field(default_factory=list)  # what its negation names
@@ -182,12 +193,13 @@ class _State:
     existential: bool = False  # in a 'there is' clause: what it names is introduced, not visited
     thing: bool = False  # after a verb taking a thing ('grab', 'deliver'): its direct object is no place
     listing: bool = False  # after a colon: its bare words are items ('do the rounds: barn, silo, mill')
+    becoming: bool = False  # after 'getting', 'becoming': a bare adjective says how things are ("it's getting dark")
 
     def reset(self) -> None:
         self.role = self.weak = self.verb_role = None
         self.neg = None
         self.offneg = self.expect_verb = self.copula = self.keep_away = self.relative = self.soft_neg = False
-        self.alternative = self.existential = self.thing = self.listing = False
+        self.alternative = self.existential = self.thing = self.listing = self.becoming = False
 
 
 class RuleBasedExtractor(LandmarkExtractor):
@@ -238,6 +250,15 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if n == 1:
                     out.append((key[0], self._word_kind(key[0]), VERB_ROLES.get(key[0])))
             i += n
+        for k in range(1, len(out) - 1):
+            if out[k][0] in _STATE_WORDS and out[k - 1][1] == "det" and out[k + 1][1] == "noun":
+                out[k] = (out[k][0], "word", None)  # 'the busy kiosk': part of its name
+            elif out[k][0] == "following" and out[k + 1][1] == "det" and k + 2 < len(out) \
+                    and out[k + 2][1] in ("noun", "word") and (out[k - 1][1] == "noun" or out[k - 1][0].endswith("ed")):
+                out[k] = ("after", "after", None)  # 'visited following the slide': after it (not 'keep following')
+        end = len(out) - 1 - (bool(out) and out[-1][0] in ".!")
+        if end > 1 and out[end][0] in ("backwards", "backward") and out[end - 1][1] == "comma":
+            out[end] = (out[end][0], "reverse", None)  # 'phone box, kiosk, statue, backwards.'
         return out
 
     def _side_or_relation(self, match: re.Match) -> str:
@@ -291,6 +312,9 @@ class RuleBasedExtractor(LandmarkExtractor):
         segments, avoid, stay_on, scene = self._clauses(instruction)
         # 'There's a bench by the hedge - stop there.': a scene no later clause refers to is where to go
         route = self._assemble(segments) or list({m.phrase: m for m in scene}.values())
+        if len(route) > 1 and all(m.position is not None for m in route) \
+                and len({m.position for m in route}) == len(route):
+            route.sort(key=lambda m: m.position)  # 'the fountain is stop two; the kiosk is stop one'
         # 'Don't stop at the kiosk; go past it': a landmark not to stop at that the route goes by is visited.
         visited = {m.phrase for m in route}
         avoid = [m for m in avoid if not (m.soft_avoid and m.phrase in visited)]
@@ -413,7 +437,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if not (st.neg or st.offneg):  # 'to the kiosk on the pavement': the way there, no qualifier
                     stay_on.append(" ".join(way))
                 qualifier = []
-            resolved = head[-1] in ("one", "ones") or (not before_word and all(
+            resolved = head[-1] in ("one", "ones") or (not before_word and not st.becoming and all(
                 w in ORDINALS or w in self._adjectives for w in name))
             if not resolved and all(w in ORDINALS or w in self._adjectives for w in name) and not qualifier:
                 return
@@ -502,6 +526,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             if role is None:
                 role = st.verb_role if st.verb_role is not None else st.weak
             mention.role = GOAL if role is None else role
+            if pending_position["n"] is not None:
+                mention.position, pending_position["n"] = pending_position["n"], None
             clause().phrases.append((mention.role, mention))
             correcting["added"] += 1
             if correcting["added"] > 1 and correcting["earlier"]:
@@ -572,6 +598,17 @@ class RuleBasedExtractor(LandmarkExtractor):
                     return False
             return False
 
+        def neg_ends_at(i: int) -> bool:
+            """Whether the verb at token i opens a new request after a negation that has named what it avoids, with
+            no comma or 'and' between (speech-to-text: "dont stop at the kiosk just go to the bench")."""
+            text = tokens[i][0]
+            if not (st.neg and (clause().avoided or (np and (st.det or set(np) & self._lexicon_words)))):
+                return False
+            if text in _AUXILIARIES or text in _COPULAS or text.endswith(("ing", "ed", "s")) or i == 0:
+                return False
+            before = tokens[i - 1]
+            return before[0] in _INSTEAD_FOCUS | {"instead"} or (before[1] in ("noun", "word") and bool(np))
+
         def verb_ahead(i: int) -> bool:
             for tok in tokens[i + 1:]:
                 if tok[1] == "hard":
@@ -622,22 +659,39 @@ class RuleBasedExtractor(LandmarkExtractor):
 
         def fallback_ahead(i: int) -> bool:
             """Whether the sentence opened at token i gives a fallback for a route already named: 'Otherwise, ...',
-            'If the statue is busy, go to the fountain instead', "If you can't find it, stop at the kiosk"."""
-            if not any(c.phrases for segment in segments for c in segment) or (i and tokens[i - 1][0] not in ".;!?"):
+            'If the statue is busy, go to the fountain instead', "If you can't find it, stop at the kiosk"; after a comma
+            or 'but' when the sentence says 'instead' ('go to the kiosk, but if the queue is long, the booth instead')."""
+            mid_sentence = bool(i) and tokens[i - 1][0] not in ".;!?"
+            if not any(c.phrases for segment in segments for c in segment) or (
+                    mid_sentence and tokens[i - 1][1] not in ("comma", "but")):
                 return False
             if tokens[i][0] in ("otherwise", "alternatively"):
                 return True
             for tok in tokens[i + 1:]:
                 if tok[0] in ".;!?":
                     return False
-                if tok[1] in ("neg", "negshort", "negafter") or tok[0] in _FALLBACK_WORDS:
+                if tok[0] == "instead" or (not mid_sentence and (tok[1] in ("neg", "negshort", "negafter")
+                                                                  or tok[0] in _FALLBACK_WORDS)):
                     return True
             return False
 
+        positions = self._positions(tokens)
+        pending_position: dict[str, int | None] = {"n": None}  # a label naming the position of the next landmark
         i = -1
         while i + 1 < len(tokens):
             i += 1
             text, kind, role = tokens[i]
+            if i in positions:
+                end, n, said_of_last = positions[i]
+                if end > i or (said_of_last and np):  # 'stop number two': a label, no landmark
+                    close_np()
+                if said_of_last and memory["positive"] is not None:
+                    memory["positive"].position = n
+                elif not said_of_last:
+                    pending_position["n"] = n
+                if end > i:
+                    i = end
+                    continue
             if text in ".;!?":
                 close_np()  # a fallback ends with its sentence
                 sentences["read"] += 1
@@ -897,7 +951,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     new_clause(kind=kind)
                 clause().opener = "sub"
                 clause().marker = text
-                if text in ("having first", "after first") and len(segments[-1]) > 1:
+                if text in ("having first", "after first") and len(segments) > 1 and not segments[-1][0].sentence:
+                    clause().rel = "sentence"  # 'to the booth, then the kiosk, having first visited X': X first
+                elif text in ("having first", "after first") and len(segments[-1]) > 1:
                     clause().rel = "first"  # ', having first passed the slide': before the clause it follows
                 clause().started = True
                 st.introduced = True
@@ -916,6 +972,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()
                 if kind == "first" and move_listed(pin=False):
                     continue
+                said_of_subject = text.startswith(("is ", "comes ")) or tokens[i - 1][0] in _COPULAS | {"comes"}
+                if said_of_subject and len(clause().phrases) > 1:
+                    # 'the car is the final stop, and the booth is just before it': the booth alone goes before
+                    segments[-1].append(_Clause(phrases=[clause().phrases.pop()], started=True))
                 at_end = next_significant(i) is None or next_significant(i)[1] == "hard" or said_of_phrase
                 if clause().phrases and not at_end and (kind == "before_ref" or text.startswith(("but", "actually"))):
                     new_clause()
@@ -923,8 +983,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().refers = clause().refers or "there" in text.split() or "it" in text.split()
             elif kind == "pin":
                 # 'do the fountain last, ...', 'the shed is last, the gate first'
+                # ('the kiosk should be visited last': said of the clause's subject, as after a copula)
+                said_of_subject = tokens[i - 1][1] == "verb" and clause().verb_mark == len(clause().phrases)
                 clause().positioned = clause().positioned or bool(np) or (
-                    tokens[i - 1][0] in _COPULAS and bool(clause().phrases))
+                    (tokens[i - 1][0] in _COPULAS or said_of_subject) and bool(clause().phrases))
                 close_np()
                 if move_listed(pin=True):
                     continue
@@ -935,6 +997,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()
                 st.neg = None  # 'avoiding the meadow, to get to the gate': what a purpose names is gone to
                 clause().pin = True
+                clause().opener = "purpose"
                 st.role = role
                 st.introduced = True
                 clause().started = True
@@ -1016,6 +1079,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                     # ends at a verb (an imperative, not its subject's verb: 'once the kiosk comes into view')
                     c.ends_with_comma = True
                     new_clause(after_comma=True)
+                elif c.opener == "purpose" and (c.phrases or np) and text not in _COPULAS and text not in _PIN_VERBS:
+                    new_clause()  # 'to reach the shed you must first pass the bale': the purpose ends at its verb
+                elif neg_ends_at(i):
+                    new_clause()  # 'not the fountain go to the statue', unpunctuated: the negation ends
                 clause().verbs += 1
                 if text in _EVENT_VERBS and st.det and np and not set(np) & self._lexicon_words:
                     np.clear()  # 'after the rain stops': a subject, no landmark
@@ -1025,6 +1092,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.verb_role = role
                 st.neg, st.expect_verb = neg, False
                 st.copula = text in _COPULAS
+                st.becoming = text in _BECOMING
                 st.thing = text in THING_VERBS and i + 1 < len(tokens) and tokens[i + 1][1] == "det"  # not 'have seen'
                 st.introduced = True
                 if text in _PIN_VERBS:
@@ -1088,6 +1156,38 @@ class RuleBasedExtractor(LandmarkExtractor):
                 clause().started = True
         close_np()
         return segments, avoid, stay_on, scene
+
+    @staticmethod
+    def _positions(tokens: list[tuple[str, str, int | None]]) -> dict[int, tuple[int, int, bool]]:
+        """Position labels, by their first token: (their last token, the position, whether said of the landmark
+        before: 'the kiosk is stop two', 'the gate the first') or of the one after ('the first stop is the gate').
+        'stop number two', 'stop 2', 'is number one'; 'the first stop', 'the last is', 'with X in between'."""
+        out: dict[int, tuple[int, int, bool]] = {}
+        for i, (text, kind, _) in enumerate(tokens):
+            nxt = tokens[i + 1] if i + 1 < len(tokens) else None
+            start, end = i, i
+            if text == "in between" and i and tokens[i - 1][1] in ("noun", "word"):
+                out[i] = (i, 50, True)  # 'with the slide in between'
+                continue
+            if text in ("stop", "number") and nxt is not None and (nxt[0] == "number" or nxt[0] in _CARDINALS):
+                if text == "number" and not (i and tokens[i - 1][0] in _COPULAS):
+                    continue  # ('bus number 5')
+                end = i + 1 if nxt[0] in _CARDINALS else i + 2
+                if end >= len(tokens) or tokens[end][0] not in _CARDINALS:
+                    continue
+                n = _POSITIONS[tokens[end][0]]
+            elif text in _POSITIONS and text not in _CARDINALS and i and tokens[i - 1][0] in ("the", "your", "my",
+                                                                                               "our"):
+                if not (nxt is None or nxt[0] in _POSITION_NOUNS or nxt[1] in ("comma", "hard", "det")
+                        or nxt[0] in _COPULAS):
+                    continue  # 'the first bench' is a landmark
+                start, n = i - 1, _POSITIONS[text]
+            else:
+                continue
+            before = tokens[start - 1] if start else None
+            out[i] = (end, n, before is not None and (before[0] in _COPULAS | {"comes", "goes"}
+                                                      or before[1] in ("noun", "word")))
+        return out
 
     def _not_a_place(self, name: list[str], thing_object: bool) -> bool:
         """Whether a phrase naming no catalogue object names no place either: a person ('the man at the kiosk'), a
@@ -1219,7 +1319,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                     c.rel = "way"
         self._trailing_pass_on_the_way(segments)
         last_step: tuple[int, int] = (0, 0)  # where the last step with landmarks went in `placed`
-        for segment in segments:
+        sentence_start = 0  # where the current sentence's first step went in `placed`
+        for k, segment in enumerate(segments):
+            if k == 0 or segment[0].sentence:
+                sentence_start = len(placed)
             if any(c.reverse for c in segment) and not any(c.phrases for c in segment):
                 start, end = last_step  # 'Go to the gate and the tank. Wait, the other way round.'
                 if end - start < 2:
@@ -1286,6 +1389,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     placed[at:at] = landmarks
                 elif c.rel == "all":
                     placed[:0] = landmarks  # 'but before both of those, the gate'
+                elif c.rel == "sentence":
+                    placed[sentence_start:sentence_start] = landmarks
                 elif c.rel == "first" and previous:
                     names = {m.phrase for m in landmarks}
                     if previous[0].phrase not in names and names <= {m.phrase for m in placed}:
