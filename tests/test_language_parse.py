@@ -1474,6 +1474,15 @@ def test_a_landmark_on_a_way_names_the_way_there(parser):
     ("Drive to the barn. It's getting dark. Hurry.", ["barn"], []),
     ("Visit the mill, but avoid the busy kiosk.", ["mill"], ["busy kiosk"]),
     ("Visit the two barns one after another, nd then the mill.", ["two barns", "mill"], []),
+    ("The mill, at your earliest convenience, I am in a hurry innit", ["mill"], []),
+    # 'starting with X' in a list; 'the second one' said of a landmark is its position
+    ("See the barn, the mill and the well, starting with the well.", ["well", "barn", "mill"], []),
+    ("The barn is the last one, the well is the second one and the mill the first one.", ["mill", "well", "barn"], []),
+    # 'from X to Y and back again' returns to X; 'but visit X first' right after X's own step
+    ("Take me from the barn to the mill and back again.", ["barn", "mill", "barn"], []),
+    ("Visit the barn. Visit the mill. But visit the mill first.", ["mill", "barn"], []),
+    # 'head towards X, but stop at Y': X is only a heading
+    ("Head towards the barn, but stop at the mill halfway.", ["mill"], []),
 ])
 def test_fifth_round_constructions(parser, instruction, landmarks, avoid):
     """Constructions found by the fifth round's tuning batches (instructions_tuning.json, ids 2694-), tried on

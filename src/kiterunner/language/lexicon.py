@@ -82,7 +82,7 @@ _cue("before_ref", None, "before that", "before it", "before this", "before doin
      "before you do", "before you do so", "before you do that", "before doing this", "earlier", "earlier on")
 _cue("first", None, "first", "firstly", "but first", "first of all", "to begin with", "start by", "start with",
      "at the start", "at the beginning", "in the beginning",
-     "begin by", "begin with", "actually first", "but before that")
+     "begin by", "begin with", "actually first", "but before that", "starting with", "beginning with")
 _cue("way", None, "on the way", "along the way", "on your way", "on my way", "en route", "on the way there",
      "as you go", "as you go along", "as you go by", "as you drive", "as you drive along",
      "on your way there", "to get there", "get there", "go there", "head there", "get there by", "to reach it",
@@ -205,7 +205,8 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "be a love", "be an angel", "i'm not sure", "not sure", "not certain", "no idea",
      "last time", "this time", "real quick", "super quick", "nice and slow", "nice and easy", "if there's time",
      "if there is time", "if you have time", "time permitting", "over and out", "copy that", "roger that",
-     "one after another", "one after the other", "one by one", "in turn",
+     "one after another", "one after the other", "one by one", "in turn", "in a hurry", "in a rush",
+     "at your earliest convenience", "at your convenience", "when you get a chance", "when you have a moment",
      "whatever you do", "say hi", "say hello", "last week", "last night", "last month", "last year",
      "last summer", "last weekend", "the other day", "this week", "this morning", "this afternoon", "earlier today",
      "for the love of god", "for goodness sake", "for goodness' sake", "for heaven's sake", "for god's sake",
@@ -279,7 +280,7 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "whatever", "wherever", "whenever", "am", "be", "is", "are", "was", "were", "possible", "able", "ready",
           "happy", "best", "better", "necessary", "important", "rather", "roger", "rover", "copy", "yesterday",
           "hmm", "er", "erm", "yeah", "yep", "k", "kk", "ty", "tysm", "btw", "yo", "bro", "dude", "lemme",
-          "gimme", "tryna", "cheers", "bot", "robots", "quick", "brief", "fork", "bend", "crossroads",
+          "gimme", "tryna", "innit", "cheers", "bot", "robots", "quick", "brief", "fork", "bend", "crossroads",
           "roundabout", "clearing", "they're", "we're", "they've", "there're", "robot's", "free", "busy", "empty",
           "crowded", "quiet", "halfway", "midway", "already", "anyway", "anyhow", "sharpish", "pronto", "asap"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh",

@@ -194,12 +194,13 @@ class _State:
     thing: bool = False  # after a verb taking a thing ('grab', 'deliver'): its direct object is no place
     listing: bool = False  # after a colon: its bare words are items ('do the rounds: barn, silo, mill')
     becoming: bool = False  # after 'getting', 'becoming': a bare adjective says how things are ("it's getting dark")
+    heading: bool = False  # after 'towards': the next landmark gives a heading
 
     def reset(self) -> None:
         self.role = self.weak = self.verb_role = None
         self.neg = None
         self.offneg = self.expect_verb = self.copula = self.keep_away = self.relative = self.soft_neg = False
-        self.alternative = self.existential = self.thing = self.listing = self.becoming = False
+        self.alternative = self.existential = self.thing = self.listing = self.becoming = self.heading = False
 
 
 class RuleBasedExtractor(LandmarkExtractor):
@@ -361,7 +362,8 @@ class RuleBasedExtractor(LandmarkExtractor):
         stay_on: list[str] = []
         np: list[str] = []
         st = _State()
-        memory: dict[str, _Mention | None] = {"last": None, "positive": None}
+        # ('heading': the last landmark read after 'towards', which a 'but stop at X' leaves a heading only)
+        memory: dict[str, _Mention | None] = {"last": None, "positive": None, "heading": None}
         closed_at = {"positive": -1}  # the token that ended the last landmark's phrase
         # After a correction, the landmarks before the one it replaced that its further landmarks replace too
         # ('visit the fountain and the kiosk. Actually, make that the statue and the kiosk').
@@ -526,6 +528,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             if role is None:
                 role = st.verb_role if st.verb_role is not None else st.weak
             mention.role = GOAL if role is None else role
+            if st.heading:
+                memory["heading"] = mention
             if pending_position["n"] is not None:
                 mention.position, pending_position["n"] = pending_position["n"], None
             clause().phrases.append((mention.role, mention))
@@ -751,6 +755,12 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.expect_verb = True
                 st.relative = about_landmark
                 continue
+            if text == "back" and i and tokens[i - 1][1] in ("and", "hard") and not np \
+                    and all(t[1] == "drop" or t[0] in ".!" for t in tokens[i + 1:]):
+                start = next((m for seg in segments for c in seg for r, m in c.phrases if r == START), None)
+                if start is not None:  # 'from the bench to the fountain and back again': to the bench
+                    add_landmark(_Mention(start.name, start.qualifier, start.head))
+                    continue
             if text in ("there", "it"):
                 clause().refers = True
             if text in ("it", "there") and i and tokens[i - 1][0] == "back to" and not (st.neg or np) \
@@ -919,6 +929,10 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif kind == "but":
                 close_np()
                 st.neg = None
+                ahead = next_significant(i)
+                if ahead is not None and ahead[0] in _STOP_VERBS and memory["heading"] is not None \
+                        and memory["heading"] is memory["positive"]:
+                    unsay(memory["heading"])  # 'head towards the shed, but stop at the bale': the shed is a heading
                 if starts_clause(next_significant(i)):
                     new_clause()
             elif kind == "after" and text == "after" and i + 1 < len(tokens) and tokens[i + 1][1] == "verb" \
@@ -1052,6 +1066,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.copula = False
                 if kind == "prep":
                     st.role = role
+                    st.heading = text in ("towards", "toward", "in the direction of")
                 elif kind == "weak":
                     st.weak = role
                 st.introduced = True
@@ -1169,6 +1184,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             if text == "in between" and i and tokens[i - 1][1] in ("noun", "word"):
                 out[i] = (i, 50, True)  # 'with the slide in between'
                 continue
+            if text == "is the last":
+                out[i] = (i, 99, True)  # one cue: 'the kiosk is the last (one)'
+                continue
             if text in ("stop", "number") and nxt is not None and (nxt[0] == "number" or nxt[0] in _CARDINALS):
                 if text == "number" and not (i and tokens[i - 1][0] in _COPULAS):
                     continue  # ('bus number 5')
@@ -1178,15 +1196,20 @@ class RuleBasedExtractor(LandmarkExtractor):
                 n = _POSITIONS[tokens[end][0]]
             elif text in _POSITIONS and text not in _CARDINALS and i and tokens[i - 1][0] in ("the", "your", "my",
                                                                                                "our"):
-                if not (nxt is None or nxt[0] in _POSITION_NOUNS or nxt[1] in ("comma", "hard", "det")
+                one = nxt is not None and nxt[0] == "one"  # 'the fountain is the second one'
+                if not (one or nxt is None or nxt[0] in _POSITION_NOUNS or nxt[1] in ("comma", "hard", "det")
                         or nxt[0] in _COPULAS):
                     continue  # 'the first bench' is a landmark
                 start, n = i - 1, _POSITIONS[text]
+                if one:  # a label, not 'the second [fountain]' (the last one still pins: 'is the last one')
+                    end = i if text in ("last", "final") else i + 1
             else:
                 continue
             before = tokens[start - 1] if start else None
-            out[i] = (end, n, before is not None and (before[0] in _COPULAS | {"comes", "goes"}
-                                                      or before[1] in ("noun", "word")))
+            said_of_last = before is not None and (before[0] in _COPULAS | {"comes", "goes"}
+                                                   or before[1] in ("noun", "word"))
+            if said_of_last or not (end > i and tokens[end][0] == "one"):  # ('the bench, the first one': which)
+                out[i] = (end, n, said_of_last)
         return out
 
     def _not_a_place(self, name: list[str], thing_object: bool) -> bool:
@@ -1393,9 +1416,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                     placed[sentence_start:sentence_start] = landmarks
                 elif c.rel == "first" and previous:
                     names = {m.phrase for m in landmarks}
-                    if previous[0].phrase not in names and names <= {m.phrase for m in placed}:
-                        placed[:] = [m for m in placed if m.phrase not in names]  # 'but visit the statue first'
                     at = self._index(placed, previous[0])  # len(placed) when previous is the pinned goal
+                    if names <= {m.phrase for m in placed}:
+                        placed[:] = [m for m in placed if m.phrase not in names]  # 'but visit the statue first'
+                        # 'Visit the statue. Visit the kiosk. But visit the kiosk first.': before the step before
+                        at = max(at - 1, 0) if previous[0].phrase in names else self._index(placed, previous[0])
                     placed[at:at] = landmarks
                 elif c.rel == "way" and previous and not pinned:
                     at = self._index(placed, previous[-1])
