@@ -50,6 +50,13 @@
 5. Also (the fourth round): 'X follows Y' and 'X precedes Y' order as 'after' and 'before' do, 'ahead of (that)' as
    'before (that)'; ', just X' / ', only X' ends a negation (X is gone to); a landmark 'on' or 'along' a way ('the
    kiosk on the pavement') names the way there, not a qualifier.
+6. Also (the fifth round): position labels ('the kiosk is stop number two', 'the first is X', 'the fountain is the
+   second one', 'with X in between') order the route when every landmark has one; 'X following Y' is 'after'; ',
+   having first X' after a then-chain goes before its sentence's first step; a trailing ', backwards' reverses; 'is
+   just before it' and 'should be visited last' are said of the clause's subject; a purpose ends at its verb ('to
+   reach X you must first pass Y'); a negation without punctuation ends where a new request begins ('dont stop at X
+   just go to Y'); ', but if ... instead' gives a fallback; 'head towards X, but stop at Y' makes X a heading; 'from
+   X to Y and back again' returns to X; 'getting dark' describes nothing; 'the busy kiosk' keeps its state word.
 """
 
 from __future__ import annotations
