@@ -20,6 +20,7 @@ from kiterunner.evaluation.navigation import (
     run_trials,
 )
 from kiterunner.navigation import Action, NavigationPolicy, NavigationTask, Observation, make_policy, policy_names
+from kiterunner.navigation.kiterunner import KiteRunnerConfig
 from kiterunner.navigation.route import UnmatchedLandmarkError, plan_instruction_route
 
 # Fast settings for tests: DDIM with 2 steps (the paper's DDPM-50 is the default and is measured by the benchmark).
@@ -96,6 +97,26 @@ def test_every_policy_meets_the_contract(name, env_and_task):
     # A second step within the planning period holds the plan.
     later = Observation(o.rgb, o.gps, o.heading, o.time + 0.1)
     assert np.allclose(policy.act(later).waypoint, action.waypoint)
+
+
+def test_local_planner_candidates_can_be_joined_by_the_arc_lattice(env_and_task):
+    """kiterunner-lattice (candidates="local_planner+arc_lattice"): the Local Planner's samples (the same ones, for the same seed) and
+    then every arc of the lattice, all scored on the map, and the best of them all is driven."""
+    env, obs, task = env_and_task
+    o = Observation.from_env(obs)
+    plain = make_policy("kiterunner", seed=4, **FAST)
+    joined = make_policy("kiterunner-lattice", seed=4, **FAST)
+    for p in (plain, joined):
+        p.reset(task)
+    a, b = plain.act(o), joined.act(o)
+    samples, both = np.asarray(a.info["candidates"]), np.asarray(b.info["candidates"])
+    assert len(both) == len(samples) + len(joined.lattice)
+    assert np.allclose(both[:len(samples)], samples, atol=1e-5)
+    assert np.allclose(both[len(samples):], joined.lattice)
+    scores = np.asarray(b.info["scores"])
+    assert b.info["chosen"] == int(np.argmax(scores)) and np.isfinite(scores.max())
+    with pytest.raises(ConfigError, match="score them with the map"):
+        KiteRunnerConfig(candidates="local_planner+arc_lattice", scoring="goal_only")
 
 
 @pytest.mark.parametrize("name", [n for n in policy_names() if n != "gp-only" and n not in BASELINES])

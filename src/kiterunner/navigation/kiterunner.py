@@ -5,7 +5,9 @@ Each planning cycle (every `plan_period_s`):
 1. the pose estimate (GPS in the map CRS, compass) and localisation along the VLP route (`RouteFollower`);
 2. candidates: the Local Planner's 8 diffusion samples from the recent frames (fed at the rate the planner was
    trained at, from its checkpoint), the subgoal's image and the subgoal's offset from the GPS/compass estimate
-   (`candidates="local_planner"`), or a fixed lattice of arcs (`candidates="arc_lattice"`: Ours(GP));
+   (`candidates="local_planner"`), or a fixed lattice of arcs (`candidates="arc_lattice"`: Ours(GP)), or both
+   (`candidates="local_planner+arc_lattice"`: the map may then also pick an arc where every sample runs into
+   something it rates undrivable);
 3. scoring: the Global Planner's Score = sum_i P_m P_w on its probability map of the UAV orthophoto, with P_w
    weighting towards the route point `goal_ahead_m` ahead (`scoring="map"`), optionally times the trained path
    head's probability (`scoring="map+path_head"`), or P_w alone without any map (`scoring="goal_only"`: Ours(LP),
@@ -35,7 +37,7 @@ from kiterunner.local_planner.model import localisation_tensor
 from kiterunner.navigation.base import FollowingConfig, RouteFollowingPolicy, check_sampler, sampler_steps
 from kiterunner.navigation.policy import Action, NavigationTask
 
-CANDIDATES = ("local_planner", "arc_lattice")
+CANDIDATES = ("local_planner", "arc_lattice", "local_planner+arc_lattice")
 SCORINGS = ("map", "map+path_head", "goal_only")
 
 
@@ -69,7 +71,7 @@ class KiteRunnerConfig(FollowingConfig):
             raise ConfigError(f"KiteRunnerConfig.candidates must be one of {CANDIDATES}, got {self.candidates!r}")
         if self.scoring not in SCORINGS:
             raise ConfigError(f"KiteRunnerConfig.scoring must be one of {SCORINGS}, got {self.scoring!r}")
-        if self.candidates == "arc_lattice" and self.scoring == "goal_only":
+        if "arc_lattice" in self.candidates and self.scoring == "goal_only":
             raise ConfigError("arc-lattice candidates without a map would be steered by the goal alone; "
                               "score them with the map")
         check_sampler("KiteRunnerConfig", self.sampler, self.denoising_steps)
@@ -168,15 +170,19 @@ def arc_lattice(curvatures: int, max_curvature: float, step_m: float, waypoints:
 
 class LocalPlannerCandidates:
     """The Local Planner as KiteRunner's planner: `num_candidates` diffusion samples from the recent frames, the
-    subgoal image and the subgoal's offset from the GPS/compass estimate; its distance head localises."""
+    subgoal image and the subgoal's offset from the GPS/compass estimate; its distance head localises. `extra`
+    [K, H, 2]: fixed robot-frame candidates appended to every trial's samples."""
 
-    def __init__(self, lp, num_candidates: int, sampler: str, steps: int | None) -> None:
+    def __init__(self, lp, num_candidates: int, sampler: str, steps: int | None,
+                 extra: np.ndarray | None = None) -> None:
         self.lp = lp
         c = lp.config
         self.image_size, self.context_frames, self.context_stride = c.image_size, c.context_frames, c.context_stride
         self.frame_period_s = c.frame_period_s
-        self.batch_key = id(lp)
         self.num_candidates, self.sampler, self.steps = num_candidates, sampler, steps
+        self.extra = extra
+        # Only trials asking for the same samples share a batched call.
+        self.batch_key = (id(lp), num_candidates, sampler, steps, None if extra is None else extra.tobytes())
 
     def localisation(self, offsets: Sequence[tuple[float, float, float] | None]) -> torch.Tensor:
         return localisation_tensor(list(offsets), self.lp.config)
@@ -188,7 +194,14 @@ class LocalPlannerCandidates:
     def propose(self, context: torch.Tensor, goal: torch.Tensor, localisation: torch.Tensor | None,
                 generator: Sequence[torch.Generator]) -> np.ndarray:
         enc = self.lp.encode(context, goal, localisation, torch.zeros(len(context), dtype=torch.bool))
-        return self.lp.sample(enc, self.num_candidates, self.sampler, self.steps, generator).numpy()
+        samples = self.lp.sample(enc, self.num_candidates, self.sampler, self.steps, generator).numpy()
+        if self.extra is None:
+            return samples
+        if self.extra.shape[1:] != samples.shape[2:]:
+            raise ConfigError(f"the extra candidates have shape {self.extra.shape[1:]} per candidate, the Local "
+                              f"Planner's {samples.shape[2:]}: give the lattice the planner's waypoint count")
+        extra = np.broadcast_to(self.extra, (len(samples), *self.extra.shape))
+        return np.concatenate([samples, extra.astype(samples.dtype)], axis=1)
 
 
 class KiteRunnerPolicy(RouteFollowingPolicy):
@@ -200,12 +213,15 @@ class KiteRunnerPolicy(RouteFollowingPolicy):
         cfg = config or KiteRunnerConfig()
         cfg = replace(cfg, **overrides) if overrides else cfg
         self.uses_map = cfg.scoring != "goal_only"
-        # The Local Planner is needed for its candidates, and for its temporal-distance head (localisation).
-        planner = (LocalPlannerCandidates(_local_planner(cfg.local_planner), cfg.num_candidates, cfg.sampler,
-                                          cfg.steps) if cfg.candidates == "local_planner" else None)
-        super().__init__(cfg, planner)
         self.lattice = arc_lattice(cfg.lattice_curvatures, cfg.lattice_max_curvature, cfg.lattice_step_m,
                                    cfg.lattice_waypoints)
+        # The Local Planner is needed for its candidates, and for its temporal-distance head (localisation).
+        planner = None
+        if cfg.candidates != "arc_lattice":
+            extra = self.lattice if cfg.candidates == "local_planner+arc_lattice" else None
+            planner = LocalPlannerCandidates(_local_planner(cfg.local_planner), cfg.num_candidates, cfg.sampler,
+                                             cfg.steps, extra)
+        super().__init__(cfg, planner)
 
     def _load_map(self, task: NavigationTask):
         if not self.uses_map:
