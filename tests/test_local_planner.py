@@ -91,6 +91,21 @@ def _inputs(b: int = 2, seed: int = 0):
     return ctx, goal, loc
 
 
+def test_localisation_input_is_the_same_in_training_and_at_inference():
+    """The [5] feature of a subgoal (dx/scale, dy/scale, cos, sin, valid): the training samples' rows and the policy's
+    batched tensor come from one formula; a missing fix is all zeros and a non-finite one is refused."""
+    from kiterunner.local_planner.model import localisation_row, localisation_tensor
+
+    cfg = LocalPlannerConfig()
+    s = cfg.localisation_scale_m
+    row = localisation_row(3.0, -1.5, math.pi / 3, cfg)
+    assert np.allclose(row, [3.0 / s, -1.5 / s, 0.5, math.sqrt(3) / 2, 1.0])
+    t = localisation_tensor([(3.0, -1.5, math.pi / 3), None], cfg)
+    assert t.shape == (2, 5) and np.allclose(t[0].numpy(), row) and not t[1].any()
+    with pytest.raises(ConfigError, match="finite"):
+        localisation_tensor([(math.nan, 0.0, 0.0)], cfg)
+
+
 def test_sample_shapes_and_determinism():
     model = tiny_model()
     ctx, goal, loc = _inputs()

@@ -48,7 +48,8 @@ from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.geo import to_robot_frame, to_world_frame
 from kiterunner.graph.build import subsample_by_travel
 from kiterunner.local_planner.config import LocalPlannerConfig
-from kiterunner.local_planner.data import FrameStore, gps_track, in_manoeuvre, load_dataset, localisation_row
+from kiterunner.local_planner.data import FrameStore, gps_track, in_manoeuvre, load_dataset
+from kiterunner.local_planner.model import localisation_row
 from kiterunner.local_planner.localise import Localiser
 from kiterunner.local_planner.model import LocalPlanner
 

@@ -32,7 +32,7 @@ from kiterunner.data.visualnav import SPLITS_DIRNAME, TrajectoryRecord, VisualNa
 from kiterunner.errors import ConfigError, DatasetError
 from kiterunner.geo import GeoFrame, to_robot_frame
 from kiterunner.local_planner.config import LocalPlannerConfig
-from kiterunner.local_planner.model import LOCALISATION_DIM
+from kiterunner.local_planner.model import LOCALISATION_DIM, localisation_row
 
 # Worst-case relative GPS error per axis (m) and relative compass error (rad), see the module docstring.
 GPS_RELATIVE_STD_MAX_M = math.sqrt(2 * 0.8**2 + 2 * 1.5**2)
@@ -278,11 +278,6 @@ class SampleBuilder:
             heading = float(r.yaws[b] - r.yaws[a]) + rng.normal(0, yaw_std[i])
             out[i] = localisation_row(rel[0], rel[1], heading, self.cfg)
         return out
-
-
-def localisation_row(dx: float, dy: float, heading: float, cfg: LocalPlannerConfig) -> np.ndarray:
-    s = cfg.localisation_scale_m
-    return np.array([dx / s, dy / s, math.cos(heading), math.sin(heading), 1.0], dtype=np.float32)
 
 
 def gps_track(extras: dict, n: int, positions: np.ndarray, yaws: np.ndarray

@@ -447,9 +447,16 @@ class LocalPlanner(nn.Module):
                          f"local planner checkpoint {directory}")
 
 
+def localisation_row(dx: float, dy: float, heading: float, cfg: LocalPlannerConfig) -> np.ndarray:
+    """The model's localisation input [5] of a subgoal at (dx, dy) metres and `heading` radians in the robot frame:
+    (dx/scale, dy/scale, cos, sin, valid); training and inference both build it here, so they cannot drift apart."""
+    s = cfg.localisation_scale_m
+    return np.array([dx / s, dy / s, math.cos(heading), math.sin(heading), 1.0], dtype=np.float32)
+
+
 def localisation_tensor(features: Sequence[Sequence[float] | None], cfg: LocalPlannerConfig) -> torch.Tensor:
     """(dx, dy, heading) of each subgoal in the robot frame (metres, radians), or None where there is no fix,
-    -> the model's [B, 5] localisation input (dx/scale, dy/scale, cos, sin, valid)."""
+    -> the model's [B, 5] localisation input (`localisation_row`; all zeros, valid = 0, without a fix)."""
     out = torch.zeros(len(features), LOCALISATION_DIM)
     for i, f in enumerate(features):
         if f is None:
@@ -457,6 +464,5 @@ def localisation_tensor(features: Sequence[Sequence[float] | None], cfg: LocalPl
         dx, dy, heading = (float(v) for v in f)
         if not all(map(math.isfinite, (dx, dy, heading))):
             raise ConfigError(f"localisation features must be finite, got {f}")
-        s = cfg.localisation_scale_m
-        out[i] = torch.tensor([dx / s, dy / s, math.cos(heading), math.sin(heading), 1.0])
+        out[i] = torch.from_numpy(localisation_row(dx, dy, heading, cfg))
     return out
