@@ -322,7 +322,7 @@ def test_checkpoints_for_another_config_or_corrupt_are_refused(tmp_path):
     with torch.no_grad():
         assert torch.allclose(loaded(x)[0], model(x)[0], atol=0.05)
     with pytest.raises(CheckpointError, match="another configuration: base_channels"):
-        TraversabilityUNet.from_pretrained(tmp_path / "ck", expect=dataclasses.replace(TINY, base_channels=8))
+        TraversabilityUNet.from_pretrained(tmp_path / "ck", expected_config=dataclasses.replace(TINY, base_channels=8))
     cfg = json.loads((tmp_path / "ck" / "config.json").read_text())
     (tmp_path / "ck" / "config.json").write_text(json.dumps({**cfg, "base_channels": 8}))
     with pytest.raises(CheckpointError, match="does not fit its config"):

@@ -146,8 +146,9 @@ class TraversabilityUNet(nn.Module):
 
     @classmethod
     def from_pretrained(cls, directory: str | Path,
-                        expect: GlobalPlannerConfig | None = None) -> tuple[TraversabilityUNet, dict]:
-        """Load (model in eval mode, stats). `expect`: refuse a checkpoint whose architecture differs from it."""
+                        expected_config: GlobalPlannerConfig | None = None) -> tuple[TraversabilityUNet, dict]:
+        """Load (model in eval mode, stats). `expected_config`: refuse a checkpoint whose
+        architecture differs from it (as `LocalPlanner.from_pretrained`)."""
         from kiterunner.outputs import load_weights
 
         directory = Path(directory)
@@ -163,8 +164,9 @@ class TraversabilityUNet(nn.Module):
             stats = checked_input_stats(stats)
         except ConfigError as exc:
             raise CheckpointError(f"{directory / STATS_FILE}: {exc}") from None
-        if expect is not None:
-            diff = [k for k in GlobalPlannerConfig.ARCHITECTURE if getattr(expect, k) != getattr(config, k)]
+        if expected_config is not None:
+            diff = [k for k in GlobalPlannerConfig.ARCHITECTURE
+                    if getattr(expected_config, k) != getattr(config, k)]
             if diff:
                 raise CheckpointError(f"{directory} was made for another configuration: {', '.join(diff)} differ")
         state = load_weights(directory / WEIGHTS_FILE)
