@@ -427,16 +427,16 @@ def test_scoring_eight_candidates_is_fast():
 
 
 def test_shipped_checkpoint_loads_and_maps_a_small_park():
-    from kiterunner.global_planner import default_checkpoint, load_planner
+    from kiterunner.global_planner import default_weights, load_planner
 
     import os
 
-    if not os.path.isfile(os.path.join(default_checkpoint(), "model.safetensors")):
+    if not os.path.isfile(os.path.join(default_weights(), "model.safetensors")):
         pytest.fail("the shipped Global Planner checkpoint is missing")
     from kiterunner.world import ParkConfig, generate_park, render_orthophoto, traversability_map
 
     model, stats = load_planner()
-    info = json.loads(open(os.path.join(default_checkpoint(), "training.json")).read())
+    info = json.loads(open(os.path.join(default_weights(), "training.json")).read())
     assert set(info["park_kinds"]) == {"structured", "unstructured"}
     park = generate_park(ParkConfig(kind="structured", seed=1000, size_m=60.0))
     ortho = render_orthophoto(park, 0.1)

@@ -119,6 +119,11 @@ def read_resume_state(path: str | Path, what: str) -> dict:
     return state
 
 
+def shipped_weights(part: str) -> Path:
+    """Folder of a part's checkpoint shipped in the package (kiterunner/weights/<part>), whichever part asks."""
+    return Path(__file__).resolve().parent / "weights" / part
+
+
 def load_weights(path: str | Path, error: type[KiterunnerError] = CheckpointError) -> dict:
     """The tensors of a safetensors weights file; `error` (naming the file) when it is unreadable or when a
     floating-point tensor holds NaN or infinite values (a diverged or tampered checkpoint would only give garbage)."""

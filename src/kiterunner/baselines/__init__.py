@@ -38,4 +38,6 @@ def model_class(method: str):
 
 def default_weights(method: str) -> Path:
     """Folder of a baseline's shipped checkpoint."""
-    return Path(__file__).resolve().parent.parent / "weights" / method
+    from kiterunner.outputs import shipped_weights
+
+    return shipped_weights(method)

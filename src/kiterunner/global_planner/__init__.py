@@ -42,6 +42,8 @@ recorded. The simulator's ground-truth traversability raster is never used here;
 benchmark compare against it.
 """
 
+from pathlib import Path
+
 from kiterunner.global_planner.config import GlobalPlannerConfig, ScoreConfig
 from kiterunner.global_planner.inference import overlay_png, predict_array, predict_geotiff
 from kiterunner.global_planner.model import CheckpointError, TraversabilityUNet, focal_loss
@@ -50,17 +52,17 @@ from kiterunner.global_planner.scoring import ProbabilityMap, score_candidates, 
 __all__ = [
     "GlobalPlannerConfig", "ScoreConfig", "TraversabilityUNet", "CheckpointError", "focal_loss", "predict_array",
     "predict_geotiff", "overlay_png", "ProbabilityMap", "score_candidates", "waypoint_weights",
-    "default_checkpoint", "load_planner",
+    "default_weights", "load_planner",
 ]
 
 
-def default_checkpoint() -> str:
+def default_weights() -> Path:
     """Folder of the shipped checkpoint."""
-    from pathlib import Path
+    from kiterunner.outputs import shipped_weights
 
-    return str(Path(__file__).resolve().parent.parent / "weights" / "global_planner")
+    return shipped_weights("global_planner")
 
 
 def load_planner(checkpoint: str | None = None) -> tuple[TraversabilityUNet, dict]:
     """(model in eval mode, input stats) of a checkpoint folder; the shipped one by default."""
-    return TraversabilityUNet.from_pretrained(checkpoint or default_checkpoint())
+    return TraversabilityUNet.from_pretrained(checkpoint or default_weights())

@@ -70,7 +70,9 @@ class ImageTextMatcher(ABC):
 
 def default_matcher_dir() -> Path:
     """The shipped weights of the project's matcher."""
-    return Path(__file__).resolve().parent.parent / "weights" / "matcher"
+    from kiterunner.outputs import shipped_weights
+
+    return shipped_weights("matcher")
 
 
 def load_matcher(backend: str = "kite", path: str | Path | None = None, *, model_name: str | None = None,

@@ -6,4 +6,6 @@ from pathlib import Path
 
 def default_weights() -> Path:
     """Folder of the shipped checkpoint."""
-    return Path(__file__).resolve().parent.parent / "weights" / "local_planner"
+    from kiterunner.outputs import shipped_weights
+
+    return shipped_weights("local_planner")
