@@ -117,6 +117,8 @@ def test_local_planner_candidates_can_be_joined_by_the_arc_lattice(env_and_task)
     assert b.info["chosen"] == int(np.argmax(scores)) and np.isfinite(scores.max())
     with pytest.raises(ConfigError, match="score them with the map"):
         KiteRunnerConfig(candidates="local_planner+arc_lattice", scoring="goal_only")
+    with pytest.raises(ConfigError, match="waypoint count"):
+        make_policy("kiterunner-lattice", lattice_waypoints=5, **FAST)
 
 
 @pytest.mark.parametrize("name", [n for n in policy_names() if n != "gp-only" and n not in BASELINES])

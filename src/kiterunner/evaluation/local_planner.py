@@ -49,9 +49,8 @@ from kiterunner.geo import to_robot_frame, to_world_frame
 from kiterunner.graph.build import subsample_by_travel
 from kiterunner.local_planner.config import LocalPlannerConfig
 from kiterunner.local_planner.data import FrameStore, gps_track, in_manoeuvre, load_dataset
-from kiterunner.local_planner.model import localisation_row
 from kiterunner.local_planner.localise import Localiser
-from kiterunner.local_planner.model import LocalPlanner
+from kiterunner.local_planner.model import LocalPlanner, localisation_row
 
 if TYPE_CHECKING:
     from kiterunner.world import ParkRenderer, TraversabilityMap

@@ -180,6 +180,9 @@ class LocalPlannerCandidates:
         self.image_size, self.context_frames, self.context_stride = c.image_size, c.context_frames, c.context_stride
         self.frame_period_s = c.frame_period_s
         self.num_candidates, self.sampler, self.steps = num_candidates, sampler, steps
+        if extra is not None and extra.shape[1:] != (c.horizon, 2):
+            raise ConfigError(f"the extra candidates have shape {extra.shape[1:]} each, the Local Planner's "
+                              f"({c.horizon}, 2): give the lattice the planner's waypoint count")
         self.extra = extra
         # Only trials asking for the same samples share a batched call.
         self.batch_key = (id(lp), num_candidates, sampler, steps, None if extra is None else extra.tobytes())
@@ -197,9 +200,6 @@ class LocalPlannerCandidates:
         samples = self.lp.sample(enc, self.num_candidates, self.sampler, self.steps, generator).numpy()
         if self.extra is None:
             return samples
-        if self.extra.shape[1:] != samples.shape[2:]:
-            raise ConfigError(f"the extra candidates have shape {self.extra.shape[1:]} per candidate, the Local "
-                              f"Planner's {samples.shape[2:]}: give the lattice the planner's waypoint count")
         extra = np.broadcast_to(self.extra, (len(samples), *self.extra.shape))
         return np.concatenate([samples, extra.astype(samples.dtype)], axis=1)
 
