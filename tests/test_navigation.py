@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -429,3 +430,21 @@ def test_policies_and_planners_never_import_the_simulator():
         "bad = sorted(m for m in sys.modules if m.startswith('kiterunner.world') or m.startswith('kiterunner.evaluation'))\n"
         "assert not bad, bad\n")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
+
+
+def test_policy_side_commands_never_import_the_evaluation():
+    """The planners' and policies' command modules are part of the wall too: a command that scores a part against
+    the simulator (gp eval, lp eval) is registered by the evaluation, not imported by the part."""
+    import ast
+
+    import kiterunner
+
+    root = Path(kiterunner.__file__).parent
+    offenders = []
+    for pkg in ("navigation", "baselines", "global_planner", "local_planner", "language", "graph"):
+        for path in sorted((root / pkg).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text())):
+                names = ([node.module or ""] if isinstance(node, ast.ImportFrom)
+                         else [a.name for a in node.names] if isinstance(node, ast.Import) else [])
+                offenders += [f"{path.relative_to(root)}: {n}" for n in names if n.startswith("kiterunner.evaluation")]
+    assert not offenders, offenders

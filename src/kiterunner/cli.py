@@ -166,9 +166,12 @@ def build_parser() -> argparse.ArgumentParser:
     from kiterunner.language.cli import register as register_language
     from kiterunner.local_planner.cli import register as register_lp
 
-    for register in (register_gp, register_lp, register_language, register_graph, register_eval,
-                     register_baseline):
+    from kiterunner.evaluation.cli import register_planner_evals
+
+    gp_commands, lp_commands = register_gp(sub), register_lp(sub)
+    for register in (register_language, register_graph, register_eval, register_baseline):
         register(sub)
+    register_planner_evals(gp_commands, lp_commands)
     return p
 
 

@@ -90,3 +90,69 @@ def register(sub: argparse._SubParsersAction) -> None:
     x.add_argument("--kinds", default=",".join(KINDS), help=f"comma-separated park kinds (default {','.join(KINDS)})")
     _add_harness_arguments(x, ",".join(PAPER_ROWS))
     x.set_defaults(func=_cmd_experiment)
+
+
+def _cmd_gp_eval(args: argparse.Namespace) -> None:
+    from kiterunner.errors import ConfigError
+    from kiterunner.evaluation.global_planner import run_eval
+
+    if args.threads < 1:
+        raise ConfigError(f"--threads must be at least 1, got {args.threads}")
+    run_eval(kind=args.kind, seeds=args.seeds, map_kind=args.map, checkpoint=args.checkpoint,
+             calibrate_seeds=args.calibrate_seeds, size_m=args.size, threads=args.threads)
+
+
+def _cmd_lp_eval(args: argparse.Namespace) -> None:
+    from kiterunner.evaluation.local_planner import EvalConfig, evaluate, format_table
+    from kiterunner.local_planner.cli import set_threads
+    from kiterunner.local_planner.model import LocalPlanner
+
+    set_threads(args.threads)
+    model = LocalPlanner.from_pretrained(args.checkpoint)
+    cfg = EvalConfig(frame_stride=args.frame_stride, num_candidates=args.candidates, sampler=args.sampler,
+                     steps=args.steps, include_manoeuvres=args.include_manoeuvres, node_every=args.node_every,
+                     localise_stride=args.localise_stride, view_spacing_m=args.view_spacing, seed=args.seed,
+                     max_trajectories=args.max_trajectories)
+    result = evaluate(model, args.data, cfg, split=args.split, on_error=args.on_error)
+    print(format_table(result))
+    print(json.dumps(result, allow_nan=False))
+
+
+def register_planner_evals(gp: argparse._SubParsersAction, lp: argparse._SubParsersAction) -> None:
+    """Add `gp eval` and `lp eval` to the planners' subcommands: both score a planner against the simulator's
+    ground truth, so they live with the evaluation and the planners' own modules never reach the world."""
+    from kiterunner.local_planner import default_weights
+
+    e = gp.add_parser("eval", help="IoU, F1 and AUROC against the simulator's ground truth on held-out parks")
+    e.add_argument("--kind", choices=KINDS, required=True)
+    e.add_argument("--seeds", required=True, help="park seeds, e.g. 1000-1005 (must be >= 1000: held out)")
+    e.add_argument("--map", choices=("uav", "satellite"), default="uav")
+    e.add_argument("--checkpoint", default=None)
+    e.add_argument("--calibrate-seeds", default=None,
+                   help="training-park seeds (< 1000) on which to choose the best threshold, e.g. 0-3")
+    e.add_argument("--size", type=float, default=200.0, help="park side in metres")
+    e.add_argument("--threads", type=int, default=2)
+    e.set_defaults(func=_cmd_gp_eval)
+
+    e = lp.add_parser("eval", help="min-over-N ADE/FDE, obstacle hits, diversity, localisation accuracy")
+    e.add_argument("--data", required=True, nargs="+",
+                   help="held-out visualnav dataset folder(s), e.g. one per park kind (parks never trained on)")
+    e.add_argument("--checkpoint", default=str(default_weights()))
+    e.add_argument("--split", choices=("train", "test", "all"), default="all",
+                   help="which split of --data (default all: the folder holds only held-out parks)")
+    e.add_argument("--frame-stride", type=int, default=10, help="plan at every n-th frame")
+    e.add_argument("--candidates", type=int, default=8)
+    e.add_argument("--sampler", choices=("ddpm", "ddim"), default="ddpm")
+    e.add_argument("--steps", type=int, default=None, help="denoising steps (default: 50 for DDPM, 10 for DDIM)")
+    e.add_argument("--include-manoeuvres", action="store_true",
+                   help="also score planning calls whose future overlaps a deliberate bump (left out by default)")
+    e.add_argument("--view-spacing", type=float, default=4.0,
+                   help="metres between the separate exploration's route nodes rendered along each drive")
+    e.add_argument("--node-every", type=int, default=4,
+                   help="node spacing in frames for localisation against the drive's own frames")
+    e.add_argument("--localise-stride", type=int, default=3, help="run the localiser at every n-th frame")
+    e.add_argument("--max-trajectories", type=int, default=None)
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--threads", type=int, default=1)
+    e.add_argument("--on-error", choices=("skip", "raise"), default="skip")
+    e.set_defaults(func=_cmd_lp_eval)

@@ -61,15 +61,8 @@ def _cmd_predict(args: argparse.Namespace) -> None:
         print(f"overlay {overlay_png(args.ortho, out, args.png)}")
 
 
-def _cmd_eval(args: argparse.Namespace) -> None:
-    from kiterunner.evaluation.global_planner import run_eval
-
-    run_eval(kind=args.kind, seeds=args.seeds, map_kind=args.map, checkpoint=args.checkpoint,
-             calibrate_seeds=args.calibrate_seeds, size_m=args.size, threads=_threads(args))
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add `gp train`, `gp predict` and `gp eval`."""
+def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
+    """Add `gp train` and `gp predict`; returns the `gp` subcommands, where the evaluation adds `gp eval`."""
     gp = sub.add_parser("gp", help="Global Planner: traversability maps from orthophotos").add_subparsers(
         dest="gp_command", required=True)
 
@@ -93,14 +86,4 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--checkpoint", default=None, help="checkpoint folder (default: the shipped one)")
     p.add_argument("--threads", type=int, default=2)
     p.set_defaults(func=_cmd_predict)
-
-    e = gp.add_parser("eval", help="IoU, F1 and AUROC against the simulator's ground truth on held-out parks")
-    e.add_argument("--kind", choices=("structured", "unstructured"), required=True)
-    e.add_argument("--seeds", required=True, help="park seeds, e.g. 1000-1005 (must be >= 1000: held out)")
-    e.add_argument("--map", choices=("uav", "satellite"), default="uav")
-    e.add_argument("--checkpoint", default=None)
-    e.add_argument("--calibrate-seeds", default=None,
-                   help="training-park seeds (< 1000) on which to choose the best threshold, e.g. 0-3")
-    e.add_argument("--size", type=float, default=200.0, help="park side in metres")
-    e.add_argument("--threads", type=int, default=2)
-    e.set_defaults(func=_cmd_eval)
+    return gp

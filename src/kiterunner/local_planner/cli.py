@@ -86,21 +86,6 @@ def _cmd_train(args: argparse.Namespace) -> None:
         print(f"exported fp16 weights to {export.resolve()}")
 
 
-def _cmd_eval(args: argparse.Namespace) -> None:
-    from kiterunner.evaluation.local_planner import EvalConfig, evaluate, format_table
-    from kiterunner.local_planner.model import LocalPlanner
-
-    set_threads(args.threads)
-    model = LocalPlanner.from_pretrained(args.checkpoint)
-    cfg = EvalConfig(frame_stride=args.frame_stride, num_candidates=args.candidates, sampler=args.sampler,
-                     steps=args.steps, include_manoeuvres=args.include_manoeuvres, node_every=args.node_every,
-                     localise_stride=args.localise_stride, view_spacing_m=args.view_spacing, seed=args.seed,
-                     max_trajectories=args.max_trajectories)
-    result = evaluate(model, args.data, cfg, split=args.split, on_error=args.on_error)
-    print(format_table(result))
-    print(json.dumps(result, allow_nan=False))
-
-
 def _cmd_viz(args: argparse.Namespace) -> None:
     from kiterunner.local_planner.model import LocalPlanner
     from kiterunner.local_planner.viz import visualise_sample
@@ -112,8 +97,8 @@ def _cmd_viz(args: argparse.Namespace) -> None:
     print(f"wrote {path}")
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add this part's subcommands to the top-level parser."""
+def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
+    """Add `lp train` and `lp viz`; returns the `lp` subcommands, where the evaluation adds `lp eval`."""
     lp = sub.add_parser("lp", help="the diffusion Local Planner").add_subparsers(dest="lp_command", required=True)
 
     t = lp.add_parser("train", help="train on a visualnav dataset's train split (resumes from --out)")
@@ -121,28 +106,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--time-budget-min", type=float, default=None, help="stop and save after this many minutes")
     t.set_defaults(func=_cmd_train)
 
-    e = lp.add_parser("eval", help="min-over-N ADE/FDE, obstacle hits, diversity, localisation accuracy")
-    e.add_argument("--data", required=True, nargs="+",
-                   help="held-out visualnav dataset folder(s), e.g. one per park kind (parks never trained on)")
-    e.add_argument("--checkpoint", default=str(default_weights()))
-    e.add_argument("--split", choices=("train", "test", "all"), default="all",
-                   help="which split of --data (default all: the folder holds only held-out parks)")
-    e.add_argument("--frame-stride", type=int, default=10, help="plan at every n-th frame")
-    e.add_argument("--candidates", type=int, default=8)
-    e.add_argument("--sampler", choices=("ddpm", "ddim"), default="ddpm")
-    e.add_argument("--steps", type=int, default=None, help="denoising steps (default: 50 for DDPM, 10 for DDIM)")
-    e.add_argument("--include-manoeuvres", action="store_true",
-                   help="also score planning calls whose future overlaps a deliberate bump (left out by default)")
-    e.add_argument("--view-spacing", type=float, default=4.0,
-                   help="metres between the separate exploration's route nodes rendered along each drive")
-    e.add_argument("--node-every", type=int, default=4,
-                   help="node spacing in frames for localisation against the drive's own frames")
-    e.add_argument("--localise-stride", type=int, default=3, help="run the localiser at every n-th frame")
-    e.add_argument("--max-trajectories", type=int, default=None)
-    e.add_argument("--seed", type=int, default=0)
-    e.add_argument("--threads", type=int, default=1)
-    e.add_argument("--on-error", choices=("skip", "raise"), default="skip")
-    e.set_defaults(func=_cmd_eval)
 
     v = lp.add_parser("viz", help="draw the candidates over the first-person image and top-down (PNG)")
     v.add_argument("--data", required=True)
@@ -157,3 +120,4 @@ def register(sub: argparse._SubParsersAction) -> None:
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--threads", type=int, default=1)
     v.set_defaults(func=_cmd_viz)
+    return lp
