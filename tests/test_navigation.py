@@ -375,7 +375,6 @@ def test_trials_run_as_ray_tasks_on_a_local_ray(small_park, tmp_path):
 
 
 def test_an_evaluation_worker_ends_when_its_parent_is_killed(tmp_path):
-    import os
     import subprocess
     import sys
     import time

@@ -142,17 +142,6 @@ def score_route_retrieval(case: ParkCase, route_config: RouteConfig, radius_m: f
     return (np.hypot(*(case.positions[M.argmax(axis=0)] - case.truth).T) <= radius_m).tolist()
 
 
-def evaluate_park(kind: str, seed: int, matcher: ImageTextMatcher, graph_dir: Path, *, size_m: float = 200.0,
-                  routes: int = 20, radius_m: float = 10.0, route_config: RouteConfig | None = None,
-                  exploration: ExplorationConfig | None = None, progress: bool = True) -> ParkResult:
-    case = prepare_park(kind, seed, matcher, graph_dir, size_m=size_m, routes=routes, exploration=exploration,
-                        progress=progress)
-    res = ParkResult(park=case.park, nodes=len(case.positions))
-    res.retrieval, res.failures = score_retrieval(case, radius_m)
-    res.routes, res.matched_routes, res.plan_ms = score_routes(case, route_config, radius_m)
-    return res
-
-
 def sweep_route_configs(cases: list[ParkCase], configs: list[RouteConfig],
                         radius_m: float = 10.0) -> list[dict]:
     """Route-order success of each configuration on the cases, pooled and per park kind (for tuning: pass

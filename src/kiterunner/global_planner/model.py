@@ -88,10 +88,6 @@ class TraversabilityUNet(nn.Module):
             nn.Linear(config.path_hidden, 1),
         )
 
-    @property
-    def feature_channels(self) -> int:
-        return self.config.base_channels
-
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         mult = 2 ** (self.config.levels - 1)
         if x.shape[-1] % mult or x.shape[-2] % mult:

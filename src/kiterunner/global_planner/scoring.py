@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import math
-import os
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from affine import Affine
 
-from kiterunner.errors import ConfigError, GeoTiffError
-from kiterunner.geo import GeoFrame, read_geotiff
+from kiterunner.errors import ConfigError
+from kiterunner.geo import GeoFrame
 from kiterunner.global_planner.config import ScoreConfig
 
 
@@ -29,13 +28,6 @@ class ProbabilityMap:
         if self.probs.ndim != 2 or 0 in self.probs.shape:
             raise ConfigError(f"a probability map must be a non-empty 2-D array, got shape {self.probs.shape}")
         self._inv = ~self.transform
-
-    @classmethod
-    def from_geotiff(cls, path: str | os.PathLike) -> ProbabilityMap:
-        raster = read_geotiff(path, bands=1)
-        if not raster.crs.is_projected:
-            raise GeoTiffError(f"{path}: a probability map needs a projected metric CRS, got {raster.crs}")
-        return cls(np.nan_to_num(raster.data[0].astype(np.float32), nan=0.0), raster.transform)
 
     def in_local_frame(self, frame: GeoFrame) -> ProbabilityMap:
         """The same map addressed in `frame`'s local metres (its CRS must be the raster's)."""

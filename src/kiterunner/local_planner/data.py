@@ -124,12 +124,6 @@ def _mean_step(records: Sequence[TrajectoryRecord], what: str) -> float:
     return float(steps.mean())
 
 
-def dataset_spacing(root: str | Path, records: Sequence[TrajectoryRecord],
-                    overrides: dict[str, float] | None = None) -> float:
-    """The spacing a model trained on these trajectories works in (see `spacing_scales`)."""
-    return spacing_scales(root, records, overrides)[0]
-
-
 # kiterunner's simulated drives (side files naming their park) are all one robot at one rate: its datasets (one per
 # park kind) differ in mean step only by how the expert drove, so they share one spacing instead of being scaled
 # apart.

@@ -28,7 +28,7 @@ from kiterunner.geo import to_robot_frame
 from kiterunner.graph.graph import TopologicalGraph, read_node_image
 from kiterunner.graph.route import RouteConfig
 from kiterunner.local_planner.data import wrap
-from kiterunner.navigation.route import InstructionRoute, route_for_landmarks
+from kiterunner.navigation.route import route_for_landmarks
 
 
 @dataclass(frozen=True)
@@ -193,7 +193,6 @@ class RouteFollower:
         self.view_armed = False  # carried back from the last stretch: the view may end the drive
         self.events: list[str] = []
         self.plans = 0
-        self.last_route: InstructionRoute | None = None
         self.blocked: set[tuple[int, int]] = set()
         self.adjacency = graph.adjacency() if adjacency is None else sparse.csr_matrix(adjacency)
 
@@ -206,7 +205,6 @@ class RouteFollower:
         ir = route_for_landmarks(self.graph, [self.landmarks[j] for j in todo], self.similarity[:, todo], start,
                                  self.route_config, self.min_match_score, sorted(self.blocked), self.adjacency,
                                  self.avoid, self.avoid_similarity)
-        self.last_route = ir
         path = ir.plan.path
         pos = self.node_positions[path]
         headings, images = [], []
