@@ -1494,3 +1494,41 @@ def test_fifth_round_constructions(parser, instruction, landmarks, avoid):
 def test_a_position_label_orders_only_when_every_landmark_has_one(parser):
     assert parser.parse("The barn is stop two, then go to the mill.").phrases == ["barn", "mill"]
     assert parser.parse("Go to the first bench, then the mill.").phrases == ["first bench", "mill"]
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # a label before its landmark is a position, after a comma or semicolon too; 'X comes in between'
+    ("Stop number two is the mill; stop number one is the barn.", ["barn", "mill"], []),
+    ("Stop two is the well, stop one is the mill, and stop three the barn.", ["mill", "well", "barn"], []),
+    ("The last stop is the mill, the first is the well, and the barn comes in between.", ["well", "barn", "mill"], []),
+    # 'wait, the small one' corrects the landmark just named
+    ("Head to the big barn. Wait, the small one.", ["small barn"], []),
+    ("Go to the red gate, wait, the green one.", ["green gate"], []),
+    # a goal denied: 'X isn't the goal', 'X is not where you stop' avoid X
+    ("The mill isn't the goal. The barn is.", ["barn"], ["mill"]),
+    ("The well is not your final destination; the barn is.", ["barn"], ["well"]),
+    ("The pond is not where you stop. Go on to the mill.", ["mill"], ["pond"]),
+    # a later sentence naming only where to start starts the route (a landmark already read moves there)
+    ("Go to the mill, then the well. Start from the barn.", ["barn", "mill", "well"], []),
+    ("Visit the barn, then the mill. Begin at the barn.", ["barn", "mill"], []),
+    # possessive determiners are articles
+    ("Go to his barn, then their mill.", ["barn", "mill"], []),
+    # an object's part names the object
+    ("Go to the door of the barn, then the well.", ["barn", "well"], []),
+    ("Drive up to the roof of the mill.", ["mill"], []),
+    # what a verb gives a person is no place; "X's V-ing" is 'X is V-ing'
+    ("My sister is at the barn. Bring her the ladder.", ["barn"], []),
+    ("My uncle's mending the fence by the mill. Take him the hammer.", ["fence by the mill"], []),
+    # a thing in the singular as in the plural ('birds')
+    ("Go look at the bird on the mill, then the barn.", ["mill", "barn"], []),
+])
+def test_sixth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the sixth round's batch (instructions_tuning.json, ids 2805-, written blind to the
+    parser), tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+def test_a_way_over_something_is_one_surface(parser):
+    result = parser.parse("Take the track over the ridge to the mill.")
+    assert (result.phrases, list(result.stay_on)) == (["mill"], ["track over the ridge"])

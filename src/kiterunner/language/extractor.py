@@ -23,7 +23,7 @@ class ParseResultError(KiterunnerError):
     """A parse result (e.g. an LLM's JSON answer) does not have the schema's form."""
 
 
-_LEADING_DETERMINER = re.compile(r"^(?:(?:the|a|an|this|that|these|those|your|my|our)\s+)+")
+_LEADING_DETERMINER = re.compile(r"^(?:(?:the|a|an|this|that|these|those|your|my|our|their|his|its)\s+)+")
 
 
 def normalise_phrase(phrase: str) -> str:

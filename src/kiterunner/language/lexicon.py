@@ -283,8 +283,8 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
           "gimme", "tryna", "innit", "cheers", "bot", "robots", "quick", "brief", "fork", "bend", "crossroads",
           "roundabout", "clearing", "they're", "we're", "they've", "there're", "robot's", "free", "busy", "empty",
           "crowded", "quiet", "halfway", "midway", "already", "anyway", "anyhow", "sharpish", "pronto", "asap"}
-ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "another", "each", "teh",
-            "whichever", "any"}
+ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "their", "his", "its", "another",
+            "each", "teh", "whichever", "any"}
 # Words that name no landmark on their own ('the path', 'the second left', 'the far end').
 GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", "route", "street", "lane",
            "corner", "side", "end", "area", "place", "spot", "direction", "left", "right", "there", "it", "one",
@@ -338,6 +338,11 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           "rake", "map", "maps", "shot", "snap", "legs", "feet", "knees", "eyes", "picnic", "picnics", "hunt", "clue",
           "clues", "game", "games", "race", "treasure", "bag", "bags", "luggage", "suitcase", "suitcases", "keys",
           "wallet", "coat", "umbrella"}
+# Parts of an object: 'the roof of the cabin', 'the door of the shed' name the object.
+PARTS = {"roof", "roofs", "door", "doors", "wall", "walls", "window", "windows", "base", "foot", "porch", "steps",
+         "corner", "front", "back", "top", "bottom"}
+# Verbs that give a person a thing: 'take him these nails', 'bring me the bag' (the thing is no place).
+GIVE_VERBS = {"take", "bring", "give", "hand", "fetch", "get", "buy", "pass"}
 # Verbs whose object is a thing carried or bought, not a place ('grab a coffee at the kiosk': the kiosk).
 THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bring",
                "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up", "get",
@@ -411,7 +416,8 @@ _PORT_OF_CALL = re.compile(r"\bports? of call\b")  # 'your first port of call': 
 _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "through", "b4": "before",
               "w/o": "without", "nr": "near", "pls": "", "plz": "", "thx": "", "tnx": "", "asap": "", "adn": "and",
               "nad": "and", "goto": "go to", "nxt": "next", "infront": "in front", "hte": "the", "thn": "then",
-              "tehn": "then", "thne": "then", "ot": "to", "da": "the", "tha": "the", "dnt": "don't", "nd": "and"}
+              "tehn": "then", "thne": "then", "ot": "to", "da": "the", "tha": "the", "dnt": "don't", "nd": "and",
+              "thats": "that's"}
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
 
 

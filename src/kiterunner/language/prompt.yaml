@@ -20,7 +20,8 @@ system: |
   "rather than", "skip"), in the same form. They are not landmarks.
 
   "stay_on": surfaces the route should keep to or cross ("along the dirt trail", "stay on the paved path",
-  "cross the lawn") as short phrases ("dirt trail"). They are not landmarks.
+  "cross the lawn") as short phrases ("dirt trail"); a way named by what it goes through, around or over is one
+  surface ("the path through the trees", "the trail over the hill"). They are not landmarks.
 
   Leave out verbs, directions (left, north), distances, clock times, and words that are not places ("in that
   order", "there", "instead"). An instruction that names no object gives empty lists.
@@ -40,7 +41,8 @@ system: |
   - A landmark visited again later counts again ("the bench, then the fountain, then the same bench again",
     "then go there again": bench, fountain, bench); one named twice in a row counts once.
   - People and things carried are not landmarks; where they are is: "say hello to the man at the kiosk" and
-    "grab a coffee at the kiosk" give the kiosk.
+    "grab a coffee at the kiosk" give the kiosk. But a thing left somewhere that the robot is sent to fetch keeps
+    its place as qualifier: "I left my phone at the bench, can you get it" gives "phone" with "at the bench".
   - A sentence telling a story ("I parked my car by the barn", "my friend runs the news stand") only sets the
     scene: its objects are landmarks only when the request refers to them ("go there", "meet her there").
   - A fallback is not part of the route: "go to the kiosk; if it is closed, go to the booth instead" gives the

@@ -57,6 +57,13 @@
    reach X you must first pass Y'); a negation without punctuation ends where a new request begins ('dont stop at X
    just go to Y'); ', but if ... instead' gives a fallback; 'head towards X, but stop at Y' makes X a heading; 'from
    X to Y and back again' returns to X; 'getting dark' describes nothing; 'the busy kiosk' keeps its state word.
+7. Also (the sixth round, on a batch written blind to the parser): a label before its landmark ('stop number one is
+   X', after a comma or semicolon too) and 'X comes in between' are positions; 'wait, the red one' corrects; 'X
+   isn't the goal', 'X is not where you stop' avoid X; a later sentence naming only where to start starts the
+   route ('... the gate. Start from the hay bale.'), moving a landmark already read; possessive determiners
+   ('their', 'his', 'its') are articles; an object's part names the object ('the roof of the cabin'); what a verb
+   gives a person is no place ('take him these nails'); "X's V-ing" is 'X is V-ing'; a thing is one in the singular
+   or the plural; 'the trail over the hill' is one surface.
 """
 
 from __future__ import annotations
@@ -66,10 +73,10 @@ from dataclasses import dataclass, field
 
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
 from kiterunner.language.lexicon import (ARTICLES, CLOCK_TIME, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, END_WAYS,
-                                         FILLER, GENERIC, GOAL, GOAL_WORDS, NO_PLACES, ORDINALS, PARK_NOUNS, PATH,
-                                         PERSONS, RELATION_CUES, SIDE, SIZE_WORDS, SPEED, START, SURFACES, Speller,
-                                         TASK_WORDS, THINGS, THING_VERBS, TOKEN, VERB_ROLES, catalogue_lexicon,
-                                         clean_text)
+                                         FILLER, GENERIC, GIVE_VERBS, GOAL, GOAL_WORDS, NO_PLACES, ORDINALS, PARK_NOUNS,
+                                         PARTS, PATH, PERSONS, RELATION_CUES, SIDE, SIZE_WORDS, SPEED, START, SURFACES,
+                                         Speller, TASK_WORDS, THINGS, THING_VERBS, TOKEN, VERB_ROLES,
+                                         catalogue_lexicon, clean_text)
 
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
 _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing", "on", "by",
@@ -78,7 +85,8 @@ _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", 
               "right next to", "to the left of", "to the right of", "on the left of", "on the right of", "left of",
               "right of",
               "parked by", "parked next to", "at", "overlooking", *RELATION_CUES}
-_SURFACE_RELATIONS = {"through", "around"}  # 'the path through the trees' is one surface
+# 'the path through the trees', 'the trail over the hill': one surface
+_SURFACE_RELATIONS = {"through", "around", "over"}
 # A relation left without its object at a phrase's end ('the bench near'); 'at the end of the path' is whole.
 _DANGLING = {r for r in _RELATIONS | _SURFACE_RELATIONS if not r.endswith(END_WAYS)}
 _DESCRIBERS = {"it's", "it", "which", "that", "that's", "which's", "they're", "they", "this"}
@@ -131,9 +139,16 @@ _PIN_VERBS = {"end", "finish", "conclude", "wrap", "ends", "finishes", "finishin
 _POSITIONS = {"one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "first": 1, "second": 2, "third": 3, "fourth": 4,
               "fifth": 5, "last": 99, "final": 99, **{str(n): n for n in range(1, 10)}}
 _CARDINALS = {"one", "two", "three", "four", "five", *(str(n) for n in range(1, 10))}
+_COMES = {"comes", "goes", "is", "lies", "sits"}  # 'and the slide comes in between'
+_GOAL_MODIFIERS = {"final", "last", "actual", "real", "ultimate", "end"}  # "isn't the final destination"
 _POSITION_NOUNS = {"stop", "place", "destination", "visit", "waypoint", "point", "landmark", "location"}
 _CLAUSE_STARTERS = ("verb", "after", "before", "seq", "lead", "neg", "negshort", "offneg", "first", "way", "pin",
                     "before_ref", "but")
+
+
+def _is_thing(word: str) -> bool:
+    """Whether a word names a thing (lexicon.THINGS), in the singular or the plural ('bird' as 'birds')."""
+    return word in THINGS or word + "s" in THINGS or (word.endswith("s") and word[:-1] in THINGS)
 
 
 @dataclass(eq=False)
@@ -264,6 +279,11 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif out[k][0] == "following" and out[k + 1][1] == "det" and k + 2 < len(out) \
                     and out[k + 2][1] in ("noun", "word") and (out[k - 1][1] == "noun" or out[k - 1][0].endswith("ed")):
                 out[k] = ("after", "after", None)  # 'visited following the slide': after it (not 'keep following')
+        for k in range(len(out) - 2, -1, -1):
+            word, nxt = out[k][0], out[k + 1]
+            if word.endswith("'s") and len(word) > 3 and nxt[1] == "word" and nxt[0].endswith("ing") \
+                    and word[:-2] not in self._lexicon_words:
+                out[k:k + 1] = [(word[:-2], self._word_kind(word[:-2]), None), ("is", "verb", None)]  # 'he's fixing'
         end = len(out) - 1 - (bool(out) and out[-1][0] in ".!")
         if end > 1 and out[end][0] in ("backwards", "backward") and out[end - 1][1] == "comma":
             out[end] = (out[end][0], "reverse", None)  # 'phone box, kiosk, statue, backwards.'
@@ -425,7 +445,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 name, qualifier = self._split(words)
                 head = self._head(name)
             part = name.index("of") if "of" in name[1:-1] else 0
-            if part and all(w in GENERIC or w in ORDINALS or w in THINGS for w in name[:part]) \
+            if part and all(w in GENERIC or w in ORDINALS or w in PARTS or _is_thing(w) for w in name[:part]) \
                     and any(w not in GENERIC and w not in ARTICLES for w in name[part + 1:]):
                 name, qualifier = self._split([w for w in name[part + 1:] if w not in ARTICLES] + qualifier)
                 head = self._head(name)  # 'a lap of the fountain', 'a photo of the statue': the fountain, the statue
@@ -845,15 +865,21 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
                 clause().started = True
                 continue
-            if text in ("no", "sorry", "oops", "nope") and i + 2 < len(tokens) \
-                    and tokens[i + 1][1] in ("comma", "hard") and (clause().phrases or np or memory["positive"]):
+            if text in ("no", "sorry", "oops", "nope", "wait") and i + 2 < len(tokens) \
+                    and tokens[i + 1][1] in ("comma", "hard") and (clause().phrases or np or memory["positive"]) \
+                    and (text != "wait" or (tokens[i + 1][1] == "comma" and tokens[i + 2][1] in ("det", "noun")
+                                            and tokens[i - 1][1] in ("comma", "hard"))):
+                # ('Wait. Then the statue', 'wait, then the statue', 'and wait, the statue is next': a stop)
                 after_pause = next((tok for tok in tokens[i + 1:] if tok[1] not in ("comma", "hard")), None)
                 if after_pause is not None and after_pause[1] in ("det", "noun"):
-                    kind = "correct"  # 'first the shed. Hmm, no, the cabin.', 'the big shed, sorry, the small one'
-            if ((text == "not" and i and tokens[i - 1][0] in _COPULAS) or text in ("isn't", "aren't")) and (
-                    i + 1 == len(tokens) or tokens[i + 1][1] in ("hard", "comma")):
-                kind = "negafter"  # 'the statue is your goal; the fountain is not': its subject is avoided
-                clause().verb_mark = 0
+                    # 'first the shed. Hmm, no, the cabin.', 'the big shed, sorry, the small one', 'wait, the red one'
+                    kind = "correct"
+            denied_goal = None
+            if (text == "not" and i and tokens[i - 1][0] in _COPULAS) or text in ("isn't", "aren't"):
+                denied_goal = self._denied_goal(tokens, i)  # 'the hay bale isn't the goal': its subject is avoided
+                if denied_goal is not None or i + 1 == len(tokens) or tokens[i + 1][1] in ("hard", "comma"):
+                    kind = "negafter"  # 'the statue is your goal; the fountain is not': its subject is avoided
+                    clause().verb_mark = 0
             in_phrase = bool(np) or st.det
             if kind in ("pin", "first", "next") and text in ORDINALS and in_phrase and not np and i >= 2 \
                     and tokens[i - 1][0] == "the" and (tokens[i - 2][1] in ("noun", "word")
@@ -1048,6 +1074,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 since = clause().phrases[clause().verb_mark:]
                 avoid.extend(m for _, m in since)
                 del clause().phrases[clause().verb_mark:]
+                if denied_goal is not None:
+                    i = denied_goal  # the goal words name nothing
             elif kind == "offneg":
                 close_np()
                 st.offneg = True
@@ -1115,7 +1143,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.neg, st.expect_verb = neg, False
                 st.copula = text in _COPULAS
                 st.becoming = text in _BECOMING
-                st.thing = text in THING_VERBS and i + 1 < len(tokens) and tokens[i + 1][1] == "det"  # not 'have seen'
+                # not 'have seen'; 'take him these nails': what is given to a person is no place
+                st.thing = (text in THING_VERBS and i + 1 < len(tokens) and tokens[i + 1][1] == "det") or (
+                    text in GIVE_VERBS and i + 2 < len(tokens) and tokens[i + 1][0] in _OBJECT_PRONOUNS - {"it", "you"}
+                    and tokens[i + 2][1] == "det")
                 st.introduced = True
                 if text in _PIN_VERBS:
                     clause().pin = True
@@ -1188,8 +1219,9 @@ class RuleBasedExtractor(LandmarkExtractor):
         for i, (text, kind, _) in enumerate(tokens):
             nxt = tokens[i + 1] if i + 1 < len(tokens) else None
             start, end = i, i
-            if text == "in between" and i and tokens[i - 1][1] in ("noun", "word"):
-                out[i] = (i, 50, True)  # 'with the slide in between'
+            if text == "in between" and i and (tokens[i - 1][1] in ("noun", "word") or (
+                    i > 1 and tokens[i - 1][0] in _COMES and tokens[i - 2][1] in ("noun", "word"))):
+                out[i] = (i, 50, True)  # 'with the slide in between', 'and the slide comes in between'
                 continue
             if text == "is the last":
                 out[i] = (i, 99, True)  # one cue: 'the kiosk is the last (one)'
@@ -1215,9 +1247,22 @@ class RuleBasedExtractor(LandmarkExtractor):
             before = tokens[start - 1] if start else None
             said_of_last = before is not None and (before[0] in _COPULAS | {"comes", "goes"}
                                                    or before[1] in ("noun", "word"))
-            if said_of_last or not (end > i and tokens[end][0] == "one"):  # ('the bench, the first one': which)
+            if said_of_last or text in ("stop", "number") or not (end > i and tokens[end][0] == "one"):
+                # ('the bench, the first one': which; 'stop number one is X' is a label)
                 out[i] = (end, n, said_of_last)
         return out
+
+    @staticmethod
+    def _denied_goal(tokens: list[tuple[str, str, int | None]], i: int) -> int | None:
+        """The last token of a goal denied by the negation at `i` ('is not the goal', "isn't your final
+        destination", 'is not where you stop'), when the goal words end the clause; None otherwise."""
+        j = i + 1
+        while j < len(tokens) and (tokens[j][1] == "det" or tokens[j][0] in _GOAL_MODIFIERS):
+            j += 1
+        if j < len(tokens) and (tokens[j][0] in GOAL_WORDS - TASK_WORDS or tokens[j][0].startswith("where ")) and (
+                j + 1 == len(tokens) or tokens[j + 1][1] in ("hard", "comma")):
+            return j
+        return None
 
     def _not_a_place(self, name: list[str], thing_object: bool) -> bool:
         """Whether a phrase naming no catalogue object names no place either: a person ('the man at the kiosk'), a
@@ -1225,7 +1270,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         described ('a sunny day', 'a quick stop'); the place is then its qualifier's object, if any."""
         if name[-1] in PERSONS and "of" not in name:
             return True  # 'the kiosk man' (not 'the statue of the man')
-        return not self._names_object(name) and (name[-1] in THINGS or thing_object or (
+        return not self._names_object(name) and (_is_thing(name[-1]) or thing_object or (
             name[-1] in NO_PLACES and not set(name) & self._lexicon_words))
 
     def _names_object(self, words: list[str]) -> bool:
@@ -1360,6 +1405,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                 placed[start:end] = placed[start:end][::-1]
                 continue
             placed_before = len(placed)
+            starts = [c for c in segment if c.phrases]
+            if k and segment[0].sentence and placed and len(starts) == 1 and starts[0].kind == "main" \
+                    and not starts[0].pin and all(r == START for r, _ in starts[0].phrases):
+                # '... the gate. Start from the hay bale.': a sentence naming only where to start starts the route
+                names = {m.phrase for _, m in starts[0].phrases}
+                placed[:] = starts[0].ordered() + [m for m in placed if m.phrase not in names]
+                continue
             # A subordinate clause naming only landmarks read before anchors its host: 'and before the hay bale, the
             # signpost' puts the signpost before the hay bale, 'and the fountain after the statue' after the statue.
             hosts = self._hosts(segment)
