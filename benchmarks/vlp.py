@@ -94,7 +94,7 @@ def main() -> None:
     from kiterunner.evaluation.retrieval import (ParkResult, prepare_park, score_retrieval, score_route_retrieval,
                                                  score_routes, synthetic_planning_ms)
     from kiterunner.graph.route import SCORES, RouteConfig
-    from kiterunner.language.matching import load_matcher
+    from kiterunner.language.factory import load_matcher
 
     defaults = RouteConfig()
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -7,7 +7,8 @@ import pytest
 import torch
 
 from kiterunner.errors import ConfigError
-from kiterunner.language.matching import MatcherError, default_matcher_dir, load_matcher
+from kiterunner.language.factory import default_matcher_dir, load_matcher
+from kiterunner.language.matching import MatcherError
 from kiterunner.language.matching_kite import KiteMatcher, KiteMatcherConfig
 from kiterunner.language.matching_train import (TrainConfig, build_caption_bank, contrastive_loss, export_checkpoint,
                                                 landmark_captions, positive_mask, train_matcher)

@@ -293,7 +293,7 @@ def test_policy_compares_its_view_with_the_last_landmark_when_near_it(env_and_ta
 
 
 def test_view_similarity_is_the_matchers_cosine_of_the_frame_and_the_words(env_and_task):
-    from kiterunner.language.matching import load_matcher
+    from kiterunner.language.factory import load_matcher
 
     env, obs, task = env_and_task
     policy = make_policy("gp-only", seed=0, **FAST)

@@ -55,7 +55,7 @@ def _cmd_route(args: argparse.Namespace) -> None:
     from kiterunner.graph.graph import TopologicalGraph
     from kiterunner.graph.route import RouteConfig
     from kiterunner.language import make_extractor
-    from kiterunner.language.matching import load_matcher
+    from kiterunner.language.factory import load_matcher
     from kiterunner.navigation.route import DEFAULT_MIN_MATCH_SCORE, plan_instruction_route
     from kiterunner.outputs import check_output_file
 

@@ -10,7 +10,7 @@ from kiterunner.errors import KiterunnerError
 
 
 def _cmd_landmarks(args: argparse.Namespace) -> None:
-    from kiterunner.language.extractor import InstructionParse, make_extractor
+    from kiterunner.language import InstructionParse, make_extractor
 
     options = {k: v for k, v in (("model", args.model), ("base_url", args.base_url), ("timeout_s", args.timeout))
                if v is not None}

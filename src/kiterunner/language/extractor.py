@@ -137,22 +137,3 @@ class LandmarkExtractor(abc.ABC):
         if not result.landmarks:
             raise NoLandmarkError(instruction)
         return result
-
-
-def make_extractor(backend: str = "offline", **config) -> LandmarkExtractor:
-    """The extractor for a backend name: 'offline' (rule-based parser) or 'openai' (any OpenAI-compatible LLM).
-
-    Keyword arguments configure the backend: for 'openai' they are LLMConfig fields (unset ones come from the
-    environment); 'offline' takes none.
-    """
-    if backend == "offline":
-        if config:
-            raise KiterunnerError(f"the offline landmark parser takes no options, got {sorted(config)}")
-        from kiterunner.language.rules import RuleBasedExtractor
-
-        return RuleBasedExtractor()
-    if backend == "openai":
-        from kiterunner.language.llm import LLMConfig, OpenAIExtractor
-
-        return OpenAIExtractor(LLMConfig.from_env(**config))
-    raise KiterunnerError(f"unknown landmark backend {backend!r}: choose 'offline' or 'openai'")

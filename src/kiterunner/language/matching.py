@@ -66,32 +66,3 @@ class ImageTextMatcher(ABC):
     def similarity(self, images: Sequence[np.ndarray], texts: Sequence[str]) -> np.ndarray:
         """Cosine similarities [N, M]."""
         return self.encode_images(images) @ self.encode_texts(texts).T
-
-
-def default_matcher_dir() -> Path:
-    """The shipped weights of the project's matcher."""
-    from kiterunner.outputs import shipped_weights
-
-    return shipped_weights("matcher")
-
-
-def load_matcher(backend: str = "kite", path: str | Path | None = None, *, model_name: str | None = None,
-                 device: str = "cpu") -> ImageTextMatcher:
-    """A matcher by backend name; `path` is the weights folder (kite, hf-clip) or file (open-clip)."""
-    if backend == "kite":
-        from kiterunner.language.matching_kite import KiteMatcher
-
-        return KiteMatcher.from_pretrained(path or default_matcher_dir(), device=device)
-    if backend == "hf-clip":
-        from kiterunner.language.matching_clip import HFClipMatcher
-
-        if path is None:
-            raise MatcherError("the hf-clip matcher needs --matcher-path, a folder with a CLIP model and processor")
-        return HFClipMatcher(path, device=device)
-    if backend == "open-clip":
-        from kiterunner.language.matching_clip import OpenClipMatcher
-
-        if path is None or model_name is None:
-            raise MatcherError("the open-clip matcher needs a weights file and a model name (e.g. ViT-B-32)")
-        return OpenClipMatcher(model_name, path, device=device)
-    raise MatcherError(f"unknown matcher backend {backend!r}: choose one of {', '.join(BACKENDS)}")

@@ -113,7 +113,7 @@ class FollowingConfig:
 
 @functools.lru_cache(maxsize=2)
 def _matcher(name: str, path: str | None):
-    from kiterunner.language.matching import load_matcher
+    from kiterunner.language.factory import load_matcher
 
     return load_matcher(name, path)
 

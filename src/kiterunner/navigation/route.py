@@ -131,7 +131,7 @@ def plan_instruction_route(graph: TopologicalGraph, instruction: str | None = No
         reading = extractor.parse_with_landmarks(instruction)
         landmarks, avoid = reading.phrases, reading.avoid_phrases
     if matcher is None:
-        from kiterunner.language.matching import load_matcher
+        from kiterunner.language.factory import load_matcher
 
         matcher = load_matcher("kite")
     texts = list(landmarks) + [a for a in avoid if a not in landmarks]
