@@ -325,13 +325,13 @@ def test_checkpoints_for_another_config_or_corrupt_are_refused(tmp_path):
         TraversabilityUNet.from_pretrained(tmp_path / "ck", expected_config=dataclasses.replace(TINY, base_channels=8))
     cfg = json.loads((tmp_path / "ck" / "config.json").read_text())
     (tmp_path / "ck" / "config.json").write_text(json.dumps({**cfg, "base_channels": 8}))
-    with pytest.raises(CheckpointError, match="does not fit its config"):
+    with pytest.raises(CheckpointError, match="does not match its config.json"):
         TraversabilityUNet.from_pretrained(tmp_path / "ck")
     (tmp_path / "ck" / "config.json").write_text(json.dumps(cfg))
     (tmp_path / "ck" / "model.safetensors").write_bytes(b"not a safetensors file at all")
     with pytest.raises(CheckpointError, match="corrupt"):
         TraversabilityUNet.from_pretrained(tmp_path / "ck")
-    with pytest.raises(CheckpointError, match="missing"):
+    with pytest.raises(CheckpointError, match="nothing lacks model.safetensors"):
         TraversabilityUNet.from_pretrained(tmp_path / "nothing")
 
 

@@ -111,7 +111,7 @@ def test_kite_save_load_round_trip_and_bad_checkpoints(tmp_path):
     (tmp_path / "a" / "model.safetensors").write_bytes(b"garbage")
     with pytest.raises(MatcherError, match="safetensors"):
         KiteMatcher.from_pretrained(tmp_path / "a")
-    with pytest.raises(MatcherError, match="not a kite matcher checkpoint"):
+    with pytest.raises(MatcherError, match="kite matcher checkpoint .*empty lacks model.safetensors"):
         KiteMatcher.from_pretrained(tmp_path / "empty")
     m.save_pretrained(tmp_path / "c")
     cfg = json.loads((tmp_path / "c" / "config.json").read_text())

@@ -122,3 +122,82 @@ def test_random_bytes_resume_state_is_a_clear_error(tmp_path):
     path.write_bytes(os.urandom(256))
     with pytest.raises(CheckpointError, match="corrupt"):
         read_resume_state(path, "a test run")
+
+
+# --- checkpoint folders: one writer and one reader for every part's weights -------------------------------------
+
+
+def _save_checkpoint(kind: str, folder):
+    """A tiny model of `kind`, saved to `folder`; returns (load function, error class)."""
+    from kiterunner.local_planner.model import ActionNormaliser
+
+    normaliser = ActionNormaliser(0.2, (0.0, -0.3), (0.4, 0.3))
+    if kind == "local_planner":
+        from kiterunner.local_planner.config import LocalPlannerConfig
+        from kiterunner.local_planner.model import LocalPlanner
+
+        LocalPlanner(LocalPlannerConfig(image_size=16, context_size=1), normaliser).save_pretrained(folder)
+        return LocalPlanner.from_pretrained, CheckpointError
+    if kind == "global_planner":
+        from kiterunner.global_planner.config import GlobalPlannerConfig
+        from kiterunner.global_planner.model import TraversabilityUNet
+
+        TraversabilityUNet(GlobalPlannerConfig(base_channels=4, levels=3, path_hidden=8)).save_pretrained(
+            folder, {"mean": [0.5, 0.5, 0.5], "std": [0.2, 0.2, 0.2]})
+        return TraversabilityUNet.from_pretrained, CheckpointError
+    if kind == "gnm":
+        from kiterunner.baselines import model_class
+
+        cls = model_class("gnm")
+        cls(cls.config_class(image_size=16), normaliser).save_pretrained(folder)
+        return cls.from_pretrained, CheckpointError
+    from kiterunner.language.matching import MatcherError
+    from kiterunner.language.matching_kite import KiteMatcher, KiteMatcherConfig
+
+    KiteMatcher(KiteMatcherConfig(image_size=16, channels=(4, 8))).save_pretrained(folder)
+    return KiteMatcher.from_pretrained, MatcherError
+
+
+@pytest.mark.parametrize("kind", ["local_planner", "global_planner", "gnm", "kite_matcher"])
+def test_every_checkpoint_folder_is_refused_by_the_file_at_fault(tmp_path, kind):
+    import json
+
+    load, error = _save_checkpoint(kind, tmp_path / "ck")
+    load(tmp_path / "ck")
+    side_files = sorted(p.name for p in (tmp_path / "ck").glob("*.json"))
+    assert "config.json" in side_files
+    for name in side_files:
+        ok = (tmp_path / "ck" / name).read_bytes()
+        (tmp_path / "ck" / name).write_text("{not json")
+        with pytest.raises(error, match=f"{name} is unreadable json"):
+            load(tmp_path / "ck")
+        (tmp_path / "ck" / name).unlink()
+        with pytest.raises(error, match=f"lacks {name}"):
+            load(tmp_path / "ck")
+        (tmp_path / "ck" / name).write_bytes(ok)
+        json.loads(ok)
+    (tmp_path / "ck" / "model.safetensors").unlink()
+    with pytest.raises(error, match="lacks model.safetensors"):
+        load(tmp_path / "ck")
+
+
+def test_a_checkpoint_save_that_fails_midway_leaves_the_old_files_whole(tmp_path, monkeypatch):
+    import safetensors.torch
+    import torch
+
+    from kiterunner.outputs import read_checkpoint_json, write_checkpoint
+
+    write_checkpoint(tmp_path, {"w": torch.ones(3)}, {"format": "pt"}, {"config.json": {"a": 1}})
+    before = (tmp_path / "model.safetensors").read_bytes()
+
+    def half_written(tensors, filename, metadata=None):
+        with open(filename, "wb") as f:
+            f.write(b"partial")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(safetensors.torch, "save_file", half_written)
+    with pytest.raises(OSError, match="disk full"):
+        write_checkpoint(tmp_path, {"w": torch.zeros(3)}, {"format": "pt"}, {"config.json": {"a": 2}})
+    assert (tmp_path / "model.safetensors").read_bytes() == before
+    assert read_checkpoint_json(tmp_path, ("config.json",), "test checkpoint") == [{"a": 1}]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["config.json", "model.safetensors"]

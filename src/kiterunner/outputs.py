@@ -12,6 +12,9 @@ from pathlib import Path
 from kiterunner.errors import CheckpointError, KiterunnerError
 
 MARKER = ".kiterunner-output"
+# Every checkpoint folder (planners, baselines, matcher): the weights and the config beside them.
+WEIGHTS_FILE = "model.safetensors"
+CONFIG_FILE = "config.json"
 
 
 class OutputDirError(KiterunnerError):
@@ -117,6 +120,38 @@ def read_resume_state(path: str | Path, what: str) -> dict:
     if not isinstance(state, dict):
         raise CheckpointError(f"cannot resume {what}: {path} does not hold a resume state")
     return state
+
+
+def write_checkpoint(directory: str | Path, tensors: dict, metadata: dict[str, str], json_files: dict[str, object]
+                     ) -> Path:
+    """A checkpoint folder: WEIGHTS_FILE (safetensors with `metadata`) and the JSON side files (name -> value),
+    each written atomically, so that a crash mid-save leaves every file whole (old or new)."""
+    from safetensors.torch import save_file
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    with atomic_output(directory / WEIGHTS_FILE) as tmp:
+        save_file({k: v.contiguous() for k, v in tensors.items()}, str(tmp), metadata=metadata)
+    for name, value in json_files.items():
+        atomic_write_bytes(directory / name, json.dumps(value, indent=2).encode())
+    return directory
+
+
+def read_checkpoint_json(directory: str | Path, names: tuple[str, ...], what: str,
+                         error: type[KiterunnerError] = CheckpointError) -> list:
+    """The parsed JSON side files of a checkpoint folder, in the order of `names`; `error` naming `what` and the
+    file when the folder lacks WEIGHTS_FILE or one of them, or one is unreadable."""
+    directory = Path(directory)
+    for name in (WEIGHTS_FILE, *names):
+        if not (directory / name).is_file():
+            raise error(f"{what} {directory} lacks {name}")
+    values = []
+    for name in names:
+        try:
+            values.append(json.loads((directory / name).read_text()))
+        except (OSError, ValueError) as exc:
+            raise error(f"{what} {directory}: {name} is unreadable json ({exc})") from None
+    return values
 
 
 def shipped_weights(part: str) -> Path:

@@ -4,7 +4,6 @@ checkpoint format (safetensors + config.json + normaliser.json, refused when mis
 
 from __future__ import annotations
 
-import json
 import math
 from abc import abstractmethod
 from dataclasses import asdict, dataclass
@@ -17,9 +16,8 @@ from torch import nn
 from kiterunner.errors import CheckpointError, ConfigError, checked_config_dict
 from kiterunner.local_planner.config import LocalPlannerConfig
 from kiterunner.local_planner.model import ActionNormaliser
+from kiterunner.outputs import CONFIG_FILE, WEIGHTS_FILE
 
-WEIGHTS_FILE = "model.safetensors"
-CONFIG_FILE = "config.json"
 STATS_FILE = "normaliser.json"
 
 
@@ -268,18 +266,11 @@ class BaselineModel(nn.Module):
 
     def save_pretrained(self, directory: str | Path, dtype: torch.dtype = torch.float32) -> Path:
         """Write model.safetensors, config.json and normaliser.json into `directory` (each atomically)."""
-        from safetensors.torch import save_file
+        from kiterunner.outputs import write_checkpoint
 
-        from kiterunner.outputs import atomic_output, atomic_write_bytes
-
-        directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
-        tensors = {k: v.detach().to(dtype).contiguous() for k, v in self.state_dict().items()}
-        with atomic_output(directory / WEIGHTS_FILE) as tmp:
-            save_file(tensors, str(tmp), metadata={"format": "pt", "kind": f"kiterunner-baseline-{self.kind}"})
-        atomic_write_bytes(directory / CONFIG_FILE, json.dumps(self.config.to_dict(), indent=2).encode())
-        atomic_write_bytes(directory / STATS_FILE, json.dumps(self.normaliser.to_dict(), indent=2).encode())
-        return directory
+        tensors = {k: v.detach().to(dtype) for k, v in self.state_dict().items()}
+        return write_checkpoint(directory, tensors, {"format": "pt", "kind": f"kiterunner-baseline-{self.kind}"},
+                                {CONFIG_FILE: self.config.to_dict(), STATS_FILE: self.normaliser.to_dict()})
 
     @classmethod
     def from_pretrained(cls, directory: str | Path) -> "BaselineModel":
@@ -287,18 +278,11 @@ class BaselineModel(nn.Module):
         configuration's tensors, or non-finite weights."""
         from safetensors import safe_open
 
-        from kiterunner.outputs import load_into, load_weights
+        from kiterunner.outputs import load_into, load_weights, read_checkpoint_json
 
         directory = Path(directory)
         what = f"{cls.kind} checkpoint {directory}"
-        for name in (WEIGHTS_FILE, CONFIG_FILE, STATS_FILE):
-            if not (directory / name).is_file():
-                raise CheckpointError(f"{what} lacks {name}")
-        try:
-            config_dict = json.loads((directory / CONFIG_FILE).read_text())
-            stats = json.loads((directory / STATS_FILE).read_text())
-        except (OSError, ValueError) as exc:
-            raise CheckpointError(f"{what}: unreadable json ({exc})") from None
+        config_dict, stats = read_checkpoint_json(directory, (CONFIG_FILE, STATS_FILE), f"{cls.kind} checkpoint")
         try:
             config = cls.config_class.from_dict(config_dict)
         except ConfigError as exc:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -12,9 +11,8 @@ from torch import nn
 
 from kiterunner.errors import CheckpointError, ConfigError
 from kiterunner.global_planner.config import GlobalPlannerConfig
+from kiterunner.outputs import CONFIG_FILE, WEIGHTS_FILE
 
-WEIGHTS_FILE = "model.safetensors"
-CONFIG_FILE = "config.json"
 STATS_FILE = "stats.json"
 
 
@@ -125,37 +123,27 @@ class TraversabilityUNet(nn.Module):
     # --- checkpoints -------------------------------------------------------------------------------------------
 
     def save_pretrained(self, directory: str | Path, stats: dict, *, fp16: bool = False) -> Path:
-        """Write model.safetensors, config.json and stats.json (input normalisation) into `directory`."""
-        from safetensors.torch import save_file
+        """Write model.safetensors, config.json and stats.json (input normalisation) into `directory` (each
+        atomically)."""
+        from kiterunner.outputs import write_checkpoint
 
-        directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
-        state = {k: (v.half() if fp16 and v.is_floating_point() else v).contiguous()
-                 for k, v in self.state_dict().items()}
-        tmp = directory / f".{WEIGHTS_FILE}.tmp"
-        save_file(state, str(tmp), metadata={"format": "pt", "kiterunner": "global_planner"})
-        tmp.chmod(0o644)
-        tmp.replace(directory / WEIGHTS_FILE)
-        (directory / CONFIG_FILE).write_text(json.dumps(self.config.to_dict(), indent=2))
-        (directory / STATS_FILE).write_text(json.dumps(stats, indent=2))
-        return directory
+        tensors = {k: v.half() if fp16 and v.is_floating_point() else v for k, v in self.state_dict().items()}
+        return write_checkpoint(directory, tensors, {"format": "pt", "kiterunner": "global_planner"},
+                                {CONFIG_FILE: self.config.to_dict(), STATS_FILE: stats})
 
     @classmethod
     def from_pretrained(cls, directory: str | Path,
                         expected_config: GlobalPlannerConfig | None = None) -> tuple[TraversabilityUNet, dict]:
         """Load (model in eval mode, stats). `expected_config`: refuse a checkpoint whose
         architecture differs from it (as `LocalPlanner.from_pretrained`)."""
-        from kiterunner.outputs import load_weights
+        from kiterunner.outputs import load_into, load_weights, read_checkpoint_json
 
         directory = Path(directory)
-        for name in (CONFIG_FILE, WEIGHTS_FILE, STATS_FILE):
-            if not (directory / name).is_file():
-                raise CheckpointError(f"{directory} is not a Global Planner checkpoint: {name} missing")
+        config_dict, stats = read_checkpoint_json(directory, (CONFIG_FILE, STATS_FILE), "Global Planner checkpoint")
         try:
-            config = GlobalPlannerConfig.from_dict(json.loads((directory / CONFIG_FILE).read_text()))
-            stats = json.loads((directory / STATS_FILE).read_text())
-        except (ValueError, ConfigError) as exc:
-            raise CheckpointError(f"{directory}: unreadable checkpoint config ({exc})") from None
+            config = GlobalPlannerConfig.from_dict(config_dict)
+        except ConfigError as exc:
+            raise CheckpointError(f"Global Planner checkpoint {directory}: {exc}") from None
         try:
             stats = checked_input_stats(stats)
         except ConfigError as exc:
@@ -165,16 +153,5 @@ class TraversabilityUNet(nn.Module):
                     if getattr(expected_config, k) != getattr(config, k)]
             if diff:
                 raise CheckpointError(f"{directory} was made for another configuration: {', '.join(diff)} differ")
-        state = load_weights(directory / WEIGHTS_FILE)
-        model = cls(config)
-        own = model.state_dict()
-        missing = sorted(set(own) - set(state))
-        unexpected = sorted(set(state) - set(own))
-        shapes = [k for k in own if k in state and own[k].shape != state[k].shape]
-        if missing or unexpected or shapes:
-            raise CheckpointError(
-                f"{directory / WEIGHTS_FILE} does not fit its config: missing {missing[:3]}, unexpected "
-                f"{unexpected[:3]}, wrong shapes {shapes[:3]}")
-        model.load_state_dict({k: v.to(own[k].dtype) for k, v in state.items()})
-        model.eval()
+        model = load_into(cls(config), load_weights(directory / WEIGHTS_FILE), f"Global Planner checkpoint {directory}")
         return model, stats

@@ -4,7 +4,6 @@ features, a FiLM-conditioned 1-D temporal U-Net noise predictor, a temporal-dist
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,9 +16,8 @@ from torch.nn import functional as F
 
 from kiterunner.errors import CheckpointError, ConfigError
 from kiterunner.local_planner.config import LocalPlannerConfig
+from kiterunner.outputs import CONFIG_FILE, WEIGHTS_FILE
 
-WEIGHTS_FILE = "model.safetensors"
-CONFIG_FILE = "config.json"
 STATS_FILE = "normaliser.json"
 # (dx, dy) of the subgoal in the robot frame (x forward, y left), cos/sin of its relative heading, fix valid flag.
 LOCALISATION_DIM = 5
@@ -403,37 +401,21 @@ class LocalPlanner(nn.Module):
     # --- checkpoints -------------------------------------------------------------------------------------------
 
     def save_pretrained(self, directory: str | Path, dtype: torch.dtype = torch.float32) -> Path:
-        """Write model.safetensors, config.json and normaliser.json into `directory`."""
-        from safetensors.torch import save_file
+        """Write model.safetensors, config.json and normaliser.json into `directory` (each atomically)."""
+        from kiterunner.outputs import write_checkpoint
 
-        from kiterunner.outputs import atomic_write_bytes
-
-        directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
-        tensors = {k: v.detach().to(dtype).contiguous() for k, v in self.state_dict().items()}
-        tmp = directory / f".{WEIGHTS_FILE}.tmp"
-        save_file(tensors, str(tmp), metadata={"format": "pt", "kind": "kiterunner-local-planner"})
-        tmp.chmod(0o644)
-        tmp.replace(directory / WEIGHTS_FILE)
-        atomic_write_bytes(directory / CONFIG_FILE, json.dumps(self.config.to_dict(), indent=2).encode())
-        atomic_write_bytes(directory / STATS_FILE, json.dumps(self.normaliser.to_dict(), indent=2).encode())
-        return directory
+        tensors = {k: v.detach().to(dtype) for k, v in self.state_dict().items()}
+        return write_checkpoint(directory, tensors, {"format": "pt", "kind": "kiterunner-local-planner"},
+                                {CONFIG_FILE: self.config.to_dict(), STATS_FILE: self.normaliser.to_dict()})
 
     @classmethod
     def from_pretrained(cls, directory: str | Path, expected_config: LocalPlannerConfig | None = None
                         ) -> "LocalPlanner":
         """Load a checkpoint folder; refuse one made for another configuration, or with missing/corrupt files."""
-        from kiterunner.outputs import load_into, load_weights
+        from kiterunner.outputs import load_into, load_weights, read_checkpoint_json
 
         directory = Path(directory)
-        for name in (WEIGHTS_FILE, CONFIG_FILE, STATS_FILE):
-            if not (directory / name).is_file():
-                raise CheckpointError(f"local planner checkpoint {directory} lacks {name}")
-        try:
-            config_dict = json.loads((directory / CONFIG_FILE).read_text())
-            stats = json.loads((directory / STATS_FILE).read_text())
-        except (OSError, ValueError) as exc:
-            raise CheckpointError(f"local planner checkpoint {directory}: unreadable json ({exc})") from None
+        config_dict, stats = read_checkpoint_json(directory, (CONFIG_FILE, STATS_FILE), "local planner checkpoint")
         try:
             config = LocalPlannerConfig.from_dict(config_dict)
         except ConfigError as exc:
