@@ -232,6 +232,17 @@ CASES: dict[str, Case] = {
     "seed range 5-2": lambda t: (["data", "collect", "--kind", "structured", "--seeds", "5-2", "--out", str(t / "ds")],
                                  "5 is greater than 2"),
     "eval seed range 5-2": lambda t: (["gp", "eval", "--kind", "structured", "--seeds", "5-2"], "5 is greater than 2"),
+    "collect with an unknown expert field": lambda t: (
+        ["data", "collect", "--kind", "structured", "--seeds", "0", "--out", str(t / "ds"), "--expert", "bumps=0"],
+        "--expert has unknown keys ['bumps']"),
+    "collect with an expert field out of range": lambda t: (
+        ["data", "collect", "--kind", "structured", "--seeds", "0", "--out", str(t / "ds"), "--expert",
+         "close_passes_per_drive=-1"], "must be within 0-50"),
+    "collect with an expert override without a value": lambda t: (
+        ["data", "collect", "--kind", "structured", "--seeds", "0", "--out", str(t / "ds"), "--expert",
+         "close_passes_per_drive"], "--expert needs KEY=VALUE"),
+    "gp train with an unknown config key": lambda t: (
+        ["gp", "train", "--data", str(t), "--out", str(t / "run"), "--set", "depth=3"], "--set has unknown keys"),
     "lp eval on training parks": lambda t: (
         ["lp", "eval", "--data", str(_dataset(t / "ds", park={"kind": "structured", "seed": 3}))], "training parks"),
     "lp eval with a non-numeric park seed": lambda t: (

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 
@@ -148,3 +149,33 @@ def test_a_collection_folder_may_hold_both_kinds_with_the_same_sizes(tmp_path):
     check_settings(CollectConfig(kind="unstructured", seeds=(0,), per_park=3), tmp_path)  # the other kind: fine
     with pytest.raises(Exception, match="per_park 8 there, 3 now"):
         check_settings(CollectConfig(kind="structured", seeds=(0,), per_park=3), tmp_path)
+
+
+def test_expert_overrides_are_part_of_a_collections_settings(tmp_path):
+    from kiterunner.data.collect import SETTINGS_FILE, CollectConfig, check_settings
+
+    plain = CollectConfig(kind="structured", seeds=(0,))
+    clear = CollectConfig(kind="structured", seeds=(0,), expert={"close_passes_per_drive": 0, "bumps_per_drive": 0})
+    assert "expert" not in plain.settings()  # collections made before the option resume as they were
+    assert clear.settings()["expert"] == {"bumps_per_drive": 0, "close_passes_per_drive": 0}
+    assert clear.expert_config().close_passes_per_drive == 0 and clear.expert_config().bumps_per_drive == 0
+    assert plain.expert_config().close_passes_per_drive == 2.0
+    (tmp_path / SETTINGS_FILE).write_text(json.dumps({"structured": plain.settings()}))
+    with pytest.raises(Exception, match="expert None there"):
+        check_settings(clear, tmp_path)
+
+
+def test_an_expert_without_bumps_or_close_passes_drives_none(tmp_path):
+    from kiterunner.data.collect import CollectConfig, collect
+
+    cfg = CollectConfig(kind="structured", seeds=(0,), per_park=2, image_size=16, size_m=60.0,
+                        expert={"bumps_per_drive": 0, "close_passes_per_drive": 0, "max_distance_m": 30.0,
+                                "min_distance_m": 10.0})
+    def manoeuvres(config: CollectConfig, out) -> list:
+        ds = collect(config, out, progress=False)
+        assert len(ds) + len(ds.skipped) >= 1
+        return [m for name in ds.names for m in (ds[name].extras or {}).get("manoeuvres", [])]
+
+    assert manoeuvres(dataclasses.replace(cfg, expert={k: v for k, v in cfg.expert.items() if "distance" in k}),
+                      tmp_path / "default")  # the default expert bumps into things deliberately
+    assert not manoeuvres(cfg, tmp_path / "clear")

@@ -40,8 +40,12 @@ def _cmd_data_collect(args: argparse.Namespace) -> None:
     from kiterunner.data.collect import CollectConfig, collect, parse_seed_range
     from kiterunner.data.peer import parse_image_size, peer_config_entry
 
+    from kiterunner.data.expert import ExpertConfig
+    from kiterunner.errors import parse_overrides
+
     cfg = CollectConfig(kind=args.kind, seeds=parse_seed_range(args.seeds), per_park=args.per_park,
-                        image_size=parse_image_size(args.image_size), size_m=args.size, workers=args.workers)
+                        image_size=parse_image_size(args.image_size), size_m=args.size, workers=args.workers,
+                        expert=parse_overrides(args.expert, ExpertConfig, "--expert"))
     ds = collect(cfg, args.out)
     print(f"dataset {cfg.dataset_name} in {args.out}: {len(ds)} training trajectories")
     entry = ds.data_config[cfg.dataset_name]
@@ -130,6 +134,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--image-size", default="96", metavar="WxH",
                    help="frame size, WxH (e.g. 160x120, the peer's 4:3) or one side for square frames (default 96)")
     c.add_argument("--size", type=float, default=200.0)
+    c.add_argument("--expert", action="append", metavar="KEY=VALUE",
+                   help="change a field of the scripted expert's ExpertConfig (JSON value; repeatable), e.g. "
+                        "close_passes_per_drive=0 bumps_per_drive=0 for drives that keep their clearance")
     c.set_defaults(func=_cmd_data_collect)
     i = data.add_parser("info", help="summarise a visualnav dataset folder")
     i.add_argument("dir")

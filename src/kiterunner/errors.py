@@ -38,3 +38,20 @@ def checked_config_dict(cls: type, d: Any, what: str) -> dict:
     if unknown:
         raise ConfigError(f"{what} has unknown keys {unknown}; allowed: {sorted(known)}")
     return d
+
+
+def parse_overrides(items: list[str] | None, cls: type, option: str) -> dict:
+    """Command-line `KEY=VALUE` items (VALUE as JSON, else the plain string) as overrides of the dataclass `cls`'s
+    fields, refusing a malformed item or an unknown key by name."""
+    import json
+
+    overrides = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"{option} needs KEY=VALUE, got {item!r}")
+        try:
+            overrides[key] = json.loads(value)
+        except ValueError:
+            overrides[key] = value
+    return checked_config_dict(cls, overrides, f"{option}")

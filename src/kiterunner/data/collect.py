@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -34,9 +34,12 @@ class CollectConfig:
     size_m: float = 200.0
     workers: int = 1
     test_fraction: float = 0.1
+    # ExpertConfig fields to change (e.g. {"close_passes_per_drive": 0} for drives that keep their clearance)
+    expert: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         ParkConfig(kind=self.kind)  # validates the kind
+        self.expert_config()  # validates the overrides
         if not self.seeds:
             raise ConfigError("no park seeds to collect")
         if self.per_park < 1 or self.workers < 1:
@@ -57,7 +60,16 @@ class CollectConfig:
         Square frames are recorded as one side, as collections made before other sizes existed record them."""
         width, height = self.frame_size
         image_size = width if width == height else [width, height]
-        return {"size_m": float(self.size_m), "image_size": image_size, "per_park": self.per_park}
+        settings = {"size_m": float(self.size_m), "image_size": image_size, "per_park": self.per_park}
+        # Only when changed, so that collections made before the option existed resume as they were.
+        return {**settings, "expert": dict(sorted(self.expert.items()))} if self.expert else settings
+
+    def expert_config(self):
+        """The scripted expert's configuration with this collection's overrides."""
+        from kiterunner.data.expert import ExpertConfig
+        from kiterunner.errors import checked_config_dict
+
+        return ExpertConfig(**checked_config_dict(ExpertConfig, self.expert, "expert overrides"))
 
     @property
     def dataset_name(self) -> str:
@@ -133,7 +145,8 @@ def _collect_park(args: tuple[CollectConfig, int, str]) -> tuple[int, int, int]:
     written = failed = 0
     with ParkRenderer(park, *cfg.frame_size) as renderer:
         write_park_maps(park, renderer, Path(out) / map_folder(cfg.kind, seed))
-        expert = ScriptedExpert(park, tmap, renderer, terrain_blocked=terrain_blocked(park))
+        expert = ScriptedExpert(park, tmap, renderer, config=cfg.expert_config(),
+                                terrain_blocked=terrain_blocked(park))
         for i in todo:
             name = trajectory_name(cfg.kind, seed, i)
             traj = expert.drive(name, trajectory_seed(cfg.kind, seed, i))

@@ -1,13 +1,11 @@
-"""Subcommands `kiterunner gp train | predict | eval`."""
+"""Subcommands `kiterunner gp train | predict` (`gp eval`, which needs the simulator, is registered by the evaluation)."""
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import json
 import sys
 
-from kiterunner.errors import ConfigError
+from kiterunner.errors import ConfigError, parse_overrides
 
 
 def _threads(args: argparse.Namespace) -> int:
@@ -20,23 +18,10 @@ def _cmd_train(args: argparse.Namespace) -> None:
     from kiterunner.global_planner.config import GlobalPlannerConfig
     from kiterunner.global_planner.train import train
 
-    overrides = {}
-    for item in args.set or []:
-        key, _, value = item.partition("=")
-        if not _:
-            raise ConfigError(f"--set needs KEY=VALUE, got {item!r}")
-        try:
-            overrides[key] = json.loads(value)
-        except ValueError:
-            overrides[key] = value
-    base = GlobalPlannerConfig()
-    known = {f.name for f in dataclasses.fields(base)}
-    unknown = sorted(set(overrides) - known)
-    if unknown:
-        raise ConfigError(f"unknown config keys {unknown}; known: {sorted(known)}")
+    overrides = parse_overrides(args.set, GlobalPlannerConfig, "--set")
     if args.steps is not None:
         overrides["steps"] = args.steps
-    config = dataclasses.replace(base, **overrides)
+    config = GlobalPlannerConfig(**overrides)
     out = train(args.data, args.out, config, threads=_threads(args), command="kiterunner " + " ".join(sys.argv[1:]),
                 max_minutes=args.max_minutes, splits_dir=args.splits)
     print(f"checkpoint in {out} (loss curve {out / 'loss_curve.png'})")

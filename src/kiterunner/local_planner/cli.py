@@ -1,4 +1,4 @@
-"""`kiterunner lp ...`: train, evaluate and visualise the diffusion Local Planner."""
+"""`kiterunner lp ...`: train and visualise the diffusion Local Planner (`lp eval`, which needs the simulator, is registered by the evaluation)."""
 
 from __future__ import annotations
 
