@@ -1532,3 +1532,40 @@ def test_sixth_round_constructions(parser, instruction, landmarks, avoid):
 def test_a_way_over_something_is_one_surface(parser):
     result = parser.parse("Take the track over the ridge to the mill.")
     assert (result.phrases, list(result.stay_on)) == (["mill"], ["track over the ridge"])
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # a nickname glossed by an object's name is that object ('that's', 'which is', 'we call')
+    ("Head for the Beacon, which is the green signpost, then the gate.", ["green signpost", "gate"], []),
+    ("Past Big Bertha, that's the grey statue, and on to the kiosk.", ["grey statue", "kiosk"], []),
+    ("Go to the bench we call the Throne and then the fountain.", ["bench", "fountain"], []),
+    # a reason or a purpose after a stop names no place
+    ("Go to the kiosk to photograph the menu board, then the gate.", ["kiosk", "gate"], []),
+    ("Stop at the cabin because the farmer wants a word, then the water tank.", ["cabin", "water tank"], []),
+    ("Visit the solar panel so the engineer can read the meter, and then the gate.", ["solar panel", "gate"], []),
+    ("Go to the statue, where the tour guides meet, then the fountain.", ["statue", "fountain"], []),
+    ("Go to the kiosk for juice, then the bus stop.", ["kiosk", "bus stop"], []),
+    # a vague 'thing' named after it: the named object, with its colour and size
+    ("Go to the big red thing, the phone box, then the green one, the kiosk.", ["big red phone box", "green kiosk"],
+     []),
+    # what is carried is no place; nor is what a person has or wears
+    ("Take the crate to the signpost, then the hut.", ["signpost", "hut"], []),
+    ("Can you find the boy with the kite by the slide?", ["slide"], []),
+    # a list said in reverse, or numbered out of order, is in travel order
+    ("Backwards from the end: gate, kiosk, fountain.", ["fountain", "kiosk", "gate"], []),
+    ("Stops: (2) kiosk, (3) gate, (1) statue.", ["statue", "kiosk", "gate"], []),
+    # labels and roles that exclude, and the ones that only say a step
+    ("Goal: gate. Keep-out: fountain.", ["gate"], ["fountain"]),
+    ("Waypoints:\n  statue - pass\n  kiosk - avoid\n  gate - stop", ["statue", "gate"], ["kiosk"]),
+    # avoidance said another way; a remark on who is there is no visit
+    ("Go to the gate, keeping wide of the hay bale.", ["gate"], ["hay bale"]),
+    ("Go to the cabin, but don't stop at the shed, someone's painting it.", ["cabin"], ["shed"]),
+    # said again, better ('the slide the orange slide'); 'or no' corrects; homophones
+    ("go to the kiosk the blue kiosk and then the gait", ["blue kiosk", "gate"], []),
+    ("Go to the fountain, or no, the statue.", ["statue"], []),
+])
+def test_seventh_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the seventh round's two batches (instructions_tuning.json, ids 3025-, each written
+    blind to the parser), tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

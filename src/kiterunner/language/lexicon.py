@@ -144,7 +144,11 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "avoid going past", "avoid going near", "stay away", "keep away", "don't bother with", "do not bother with",
      "anywhere but", "anything but", "everywhere but", "anywhere except", "anything except", "anywhere other than",
      "other than",
-     "don't bother going to", "forget about", "never mind")
+     "don't bother going to", "forget about", "never mind",
+     # round 7: 'keeping wide of', 'kept well away from', 'should not be allowed near'
+     "keeping wide of", "keep wide of", "stay wide of", "keeping well wide of", "kept away from", "kept well away from",
+     "kept clear of", "kept well clear of", "not be allowed near", "not allowed near", "not be taken near",
+     "not be taken past")
 # 'keep / keeping / stay / steer ... (well) clear of / away from', 'don't / do not / never go near / past / by'
 _cue("neg", None, *(f"{verb} {well}{what}" for verb in ("keep", "keeping", "stay", "staying", "steer", "steering",
                                                         "keeps", "stays", "get", "move")
@@ -322,7 +326,8 @@ PARK_NOUNS = frozenset({"lamp post", "lamp", "street light", "bin", "trash bin",
                         "toilets", "restroom", "cafe", "flag pole", "car park", "parking lot", "post box"})
 # People: a phrase headed by one names no place ('the man at the kiosk' is at the kiosk, 'my friend' is nowhere).
 PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid", "kids", "child", "children", "boy",
-           "boys", "girl", "girls", "friend", "friends", "daughter", "son", "mum", "mom", "dad", "mother", "father",
+           "bro", "sis", "boys", "girl", "girls", "friend", "friends", "daughter", "son", "mum", "mom", "dad", "mother",
+           "father",
            "wife", "husband", "brother", "sister", "family", "people", "person", "grandma", "grandpa", "granny",
            "baby", "dog", "partner", "colleague", "teacher", "vendor", "guard", "owner", "folks", "grandmother",
            "grandfather", "grandson", "granddaughter", "aunt", "uncle", "nephew", "niece", "cousin", "neighbour",
@@ -392,13 +397,27 @@ _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|\(?[a-h]\)|\(?
 # 'start: gate; middle - signpost; end: hut': labelled steps of a route
 _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginning|middle|then|next|via|end|finish|goal|"
                           r"destination|objective|target|checkpoint|final|final stop|last stop|route|route plan|origin|"
-                          r"hazards?|dangers?|no-go|no go)"
-                          r"\s*[:\u2013\u2014-]\s+")
+                          r"hazards?|dangers?|no-go|no go|excluded|exclude|exclusions?|exclusion zone|keep-out|"
+                          r"keep out|"
+                          r"forbidden|obstacles? to exclude|avoid set|avoid|no-go zone|off limits|"
+                          r"waypoints?(?: [a-h])?|goals? in sequence|targets? ordered|targets|terminal waypoint|"
+                          r"single waypoint|"
+                          r"single goal|intermediate|primary|secondary|init pose|start pose|initial position)"
+                          r"\s*[:=\u2013\u2014-]\s+")
 _LABEL_AS = {"start": "start at", "beginning": "start at", "middle": "then", "then": "then", "next": "then",
              "via": "via", "end": "end at", "finish": "end at", "goal": "end at", "destination": "end at",
              "objective": "end at", "target": "end at", "checkpoint": "via", "final": "end at", "final stop": "end at",
              "last stop": "end at", "route": "take", "route plan": "take", "origin": "start at", "hazard": "avoid",
-             "hazards": "avoid", "danger": "avoid", "dangers": "avoid", "no-go": "avoid", "no go": "avoid"}
+             "hazards": "avoid", "danger": "avoid", "dangers": "avoid", "no-go": "avoid", "no go": "avoid",
+             **dict.fromkeys(("excluded", "exclude", "exclusion", "exclusions", "exclusion zone", "keep-out",
+                              "keep out",
+                              "forbidden", "obstacle to exclude", "obstacles to exclude", "avoid set", "avoid",
+                              "no-go zone", "off limits"), "avoid"),
+             **dict.fromkeys(("waypoint", "waypoints", "goals in sequence", "targets ordered", "target ordered",
+                              "intermediate", "primary", "secondary", "targets",
+                              *(f"waypoint {c}" for c in "abcdefgh")), "then"),
+             **dict.fromkeys(("terminal waypoint", "single waypoint", "single goal"), "end at"),
+             **dict.fromkeys(("init pose", "start pose", "initial position"), "start at")}
 # "the gate's the goal", "the kiosk's on the left": 's is 'is' before an article or a preposition
 _CONTRACTED_IS = re.compile(r"(?<=[a-z])'s(?=\s+(?:the|a|an|your|my|our|on|in|at|near|next|by|behind|where|over|just|"
                             r"right|past|beyond|opposite|beside|shut|open|closed|locked|free|busy|empty|full|clear)\b)")
@@ -417,7 +436,8 @@ _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "throu
               "w/o": "without", "nr": "near", "pls": "", "plz": "", "thx": "", "tnx": "", "asap": "", "adn": "and",
               "nad": "and", "goto": "go to", "nxt": "next", "infront": "in front", "hte": "the", "thn": "then",
               "tehn": "then", "thne": "then", "ot": "to", "da": "the", "tha": "the", "dnt": "don't", "nd": "and",
-              "thats": "that's"}
+              "thats": "that's", "omg": "", "kthx": "", "lol": "", "lil": "", "theres": "there's",
+              "r": "are"}
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
 
 
@@ -562,10 +582,227 @@ def _aside(match: re.Match) -> str:
     return " " if before and (before[-1] in ("not", "never", "no") or before[-1].endswith("n't")) else " , "
 
 
+# Round 7 (two batches written blind to the parser): the instruction's structure read before its words.
+# A nickname glossed by a catalogue name is no landmark: 'the Lollipop, the green signpost', "Nessie, that's the
+# grey fountain", "the Pepperpot, that's what we call the bus shelter", 'the statue we call the Headmaster'.
+_NICK_NAME = r"[A-Z][a-z']+(?: [A-Z][a-z']+)*"
+_NICKNAME = re.compile(r"(?:(?<=\w )(?P<the>the )?|(?:(?<=^)|(?<=[.!?;:] ))The )(?!I')(?P<name>" + _NICK_NAME + r")"
+                       r"(?P<gloss>\s*(?P<open>,|\u2014|\u2013|--?|\()\s*(?:well,\s*)?"
+                       r"(?:(?:that's|that is|which is|which's|it's|it is)(?: not really an? [\w ]+?,\s*it's)?"
+                       r"(?:\s+(?:really|actually|just))?(?: what (?:we|they|people|everybody|everyone) calls?)?\s+)?)"
+                       r"(?=(?:the|a|an) )")
+_CALLED = re.compile(r"\s+(?:(?:that |whom? |which )?(?:we|they|people|everybody|everyone|the kids|locals) "
+                     r"(?:call|calls|named|nicknamed)(?: it)?|called|nicknamed|known as) (?:the )?" + _NICK_NAME)
+_CALLS_IT = re.compile(r",?\s*(?:but )?(?:everybody|everyone|people|we|they) calls? it (?:that|so)\b")
+
+
+def _nickname(match: re.Match) -> str:
+    """Drops a glossed nickname (kept when it is only catalogue words: 'Statue, the bronze one')."""
+    nouns, adjectives = _catalogue_words(), catalogue_lexicon()[1]
+    words = nouns | adjectives
+    if all(w.lower() in nouns | COLOUR_WORDS for w in match.group("name").split()):
+        return match.group(0)
+    after = match.string[match.end():match.end() + 60].lower().split()[:8]
+    if not any(w.strip(",.;:!?") in words for w in after):
+        return match.group(0)
+    return " "
+
+
+def _unnickname(text: str) -> str:
+    out = _NICKNAME.sub(_nickname, _CALLS_IT.sub("", _CALLED.sub("", text)))
+    # a dash that closed the gloss ('the Dog House - the small red hut - and then') is a comma, or nothing before 'is'
+    return re.sub(r"\s+[\u2014\u2013]+\s+(?=(?:is|are)\b)", " ", out) if out != text else text
+
+
+# A reason or a purpose after a stop names no place: 'the kiosk to pick up the paper', 'the fountain because the
+# dog needs a drink', 'the solar panel so the ranger can check it'; it ends at the next comma or step.
+_ENDS_REASON = (r"(?=\s*(?:[,;:.!?]|$)|\s+(?:then|and then|and finally|and after that|after that|and end|and stop|"
+                r"and finish|and wait)\b)")
+_REASON = re.compile(r"\s+(?:because|'cause|cos|coz)\b.*?" + _ENDS_REASON)
+_SO_THAT = re.compile(r"\s+so(?: that)? (?:[a-z']+ ){0,3}?(?:can|could|will|would|may|might|needs?|wants?|has to|"
+                      r"have to|[a-z]+'re|i'm)\b(?!(?: [a-z]+)? (?:go|get|reach|visit|pass|head|find) ).*?"
+                      + _ENDS_REASON)
+_PURPOSE = re.compile(r"(?<=[a-z]) to (?:check|see if|see whether|see how|look at|read|photograph|brush|call|charge|"
+                      r"meet|pick up|drop off|fill|knock|jump|splash|buy|report|log|load|clean|sign|throw|tell|ring|"
+                      r"rest|collect|play|feed|fix|inspect|ask|watch|count|make sure|test|measure|record|find out|"
+                      r"head out|go home|leave|get your|have a|take a)\b.*?" + _ENDS_REASON)
+# 'the big blue thing, the solar array', 'the white one, the water tower': the vague noun is the named one, with
+# its colour, size and material.
+_VAGUE = re.compile(r"\b(?:the|that|this|those|these) ((?:[a-z]+ ){0,3}?)(thing|things|one|ones) ?[,?] (?:the|a|an) "
+                    r"(?!(?:[a-z]+ )?ones?\b)")
+_MATERIALS = {"wooden", "metal", "stone", "brick", "glass", "concrete", "plastic", "iron", "steel"}
+_RESTATED = re.compile(r"\b(?:i mean|i meant)(?=\s*(?:[,;.!?]|$))")  # 'the solar panels i mean, and then'
+# What the robot takes somewhere is no place: 'take the crate to the signpost', 'collect crate at bus shelter'.
+_CARRY = re.compile(r"\b(?:take|bring|carry|deliver|leave|drop|collect|taking|bringing|carrying|delivering|leaving|"
+                    r"dropping|collecting)(?: off)? (?:(?:the|this|these|that|those|a|an|some|my|his|her|their|our) )?"
+                    r"((?:[a-z]+ ){0,2}?[a-z]+) (to|at) (?=(?:the|a|an|my|his|her|our|their) |[a-z]+ [a-z]+)")
+_NOT_CARRIED = {"left", "right", "turn", "look", "break", "rest", "seat", "walk", "ride", "step", "photo", "picture",
+                "me", "us", "him", "her", "them", "you", "it", "way", "route", "shortcut", "short", "long"}
+# ', where the bus comes' after a landmark only describes it (', where you ...' may say where to go)
+_WHERE = re.compile(r",? where (?!you\b|i\b|we\b|you'll\b|i'll\b|we'll\b)[^,;.!?]*")
+# 'for juice', 'for repairs' after a landmark: what it is for is no place
+_FOR = re.compile(r" for (?:a |an |some |the )?(?:cup of |glass of |bit of )?([a-z]+)(?= ?[,;.!?]|$| then\b| and\b)")
+_NOT_PLACES = [(re.compile(r"\buntil further notice\b|,? and (?:nothing|nowhere) else\b|\bitself(?: only)?\b|"
+                           r"\bmy bad\b|\bgive (?:it|them) a (?:wide|good|big) berth\b"), lambda m: (
+                               "avoid it" if "berth" in m.group(0) else "")),
+               (re.compile(r", keep (?:well )?clear(?= ?[.;!?]|$)"), lambda m: ", avoid it"),
+               # 'is closed for repairs'; 'don't stop at the phone box, someone's in it': a remark, no place
+               (re.compile(r"\bfor (?:repairs?|maintenance|cleaning|works)\b|, (?:no one|nobody|someone|somebody|"
+                           r"people|everyone)(?:'s| is| are) [^,.;!?]*|\b[a-z]{1,2}-\d{1,3}\b"), lambda m: ""),
+               # 'is the kiosk open?': a question about the place names it
+               (re.compile(r"\b(?:is|are) (the [a-z ]+?) (?:open|clean|closed|free|busy|empty|full|working|locked|"
+                           r"shut|ok|okay)(?= ?\?)"), lambda m: m.group(1)),
+               # 'the lady with the dog by the tank': what a person has or wears is not where they are
+               (re.compile(r"\b(lady|man|woman|guy|girl|boy|person|kid|child|chap|gentleman|fellow|lad|bloke) "
+                           r"(?:with|in|wearing|holding|carrying) (?:the|a|an|his|her|their) (?:[a-z]+ ){0,2}?[a-z]+ "
+                           r"(?=(?:by|at|near|next to|beside|behind|in front of) )"), lambda m: m.group(1) + " "),
+               (re.compile(r"\bits (?=(?:packed|busy|closed|full|crowded|shut|locked|broken|open|wet|muddy)\b)"),
+                lambda m: "it's ")]
+# a trailing role in a list ('red post - avoid', 'gate - pass'): the role, not a landmark
+_ROLE_AVOID = re.compile(r"(?:^|(?<=[.;]))\s*([a-z][a-z ]*?)\s+,\s+(?:avoid|skip|exclude|excluded)(?=\s*[.;]|\s*$)")
+_ROLE_PASS = re.compile(r"\s+,\s+(?:pass|stop|visit|waypoint|goal|via|end|start|finish)(?=\s*[.;]|\s*$)")
+# 'the treasure lies at the foot of the sign board', 'the gold is under the bench': where a thing is is the place
+_THING_AT = re.compile(r"\b(?:the|your) ((?:[a-z]+ )?[a-z]+) (?:is|are|lies|lie|waits|wait|sits|hides|was left)"
+                       r"(?: hidden| buried| hid)? (?:at|by|near|under|behind|beside|in|on|next to|inside|underneath)"
+                       r"(?: the (?:foot|base|bottom) of)? (?=(?:the|a) )")
+_PAREN = re.compile(r"\(([^()]*)\)")
+# 'go to the yellow kiosk, or no, the blue kiosk': a correction
+_OR_NO = re.compile(r"\bor no\b(?! (?:one|need|other|more|longer)\b)")
+_HOMOPHONES = [(re.compile(r"\bgaits?\b"), "gate"), (re.compile(r"\b(straw|hay) bail(s?)\b"), r"\1 bale\2"),
+               (re.compile(r"\bhey bale"), "hay bale"), (re.compile(r"\bplay ground\b"), "playground")]
+_DIGIT_ORDINAL = re.compile(r"(?<=\bis )([1-5])(?:st|nd|rd|th)\b")  # 'the cistern is 2nd' (not 'the 2nd bench')
+_ORDINAL_WORDS = {"1": "first", "2": "second", "3": "third", "4": "fourth", "5": "fifth"}
+# 'the slide the orange slide', 'the gate the white gate': said again, better; 'statue statue': a stutter
+_SAID_BETTER = re.compile(r"\bthe ([a-z]+(?: [a-z]+)?) the ((?:[a-z]+ ){1,2})\1\b")
+_STUTTER = re.compile(r"\b([a-z]{3,}) \1\b")
+# 'reverse order please: statue, fountain, gate', 'backwards from the goal: ...': a list that follows is reversed
+_REVERSED_LIST = re.compile(r"(?:^|(?<=[.;!?] ))((?:[a-z'-]+,? ){0,7}?(?:reverse|reversed|backwards?|bottom-up|"
+                            r"end first|from the end)\b,?(?: [a-z'-]+,?){0,8}?) ?: ([^.;!?]*[a-z][^.;!?]*)")
+_REVERSE_CUE = re.compile(r"\b(?:read (?:these|them|it) )?(?:bottom-up|bottom up|backwards?|in reverse(?: order)?|"
+                          r"reversed)\b")
+_LIST_POSITIONS = re.compile(r"\b(?:before|after|start|begin|first|last|ends?|comes|where|finish|meaning)\b")
+# '(3) monument, (1) entrance gate, (2) pv panel', '3. gate 2. kiosk 1. statue': numbered items in their numbers'
+# order
+_NUMBERED = re.compile(r"(?:^|(?<=[\s:]))(?:\((?P<a>[1-9])\)|(?P<b>[1-9])[.)])\s+"
+                       r"(?P<item>[^,;.\n()]*?[a-z][^,;.\n()]*?)"
+                       r"(?P<sep>\s*[,;\n]\s*|\s*\.\s+|\s+(?=\(?[1-9][.)]\s)|\s*$|(?=\.))")
+
+
+def _by_numbers(text: str) -> str:
+    found = list(_NUMBERED.finditer(text))
+    numbers = [int(m.group("a") or m.group("b")) for m in found]
+    if len(found) < 2 or sorted(numbers) != list(range(1, len(found) + 1)) or numbers == sorted(numbers) \
+            or any(a.end() != b.start() for a, b in zip(found, found[1:])):
+        return text
+    items = sorted(zip(numbers, (m.group("item") for m in found)))
+    seps = [m.group("sep") for m in found]
+    body = "".join(f"{n}. {item}{sep if sep.strip() else ', '}" for (n, item), sep in zip(items[:-1], seps[:-1]))
+    last_n, last_item = items[-1]
+    return (_REVERSE_CUE.sub("", text[:found[0].start()]) + body + f"{last_n}. {last_item}" + seps[-1]
+            + text[found[-1].end():])
+
+
+def _thing_at(match: re.Match) -> str:
+    nouns = _catalogue_words()
+    words = set(match.group(1).split())
+    later = [w.strip(",.;:!?") for w in match.string[match.end():].split()]
+    if words & (nouns | PERSONS | {"kids", "children", "family", "friends", "dog", "dogs"}) \
+            or match.group(1).split()[-1] in later:
+        return match.group(0)  # 'the toilets are behind the cabin. take me to the toilets': the thing is the place
+    return "go to "
+
+
+def _paren(match: re.Match) -> str:
+    """'kiosk (red one)': the colour; '(cleaning)', '(they said there's a toilet behind it)': an aside, unless it
+    names an object, a colour or a size, or numbers a list."""
+    nouns, adjectives = _catalogue_words(), catalogue_lexicon()[1]
+    words = [w.strip(",.;:!?") for w in match.group(1).lower().split()]
+    if words and words[-1] == "one" and all(w in adjectives for w in words[:-1]):
+        return "(" + " ".join(words[:-1]) + ")"
+    if not words or any(w in nouns or w in adjectives or w.isdigit() or len(w) == 1 for w in words):
+        return match.group(0)
+    return " , " if len(words) > 2 else " "
+
+
+def _for(match: re.Match) -> str:
+    return match.group(0) if match.group(1) in _catalogue_words() | SURFACES else ""
+
+
+def _vague(match: re.Match) -> str:
+    kept = [w for w in match.group(1).split() if w in COLOUR_WORDS or w in SIZE_WORDS or w in _MATERIALS]
+    if match.group(2).startswith("one") and not kept:
+        return match.group(0)  # 'the first one, the bench': left to the parser
+    return "the " + "".join(w + " " for w in kept)
+
+
+def _carry(match: re.Match) -> str:
+    if set(match.group(1).split()) & (_NOT_CARRIED | _catalogue_words() | SURFACES):
+        return match.group(0)
+    return "go to " if match.group(2) == "to" else "stop at "
+
+
+def _reverse_list(match: re.Match) -> str:
+    items = match.group(2)
+    if _LIST_POSITIONS.search(items) or re.search(r"\d", items):
+        return match.group(0)
+    return f"{items} , in reverse order"
+
+
+def _after_landmark(pattern: re.Pattern, text: str, repl=None) -> str:
+    """Drops the pattern's matches that follow a landmark's noun ('the kiosk to pick up the paper', not 'I need to
+    check the water tower')."""
+    heads = _heads()
+    def drop(match: re.Match) -> str:
+        before = [w.rstrip(",") for w in match.string[:match.start()].split()]
+        while before and before[-1] in _AFTER_STOP:
+            before.pop()
+        if before and before[-1] in heads:
+            return "" if repl is None else repl(match)
+        return match.group(0)
+    return pattern.sub(drop, text)
+
+
+_AFTER_STOP = {"again", "too", "also", "first", "there", "now", "next", "last", "later", "once", "more", "please"}
+
+
+@functools.cache
+def _heads() -> frozenset[str]:
+    """The last words of the catalogue's names, singular and plural ('kiosk', 'tank', 'bales')."""
+    heads = {n.split()[-1] for n in catalogue_lexicon()[0]}
+    return frozenset(heads | {h + "s" for h in heads})
+
+
+@functools.cache
+def _catalogue_words() -> frozenset[str]:
+    return frozenset(w for n in catalogue_lexicon()[0] for w in n.split())
+
+
+def _restructure(text: str) -> str:
+    """Round 7's readings of the cleaned text: reasons and purposes dropped, vague nouns named, things carried
+    dropped, 'or no' as a correction, homophones and stutters, '2nd' as 'second', a list said in reverse."""
+    for pattern, repl in _HOMOPHONES:
+        text = pattern.sub(repl, text)
+    text = _DIGIT_ORDINAL.sub(lambda m: _ORDINAL_WORDS[m.group(1)], text)
+    text = _STUTTER.sub(r"\1", _SAID_BETTER.sub(r"the \2\1", text))
+    for pattern in (_REASON, _SO_THAT, _PURPOSE, _WHERE):
+        text = _after_landmark(pattern, text)
+    text = _after_landmark(_FOR, text, _for)
+    for pattern, repl in _NOT_PLACES:
+        text = pattern.sub(repl, text)
+    text = _ROLE_PASS.sub("", _ROLE_AVOID.sub(r" avoid \1", text))
+    text = _THING_AT.sub(_thing_at, text)
+    text = _RESTATED.sub("", _VAGUE.sub(_vague, text))
+    text = _CARRY.sub(_carry, _OR_NO.sub("no wait", text))
+    return _REVERSED_LIST.sub(_reverse_list, text)
+
+
 def clean_text(instruction: str) -> str:
     """The instruction lower-cased, with list markers, bullets, line breaks and arrows as sentence steps, dashes as
     commas, and chat shorthand spelt out."""
-    text = instruction.lower().replace("\u2019", "'").replace("\u2018", "'").replace("\u201c", '"')
+    text = _by_numbers(_unnickname(instruction.replace("\u2019", "'").replace("\u2018", "'")))
+    text = text.lower().replace("\u201c", '"')
+    text = _PAREN.sub(_paren, re.sub(r"\s*\((?:waypoint|goal|final|end|stop|start|pass|via|finish|ordered)\)", "",
+                                     text))
     text = _ASIDE.sub(_aside, _BULLET.sub(" . ", text)).replace("and/or", "and")
     text = _ROUTE_LABEL.sub(lambda m: f" {_LABEL_AS[m.group(1)]} ", _CONTRACTED_IS.sub(" is", text))
     text = _LIST_MARK.sub(" . ", text)
@@ -574,6 +811,6 @@ def clean_text(instruction: str) -> str:
     text = _PORT_OF_CALL.sub("stop", _ALTERNATIVE.sub(r"\1", text))
     text = _QUANTITY.sub(" ", text)
     text = _ARROW.sub(" then ", text)
-    text = _DASH.sub(" , ", text)
+    text = _restructure(_DASH.sub(" , ", text))
     return " ".join(_SHORTHAND.get(w, w) if w in _SHORTHAND else _SHORTHAND.get(w.rstrip(",.;:!?"), w.rstrip(",.;:!?"))
                     + w[len(w.rstrip(",.;:!?")):] for w in text.split())  # 'asap,' is shorthand too

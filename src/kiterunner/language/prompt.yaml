@@ -55,6 +55,13 @@ system: |
     "pavement" in "stay_on"; a place one stands on ("the bench on the lawn") stays whole.
   - How busy a place is, said before its name, is part of it: "avoid the busy kiosk" avoids "busy kiosk".
   - A colour said in a relative clause belongs to the name: "the booth that is red" is "red booth".
+  - A nickname glossed by an object's name is that object: "the Lollipop, that's the green signpost" gives
+    "green signpost"; so is a vague thing named after it: "the big blue thing, the solar panels" gives "big blue
+    solar panels".
+  - A reason or a purpose for a stop names no place ("the kiosk to check the timetable", "the fountain because
+    the dog needs a drink"), nor does what the robot carries ("take the crate to the signpost": signpost).
+  - Numbered items go in their numbers' order ("(3) monument, (1) gate, (2) kiosk": gate, kiosk, monument);
+    "backwards: A, B, C" gives C, B, A; "Excluded: X", "Keep-out: X" and "X - avoid" put X in "avoid".
   Answer with the JSON object only.
 retry: |
   That answer is not valid: {error}. Answer again with only a JSON object of the form

@@ -64,6 +64,18 @@
    ('their', 'his', 'its') are articles; an object's part names the object ('the roof of the cabin'); what a verb
    gives a person is no place ('take him these nails'); "X's V-ing" is 'X is V-ing'; a thing is one in the singular
    or the plural; 'the trail over the hill' is one surface.
+8. Also (the seventh round, on two batches written blind to the parser; lexicon.clean_text reads these from the
+   text's structure before its words): a nickname glossed by an object's name is that object ('the Lollipop, the
+   green signpost', "Nessie, that's the grey fountain", 'the statue we call the Headmaster'); a reason or a purpose
+   after a stop ('the kiosk to pick up the paper', 'because the dog needs a drink', 'so the ranger can check it',
+   ', where the bus comes', 'for juice') names no place; a vague 'thing' or 'one' named after it is the named
+   object with its colour, size and material ('the big blue thing, the solar array'); what is carried ('take the
+   crate to X') and what a person has or wears ('the lady with the dog by X') are no place, nor is what a thing
+   is at ('the treasure lies at X': X); numbered items go in their numbers' order and a list after 'reverse order:'
+   or 'backwards:' is reversed; exclusion labels ('Excluded:', 'Keep-out:', 'X - avoid') avoid; 'or no' corrects;
+   a restatement ('the slide the orange slide') and a stutter count once; homophones ('gait', 'straw bail') are
+   their objects; 'keeping wide of', 'kept away from', 'not be allowed near' avoid; 'is the kiosk open?' names the
+   kiosk; a remark on who is there (", someone's in it") is no visit; parenthesised asides naming no object go.
 """
 
 from __future__ import annotations
@@ -104,7 +116,7 @@ _NUMBER_WORDS = {"two", "three", "four", "five", "six", "several", "many"}
 # what a subject that is no landmark does ('the bus leaves at five', 'after the rain stops'): it names no place
 _EVENT_VERBS = {"leaves", "arrives", "departs", "opens", "closes", "starts", "begins", "finishes", "stops", "ends"}
 _COUNTED = {"first", "second", "third", "fourth", "fifth", "last", "final", "next"}  # 'the third tree after the gate'
-_ROUTE_POINTS = {"checkpoint", "waypoint", "origin"}  # 'proceed to checkpoint kiosk'
+_ROUTE_POINTS = {"checkpoint", "waypoint", "waypoints", "origin"}  # 'proceed to checkpoint kiosk'
 _COUNTS = {"both", "all", "several", "many", "some"}  # a number is kept: 'the two benches'
 
 _RELATIVES = {"that", "which", "where", "who"}
