@@ -7,7 +7,8 @@ park of each kind, through `kiterunner experiment`, with the issue's targets che
 It makes its own held-out data (each park's exploration graph, orthophoto and tasks) and resumes an interrupted run
 from OUT. Targets (issue "Baselines GNM, ViNT and NoMaD, and the paper's experiment in one command"): Ours(LP+GP)
 better than every baseline on PE and IC in both parks with p < 0.05; its PE improvement over the best baseline at
-least the paper's (5.6 % structured, 12.8 % unstructured); the whole experiment in <= 2 hours on these 2 cores.
+least the paper's (5.6 % structured, 12.8 % unstructured); the whole experiment in <= 2 hours on these 2 cores; the
+baselines trained with the Local Planner's budget (steps and batch size from each shipped training.json).
 Prints the tables, the timings and a final JSON line.
 """
 
@@ -47,6 +48,19 @@ def check_targets(summary: dict) -> dict:
     return out
 
 
+def training_budgets() -> dict:
+    """Steps and batch size of the shipped Local Planner's and baselines' weights, and whether they are the same."""
+    from kiterunner.outputs import shipped_weights
+
+    out = {}
+    for part in ("local_planner", *BASELINES):
+        info = json.loads((shipped_weights(part) / "training.json").read_text())
+        budget = info.get("budget", info)  # the baselines record theirs under "budget"
+        out[part] = {"steps": budget["steps"], "batch_size": budget["batch_size"]}
+    out["same_as_local_planner"] = all(out[m] == out["local_planner"] for m in BASELINES)
+    return out
+
+
 def names(text: str) -> tuple[str, ...]:
     return tuple(x.strip() for x in text.split(",") if x.strip())
 
@@ -83,6 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     result = {"benchmark": "experiment", "park_seed": args.park_seed, "trials": args.trials, "sampler": args.sampler,
               "workers": args.workers, "targets": TARGETS, "wall_h_this_run": round(wall_h, 3),
               "wall_min_per_kind": summary["wall_min_this_run"], "checks": check_targets(summary),
+              "training_budgets": training_budgets(),
               "table1": {k: {m: {s: g[s] for s in ("ic_mean", "pe_mean", "et_mean", "success_rate", "spl_mean")}
                              for m, g in summary["groups"][k].items()} for k in summary["kinds"]},
               "time": summary["time"]}
