@@ -54,4 +54,4 @@ def parse_overrides(items: list[str] | None, cls: type, option: str) -> dict:
             overrides[key] = json.loads(value)
         except ValueError:
             overrides[key] = value
-    return checked_config_dict(cls, overrides, f"{option}")
+    return checked_config_dict(cls, overrides, option)

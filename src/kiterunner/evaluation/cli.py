@@ -93,11 +93,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_gp_eval(args: argparse.Namespace) -> None:
-    from kiterunner.errors import ConfigError
     from kiterunner.evaluation.global_planner import run_eval
+    from kiterunner.local_planner.cli import set_threads
 
-    if args.threads < 1:
-        raise ConfigError(f"--threads must be at least 1, got {args.threads}")
+    set_threads(args.threads)  # refuses a count below 1
     run_eval(kind=args.kind, seeds=args.seeds, map_kind=args.map, checkpoint=args.checkpoint,
              calibrate_seeds=args.calibrate_seeds, size_m=args.size, threads=args.threads)
 
