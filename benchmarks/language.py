@@ -34,10 +34,11 @@ from kiterunner.language.instruction_set import load_instruction_set, packaged_s
 TARGET_EXACT, TARGET_AVOID, TARGET_MS = 0.95, 0.90, 5.0
 DEV, PEOPLE_HELD, PROJECT = "people dev (tuned on)", "people held-out half (seen during tuning)", "project (133)"
 TUNING = "tuning set (tuned on)"
-FRESH = "fresh held-out set (never seen while tuning)"
-FRESH2 = "second fresh held-out set (frozen before round 3)"
-FRESH3 = "third fresh held-out set (frozen before round 4)"
-FRESH_KEYS = {FRESH: "fresh", FRESH2: "fresh2", FRESH3: "fresh3"}  # the JSON line's suffix for each fresh set
+# each fresh set's row name -> its packaged name (also its option, --NAME-set, and its JSON figures' suffix)
+FRESH_KEYS = {"fresh held-out set (never seen while tuning)": "fresh",
+              "second fresh held-out set (frozen before round 3)": "fresh2",
+              "third fresh held-out set (frozen before round 4)": "fresh3",
+              "fourth fresh held-out set (frozen before round 8)": "fresh4"}
 
 
 def _parse(extractor, instruction: str) -> InstructionParse | str:
@@ -92,12 +93,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backend", choices=("offline", "openai"), default="offline")
     ap.add_argument("--repeats", type=int, default=5, help="timing repeats over the whole set (offline)")
-    ap.add_argument("--fresh-set", default=str(packaged_set_path("fresh")),
-                    help="the fresh held-out set, scored when the file exists (default: the packaged one)")
-    ap.add_argument("--fresh2-set", default=str(packaged_set_path("fresh2")),
-                    help="the second fresh held-out set, scored when the file exists (default: the packaged one)")
-    ap.add_argument("--fresh3-set", default=str(packaged_set_path("fresh3")),
-                    help="the third fresh held-out set, scored when the file exists (default: the packaged one)")
+    for row, key in FRESH_KEYS.items():
+        ap.add_argument(f"--{key}-set", default=str(packaged_set_path(key)),
+                        help=f"the {row.split(' (')[0]}, scored when the file exists (default: the packaged one)")
     ap.add_argument("--show-heldout-failures", action="store_true", help="also list the fresh sets' failures")
     args = ap.parse_args(argv)
 
@@ -107,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     tuning = load_instruction_set(name="tuning")
     parts = {DEV: [ex for ex in people if ex.split == "dev"],
              PEOPLE_HELD: [ex for ex in people if ex.split == "heldout"], PROJECT: project, TUNING: tuning}
-    fresh_paths = {FRESH: Path(args.fresh_set), FRESH2: Path(args.fresh2_set), FRESH3: Path(args.fresh3_set)}
+    fresh_paths = {row: Path(getattr(args, f"{key}_set")) for row, key in FRESH_KEYS.items()}
     for name, fresh_path in fresh_paths.items():
         if fresh_path.exists():
             try:
