@@ -181,6 +181,21 @@ def test_every_checkpoint_folder_is_refused_by_the_file_at_fault(tmp_path, kind)
         load(tmp_path / "ck")
 
 
+@pytest.mark.parametrize("kind", ["local_planner", "global_planner", "gnm"])
+def test_weights_labelled_for_another_part_are_refused_by_name(tmp_path, kind):
+    """A model's folder whose weights file another part wrote (same layout, wrong label) is refused, naming both."""
+    from safetensors.torch import load_file, save_file
+
+    load, error = _save_checkpoint(kind, tmp_path / "ck")
+    weights = tmp_path / "ck" / "model.safetensors"
+    save_file(load_file(str(weights)), str(weights), metadata={"format": "pt", "kind": "kiterunner-baseline-vint"})
+    with pytest.raises(error, match="holds kiterunner-baseline-vint weights, not"):
+        load(tmp_path / "ck")
+    save_file(load_file(str(weights)), str(weights))
+    with pytest.raises(error, match="holds unlabelled weights"):
+        load(tmp_path / "ck")
+
+
 def test_a_checkpoint_save_that_fails_midway_leaves_the_old_files_whole(tmp_path, monkeypatch):
     import safetensors.torch
     import torch

@@ -9,7 +9,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from kiterunner.errors import CheckpointError, KiterunnerError
+from kiterunner.errors import CheckpointError, ConfigError, KiterunnerError
 
 MARKER = ".kiterunner-output"
 # Every checkpoint folder (planners, baselines, matcher): the weights and the config beside them.
@@ -152,6 +152,27 @@ def read_checkpoint_json(directory: str | Path, names: tuple[str, ...], what: st
         except (OSError, ValueError) as exc:
             raise error(f"{what} {directory}: {name} is unreadable json ({exc})") from None
     return values
+
+
+def read_model_checkpoint(directory: str | Path, config_class, side_files: tuple[str, ...], label: tuple[str, str],
+                          what: str) -> tuple[object, list, dict]:
+    """(config, the other JSON side files' values, tensors) of a model's checkpoint folder: CONFIG_FILE read into
+    `config_class` (its validation errors named after the folder), the weights checked finite and labelled
+    `label` (metadata key, value) by the model that wrote them, so that another part's folder is refused by name."""
+    from safetensors import safe_open
+
+    directory = Path(directory)
+    config_dict, *side = read_checkpoint_json(directory, (CONFIG_FILE, *side_files), what)
+    try:
+        config = config_class.from_dict(config_dict)
+    except ConfigError as exc:
+        raise CheckpointError(f"{what} {directory}: {exc}") from None
+    tensors = load_weights(directory / WEIGHTS_FILE)
+    with safe_open(str(directory / WEIGHTS_FILE), "pt") as f:
+        found = (f.metadata() or {}).get(label[0])
+    if found != label[1]:
+        raise CheckpointError(f"{what} {directory} holds {found or 'unlabelled'} weights, not {label[1]}")
+    return config, side, tensors
 
 
 def shipped_weights(part: str) -> Path:

@@ -13,12 +13,10 @@ from typing import ClassVar, Sequence
 import torch
 from torch import nn
 
-from kiterunner.errors import CheckpointError, ConfigError, checked_config_dict
+from kiterunner.errors import ConfigError, checked_config_dict
 from kiterunner.local_planner.config import LocalPlannerConfig
-from kiterunner.local_planner.model import ActionNormaliser
-from kiterunner.outputs import CONFIG_FILE, WEIGHTS_FILE
-
-STATS_FILE = "normaliser.json"
+from kiterunner.local_planner.model import NORMALISER_FILE, ActionNormaliser
+from kiterunner.outputs import CONFIG_FILE
 
 
 def check_positive_ints(owner: object, names: Sequence[str]) -> None:
@@ -270,29 +268,18 @@ class BaselineModel(nn.Module):
 
         tensors = {k: v.detach().to(dtype) for k, v in self.state_dict().items()}
         return write_checkpoint(directory, tensors, {"format": "pt", "kind": f"kiterunner-baseline-{self.kind}"},
-                                {CONFIG_FILE: self.config.to_dict(), STATS_FILE: self.normaliser.to_dict()})
+                                {CONFIG_FILE: self.config.to_dict(), NORMALISER_FILE: self.normaliser.to_dict()})
 
     @classmethod
     def from_pretrained(cls, directory: str | Path) -> "BaselineModel":
         """Load a checkpoint folder; refuse one with missing or unreadable files, another method's or another
         configuration's tensors, or non-finite weights."""
-        from safetensors import safe_open
+        from kiterunner.outputs import load_into, read_model_checkpoint
 
-        from kiterunner.outputs import load_into, load_weights, read_checkpoint_json
-
-        directory = Path(directory)
-        what = f"{cls.kind} checkpoint {directory}"
-        config_dict, stats = read_checkpoint_json(directory, (CONFIG_FILE, STATS_FILE), f"{cls.kind} checkpoint")
-        try:
-            config = cls.config_class.from_dict(config_dict)
-        except ConfigError as exc:
-            raise CheckpointError(f"{what}: {exc}") from None
-        tensors = load_weights(directory / WEIGHTS_FILE)
-        with safe_open(str(directory / WEIGHTS_FILE), "pt") as f:
-            kind = (f.metadata() or {}).get("kind")
-        if kind != f"kiterunner-baseline-{cls.kind}":
-            raise CheckpointError(f"{what} holds {kind or 'unlabelled'} weights, not kiterunner-baseline-{cls.kind}")
-        return load_into(cls(config, ActionNormaliser.from_dict(stats)), tensors, what)
+        what = f"{cls.kind} checkpoint"
+        config, (stats,), tensors = read_model_checkpoint(directory, cls.config_class, (NORMALISER_FILE,),
+                                                          ("kind", f"kiterunner-baseline-{cls.kind}"), what)
+        return load_into(cls(config, ActionNormaliser.from_dict(stats)), tensors, f"{what} {directory}")
 
     def parameter_count(self) -> int:
         return sum(p.numel() for p in self.parameters())

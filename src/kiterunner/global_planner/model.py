@@ -11,7 +11,7 @@ from torch import nn
 
 from kiterunner.errors import CheckpointError, ConfigError
 from kiterunner.global_planner.config import GlobalPlannerConfig
-from kiterunner.outputs import CONFIG_FILE, WEIGHTS_FILE
+from kiterunner.outputs import CONFIG_FILE
 
 STATS_FILE = "stats.json"
 
@@ -128,7 +128,7 @@ class TraversabilityUNet(nn.Module):
         from kiterunner.outputs import write_checkpoint
 
         tensors = {k: v.half() if fp16 and v.is_floating_point() else v for k, v in self.state_dict().items()}
-        return write_checkpoint(directory, tensors, {"format": "pt", "kiterunner": "global_planner"},
+        return write_checkpoint(directory, tensors, {"format": "pt", "kind": "kiterunner-global-planner"},
                                 {CONFIG_FILE: self.config.to_dict(), STATS_FILE: stats})
 
     @classmethod
@@ -136,14 +136,12 @@ class TraversabilityUNet(nn.Module):
                         expected_config: GlobalPlannerConfig | None = None) -> tuple[TraversabilityUNet, dict]:
         """Load (model in eval mode, stats). `expected_config`: refuse a checkpoint whose
         architecture differs from it (as `LocalPlanner.from_pretrained`)."""
-        from kiterunner.outputs import load_into, load_weights, read_checkpoint_json
+        from kiterunner.outputs import load_into, read_model_checkpoint
 
         directory = Path(directory)
-        config_dict, stats = read_checkpoint_json(directory, (CONFIG_FILE, STATS_FILE), "Global Planner checkpoint")
-        try:
-            config = GlobalPlannerConfig.from_dict(config_dict)
-        except ConfigError as exc:
-            raise CheckpointError(f"Global Planner checkpoint {directory}: {exc}") from None
+        config, (stats,), tensors = read_model_checkpoint(directory, GlobalPlannerConfig, (STATS_FILE,),
+                                                          ("kind", "kiterunner-global-planner"),
+                                                          "Global Planner checkpoint")
         try:
             stats = checked_input_stats(stats)
         except ConfigError as exc:
@@ -153,5 +151,5 @@ class TraversabilityUNet(nn.Module):
                     if getattr(expected_config, k) != getattr(config, k)]
             if diff:
                 raise CheckpointError(f"{directory} was made for another configuration: {', '.join(diff)} differ")
-        model = load_into(cls(config), load_weights(directory / WEIGHTS_FILE), f"Global Planner checkpoint {directory}")
+        model = load_into(cls(config), tensors, f"Global Planner checkpoint {directory}")
         return model, stats

@@ -16,9 +16,9 @@ from torch.nn import functional as F
 
 from kiterunner.errors import CheckpointError, ConfigError
 from kiterunner.local_planner.config import LocalPlannerConfig
-from kiterunner.outputs import CONFIG_FILE, WEIGHTS_FILE
+from kiterunner.outputs import CONFIG_FILE
 
-STATS_FILE = "normaliser.json"
+NORMALISER_FILE = "normaliser.json"  # the ActionNormaliser beside a checkpoint's weights
 # (dx, dy) of the subgoal in the robot frame (x forward, y left), cos/sin of its relative heading, fix valid flag.
 LOCALISATION_DIM = 5
 
@@ -406,27 +406,23 @@ class LocalPlanner(nn.Module):
 
         tensors = {k: v.detach().to(dtype) for k, v in self.state_dict().items()}
         return write_checkpoint(directory, tensors, {"format": "pt", "kind": "kiterunner-local-planner"},
-                                {CONFIG_FILE: self.config.to_dict(), STATS_FILE: self.normaliser.to_dict()})
+                                {CONFIG_FILE: self.config.to_dict(), NORMALISER_FILE: self.normaliser.to_dict()})
 
     @classmethod
     def from_pretrained(cls, directory: str | Path, expected_config: LocalPlannerConfig | None = None
                         ) -> "LocalPlanner":
         """Load a checkpoint folder; refuse one made for another configuration, or with missing/corrupt files."""
-        from kiterunner.outputs import load_into, load_weights, read_checkpoint_json
+        from kiterunner.outputs import load_into, read_model_checkpoint
 
-        directory = Path(directory)
-        config_dict, stats = read_checkpoint_json(directory, (CONFIG_FILE, STATS_FILE), "local planner checkpoint")
-        try:
-            config = LocalPlannerConfig.from_dict(config_dict)
-        except ConfigError as exc:
-            raise CheckpointError(f"local planner checkpoint {directory}: {exc}") from None
+        what = "local planner checkpoint"
+        config, (stats,), tensors = read_model_checkpoint(directory, LocalPlannerConfig, (NORMALISER_FILE,),
+                                                          ("kind", "kiterunner-local-planner"), what)
         if expected_config is not None and config != expected_config:
             diff = {k: (v, expected_config.to_dict()[k]) for k, v in config.to_dict().items()
                     if expected_config.to_dict()[k] != v}
-            raise CheckpointError(f"local planner checkpoint {directory} was made for another configuration "
+            raise CheckpointError(f"{what} {directory} was made for another configuration "
                                   f"(checkpoint vs expected: {diff})")
-        return load_into(cls(config, ActionNormaliser.from_dict(stats)), load_weights(directory / WEIGHTS_FILE),
-                         f"local planner checkpoint {directory}")
+        return load_into(cls(config, ActionNormaliser.from_dict(stats)), tensors, f"{what} {directory}")
 
 
 def localisation_row(dx: float, dy: float, heading: float, cfg: LocalPlannerConfig) -> np.ndarray:
