@@ -886,9 +886,9 @@ def test_more_styles(parser, instruction, landmarks, avoid):
      "picnic table.", ["statue", "slide", "picnic table"], ["kiosk"]),
     ("We're doing a little tour: the gate first, the signpost after it, and the cabin to finish.",
      ["gate", "signpost", "cabin"], []),
-    # a bag is a thing carried (as in the tuning set's 'Take my bag to the cabin'): where it is is the landmark
+    # a thing left somewhere that the robot is sent to fetch keeps its place as qualifier (prompt.yaml's convention)
     ("Right, robot. I left my bag at the water tank. Go get it, but on the way, check the hay bale.",
-     ["hay bale", "water tank"], []),
+     ["hay bale", "bag at the water tank"], []),
     ("It would be great if you could go by the statue and then the fountain, and stop at the car when you're done.",
      ["statue", "fountain", "car"], []),
     ("Sorry to bother you, could you go to the slide? Oh, and avoid the benches please.", ["slide"], ["benches"]),
@@ -1568,6 +1568,58 @@ def test_a_way_over_something_is_one_surface(parser):
 ])
 def test_seventh_round_constructions(parser, instruction, landmarks, avoid):
     """Constructions found by the seventh round's two batches (instructions_tuning.json, ids 3025-, each written
+    blind to the parser), tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # people, their aids and animals, days and seasons name no place
+    ("My dad uses crutches, so take him from the gate to the bench by the kiosk.", ["gate", "bench by the kiosk"],
+     []),
+    ("Check on the goats near the cabin, then go to the water tank.", ["cabin", "water tank"], []),
+    ("We're having lunch on Sunday, so wait at the picnic table.", ["picnic table"], []),
+    # a thing left somewhere and fetched keeps its place; one only carried does not
+    ("I dropped my wallet by the fountain. Can you fetch it and bring it to the gate?",
+     ["wallet by the fountain", "gate"], []),
+    ("I lost my glasses near the shed. Grab them, please.", ["glasses near the shed"], []),
+    # arrows and pictographs
+    ("\U0001F6A9 gate \u27A1\uFE0F statue \u27A1\uFE0F kiosk \u2705", ["gate", "statue", "kiosk"], []),
+    ("hut \u21D2 water tank \u21D2 gate \U0001F44D", ["hut", "water tank", "gate"], []),
+    # 'halfway between X and Y' is one landmark's relation
+    ("Park at the bin halfway between the statue and the gate.", ["bin halfway between the statue and the gate"], []),
+    # numbers after a colon or an equals sign, or after the item, order it
+    ("2: kiosk, 3: gate, 1: statue", ["statue", "kiosk", "gate"], []),
+    ("WP2=shed WP1=hut WP3=gate", ["hut", "shed", "gate"], []),
+    ("WP1=hut, WP2=shed. Stop at WP2.", ["hut", "shed"], []),
+    ("Gate is (2), statue is (1).", ["statue", "gate"], []),
+    # back to where one started is the start again; 'back to them' a revisit
+    ("Begin at the kiosk, visit the statue, then come back to where you started.", ["kiosk", "statue", "kiosk"], []),
+    ("Go to the hay bales, then the cabin, then back to them.", ["hay bales", "cabin", "hay bales"], []),
+    # 'skip it', 'no need to visit them' after the thing is named; a denied goal before the goal's sentence
+    ("The kiosk is shut, so skip it and head to the gate.", ["gate"], ["kiosk"]),
+    ("The hay bales were moved, no need to visit them; go to the cabin.", ["cabin"], ["hay bales"]),
+    ("The statue is not the goal. The goal is the fountain.", ["fountain"], ["statue"]),
+    # what happened to a thing, told in the past, sets the scene
+    ("The red signpost fell over last week; go to the green signpost.", ["green signpost"], []),
+    ("My bike broke down by the gate. Anyway, head to the kiosk.", ["kiosk"], []),
+    ("The fountain's been drained, so go to the statue.", ["statue"], []),
+    # 'of the two X, the bigger one', 'the smaller of the two Xs'
+    ("Of the two cabins, stop at the smaller one.", ["smaller cabin"], []),
+    ("Go to the larger of the two hay bales.", ["larger hay bale"], []),
+    # 'backwards please', 'a full loop', 'with it behind you', a negated question, 'cuz', more labels
+    ("Gate, hut, water tank, backwards please.", ["water tank", "hut", "gate"], []),
+    ("Do a full loop around the fountain, then stop at the kiosk.", ["fountain", "kiosk"], []),
+    ("Start at the gate and, with it behind you, drive to the shed.", ["gate", "shed"], []),
+    ("Couldn't you just go to the gate without passing the statue?", ["gate"], ["statue"]),
+    ("go to the kiosk cuz im hungry then the bench", ["kiosk", "bench"], []),
+    ("dest: gate; origin: statue", ["statue", "gate"], []),
+    ("pts: hut, shed. excl: tank.", ["hut", "shed"], ["tank"]),
+    # a surface kept off goes nowhere
+    ("Avoid the cobbles and go to the fountain.", ["fountain"], []),
+])
+def test_eighth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the eighth round's two batches (instructions_tuning.json, ids 3419-, each written
     blind to the parser), tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

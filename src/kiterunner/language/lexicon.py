@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import functools
 import re
+import unicodedata
 from importlib import resources
 
 from kiterunner.catalogue import landmark_types, prop_colours, prop_types
@@ -311,13 +312,17 @@ NO_PLACES = {"day", "time", "while", "moment", "minute", "trip", "journey", "wal
              "rest", "morning", "afternoon", "evening", "night", "hour", "hours", "week", "weekend", "loop", "lap",
              "circuit", "rounds", "beeline", "detour", "detours", "shortcut", "shortcuts", "deal", "job", "task",
              "mission", "step", "steps", "way", "route", "turn", "turning", "distance", "view", "position", "location",
-             "pick-up", "pickup", "drop-off", "dropoff"}
+             "pick-up", "pickup", "drop-off", "dropoff", "monday", "tuesday", "wednesday", "thursday", "friday",
+             "saturday", "sunday", "today", "tonight", "tomorrow", "yesterday", "arvo", "spring", "summer", "autumn",
+             "winter", "town", "priority", "priorities", "patrol", "usual", "favourite", "favorite", "favrit",
+             "scavenger", "sounds"}
 # Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
             "woods", "forest", "line", "lane", "street", "driveway", "boardwalk", "towpath", "footway", "gravel",
             "tarmac", "asphalt", "turf", "route", "bank", "riverbank", "bridleway", "cycleway", "verge", "slope",
-            "square", "plaza", "courtyard", "stream", "creek", "river"}
+            "square", "plaza", "courtyard", "stream", "creek", "river", "cobbles", "cobblestones", "crop", "crops",
+            "headland", "tramlines", "mud", "sand"}
 # Everyday names of park objects beside the catalogue's: read as nouns even without an article ('bin, then lamp post').
 # (the parser's nouns only: the speller corrects towards the catalogue's words alone)
 PARK_NOUNS = frozenset({"lamp post", "lamp", "street light", "bin", "trash bin", "litter bin", "rubbish bin", "dustbin",
@@ -334,7 +339,9 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "neighbor", "boss", "everyone", "somebody", "someone", "group", "team", "visitor", "visitors", "farmer",
            "ranger", "gardener", "driver", "worker", "workers", "staff", "keeper", "warden", "attendant",
            "caretaker", "crowd", "crowds", "queue", "queues", "tourists", "tourist", "joggers", "cyclists",
-           "passers-by"}
+           "passers-by", "grandad", "granddad", "nan", "nana", "lad", "lads", "lass", "class", "pupils", "students",
+           "courier", "vet", "manager", "groundsmen", "groundsman", "council", "pairs", "goats", "sheep", "cows",
+           "cattle", "horses", "chickens", "rooster", "hens", "animals", "dogs", "cat", "cats", "ducklings"}
 # Things carried, eaten or done, which name no place ('a photo at the statue', 'see the fish': where they are does).
 THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
@@ -342,7 +349,9 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           "weather", "sun", "shade", "break", "breather", "look", "chat", "word", "lock", "handle", "bucket", "tools",
           "rake", "map", "maps", "shot", "snap", "legs", "feet", "knees", "eyes", "picnic", "picnics", "hunt", "clue",
           "clues", "game", "games", "race", "treasure", "bag", "bags", "luggage", "suitcase", "suitcases", "keys",
-          "wallet", "coat", "umbrella"}
+          "wallet", "coat", "umbrella", "phone", "walker", "cane", "wheelchair", "crutches", "pram", "buggy",
+          "stroller", "battery", "charge", "signal", "spin", "hat", "gloves", "glasses", "pizza", "sacks", "feed",
+          "papers", "wiring", "leaf blower", "cool box", "cooler", "wrong", "favour", "photo"}
 # Parts of an object: 'the roof of the cabin', 'the door of the shed' name the object.
 PARTS = {"roof", "roofs", "door", "doors", "wall", "walls", "window", "windows", "base", "foot", "porch", "steps",
          "corner", "front", "back", "top", "bottom"}
@@ -396,8 +405,8 @@ _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|\(?[a-h]\)|\(?
                         r"|(?:^|(?<=\s))\d{1,2}-(?=[a-z])")  # '1-gate 2-cabin'
 # 'start: gate; middle - signpost; end: hut': labelled steps of a route
 _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginning|middle|then|next|via|end|finish|goal|"
-                          r"destination|objective|target|checkpoint|final|final stop|last stop|route|route plan|origin|"
-                          r"hazards?|dangers?|no-go|no go|excluded|exclude|exclusions?|exclusion zone|keep-out|"
+                          r"destination|dest|objective|target|checkpoint|final|final stop|last stop|route|route plan|origin|pts|points|"
+                          r"hazards?|dangers?|no-go|no go|excluded|exclude|excl|exclusions?|exclusion zone|keep-out|"
                           r"keep out|"
                           r"forbidden|obstacles? to exclude|avoid set|avoid|no-go zone|off limits|"
                           r"waypoints?(?: [a-h])?|goals? in sequence|targets? ordered|targets|terminal waypoint|"
@@ -405,11 +414,11 @@ _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginnin
                           r"single goal|intermediate|primary|secondary|init pose|start pose|initial position)"
                           r"\s*[:=\u2013\u2014-]\s+")
 _LABEL_AS = {"start": "start at", "beginning": "start at", "middle": "then", "then": "then", "next": "then",
-             "via": "via", "end": "end at", "finish": "end at", "goal": "end at", "destination": "end at",
+             "via": "via", "end": "end at", "finish": "end at", "goal": "end at", "destination": "end at", "dest": "end at",
              "objective": "end at", "target": "end at", "checkpoint": "via", "final": "end at", "final stop": "end at",
-             "last stop": "end at", "route": "take", "route plan": "take", "origin": "start at", "hazard": "avoid",
+             "last stop": "end at", "route": "take", "route plan": "take", "pts": "take", "points": "take", "origin": "start at", "hazard": "avoid",
              "hazards": "avoid", "danger": "avoid", "dangers": "avoid", "no-go": "avoid", "no go": "avoid",
-             **dict.fromkeys(("excluded", "exclude", "exclusion", "exclusions", "exclusion zone", "keep-out",
+             **dict.fromkeys(("excluded", "exclude", "excl", "exclusion", "exclusions", "exclusion zone", "keep-out",
                               "keep out",
                               "forbidden", "obstacle to exclude", "obstacles to exclude", "avoid set", "avoid",
                               "no-go zone", "off limits"), "avoid"),
@@ -420,7 +429,8 @@ _LABEL_AS = {"start": "start at", "beginning": "start at", "middle": "then", "th
              **dict.fromkeys(("init pose", "start pose", "initial position"), "start at")}
 # "the gate's the goal", "the kiosk's on the left": 's is 'is' before an article or a preposition
 _CONTRACTED_IS = re.compile(r"(?<=[a-z])'s(?=\s+(?:the|a|an|your|my|our|on|in|at|near|next|by|behind|where|over|just|"
-                            r"right|past|beyond|opposite|beside|shut|open|closed|locked|free|busy|empty|full|clear)\b)")
+                            r"right|past|beyond|opposite|beside|shut|open|closed|locked|free|busy|empty|full|clear|"
+                            r"been|out|[a-z]{3,}ed)\b)")  # "the gate's padlocked", "the tank's been moved"
 _BULLET = re.compile(r"[\n\r\u2022\u00b7\u25aa\u25e6\u2023*]+")
 _ARROW = re.compile(r"\s*(?:->|=>|\u2192|>+)\s*")
 _DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")
@@ -618,7 +628,7 @@ def _unnickname(text: str) -> str:
 # dog needs a drink', 'the solar panel so the ranger can check it'; it ends at the next comma or step.
 _ENDS_REASON = (r"(?=\s*(?:[,;:.!?]|$)|\s+(?:then|and then|and finally|and after that|after that|and end|and stop|"
                 r"and finish|and wait)\b)")
-_REASON = re.compile(r"\s+(?:because|'cause|cos|coz)\b.*?" + _ENDS_REASON)
+_REASON = re.compile(r"\s+(?:because|'cause|cos|coz|cuz|bc)\b.*?" + _ENDS_REASON)
 _SO_THAT = re.compile(r"\s+so(?: that)? (?:[a-z']+ ){0,3}?(?:can|could|will|would|may|might|needs?|wants?|has to|"
                       r"have to|[a-z]+'re|i'm)\b(?!(?: [a-z]+)? (?:go|get|reach|visit|pass|head|find) ).*?"
                       + _ENDS_REASON)
@@ -683,17 +693,24 @@ _REVERSE_CUE = re.compile(r"\b(?:read (?:these|them|it) )?(?:bottom-up|bottom up
 _LIST_POSITIONS = re.compile(r"\b(?:before|after|start|begin|first|last|ends?|comes|where|finish|meaning)\b")
 # '(3) monument, (1) entrance gate, (2) pv panel', '3. gate 2. kiosk 1. statue': numbered items in their numbers'
 # order
-_NUMBERED = re.compile(r"(?:^|(?<=[\s:]))(?:\((?P<a>[1-9])\)|(?P<b>[1-9])[.)])\s+"
-                       r"(?P<item>[^,;.\n()]*?[a-z][^,;.\n()]*?)"
-                       r"(?P<sep>\s*[,;\n]\s*|\s*\.\s+|\s+(?=\(?[1-9][.)]\s)|\s*$|(?=\.))")
+# '(3) monument', '3. monument', '3: monument', 'WP3=monument' (a waypoint's number)
+_NUMBERED = re.compile(r"(?:^|(?<=[\s:]))(?:\((?P<a>[1-9])\)|(?P<b>[1-9])[.):]|(?i:wp)(?P<c>[1-9])\s*[=:])\s*"
+                       r"(?P<item>[^,;.\n()=]*?[a-z][^,;.\n()=]*?)"
+                       r"(?P<sep>\s*[,;\n]\s*|\s*\.\s+|\s+(?=\(?[1-9][.):]\s|(?i:wp)[1-9]\s*[=:])|\s*$|(?=\.))")
+# 'the cabin is (3), the tank is (1)': the number after its item
+_NUMBER_AFTER = re.compile(r"(?:^|(?<=[,;:.]\s)|(?<=[,;]))\s*(?P<item>[A-Za-z][A-Za-z ]*?)\s+(?:is|=)\s*"
+                           r"\((?P<n>[1-9])\)(?=\s*[,;.]|\s*$)")
+_WAYPOINT_LABEL = re.compile(r"(?i)\bwp[1-9]\s*[=:]\s*")
+_HOLD_AT_WAYPOINT = re.compile(r"(?i)\b(?:hold|stop|wait|end|finish|park)\s+(?:at\s+)?wp[1-9]\b")
 
 
 def _by_numbers(text: str) -> str:
+    text = _HOLD_AT_WAYPOINT.sub("", _NUMBER_AFTER.sub(lambda m: f" ({m.group('n')}) {m.group('item')}", text))
     found = list(_NUMBERED.finditer(text))
-    numbers = [int(m.group("a") or m.group("b")) for m in found]
+    numbers = [int(m.group("a") or m.group("b") or m.group("c")) for m in found]
     if len(found) < 2 or sorted(numbers) != list(range(1, len(found) + 1)) or numbers == sorted(numbers) \
             or any(a.end() != b.start() for a, b in zip(found, found[1:])):
-        return text
+        return _WAYPOINT_LABEL.sub(" ", text)  # in order already: 'WP1=kiosk, WP2=gate' is 'kiosk, gate'
     items = sorted(zip(numbers, (m.group("item") for m in found)))
     seps = [m.group("sep") for m in found]
     body = "".join(f"{n}. {item}{sep if sep.strip() else ', '}" for (n, item), sep in zip(items[:-1], seps[:-1]))
@@ -777,6 +794,32 @@ def _catalogue_words() -> frozenset[str]:
     return frozenset(w for n in catalogue_lexicon()[0] for w in n.split())
 
 
+# 'and then come back to where you started', 'return to the starting point': back to the start, if one is named
+_BACK_TO_START = re.compile(r"(?:\s*\band\b)?(?:\s*\bthen\b)?(?:\s*\byou\b)?\s*\b(?:come|go|head|get|drive|run|roll|return|"
+                            r"make your way)\s+(?:back\s+)?(?:to\s+)?(?:(?:where|the (?:place|spot|point) where)\s+"
+                            r"(?:you|we|i)\s+(?:started|began|set off|set out|start|begin)|(?<=to )the (?:start|"
+                            r"starting point|starting place|beginning))\b")
+
+
+# 'of the two fountains, stop at the bigger one': the one is a fountain; 'the bigger of the two cabins'
+_OF_THE_GROUP = re.compile(r"(?:^|(?<=[.;!?] ))of (?:all )?the (?:two |three |four |several )?(?P<noun>(?:[a-z]+ )?[a-z]+?)(?:es|s)?"
+                           r" ?, (?P<rest>[^.;!?]*?)\bthe (?P<adj>(?:[a-z]+ )?)one\b")
+_ONE_OF_GROUP = re.compile(r"\bthe (?P<adj>[a-z]+) of the (?:two|three|four|several) (?P<noun>(?:[a-z]+ )?[a-z]+?)"
+                           r"(?:es|s)\b")
+_NOT_A_WORD_FOR = [(re.compile(r"\b(?:one|a) full (loop|lap|circuit|circle|turn)\b"), r"a \1"),
+                   (re.compile(r",? (?:and )?with (?:it|them|that|this) (?:behind|at your back)(?: you)?\b"), " ,"),
+                   (re.compile(r"(?:^|(?<=[.;!?] ))(?:can't|cannot|couldn't|won't|wouldn't) you (?:just )?"), "")]
+
+
+def _singular(noun: str) -> str:
+    """A noun stripped of its plural ending by the patterns above ('fountain', 'bal', 'bench'), made whole."""
+    return noun + "e" if noun.split()[-1] + "e" in _catalogue_words() else noun  # 'bales' -> 'bal' -> 'bale'
+
+
+def _grouped(match: re.Match) -> str:
+    return f"{match.group('rest')}the {match.group('adj')}{_singular(match.group('noun'))}"
+
+
 def _restructure(text: str) -> str:
     """Round 7's readings of the cleaned text: reasons and purposes dropped, vague nouns named, things carried
     dropped, 'or no' as a correction, homophones and stutters, '2nd' as 'second', a list said in reverse."""
@@ -793,13 +836,28 @@ def _restructure(text: str) -> str:
     text = _THING_AT.sub(_thing_at, text)
     text = _RESTATED.sub("", _VAGUE.sub(_vague, text))
     text = _CARRY.sub(_carry, _OR_NO.sub("no wait", text))
-    return _REVERSED_LIST.sub(_reverse_list, text)
+    text = _BACK_TO_START.sub(" and back", _REVERSED_LIST.sub(_reverse_list, text))
+    for pattern, repl in _NOT_A_WORD_FOR:
+        text = pattern.sub(repl, text)
+    text = _OF_THE_GROUP.sub(_grouped, text)
+    return _ONE_OF_GROUP.sub(lambda m: f"the {m.group('adj')} {_singular(m.group('noun'))}", text)
+
+
+_ARROW_SYMBOLS = re.compile("[\u2190-\u21ff\u27a1\u2794-\u27bf\u2b05-\u2b07\u2b95\U0001f449]")
+
+
+def _symbols(text: str) -> str:
+    """Arrow signs ('➡️', '⇒', a pointing hand) as arrows; every other pictograph or emoji (a pin, a flag, a
+    smiley) decorates and goes."""
+    text = _ARROW_SYMBOLS.sub(" -> ", text)
+    return "".join(" " if unicodedata.category(c) in ("So", "Sk", "Cs", "Co") else "" if c in "\ufe0f\ufe0e\u200d"
+                   else c for c in text)
 
 
 def clean_text(instruction: str) -> str:
     """The instruction lower-cased, with list markers, bullets, line breaks and arrows as sentence steps, dashes as
     commas, and chat shorthand spelt out."""
-    text = _by_numbers(_unnickname(instruction.replace("\u2019", "'").replace("\u2018", "'")))
+    text = _by_numbers(_unnickname(_symbols(instruction.replace("\u2019", "'").replace("\u2018", "'"))))
     text = text.lower().replace("\u201c", '"')
     text = _PAREN.sub(_paren, re.sub(r"\s*\((?:waypoint|goal|final|end|stop|start|pass|via|finish|ordered)\)", "",
                                      text))

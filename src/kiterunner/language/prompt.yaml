@@ -62,6 +62,10 @@ system: |
     the dog needs a drink"), nor does what the robot carries ("take the crate to the signpost": signpost).
   - Numbered items go in their numbers' order ("(3) monument, (1) gate, (2) kiosk": gate, kiosk, monument);
     "backwards: A, B, C" gives C, B, A; "Excluded: X", "Keep-out: X" and "X - avoid" put X in "avoid".
+  - "Come back to where you started" returns to the named start ("start at the gate, ..., then come back to where
+    you started": gate, ..., gate). "Of the two cabins, the smaller one" and "the smaller of the two cabins" give
+    "smaller cabin"; a count before a plural is kept ("pass the two benches": "two benches"). "The bench halfway
+    between the slide and the gate" is one landmark, the relation its qualifier.
   Answer with the JSON object only.
 retry: |
   That answer is not valid: {error}. Answer again with only a JSON object of the form

@@ -76,6 +76,16 @@
    a restatement ('the slide the orange slide') and a stutter count once; homophones ('gait', 'straw bail') are
    their objects; 'keeping wide of', 'kept away from', 'not be allowed near' avoid; 'is the kiosk open?' names the
    kiosk; a remark on who is there (", someone's in it") is no visit; parenthesised asides naming no object go.
+9. Also (the eighth round, on two more batches written blind to the parser): people's aids, animals, days and
+   seasons name no place; a thing left, dropped or lost somewhere and then fetched keeps its place ('I dropped my
+   gloves by the bin. Fetch them': 'gloves by the bin'); arrow signs and pictographs (an arrow emoji, a pin, a flag) are arrows or
+   nothing; 'halfway between X and Y' is a relation; 'N: X', 'WPN=X' and 'X is (N)' number the
+   stops; 'come back to where you started' returns to the start, 'back to them' to the last ones; 'skip it' and 'no
+   need to visit them' avoid what was just named, and 'X is not the goal' avoids X before the goal's own sentence;
+   what happened to a thing, told in the past ('the signpost blew down', 'my bike broke down by the gate', "the
+   fountain's been drained"), sets the scene; 'of the two cabins, the smaller one' and 'the smaller of the two
+   cabins' are 'smaller cabin'; a negated question ("can't you just go to X?") asks for X; 'dest:', 'pts:',
+   'excl:' label stops and exclusions.
 """
 
 from __future__ import annotations
@@ -93,6 +103,7 @@ from kiterunner.language.lexicon import (ARTICLES, CLOCK_TIME, COLOUR_WORDS, CUE
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
 _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", "opposite", "facing", "on", "by",
               "under", "beneath", "below", "underneath", "with", "of", "across from", "in", "alongside", "between",
+              "halfway between", "midway between",
               "beyond", "nearest", "closest to", "nearest to", "closest", "furthest from", "farthest from",
               "right next to", "to the left of", "to the right of", "on the left of", "on the right of", "left of",
               "right of",
@@ -132,6 +143,13 @@ _FALLBACK_WORDS = {"instead", "busy", "closed", "blocked", "shut", "locked", "fu
 _SUBJECTS = {"i", "we", "he", "she", "they"}
 _PAST = {"left", "got", "lost", "saw", "went", "came", "forgot", "found", "took", "put", "had", "was", "were", "met",
          "sat", "ran", "drove", "dropped", "parked", "passed", "visited", "walked"}
+# 'the fountain is off today, so skip it', 'no need to visit them': the one just named is left out
+_LEAVE_OUT = {"skip", "scratch", "no need to visit", "no need to go to", "bypass", "miss out", "leave out"}
+_LEFT_VERBS = {"left", "dropped", "forgot", "lost", "misplaced", "blew"}
+# past tenses that tell what happened to a thing ('the signpost blew down'), never a name's words
+_STORY_VERBS = {"blew", "broke", "fell", "drove", "gave", "knocked", "took", "came", "went", "ran", "saw", "stood",
+                "got", "built", "grew", "threw", "burnt", "burned", "collapsed", "crashed", "toppled", "flooded",
+                "stopped", "started", "happened", "used"}  # 'I left my keys on the bench'
 # Between 'it' and where it is: 'it should be near the fountain', "it's just past the gate"
 _HEDGES = {"just", "right", "directly", "immediately", "should", "will", "must", "might", "may", "could", "be",
            "probably", "usually", "always"}
@@ -288,6 +306,13 @@ class RuleBasedExtractor(LandmarkExtractor):
         for k in range(1, len(out) - 1):
             if out[k][0] in _STATE_WORDS and out[k - 1][1] == "det" and out[k + 1][1] == "noun":
                 out[k] = (out[k][0], "word", None)  # 'the busy kiosk': part of its name
+            elif out[k][1] == "word" and out[k - 1][0] in PERSONS and out[k][0].endswith(("s", "ed")) \
+                    and out[k][0] not in self._lexicon_words:
+                out[k] = (out[k][0], "verb", None)  # 'my mum uses a walker': what a person does
+            elif out[k][0] in _STORY_VERBS and out[k][1] == "word" and out[k - 1][1] in ("noun", "word"):
+                out[k] = (out[k][0], "verb", None)  # 'the signpost blew down': no name goes on past its verb
+            elif out[k][0] in ("halfway", "midway") and out[k + 1][0] == "between" and out[k - 1][1] in ("noun", "word"):
+                out[k] = (out[k][0], "word", None)  # 'the bench halfway between X and Y': its relation
             elif out[k][0] == "following" and out[k + 1][1] == "det" and k + 2 < len(out) \
                     and out[k + 2][1] in ("noun", "word") and (out[k - 1][1] == "noun" or out[k - 1][0].endswith("ed")):
                 out[k] = ("after", "after", None)  # 'visited following the slide': after it (not 'keep following')
@@ -297,6 +322,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                     and word[:-2] not in self._lexicon_words:
                 out[k:k + 1] = [(word[:-2], self._word_kind(word[:-2]), None), ("is", "verb", None)]  # 'he's fixing'
         end = len(out) - 1 - (bool(out) and out[-1][0] in ".!")
+        while end > 2 and (out[end][1] == "drop" or out[end][0] == "please") \
+                and out[end][0] not in ("backwards", "backward"):
+            end -= 1  # 'fountain, statue, kiosk, backwards please.'
+
         if end > 1 and out[end][0] in ("backwards", "backward") and out[end - 1][1] == "comma":
             out[end] = (out[end][0], "reverse", None)  # 'phone box, kiosk, statue, backwards.'
         return out
@@ -409,7 +438,8 @@ class RuleBasedExtractor(LandmarkExtractor):
         correcting: dict[str, list[_Mention] | int] = {"earlier": [], "added": 0}
         plan_b = {"on": False}  # in a sentence giving a fallback ('if it is busy, go to the fountain instead')
         # where the people a story sentence is about are ('the kids are at the slide ... meet them there')
-        story: dict[str, bool | _Mention | None] = {"on": False, "people_at": None}
+        # 'left': the story tells where something was left ('I dropped my gloves by the bin'), kept whole to fetch
+        story: dict[str, bool | _Mention | None] = {"on": False, "people_at": None, "left": False}
 
         def clause() -> _Clause:
             return segments[-1][-1]
@@ -494,15 +524,16 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if name[-1] == "one" and head[-1].endswith("s") and plural:
                     head = [*head[:-1], head[-1][:-1]]  # 'the hay bales ... the one closest to the cabin'
                 name = modifiers + head
-            elif all(w in GENERIC or w[:-1] in GENERIC or w in ARTICLES or w.isdigit() or w == "of" for w in name) \
-                    or self._not_a_place(name, st.thing and st.role is None and st.weak is None):
+            elif (all(w in GENERIC or w[:-1] in GENERIC or w in ARTICLES or w.isdigit() or w == "of" for w in name)
+                  or self._not_a_place(name, st.thing and st.role is None and st.weak is None)) \
+                    and not (story["on"] and story["left"] and qualifier and _is_thing(name[-1])):
                 if not qualifier:
                     return
                 # 'the area near the kiosk', 'its trip at the shelter', 'the man at the kiosk': the object is the
                 # qualifier's
                 related = self._related_object(qualifier)
-                if related is None:
-                    return
+                if related is None or related[0][-1] in NO_PLACES:
+                    return  # ('a picnic on Saturday')
                 name, qualifier = related
                 head = self._head(name)
             if not self._names_object(name) and not (set(name) & self._lexicon_words) and (
@@ -530,8 +561,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             if plan_b["on"]:
                 return
             if st.existential or story["on"]:
-                if story["on"]:
-                    story["people_at"] = self._place_of(mention) or mention
+                if story["on"]:  # what was left there is fetched whole ('... my gloves by the bin. Fetch them')
+                    left = story["left"] and _is_thing(name[-1])
+                    story["people_at"] = mention if left else self._place_of(mention) or mention
                 mention.presented = not story["on"]
                 scene.append(mention)  # 'there's a kiosk and a fountain': named, not yet visited
                 scene_sentence[id(mention)] = sentences["read"]
@@ -675,6 +707,22 @@ class RuleBasedExtractor(LandmarkExtractor):
                 return verb in _PAST or (verb.endswith("ed") and len(verb) > 4)  # ('somebody left a bag by ...')
             if j + 2 < len(tokens) and tokens[j][1] == "det" and tokens[j + 1][0] in PERSONS:
                 return tokens[j + 2][1] in ("verb", "word") or tokens[j + 2][0] in _COPULAS | _PAST
+            if j < len(tokens) and tokens[j][1] == "det":
+                # 'My tractor broke down near the tower', 'the blue signpost blew down', 'the tower was repainted':
+                # what happened to a thing, told in the past
+                k = j + 1
+                while k < len(tokens) and k <= j + 4 and tokens[k][1] in ("word", "noun"):
+                    k += 1
+                if k > j + 1 and k < len(tokens):
+                    verb = tokens[k][0]
+                    if verb in _STORY_VERBS:
+                        return True
+                    if verb in ("is", "has", "have") and k + 1 < len(tokens) and tokens[k + 1][0] == "been":
+                        k += 1  # "the fountain's been drained", 'the bales have been moved'
+                        verb = "was"
+                    if verb in ("was", "were") and k + 1 < len(tokens):
+                        nxt = tokens[k + 1][0]
+                        return nxt in _STORY_VERBS or (nxt.endswith("ed") and len(nxt) > 4)
             return False
 
         def imperative_at(i: int) -> bool:
@@ -742,6 +790,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif (i == 0 or tokens[i - 1][0] in ".;!?") and story_ahead(i):
                 st.existential = True  # 'Yesterday I parked my car near the kiosk.': the scene, not the route
                 story["on"] = True
+                story["left"] = any(t[0] in _LEFT_VERBS for t in tokens[i:i + 4])
             elif story["on"] and kind in ("verb", "way") and imperative_at(i):
                 close_np()
                 story["on"] = st.existential = False  # '..., so go there first': the request begins
@@ -802,7 +851,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                     continue
             if text in ("there", "it"):
                 clause().refers = True
-            if text in ("it", "there") and i and tokens[i - 1][0] == "back to" and not (st.neg or np) \
+            if text in ("it", "there", "them") and i and tokens[i - 1][0] == "back to" and not (st.neg or np) \
                     and memory["positive"] is not None:
                 earlier = next((m for m in reversed(listed) if m.phrase != memory["positive"].phrase), None)
                 if earlier is not None:  # 'the kiosk, then the statue, then back to it': where it came from
@@ -815,7 +864,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     i + 1 == len(tokens) or tokens[i + 1][1] in ("hard", "comma") or tokens[i + 1][0] == "at all"):
                 avoid.append(self._place_of(memory["last"]) or memory["last"])  # 'the slide is wet; don't go there'
                 continue
-            if text in ("it", "them") and (st.keep_away or st.offneg) and memory["last"] is not None and not np:
+            if text in ("it", "them") and (st.keep_away or st.offneg or (
+                    tokens[i - 1][1] == "neg" and tokens[i - 1][0] in _LEAVE_OUT and not plan_b["on"])) \
+                    and memory["last"] is not None and not np:
                 # 'the pond is muddy, stay away from it' (not 'don't go through it'); 'the slide is wet, keep off
                 # it'; 'there's a wedding at the statue, don't go near it': the statue
                 avoid.append(self._place_of(memory["last"]) or memory["last"])
@@ -828,7 +879,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 memory["last"] = memory["positive"] = story["people_at"]
                 continue
             introduced_only = referent is not None and (referent.soft_avoid or any(referent is m for m in scene))
-            if refers_back and text != "it" and introduced_only and self._place_of(referent) is not None:
+            fetched = text == "them" and _is_thing(referent.head.split()[-1]) if referent is not None else False
+            if refers_back and text != "it" and not fetched and introduced_only and self._place_of(referent) is not None:
                 referent = self._place_of(referent)  # 'She left her scarf at the picnic table. Go there.'
             if refers_back and not (st.neg or np) and referent is not None and i + 1 < len(tokens) \
                     and tokens[i + 1][0] == "again":
@@ -887,7 +939,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     # 'first the shed. Hmm, no, the cabin.', 'the big shed, sorry, the small one', 'wait, the red one'
                     kind = "correct"
             denied_goal = None
-            if (text == "not" and i and tokens[i - 1][0] in _COPULAS) or text in ("isn't", "aren't"):
+            if (text in ("not", "not the", "not your") and i and tokens[i - 1][0] in _COPULAS) \
+                    or text in ("isn't", "aren't"):
                 denied_goal = self._denied_goal(tokens, i)  # 'the hay bale isn't the goal': its subject is avoided
                 if denied_goal is not None or i + 1 == len(tokens) or tokens[i + 1][1] in ("hard", "comma"):
                     kind = "negafter"  # 'the statue is your goal; the fountain is not': its subject is avoided
