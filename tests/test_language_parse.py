@@ -1623,3 +1623,39 @@ def test_eighth_round_constructions(parser, instruction, landmarks, avoid):
     blind to the parser), tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # who does what: crews, guests and grooms name no place; the robot named as a subject is no landmark
+    ("The film crew sets up at the fountain; go there, then the gate.", ["fountain", "gate"], []),
+    ("The guests gather at the hut, so start there and end at the water tank.", ["hut", "water tank"], []),
+    ("The vehicle shall proceed to the kiosk and halt at the statue.", ["kiosk", "statue"], []),
+    # formal avoidance after its object
+    ("The slide shall be avoided. Go to the bench.", ["bench"], ["slide"]),
+    ("The gate shall not be approached; head for the cabin.", ["cabin"], ["gate"]),
+    # a request reported is still the request
+    ("The ranger said to avoid the fountain and go to the statue.", ["statue"], ["fountain"]),
+    ("My boss told me to go to the shed first and then the hut.", ["shed", "hut"], []),
+    # chat edits correct what came before
+    ("go to the bench\n*kiosk", ["kiosk"], []),
+    ("go to the hut. EDIT: the cabin", ["cabin"], []),
+    ("the gate pls, actually nvm, the statue", ["statue"], []),
+    # a few words of French and Spanish, chat shorthand
+    ("vamos al kiosk, luego the gate", ["kiosk", "gate"], []),
+    ("allez to the fountain, puis the statue", ["fountain", "statue"], []),
+    ("need u at the kiosk rn xD", ["kiosk"], []),
+    # relations to no object, or to people coming along, are no qualifier
+    ("Stop at the gate on a bearing of 090, then the shed.", ["gate", "shed"], []),
+    ("go to the bench w/ the kids", ["bench"], []),
+    # an adverb before a participle stays in the name; 'lastly, after ...' orders by the 'after'
+    ("Go to the freshly painted signpost.", ["freshly painted signpost"], []),
+    ("Lastly, after the kiosk and the statue, go to the gate.", ["kiosk", "statue", "gate"], []),
+    # stations and points are labels, not places; 'watching out for' avoids
+    ("Station 1 is the gate, station 2 the hut.", ["gate", "hut"], []),
+    ("Drive to the cabin, watching out for the hay bales.", ["cabin"], ["hay bales"]),
+])
+def test_ninth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the ninth round's two batches (instructions_tuning.json, ids 3814-, each written
+    blind to the parser), tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

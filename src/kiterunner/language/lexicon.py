@@ -139,7 +139,7 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "don't stop at", "do not stop at", "give a wide berth to",
      "avoid going by", "dodge", "dodging", "evade", "evading", "bypass", "ignore", "ignoring",
      "under no circumstances", "on no account", "in no case",
-     "bypassing", "watch out for", "beware of", "be careful of", "careful of", "be careful around",
+     "bypassing", "watch out for", "watching out for", "looking out for", "beware of", "be careful of", "careful of", "be careful around",
      "careful around", "careful near", "be careful near", "careful with", "be careful with", "mind out for",
      "scratch", "cancel", "forget", "stay from", "keep from", "staying from", "keeping from",
      "avoid going past", "avoid going near", "stay away", "keep away", "don't bother with", "do not bother with",
@@ -170,12 +170,14 @@ _cue("neg", None, *(f"{no} {verb}" for no in ("no need to", "don't need to", "do
                     for verb in ("visit", "go to", "see", "stop at", "go past", "pass", "go by")))
 # 'the kiosk must not be passed', 'the slide is not to be touched'
 _cue("negafter", None, *(f"{modal} {be} {verb}" for modal in ("must not", "mustn't", "should not", "shouldn't",
-                                                              "is not to", "are not to", "cannot", "can't")
+                                                              "is not to", "are not to", "cannot", "can't",
+                                                              "shall not", "will not")
                          for be in ("be",) for verb in ("passed", "visited", "touched", "approached", "entered",
                                                         "used", "disturbed", "gone near", "driven past")))
 # Said after what is to be avoided: 'the fountain is off limits', 'the hay bales should be avoided'.
 _cue("negafter", None, *(f"{be}{what}" for be in ("", "is ", "are ", "should be ", "must be ", "is to be ",
-                                                   "are to be ", "needs to be ", "need to be ", "will be ")
+                                                   "are to be ", "needs to be ", "need to be ", "will be ",
+                                                   "shall be ")
                          for what in ("off limits", "avoided", "skipped", "closed", "blocked", "out of bounds",
                                       "a no-go", "no-go", "not allowed", "forbidden", "off-limits",
                                       "at a distance", "at a safe distance", "at arm's length", "a wide berth",
@@ -266,7 +268,7 @@ DIRECTIONS = {"left", "right", "straight", "ahead", "forward", "forwards", "onwa
               "slightly", "hard", "u-turn", "uturn", "left-hand", "right-hand", "sideways", "away", "about",
               "up", "uphill", "downhill", "home", "round", "around", "beyond", "further", "farther", "slowly",
               "carefully", "quickly", "directly", "straightaway"}
-FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "way", "you", "you've", "you're",
+FILLER = {"please", "kindly", "together", "just", "now", "also", "again", "still", "all", "way", "you", "you've", "you're",
           "you'll", "your", "yourself", "i", "i'd", "i'm", "me", "my", "we", "us", "our", "it", "its", "it's",
           "there", "here", "robot", "ok", "okay", "so", "which", "who", "soon", "too", "even", "very", "bit",
           "while", "whilst", "as", "if", "has", "had", "been", "being", "yes", "hey", "hi", "hello", "thanks", "thank",
@@ -291,7 +293,8 @@ FILLER = {"please", "kindly", "just", "now", "also", "again", "still", "all", "w
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "their", "his", "its", "another",
             "each", "teh", "whichever", "any"}
 # Words that name no landmark on their own ('the path', 'the second left', 'the far end').
-GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", "route", "street", "lane",
+GENERIC = {"path", "paths", "road", "roads", "trail", "trails", "track", "way", "route", "street", "lane", "station",
+           "stations",
            "corner", "side", "end", "area", "place", "spot", "direction", "left", "right", "there", "it", "one",
            "ones", "first", "second", "third", "fourth", "fifth", "last", "next", "other", "same", "far", "near",
            "main", "edge", "front", "middle", "centre", "center", "point", "position", "location", "destination",
@@ -315,14 +318,15 @@ NO_PLACES = {"day", "time", "while", "moment", "minute", "trip", "journey", "wal
              "pick-up", "pickup", "drop-off", "dropoff", "monday", "tuesday", "wednesday", "thursday", "friday",
              "saturday", "sunday", "today", "tonight", "tomorrow", "yesterday", "arvo", "spring", "summer", "autumn",
              "winter", "town", "priority", "priorities", "patrol", "usual", "favourite", "favorite", "favrit",
-             "scavenger", "sounds"}
+             "scavenger", "sounds", "traverse", "bearing", "sequence", "rehearsal", "wedding", "point", "station", "stations",
+             "base", "control"}
 # Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
             "woods", "forest", "line", "lane", "street", "driveway", "boardwalk", "towpath", "footway", "gravel",
             "tarmac", "asphalt", "turf", "route", "bank", "riverbank", "bridleway", "cycleway", "verge", "slope",
             "square", "plaza", "courtyard", "stream", "creek", "river", "cobbles", "cobblestones", "crop", "crops",
-            "headland", "tramlines", "mud", "sand"}
+            "headland", "tramlines", "mud", "sand", "ground", "promenade"}
 # Everyday names of park objects beside the catalogue's: read as nouns even without an article ('bin, then lamp post').
 # (the parser's nouns only: the speller corrects towards the catalogue's words alone)
 PARK_NOUNS = frozenset({"lamp post", "lamp", "street light", "bin", "trash bin", "litter bin", "rubbish bin", "dustbin",
@@ -341,7 +345,9 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "caretaker", "crowd", "crowds", "queue", "queues", "tourists", "tourist", "joggers", "cyclists",
            "passers-by", "grandad", "granddad", "nan", "nana", "lad", "lads", "lass", "class", "pupils", "students",
            "courier", "vet", "manager", "groundsmen", "groundsman", "council", "pairs", "goats", "sheep", "cows",
-           "cattle", "horses", "chickens", "rooster", "hens", "animals", "dogs", "cat", "cats", "ducklings"}
+           "cattle", "horses", "chickens", "rooster", "hens", "animals", "dogs", "cat", "cats", "ducklings", "crew",
+           "crews", "unit", "groom", "bride", "marshal", "marshals", "guests", "planner", "organiser",
+           "organizer", "volunteers", "photographer", "runners", "party", "dispatcher", "surveyor"}
 # Things carried, eaten or done, which name no place ('a photo at the statue', 'see the fish': where they are does).
 THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
@@ -351,7 +357,9 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           "clues", "game", "games", "race", "treasure", "bag", "bags", "luggage", "suitcase", "suitcases", "keys",
           "wallet", "coat", "umbrella", "phone", "walker", "cane", "wheelchair", "crutches", "pram", "buggy",
           "stroller", "battery", "charge", "signal", "spin", "hat", "gloves", "glasses", "pizza", "sacks", "feed",
-          "papers", "wiring", "leaf blower", "cool box", "cooler", "wrong", "favour", "photo"}
+          "papers", "wiring", "leaf blower", "cool box", "cooler", "wrong", "favour", "photo", "permit", "poster",
+          "series", "western", "errand", "drone", "batteries", "jugs", "water", "session", "sky", "clipboard",
+          "toolbox", "bus", "10k", "shot", "box", "boxes", "sunglasses", "jacket", "scarf", "receiver", "meter"}
 # Parts of an object: 'the roof of the cabin', 'the door of the shed' name the object.
 PARTS = {"roof", "roofs", "door", "doors", "wall", "walls", "window", "windows", "base", "foot", "porch", "steps",
          "corner", "front", "back", "top", "bottom"}
@@ -447,8 +455,19 @@ _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "throu
               "nad": "and", "goto": "go to", "nxt": "next", "infront": "in front", "hte": "the", "thn": "then",
               "tehn": "then", "thne": "then", "ot": "to", "da": "the", "tha": "the", "dnt": "don't", "nd": "and",
               "thats": "that's", "omg": "", "kthx": "", "lol": "", "lil": "", "theres": "there's",
-              "r": "are"}
+              "r": "are", "rn": "", "xd": "", "w/": "with", "y": "and", "luego": "then", "despues": "then",
+              "después": "then", "puis": "then", "ensuite": "then", "apres": "then", "après": "then",
+              "vamos": "go", "allez": "go", "al": "to the", "finalmente": "finally", "enfin": "finally"}
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
+# a chat edit: '... the kiosk\n*fountain', 'EDIT: the black gate', 'nvm, the cabin' correct what came before
+_CHAT_EDIT = re.compile(r"(?i)(?:\n\s*\*(?=\S)|\bedit(?: \d)?:\s*(?=(?:no,? )?(?:the|a)\b)|\b(?:actually )?nvm,?\s*(?=the\b))")
+
+
+def _chat_edits(text: str) -> str:
+    """'... the kiosk\n*fountain' (one starred line: not a bulleted list), 'EDIT: the gate', 'nvm, the cabin'."""
+    if text.count("*") > 1:
+        return re.sub(r"(?i)\bedit(?: \d)?:\s*(?=(?:no,? )?(?:the|a)\b)", " , no wait, ", text)
+    return _CHAT_EDIT.sub(" , no wait, ", text)
 
 
 @functools.cache
@@ -808,7 +827,12 @@ _ONE_OF_GROUP = re.compile(r"\bthe (?P<adj>[a-z]+) of the (?:two|three|four|seve
                            r"(?:es|s)\b")
 _NOT_A_WORD_FOR = [(re.compile(r"\b(?:one|a) full (loop|lap|circuit|circle|turn)\b"), r"a \1"),
                    (re.compile(r",? (?:and )?with (?:it|them|that|this) (?:behind|at your back)(?: you)?\b"), " ,"),
-                   (re.compile(r"(?:^|(?<=[.;!?] ))(?:can't|cannot|couldn't|won't|wouldn't) you (?:just )?"), "")]
+                   (re.compile(r"(?:^|(?<=[.;!?] ))(?:can't|cannot|couldn't|won't|wouldn't) you (?:just )?"), ""),
+                   # 'lastly, after X and Y, check Z': the 'after' orders it
+                   (re.compile(r"(?:^|(?<=[.;!?] ))(?:lastly|finally),?\s+(?=after\b)"), ""),
+                   # 'the vehicle shall proceed to X', 'the unit is to halt at X': the robot, named as a subject
+                   (re.compile(r"\bthe (?:autonomous |robotic )?(?:vehicle|robot|unit|rover)\s+(?=(?:shall|is to|"
+                               r"should|must|will)\b)"), "")]
 
 
 def _singular(noun: str) -> str:
@@ -857,7 +881,8 @@ def _symbols(text: str) -> str:
 def clean_text(instruction: str) -> str:
     """The instruction lower-cased, with list markers, bullets, line breaks and arrows as sentence steps, dashes as
     commas, and chat shorthand spelt out."""
-    text = _by_numbers(_unnickname(_symbols(instruction.replace("\u2019", "'").replace("\u2018", "'"))))
+    text = _chat_edits(_symbols(instruction.replace("\u2019", "'").replace("\u2018", "'")))
+    text = _by_numbers(_unnickname(text))
     text = text.lower().replace("\u201c", '"')
     text = _PAREN.sub(_paren, re.sub(r"\s*\((?:waypoint|goal|final|end|stop|start|pass|via|finish|ordered)\)", "",
                                      text))

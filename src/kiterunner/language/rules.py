@@ -86,6 +86,13 @@
    fountain's been drained"), sets the scene; 'of the two cabins, the smaller one' and 'the smaller of the two
    cabins' are 'smaller cabin'; a negated question ("can't you just go to X?") asks for X; 'dest:', 'pts:',
    'excl:' label stops and exclusions.
+10. Also (the ninth round, two more blind batches): crews, guests and other groups, and the robot named as the
+   subject ('the vehicle shall proceed to X'), name no place, nor does a relation to no object ('on a bearing of
+   040') or to people coming along ('w/ the kids'); 'shall be avoided' and 'shall not be approached' avoid; a
+   request reported ('the ranger said to avoid X') is the request; chat edits ('\n*kiosk', 'EDIT: the gate',
+   'nvm, the cabin') correct; a few French and Spanish connectives and 'rn', 'xD', 'w/' are read; an adverb
+   before a participle stays in the name ('the freshly painted gate'); 'lastly, after X, Y' is ordered by the
+   'after'; 'station 1 is X' labels; 'watching out for' avoids.
 """
 
 from __future__ import annotations
@@ -145,6 +152,8 @@ _PAST = {"left", "got", "lost", "saw", "went", "came", "forgot", "found", "took"
          "sat", "ran", "drove", "dropped", "parked", "passed", "visited", "walked"}
 # 'the fountain is off today, so skip it', 'no need to visit them': the one just named is left out
 _LEAVE_OUT = {"skip", "scratch", "no need to visit", "no need to go to", "bypass", "miss out", "leave out"}
+_REPORTING = {"told", "said", "says", "asked", "asks", "wants", "wanted"}  # 'she said to go to the kiosk'
+_GROUP_VERBS = {"gather", "meet", "wait", "eat", "sit", "stand", "play", "work"}  # 'the guests gather at the cabin'
 _LEFT_VERBS = {"left", "dropped", "forgot", "lost", "misplaced", "blew"}
 # past tenses that tell what happened to a thing ('the signpost blew down'), never a name's words
 _STORY_VERBS = {"blew", "broke", "fell", "drove", "gave", "knocked", "took", "came", "went", "ran", "saw", "stood",
@@ -306,11 +315,15 @@ class RuleBasedExtractor(LandmarkExtractor):
         for k in range(1, len(out) - 1):
             if out[k][0] in _STATE_WORDS and out[k - 1][1] == "det" and out[k + 1][1] == "noun":
                 out[k] = (out[k][0], "word", None)  # 'the busy kiosk': part of its name
-            elif out[k][1] == "word" and out[k - 1][0] in PERSONS and out[k][0].endswith(("s", "ed")) \
+            elif out[k][1] == "word" and out[k - 1][0] in PERSONS and (out[k][0].endswith(("s", "ed"))
+                                                                      or out[k][0] in _GROUP_VERBS) \
                     and out[k][0] not in self._lexicon_words:
                 out[k] = (out[k][0], "verb", None)  # 'my mum uses a walker': what a person does
             elif out[k][0] in _STORY_VERBS and out[k][1] == "word" and out[k - 1][1] in ("noun", "word"):
                 out[k] = (out[k][0], "verb", None)  # 'the signpost blew down': no name goes on past its verb
+            elif out[k][1] == "drop" and out[k][0].endswith("ly") and out[k + 1][0].endswith("ed") \
+                    and out[k - 1][1] in ("det", "word"):
+                out[k] = (out[k][0], "word", None)  # 'the newly painted gate': part of its name
             elif out[k][0] in ("halfway", "midway") and out[k + 1][0] == "between" and out[k - 1][1] in ("noun", "word"):
                 out[k] = (out[k][0], "word", None)  # 'the bench halfway between X and Y': its relation
             elif out[k][0] == "following" and out[k + 1][1] == "det" and k + 2 < len(out) \
@@ -532,7 +545,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 # 'the area near the kiosk', 'its trip at the shelter', 'the man at the kiosk': the object is the
                 # qualifier's
                 related = self._related_object(qualifier)
-                if related is None or related[0][-1] in NO_PLACES:
+                if related is None or not related[0] or related[0][-1] in NO_PLACES or related[0][-1].isdigit():
                     return  # ('a picnic on Saturday')
                 name, qualifier = related
                 head = self._head(name)
@@ -554,6 +567,12 @@ class RuleBasedExtractor(LandmarkExtractor):
             if reference:
                 named = listed[-1 if name == ["latter"] else -2]  # 'a kiosk and a fountain; the latter first'
                 name, qualifier, head = named.name.split(), named.qualifier.split(), named.head.split()
+            if qualifier[:1] == ["with"] and (qualifier[-1] in PERSONS or _is_thing(qualifier[-1])):
+                qualifier = []  # 'the guidepost with the kids': who or what comes along is no relation
+            related = self._related_object(qualifier) if qualifier else None
+            if related is not None and related[0] and (related[0][-1] in NO_PLACES or related[0][-1].isdigit()) \
+                    and not self._names_object(related[0]):
+                qualifier = []  # 'the gate on a bearing of 040', 'the kiosk at noon': no object
             mention = _Mention(" ".join(name), " ".join(qualifier), " ".join(head))
             memory["last"] = mention
             if not reference:
@@ -702,6 +721,8 @@ class RuleBasedExtractor(LandmarkExtractor):
 
             if j < len(tokens) and tokens[j][0] in ("she's", "he's", "they're", "she'll", "he'll", "they'll"):
                 return True  # 'she's wearing red': about someone else
+            if any(t[0] in _REPORTING for t in tokens[j:j + 4]):
+                return False  # 'the ranger told us to avoid X', 'my boss said to go to X': the request, reported
             if j + 1 < len(tokens) and tokens[j][0] in _SUBJECTS | {"you"} | PERSONS:
                 verb = tokens[j + 1][0]  # 'you' tells a story in the past only ('last time you went past ...')
                 return verb in _PAST or (verb.endswith("ed") and len(verb) > 4)  # ('somebody left a bag by ...')
