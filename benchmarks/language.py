@@ -1,13 +1,14 @@
 """Landmark extraction benchmark: exact ordered landmark lists on the people-written instruction set (both halves:
 its dev half and its held-out half have been seen while tuning the parser rules), on the project's own
 133-instruction set, on the tuning set (instructions_tuning.json: styles unlike the others, written for the second
-to seventh rounds of parser work, the sixth and seventh rounds' batches by writers blind to the parser, and tuned on
-as a whole)
-and, when they exist, on the three fresh sets
+to ninth rounds of parser work, the sixth to ninth rounds' batches by writers blind to the parser, and tuned on as a
+whole)
+and, when they exist, on the four fresh sets
 (src/kiterunner/language/instructions_fresh.json, written after the second round's tuning, instructions_fresh2.json,
-written and frozen before the third round's, and instructions_fresh3.json, written and frozen before the fourth
-round's by its tuner; none seen while tuning: the honest tests; after the seventh round they have been scored ten,
-eight and six times, by aggregate figures only);
+written and frozen before the third round's, instructions_fresh3.json, written and frozen before the fourth round's by
+its tuner, and instructions_fresh4.json, written blind to the parser and frozen before the eighth round's; none seen
+while tuning: the honest tests; after the ninth round they have been scored twelve, ten, eight and three times, by
+aggregate figures only);
 avoided-landmark recall on the instructions that name landmarks to avoid; the time per instruction.
 
 Targets (issue 13): >= 95% exact on the held-out sets never seen while tuning (every fresh set present; without
