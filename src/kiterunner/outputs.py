@@ -154,11 +154,11 @@ def read_checkpoint_json(directory: str | Path, names: tuple[str, ...], what: st
     return values
 
 
-def read_model_checkpoint(directory: str | Path, config_class, side_files: tuple[str, ...], label: tuple[str, str],
+def read_model_checkpoint(directory: str | Path, config_class, side_files: tuple[str, ...], kind: str,
                           what: str) -> tuple[object, list, dict]:
     """(config, the other JSON side files' values, tensors) of a model's checkpoint folder: CONFIG_FILE read into
-    `config_class` (its validation errors named after the folder), the weights checked finite and labelled
-    `label` (metadata key, value) by the model that wrote them, so that another part's folder is refused by name."""
+    `config_class` (its validation errors named after the folder), the weights checked finite and labelled `kind`
+    (their metadata's "kind") by the model that wrote them, so that another part's folder is refused by name."""
     from safetensors import safe_open
 
     directory = Path(directory)
@@ -169,9 +169,9 @@ def read_model_checkpoint(directory: str | Path, config_class, side_files: tuple
         raise CheckpointError(f"{what} {directory}: {exc}") from None
     tensors = load_weights(directory / WEIGHTS_FILE)
     with safe_open(str(directory / WEIGHTS_FILE), "pt") as f:
-        found = (f.metadata() or {}).get(label[0])
-    if found != label[1]:
-        raise CheckpointError(f"{what} {directory} holds {found or 'unlabelled'} weights, not {label[1]}")
+        found = (f.metadata() or {}).get("kind")
+    if found != kind:
+        raise CheckpointError(f"{what} {directory} holds {found or 'unlabelled'} weights, not {kind}")
     return config, side, tensors
 
 

@@ -278,7 +278,7 @@ class BaselineModel(nn.Module):
 
         what = f"{cls.kind} checkpoint"
         config, (stats,), tensors = read_model_checkpoint(directory, cls.config_class, (NORMALISER_FILE,),
-                                                          ("kind", f"kiterunner-baseline-{cls.kind}"), what)
+                                                          f"kiterunner-baseline-{cls.kind}", what)
         return load_into(cls(config, ActionNormaliser.from_dict(stats)), tensors, f"{what} {directory}")
 
     def parameter_count(self) -> int:

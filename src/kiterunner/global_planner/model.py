@@ -140,8 +140,7 @@ class TraversabilityUNet(nn.Module):
 
         directory = Path(directory)
         config, (stats,), tensors = read_model_checkpoint(directory, GlobalPlannerConfig, (STATS_FILE,),
-                                                          ("kind", "kiterunner-global-planner"),
-                                                          "Global Planner checkpoint")
+                                                          "kiterunner-global-planner", "Global Planner checkpoint")
         try:
             stats = checked_input_stats(stats)
         except ConfigError as exc:

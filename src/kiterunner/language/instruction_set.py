@@ -8,8 +8,8 @@ Two sets ship with the package:
     before the parser was tuned on the other half (both halves have since been seen while tuning);
   * "tuning" (instructions_tuning.json): 4208 instructions in styles unlike the other two, written for the parser's
     second to ninth rounds in batches (the sixth to ninth rounds' by writers who never saw the parser or the
-    other sets), each labelled before the parser was run on it, then tuned on as a whole; it declares itself so (a top-level
-    "all_dev": true: every entry is in split "dev");
+    other sets), each labelled before the parser was run on it, then tuned on as a whole; it declares itself so
+    (a top-level "all_dev": true: every entry is in split "dev");
 and fresh held-out sets may be added:
   * "fresh" (instructions_fresh.json): written by someone else after that tuning and never used for it; it declares
     itself all held out (a top-level "all_heldout": true, which overrides any "split_seed"), and every entry is then
@@ -73,8 +73,9 @@ def packaged_set_path(name: str) -> Path:
 
 def load_instruction_set(path: str | Path | None = None, name: str = "project") -> list[InstructionExample]:
     """Read an instruction set: `path`, else the packaged set `name` ('project', 'people', 'tuning', 'fresh',
-    'fresh2', 'fresh3' or 'fresh4'); checks every entry and the split (the project set's id rule, the people set's seeded draw, or, for a set
-    declaring "all_heldout": true or "all_dev": true, every entry held out or every entry tuned on)."""
+    'fresh2', 'fresh3' or 'fresh4'); checks every entry and the split (the project set's id rule, the people set's
+    seeded draw, or, for a set declaring "all_heldout": true or "all_dev": true, every entry held out or every entry
+    tuned on)."""
     source = packaged_set_path(name) if path is None else Path(path)
     try:
         raw = json.loads(source.read_text("utf-8"))

@@ -139,8 +139,9 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "don't stop at", "do not stop at", "give a wide berth to",
      "avoid going by", "dodge", "dodging", "evade", "evading", "bypass", "ignore", "ignoring",
      "under no circumstances", "on no account", "in no case",
-     "bypassing", "watch out for", "watching out for", "looking out for", "beware of", "be careful of", "careful of", "be careful around",
-     "careful around", "careful near", "be careful near", "careful with", "be careful with", "mind out for",
+     "bypassing", "watch out for", "watching out for", "looking out for", "beware of", "be careful of",
+     "careful of", "be careful around", "careful around", "careful near", "be careful near", "careful with",
+     "be careful with", "mind out for",
      "scratch", "cancel", "forget", "stay from", "keep from", "staying from", "keeping from",
      "avoid going past", "avoid going near", "stay away", "keep away", "don't bother with", "do not bother with",
      "anywhere but", "anything but", "everywhere but", "anywhere except", "anything except", "anywhere other than",
@@ -268,8 +269,8 @@ DIRECTIONS = {"left", "right", "straight", "ahead", "forward", "forwards", "onwa
               "slightly", "hard", "u-turn", "uturn", "left-hand", "right-hand", "sideways", "away", "about",
               "up", "uphill", "downhill", "home", "round", "around", "beyond", "further", "farther", "slowly",
               "carefully", "quickly", "directly", "straightaway"}
-FILLER = {"please", "kindly", "together", "just", "now", "also", "again", "still", "all", "way", "you", "you've", "you're",
-          "you'll", "your", "yourself", "i", "i'd", "i'm", "me", "my", "we", "us", "our", "it", "its", "it's",
+FILLER = {"please", "kindly", "together", "just", "now", "also", "again", "still", "all", "way", "you", "you've",
+          "you're", "you'll", "your", "yourself", "i", "i'd", "i'm", "me", "my", "we", "us", "our", "it", "its", "it's",
           "there", "here", "robot", "ok", "okay", "so", "which", "who", "soon", "too", "even", "very", "bit",
           "while", "whilst", "as", "if", "has", "had", "been", "being", "yes", "hey", "hi", "hello", "thanks", "thank",
           "thx", "pls", "plz", "off", "out", "side", "hand", "them", "they", "where", "what", "hmm", "hm", "um",
@@ -318,8 +319,8 @@ NO_PLACES = {"day", "time", "while", "moment", "minute", "trip", "journey", "wal
              "pick-up", "pickup", "drop-off", "dropoff", "monday", "tuesday", "wednesday", "thursday", "friday",
              "saturday", "sunday", "today", "tonight", "tomorrow", "yesterday", "arvo", "spring", "summer", "autumn",
              "winter", "town", "priority", "priorities", "patrol", "usual", "favourite", "favorite", "favrit",
-             "scavenger", "sounds", "traverse", "bearing", "sequence", "rehearsal", "wedding", "point", "station", "stations",
-             "base", "control"}
+             "scavenger", "sounds", "traverse", "bearing", "sequence", "rehearsal", "wedding", "point", "station",
+             "stations", "base", "control"}
 # Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
@@ -357,9 +358,9 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           "clues", "game", "games", "race", "treasure", "bag", "bags", "luggage", "suitcase", "suitcases", "keys",
           "wallet", "coat", "umbrella", "phone", "walker", "cane", "wheelchair", "crutches", "pram", "buggy",
           "stroller", "battery", "charge", "signal", "spin", "hat", "gloves", "glasses", "pizza", "sacks", "feed",
-          "papers", "wiring", "leaf blower", "cool box", "cooler", "wrong", "favour", "photo", "permit", "poster",
+          "papers", "wiring", "leaf blower", "cool box", "cooler", "wrong", "permit", "poster",
           "series", "western", "errand", "drone", "batteries", "jugs", "water", "session", "sky", "clipboard",
-          "toolbox", "bus", "10k", "shot", "box", "boxes", "sunglasses", "jacket", "scarf", "receiver", "meter"}
+          "toolbox", "bus", "10k", "box", "boxes", "sunglasses", "jacket", "scarf", "receiver", "meter"}
 # Parts of an object: 'the roof of the cabin', 'the door of the shed' name the object.
 PARTS = {"roof", "roofs", "door", "doors", "wall", "walls", "window", "windows", "base", "foot", "porch", "steps",
          "corner", "front", "back", "top", "bottom"}
@@ -413,7 +414,8 @@ _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|\(?[a-h]\)|\(?
                         r"|(?:^|(?<=\s))\d{1,2}-(?=[a-z])")  # '1-gate 2-cabin'
 # 'start: gate; middle - signpost; end: hut': labelled steps of a route
 _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginning|middle|then|next|via|end|finish|goal|"
-                          r"destination|dest|objective|target|checkpoint|final|final stop|last stop|route|route plan|origin|pts|points|"
+                          r"destination|dest|objective|target|checkpoint|final|final stop|last stop|route|route plan|"
+                          r"origin|pts|points|"
                           r"hazards?|dangers?|no-go|no go|excluded|exclude|excl|exclusions?|exclusion zone|keep-out|"
                           r"keep out|"
                           r"forbidden|obstacles? to exclude|avoid set|avoid|no-go zone|off limits|"
@@ -422,9 +424,11 @@ _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginnin
                           r"single goal|intermediate|primary|secondary|init pose|start pose|initial position)"
                           r"\s*[:=\u2013\u2014-]\s+")
 _LABEL_AS = {"start": "start at", "beginning": "start at", "middle": "then", "then": "then", "next": "then",
-             "via": "via", "end": "end at", "finish": "end at", "goal": "end at", "destination": "end at", "dest": "end at",
-             "objective": "end at", "target": "end at", "checkpoint": "via", "final": "end at", "final stop": "end at",
-             "last stop": "end at", "route": "take", "route plan": "take", "pts": "take", "points": "take", "origin": "start at", "hazard": "avoid",
+             "via": "via", "end": "end at", "finish": "end at", "goal": "end at", "destination": "end at",
+             "dest": "end at", "objective": "end at", "target": "end at", "checkpoint": "via", "final": "end at",
+             "final stop": "end at",
+             "last stop": "end at", "route": "take", "route plan": "take", "pts": "take", "points": "take",
+             "origin": "start at", "hazard": "avoid",
              "hazards": "avoid", "danger": "avoid", "dangers": "avoid", "no-go": "avoid", "no go": "avoid",
              **dict.fromkeys(("excluded", "exclude", "excl", "exclusion", "exclusions", "exclusion zone", "keep-out",
                               "keep out",
@@ -460,14 +464,15 @@ _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "throu
               "vamos": "go", "allez": "go", "al": "to the", "finalmente": "finally", "enfin": "finally"}
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
 # a chat edit: '... the kiosk\n*fountain', 'EDIT: the black gate', 'nvm, the cabin' correct what came before
-_CHAT_EDIT = re.compile(r"(?i)(?:\n\s*\*(?=\S)|\bedit(?: \d)?:\s*(?=(?:no,? )?(?:the|a)\b)|\b(?:actually )?nvm,?\s*(?=the\b))")
+_EDIT_LABEL = re.compile(r"(?i)\bedit(?: \d)?:\s*(?=(?:no,? )?(?:the|a)\b)|\b(?:actually )?nvm,?\s*(?=the\b)")
+_STARRED_LINE = re.compile(r"\n\s*\*(?=\S)")
 
 
 def _chat_edits(text: str) -> str:
-    """'... the kiosk\n*fountain' (one starred line: not a bulleted list), 'EDIT: the gate', 'nvm, the cabin'."""
-    if text.count("*") > 1:
-        return re.sub(r"(?i)\bedit(?: \d)?:\s*(?=(?:no,? )?(?:the|a)\b)", " , no wait, ", text)
-    return _CHAT_EDIT.sub(" , no wait, ", text)
+    """'EDIT: the gate', 'nvm, the cabin' and '... the kiosk\n*fountain' (one starred line, not a bulleted list)
+    correct what came before."""
+    text = _EDIT_LABEL.sub(" , no wait, ", text)
+    return _STARRED_LINE.sub(" , no wait, ", text) if text.count("*") == 1 else text
 
 
 @functools.cache
@@ -814,18 +819,21 @@ def _catalogue_words() -> frozenset[str]:
 
 
 # 'and then come back to where you started', 'return to the starting point': back to the start, if one is named
-_BACK_TO_START = re.compile(r"(?:\s*\band\b)?(?:\s*\bthen\b)?(?:\s*\byou\b)?\s*\b(?:come|go|head|get|drive|run|roll|return|"
-                            r"make your way)\s+(?:back\s+)?(?:to\s+)?(?:(?:where|the (?:place|spot|point) where)\s+"
+_BACK_TO_START = re.compile(r"(?:\s*\band\b)?(?:\s*\bthen\b)?(?:\s*\byou\b)?\s*\b(?:come|go|head|get|drive|run|roll|"
+                            r"return|make your way)\s+(?:back\s+)?(?:to\s+)?"
+                            r"(?:(?:where|the (?:place|spot|point) where)\s+"
                             r"(?:you|we|i)\s+(?:started|began|set off|set out|start|begin)|(?<=to )the (?:start|"
                             r"starting point|starting place|beginning))\b")
 
 
 # 'of the two fountains, stop at the bigger one': the one is a fountain; 'the bigger of the two cabins'
-_OF_THE_GROUP = re.compile(r"(?:^|(?<=[.;!?] ))of (?:all )?the (?:two |three |four |several )?(?P<noun>(?:[a-z]+ )?[a-z]+?)(?:es|s)?"
-                           r" ?, (?P<rest>[^.;!?]*?)\bthe (?P<adj>(?:[a-z]+ )?)one\b")
-_ONE_OF_GROUP = re.compile(r"\bthe (?P<adj>[a-z]+) of the (?:two|three|four|several) (?P<noun>(?:[a-z]+ )?[a-z]+?)"
+_OF_THE_GROUP = re.compile(r"(?:^|(?<=[.;!?] ))of (?:all )?the (?:two |three |four |several )?"
+                           r"(?P<noun>(?:[a-z]+ )?[a-z]+?)(?:es|s)? ?, (?P<rest>[^.;!?]*?)"
+                           r"\bthe (?P<adj>(?:[a-z]+ )?)one\b")
+_ONE_OF_GROUP = re.compile(r"\bthe (?P<adj>[a-z]+ )of the (?:two|three|four|several) (?P<noun>(?:[a-z]+ )?[a-z]+?)"
                            r"(?:es|s)\b")
-_NOT_A_WORD_FOR = [(re.compile(r"\b(?:one|a) full (loop|lap|circuit|circle|turn)\b"), r"a \1"),
+# phrasings read as plainer ones
+_REPHRASED = [(re.compile(r"\b(?:one|a) full (loop|lap|circuit|circle|turn)\b"), r"a \1"),
                    (re.compile(r",? (?:and )?with (?:it|them|that|this) (?:behind|at your back)(?: you)?\b"), " ,"),
                    (re.compile(r"(?:^|(?<=[.;!?] ))(?:can't|cannot|couldn't|won't|wouldn't) you (?:just )?"), ""),
                    # 'lastly, after X and Y, check Z': the 'after' orders it
@@ -841,12 +849,17 @@ def _singular(noun: str) -> str:
 
 
 def _grouped(match: re.Match) -> str:
-    return f"{match.group('rest')}the {match.group('adj')}{_singular(match.group('noun'))}"
+    """'[rest] the [adj] [noun]' from either group pattern ('of the two Xs, ... the bigger one', 'the bigger of the
+    two Xs')."""
+    rest = match.group("rest") if "rest" in match.re.groupindex else ""
+    return f"{rest}the {match.group('adj')}{_singular(match.group('noun'))}"
 
 
 def _restructure(text: str) -> str:
-    """Round 7's readings of the cleaned text: reasons and purposes dropped, vague nouns named, things carried
-    dropped, 'or no' as a correction, homophones and stutters, '2nd' as 'second', a list said in reverse."""
+    """Readings of the cleaned text from its structure (rounds 7-9): reasons and purposes dropped, vague nouns
+    named, things carried dropped, 'or no' as a correction, homophones and stutters, '2nd' as 'second', a list said
+    in reverse, a return to where one started, rephrasings (_REPHRASED) and groups ('the smaller of the two
+    cabins')."""
     for pattern, repl in _HOMOPHONES:
         text = pattern.sub(repl, text)
     text = _DIGIT_ORDINAL.sub(lambda m: _ORDINAL_WORDS[m.group(1)], text)
@@ -861,10 +874,9 @@ def _restructure(text: str) -> str:
     text = _RESTATED.sub("", _VAGUE.sub(_vague, text))
     text = _CARRY.sub(_carry, _OR_NO.sub("no wait", text))
     text = _BACK_TO_START.sub(" and back", _REVERSED_LIST.sub(_reverse_list, text))
-    for pattern, repl in _NOT_A_WORD_FOR:
+    for pattern, repl in _REPHRASED:
         text = pattern.sub(repl, text)
-    text = _OF_THE_GROUP.sub(_grouped, text)
-    return _ONE_OF_GROUP.sub(lambda m: f"the {m.group('adj')} {_singular(m.group('noun'))}", text)
+    return _ONE_OF_GROUP.sub(_grouped, _OF_THE_GROUP.sub(_grouped, text))
 
 
 _ARROW_SYMBOLS = re.compile("[\u2190-\u21ff\u27a1\u2794-\u27bf\u2b05-\u2b07\u2b95\U0001f449]")

@@ -78,8 +78,8 @@
    kiosk; a remark on who is there (", someone's in it") is no visit; parenthesised asides naming no object go.
 9. Also (the eighth round, on two more batches written blind to the parser): people's aids, animals, days and
    seasons name no place; a thing left, dropped or lost somewhere and then fetched keeps its place ('I dropped my
-   gloves by the bin. Fetch them': 'gloves by the bin'); arrow signs and pictographs (an arrow emoji, a pin, a flag) are arrows or
-   nothing; 'halfway between X and Y' is a relation; 'N: X', 'WPN=X' and 'X is (N)' number the
+   gloves by the bin. Fetch them': 'gloves by the bin'); arrow signs and pictographs (an arrow emoji, a pin, a
+   flag) are arrows or nothing; 'halfway between X and Y' is a relation; 'N: X', 'WPN=X' and 'X is (N)' number the
    stops; 'come back to where you started' returns to the start, 'back to them' to the last ones; 'skip it' and 'no
    need to visit them' avoid what was just named, and 'X is not the goal' avoids X before the goal's own sentence;
    what happened to a thing, told in the past ('the signpost blew down', 'my bike broke down by the gate', "the
@@ -154,11 +154,11 @@ _PAST = {"left", "got", "lost", "saw", "went", "came", "forgot", "found", "took"
 _LEAVE_OUT = {"skip", "scratch", "no need to visit", "no need to go to", "bypass", "miss out", "leave out"}
 _REPORTING = {"told", "said", "says", "asked", "asks", "wants", "wanted"}  # 'she said to go to the kiosk'
 _GROUP_VERBS = {"gather", "meet", "wait", "eat", "sit", "stand", "play", "work"}  # 'the guests gather at the cabin'
-_LEFT_VERBS = {"left", "dropped", "forgot", "lost", "misplaced", "blew"}
+_LEFT_VERBS = {"left", "dropped", "forgot", "lost", "misplaced", "blew"}  # 'I left my keys on the bench'
 # past tenses that tell what happened to a thing ('the signpost blew down'), never a name's words
 _STORY_VERBS = {"blew", "broke", "fell", "drove", "gave", "knocked", "took", "came", "went", "ran", "saw", "stood",
                 "got", "built", "grew", "threw", "burnt", "burned", "collapsed", "crashed", "toppled", "flooded",
-                "stopped", "started", "happened", "used"}  # 'I left my keys on the bench'
+                "stopped", "started", "happened", "used"}
 # Between 'it' and where it is: 'it should be near the fountain', "it's just past the gate"
 _HEDGES = {"just", "right", "directly", "immediately", "should", "will", "must", "might", "may", "could", "be",
            "probably", "usually", "always"}
@@ -324,7 +324,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif out[k][1] == "drop" and out[k][0].endswith("ly") and out[k + 1][0].endswith("ed") \
                     and out[k - 1][1] in ("det", "word"):
                 out[k] = (out[k][0], "word", None)  # 'the newly painted gate': part of its name
-            elif out[k][0] in ("halfway", "midway") and out[k + 1][0] == "between" and out[k - 1][1] in ("noun", "word"):
+            elif out[k][0] in ("halfway", "midway") and out[k + 1][0] == "between" \
+                    and out[k - 1][1] in ("noun", "word"):
                 out[k] = (out[k][0], "word", None)  # 'the bench halfway between X and Y': its relation
             elif out[k][0] == "following" and out[k + 1][1] == "det" and k + 2 < len(out) \
                     and out[k + 2][1] in ("noun", "word") and (out[k - 1][1] == "noun" or out[k - 1][0].endswith("ed")):
@@ -338,7 +339,6 @@ class RuleBasedExtractor(LandmarkExtractor):
         while end > 2 and (out[end][1] == "drop" or out[end][0] == "please") \
                 and out[end][0] not in ("backwards", "backward"):
             end -= 1  # 'fountain, statue, kiosk, backwards please.'
-
         if end > 1 and out[end][0] in ("backwards", "backward") and out[end - 1][1] == "comma":
             out[end] = (out[end][0], "reverse", None)  # 'phone box, kiosk, statue, backwards.'
         return out
@@ -545,8 +545,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 # 'the area near the kiosk', 'its trip at the shelter', 'the man at the kiosk': the object is the
                 # qualifier's
                 related = self._related_object(qualifier)
-                if related is None or not related[0] or related[0][-1] in NO_PLACES or related[0][-1].isdigit():
-                    return  # ('a picnic on Saturday')
+                if related is None:
+                    return
                 name, qualifier = related
                 head = self._head(name)
             if not self._names_object(name) and not (set(name) & self._lexicon_words) and (
@@ -567,12 +567,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             if reference:
                 named = listed[-1 if name == ["latter"] else -2]  # 'a kiosk and a fountain; the latter first'
                 name, qualifier, head = named.name.split(), named.qualifier.split(), named.head.split()
-            if qualifier[:1] == ["with"] and (qualifier[-1] in PERSONS or _is_thing(qualifier[-1])):
-                qualifier = []  # 'the guidepost with the kids': who or what comes along is no relation
-            related = self._related_object(qualifier) if qualifier else None
-            if related is not None and related[0] and (related[0][-1] in NO_PLACES or related[0][-1].isdigit()) \
-                    and not self._names_object(related[0]):
-                qualifier = []  # 'the gate on a bearing of 040', 'the kiosk at noon': no object
+            if qualifier and self._related_object(qualifier) is None:
+                qualifier = []  # 'the gate on a bearing of 040', 'the guidepost with the kids': relates to no place
             mention = _Mention(" ".join(name), " ".join(qualifier), " ".join(head))
             memory["last"] = mention
             if not reference:
@@ -900,8 +896,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 memory["last"] = memory["positive"] = story["people_at"]
                 continue
             introduced_only = referent is not None and (referent.soft_avoid or any(referent is m for m in scene))
-            fetched = text == "them" and _is_thing(referent.head.split()[-1]) if referent is not None else False
-            if refers_back and text != "it" and not fetched and introduced_only and self._place_of(referent) is not None:
+            # ('... my gloves by the bin. Fetch them': the gloves, not the bin)
+            fetched = referent is not None and text == "them" and _is_thing(referent.head.split()[-1])
+            if refers_back and text != "it" and not fetched and introduced_only \
+                    and self._place_of(referent) is not None:
                 referent = self._place_of(referent)  # 'She left her scarf at the picnic table. Go there.'
             if refers_back and not (st.neg or np) and referent is not None and i + 1 < len(tokens) \
                     and tokens[i + 1][0] == "again":
@@ -1364,11 +1362,19 @@ class RuleBasedExtractor(LandmarkExtractor):
         return any(w in self._nouns or w.rstrip("s") in self._nouns for w in words)
 
     def _related_object(self, qualifier: list[str]) -> tuple[list[str], list[str]] | None:
-        """The object a relation names ('near the kiosk'), as its name and its own qualifier; None if none."""
+        """The object a relation names ('near the kiosk'), as its name and its own qualifier; None if none, or if
+        what it names is no place ('on Saturday', 'on a bearing of 040', 'with the kids')."""
         rest = next((qualifier[n:] for n in (4, 3, 2, 1) if " ".join(qualifier[:n]) in _RELATIONS), qualifier)
         while rest and rest[0] in ARTICLES:
             rest = rest[1:]
-        return self._split(rest) if rest else None
+        if not rest:
+            return None
+        name, own = self._split(rest)
+        if not name or (not self._names_object(name) and (
+                name[-1] in NO_PLACES or name[-1].isdigit()
+                or (qualifier[:1] == ["with"] and (name[-1] in PERSONS or _is_thing(name[-1]))))):
+            return None
+        return name, own
 
     def _place_of(self, thing: _Mention) -> _Mention | None:
         """Where a thing that is no landmark is ('the keys near the slide': the slide), when its qualifier says."""

@@ -416,7 +416,7 @@ class LocalPlanner(nn.Module):
 
         what = "local planner checkpoint"
         config, (stats,), tensors = read_model_checkpoint(directory, LocalPlannerConfig, (NORMALISER_FILE,),
-                                                          ("kind", "kiterunner-local-planner"), what)
+                                                          "kiterunner-local-planner", what)
         if expected_config is not None and config != expected_config:
             diff = {k: (v, expected_config.to_dict()[k]) for k, v in config.to_dict().items()
                     if expected_config.to_dict()[k] != v}
