@@ -1574,7 +1574,7 @@ def test_seventh_round_constructions(parser, instruction, landmarks, avoid):
 
 
 @pytest.mark.parametrize("instruction, landmarks, avoid", [
-    # people, their aids and animals, days and seasons name no place
+    # the eighth round: people, their aids and animals, days and seasons name no place
     ("My dad uses crutches, so take him from the gate to the bench by the kiosk.", ["gate", "bench by the kiosk"],
      []),
     ("Check on the goats near the cabin, then go to the water tank.", ["cabin", "water tank"], []),
@@ -1617,16 +1617,7 @@ def test_seventh_round_constructions(parser, instruction, landmarks, avoid):
     ("pts: hut, shed. excl: tank.", ["hut", "shed"], ["tank"]),
     # a surface kept off goes nowhere
     ("Avoid the cobbles and go to the fountain.", ["fountain"], []),
-])
-def test_eighth_round_constructions(parser, instruction, landmarks, avoid):
-    """Constructions found by the eighth round's two batches (instructions_tuning.json, ids 3419-, each written
-    blind to the parser), tried on sentences in no instruction set."""
-    result = parser.parse(instruction)
-    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
-
-
-@pytest.mark.parametrize("instruction, landmarks, avoid", [
-    # who does what: crews, guests and grooms name no place; the robot named as a subject is no landmark
+    # the ninth round: who does what: crews, guests and grooms name no place; the robot named as a subject is no landmark
     ("The film crew sets up at the fountain; go there, then the gate.", ["fountain", "gate"], []),
     ("The guests gather at the hut, so start there and end at the water tank.", ["hut", "water tank"], []),
     ("The vehicle shall proceed to the kiosk and halt at the statue.", ["kiosk", "statue"], []),
@@ -1654,8 +1645,8 @@ def test_eighth_round_constructions(parser, instruction, landmarks, avoid):
     ("Station 1 is the gate, station 2 the hut.", ["gate", "hut"], []),
     ("Drive to the cabin, watching out for the hay bales.", ["cabin"], ["hay bales"]),
 ])
-def test_ninth_round_constructions(parser, instruction, landmarks, avoid):
-    """Constructions found by the ninth round's two batches (instructions_tuning.json, ids 3814-, each written
-    blind to the parser), tried on sentences in no instruction set."""
+def test_eighth_and_ninth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the eighth and ninth rounds' four batches (instructions_tuning.json, ids 3419-4208,
+    each written blind to the parser), tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
