@@ -1,14 +1,14 @@
 """Landmark extraction benchmark: exact ordered landmark lists on the people-written instruction set (both halves:
 its dev half and its held-out half have been seen while tuning the parser rules), on the project's own
 133-instruction set, on the tuning set (instructions_tuning.json: styles unlike the others, written for the second
-to ninth rounds of parser work, the sixth to ninth rounds' batches by writers blind to the parser, and tuned on as a
+to tenth rounds of parser work, the sixth to tenth rounds' batches by writers blind to the parser, and tuned on as a
 whole)
 and, when they exist, on the five fresh sets
 (src/kiterunner/language/instructions_fresh.json, written after the second round's tuning, instructions_fresh2.json,
 written and frozen before the third round's, instructions_fresh3.json, written and frozen before the fourth round's by
 its tuner, instructions_fresh4.json, written blind to the parser and frozen before the eighth round's, and
 instructions_fresh5.json, written the same way and frozen before the tenth round's; none seen while tuning: the honest
-tests; after the ninth round the first four have been scored twelve, ten, eight and three times, by aggregate figures
+tests; after the tenth round they have been scored thirteen, eleven, nine, four and two times, by aggregate figures
 only);
 avoided-landmark recall on the instructions that name landmarks to avoid; the time per instruction.
 

@@ -1644,9 +1644,30 @@ def test_seventh_round_constructions(parser, instruction, landmarks, avoid):
     # stations and points are labels, not places; 'watching out for' avoids
     ("Station 1 is the gate, station 2 the hut.", ["gate", "hut"], []),
     ("Drive to the cabin, watching out for the hay bales.", ["cabin"], ["hay bales"]),
+    # the tenth round: a sentence about other things names no place; one asking to go does, and a title
+    ('The printer is out of paper again. Head to the kiosk, then the statue.', ['kiosk', 'statue'], []),
+    ('Go to the fountain. Then the windmill.', ['fountain', 'windmill'], []),
+    ('Litter patrol: the kiosk, then the statue.', ['kiosk', 'statue'], []),
+    # on the way back to a place: a stop before returning there; 'whichever X is closer to Y'; formal passives
+    ('Leave from the kiosk, head to the statue, and on the way back to the kiosk stop at the bench.',
+     ['kiosk', 'statue', 'bench', 'kiosk'], []),
+    ('Stop at whichever bench is closer to the gate.', ['bench closer to the gate'], []),
+    ('The kiosk is to be reached first, after which the robot is to be parked at the statue.', ['kiosk', 'statue'], []),
+    # tables, JSON-ish objects and 'key=value' labels
+    ('| order | place |\n|---|---|\n| 2 | kiosk |\n| 1 | gate |', ['gate', 'kiosk'], []),
+    ('| thing | what |\n|---|---|\n| statue | goal |\n| fountain | avoid |', ['statue'], ['fountain']),
+    ('{"start": "gate", "end": "kiosk", "surface": "gravel path"}', ['gate', 'kiosk'], []),
+    ('route: start=kiosk; end=gate', ['kiosk', 'gate'], []),
+    # surfaces, foreign connectives, people, 'drop' as a position noun, 'tell them', 'the latter' of a list
+    ('Keep to the grass strip and go to the kiosk.', ['kiosk'], []),
+    ('Go to the statue, und dann the fountain, danke.', ['statue', 'fountain'], []),
+    ('Skip the kiosk, the judges sit there, and go to the gate.', ['gate'], ['kiosk']),
+    ('The second drop is the kiosk and the first is the gate.', ['gate', 'kiosk'], []),
+    ('The hikers are resting behind the shed. Go to the gate and tell them to come.', ['gate'], []),
+    ('The gate and the slide are on the list. Visit the latter first, then the former.', ['slide', 'gate'], []),
 ])
-def test_eighth_and_ninth_round_constructions(parser, instruction, landmarks, avoid):
-    """Constructions found by the eighth and ninth rounds' four batches (instructions_tuning.json, ids 3419-4208,
+def test_eighth_to_tenth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the eighth to tenth rounds' six batches (instructions_tuning.json, ids 3419-4601,
     each written blind to the parser), tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

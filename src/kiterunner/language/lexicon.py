@@ -108,7 +108,8 @@ _cue("weak", GOAL, "within of", "within", "at", "near",
      "on", "in", "nearby", "across from", "up", "@", "by the side of", "right in front of", "to the left of",
      "to the right of", "on the left of", "on the right of", "left of", "right of")
 _cue("weak", PATH, "by", "under", "beneath", "below", "underneath")
-_cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "farthest from", "right next to")
+_cue("rel", None, "with", "of", "closest to", "nearest to", "furthest from", "farthest from", "right next to",
+     "closer to", "nearer to")
 # what 'at the (far) end of the ...' can be said of
 END_WAYS = ("path", "road", "trail", "street", "lane", "track", "park", "field", "square", "lawn", "meadow", "garden",
              "plaza", "car park")
@@ -327,7 +328,7 @@ SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track"
             "woods", "forest", "line", "lane", "street", "driveway", "boardwalk", "towpath", "footway", "gravel",
             "tarmac", "asphalt", "turf", "route", "bank", "riverbank", "bridleway", "cycleway", "verge", "slope",
             "square", "plaza", "courtyard", "stream", "creek", "river", "cobbles", "cobblestones", "crop", "crops",
-            "headland", "tramlines", "mud", "sand", "ground", "promenade"}
+            "headland", "tramlines", "mud", "sand", "ground", "promenade", "strip", "strips", "rut", "ruts", "edge"}
 # Everyday names of park objects beside the catalogue's: read as nouns even without an article ('bin, then lamp post').
 # (the parser's nouns only: the speller corrects towards the catalogue's words alone)
 PARK_NOUNS = frozenset({"lamp post", "lamp", "street light", "bin", "trash bin", "litter bin", "rubbish bin", "dustbin",
@@ -348,7 +349,9 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "courier", "vet", "manager", "groundsmen", "groundsman", "council", "pairs", "goats", "sheep", "cows",
            "cattle", "horses", "chickens", "rooster", "hens", "animals", "dogs", "cat", "cats", "ducklings", "crew",
            "crews", "unit", "groom", "bride", "marshal", "marshals", "guests", "planner", "organiser",
-           "organizer", "volunteers", "photographer", "runners", "party", "dispatcher", "surveyor"}
+           "organizer", "volunteers", "photographer", "runners", "party", "dispatcher", "surveyor", "judge",
+           "judges", "hiker", "hikers", "mate", "mates", "customer", "customers", "twins", "pigeons", "ducks",
+           "birds"}
 # Things carried, eaten or done, which name no place ('a photo at the statue', 'see the fish': where they are does).
 THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
@@ -421,14 +424,15 @@ _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginnin
                           r"forbidden|obstacles? to exclude|avoid set|avoid|no-go zone|off limits|"
                           r"waypoints?(?: [a-h])?|goals? in sequence|targets? ordered|targets|terminal waypoint|"
                           r"single waypoint|"
-                          r"single goal|intermediate|primary|secondary|init pose|start pose|initial position)"
-                          r"\s*[:=\u2013\u2014-]\s+")
+                          r"single goal|intermediate|primary|secondary|init pose|start pose|initial position|"
+                          r"surface|base)"
+                          r"(?:\s*[:\u2013\u2014-]\s+|\s*=\s*)")
 _LABEL_AS = {"start": "start at", "beginning": "start at", "middle": "then", "then": "then", "next": "then",
              "via": "via", "end": "end at", "finish": "end at", "goal": "end at", "destination": "end at",
              "dest": "end at", "objective": "end at", "target": "end at", "checkpoint": "via", "final": "end at",
              "final stop": "end at",
              "last stop": "end at", "route": "take", "route plan": "take", "pts": "take", "points": "take",
-             "origin": "start at", "hazard": "avoid",
+             "origin": "start at", "hazard": "avoid", "surface": "stay on", "base": "end at",
              "hazards": "avoid", "danger": "avoid", "dangers": "avoid", "no-go": "avoid", "no go": "avoid",
              **dict.fromkeys(("excluded", "exclude", "excl", "exclusion", "exclusions", "exclusion zone", "keep-out",
                               "keep out",
@@ -461,7 +465,9 @@ _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "throu
               "thats": "that's", "omg": "", "kthx": "", "lol": "", "lil": "", "theres": "there's",
               "r": "are", "rn": "", "xd": "", "w/": "with", "y": "and", "luego": "then", "despues": "then",
               "después": "then", "puis": "then", "ensuite": "then", "apres": "then", "après": "then",
-              "vamos": "go", "allez": "go", "al": "to the", "finalmente": "finally", "enfin": "finally"}
+              "vamos": "go", "allez": "go", "al": "to the", "finalmente": "finally", "enfin": "finally",
+              "dann": "then", "und": "and", "zum": "to the", "zur": "to the", "la": "the", "ve": "go",
+              "danach": "then", "zuerst": "first"}
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
 # a chat edit: '... the kiosk\n*fountain', 'EDIT: the black gate', 'nvm, the cabin' correct what came before
 _EDIT_LABEL = re.compile(r"(?i)\bedit(?: \d)?:\s*(?=(?:no,? )?(?:the|a)\b)|\b(?:actually )?nvm,?\s*(?=the\b)")
@@ -840,7 +846,14 @@ _REPHRASED = [(re.compile(r"\b(?:one|a) full (loop|lap|circuit|circle|turn)\b"),
                    (re.compile(r"(?:^|(?<=[.;!?] ))(?:lastly|finally),?\s+(?=after\b)"), ""),
                    # 'the vehicle shall proceed to X', 'the unit is to halt at X': the robot, named as a subject
                    (re.compile(r"\bthe (?:autonomous |robotic )?(?:vehicle|robot|unit|rover)\s+(?=(?:shall|is to|"
-                               r"should|must|will)\b)"), "")]
+                               r"should|must|will)\b)"), ""),
+                   # 'whichever bale is nearer the gate': the bale nearer the gate
+                   (re.compile(r"\bwhichever ((?!is\b)\w+(?: (?!is\b)\w+)?) is (nearer|closer|nearest|closest)\b"),
+                    r"the \1 \2"),
+                   # formal passive: 'the statue is to be passed', 'the robot is to be parked at the gate'
+                   (re.compile(r"\b(?:is|are) to be\b"), "should be"),
+                   (re.compile(r"\b(?:(?:should|must|shall) be|the robot) parked (?=at|by|beside|next to|near|"
+                               r"in front of)\b"), "stop ")]
 
 
 def _singular(noun: str) -> str:
@@ -890,10 +903,56 @@ def _symbols(text: str) -> str:
                    else c for c in text)
 
 
+_TABLE_ROW = re.compile(r"^\s*\|(.*)\|\s*$")
+_TABLE_RULE = re.compile(r"^[\s|:-]+$")
+# what a table's role column says of its row's object, as words the parser reads
+_TABLE_ROLES = {"goal": "finish at", "end": "finish at", "destination": "finish at", "finish": "finish at",
+                "target": "finish at", "stop": "stop at", "start": "start at", "from": "start at", "origin": "start at",
+                "via": "pass", "pass": "pass", "waypoint": "pass", "checkpoint": "pass", "avoid": "avoid",
+                "excluded": "avoid", "exclude": "avoid", "keep-out": "avoid", "keep out": "avoid", "no-go": "avoid",
+                "surface": "stay on", "stay on": "stay on", "way": "stay on", "path": "stay on"}
+
+
+def _tables(text: str) -> str:
+    """A Markdown table ('| stop | object |', '|---|', '| 2 | kiosk |') as the sentences it stands for: a numbered
+    row is a numbered item ('(2) kiosk'), a row with a role ('| kiosk | avoid |') says it ('avoid the kiosk')."""
+    lines = text.split("\n")
+    rows = [(k, [c.strip() for c in m.group(1).split("|")]) for k, line in enumerate(lines)
+            if (m := _TABLE_ROW.match(line))]
+    if len(rows) < 2:
+        return text
+    body = [(k, cells) for k, cells in rows[1:] if not _TABLE_RULE.match("|".join(cells))]
+    said = []
+    for _, cells in body:
+        cells = [c for c in cells if c]
+        number = next((c for c in cells if c.isdigit()), None)
+        role = next((_TABLE_ROLES[c.lower()] for c in cells if c.lower() in _TABLE_ROLES), None)
+        names = [c for c in cells if not c.isdigit() and c.lower() not in _TABLE_ROLES]
+        if not names:
+            continue
+        said.append(f"({number}) {names[0]}" if number is not None and role is None
+                    else f"{role} the {names[0]}" if role is not None else names[0])
+    table = {k for k, _ in rows}
+    numbered = all(s.startswith("(") for s in said)
+    kept = [line for k, line in enumerate(lines) if k not in table]
+    return "\n".join([*kept, (", ".join(said) if numbered else " . ".join(said)) + " ."])
+
+
+_JSON_KEY = re.compile(r'"\s*:')
+
+
+def _json_like(text: str) -> str:
+    """A JSON-ish object ('{"from": "bus stop", "to": "kiosk"}') as its keys and values, labels the parser reads."""
+    stripped = text.strip()
+    if not (stripped.startswith("{") and _JSON_KEY.search(stripped)):
+        return text
+    return re.sub(r'["{}\[\]]', " ", stripped)
+
+
 def clean_text(instruction: str) -> str:
-    """The instruction lower-cased, with list markers, bullets, line breaks and arrows as sentence steps, dashes as
-    commas, and chat shorthand spelt out."""
-    text = _chat_edits(_symbols(instruction.replace("\u2019", "'").replace("\u2018", "'")))
+    """The instruction lower-cased, with tables, list markers, bullets, line breaks and arrows as sentence steps,
+    dashes as commas, and chat shorthand spelt out."""
+    text = _chat_edits(_symbols(_json_like(_tables(instruction.replace("\u2019", "'").replace("\u2018", "'")))))
     text = _by_numbers(_unnickname(text))
     text = text.lower().replace("\u201c", '"')
     text = _PAREN.sub(_paren, re.sub(r"\s*\((?:waypoint|goal|final|end|stop|start|pass|via|finish|ordered)\)", "",

@@ -66,6 +66,10 @@ system: |
     you started": gate, ..., gate). "Of the two cabins, the smaller one" and "the smaller of the two cabins" give
     "smaller cabin"; a count before a plural is kept ("pass the two benches": "two benches"). "The bench halfway
     between the slide and the gate" is one landmark, the relation its qualifier.
+  - A sentence about other things ("the rain has stopped", "any questions, ask Tom") names no landmark, nor
+    does a title before a colon ("Perimeter check: ..."). "Whichever bench is nearer the gate" gives "bench" with
+    "nearer the gate". "Start at the gate, go to the hut, and on the way back to the gate stop at the tank":
+    gate, hut, tank, gate. A table or a JSON-like object lists the stops in its rows and keys.
   Answer with the JSON object only.
 retry: |
   That answer is not valid: {error}. Answer again with only a JSON object of the form

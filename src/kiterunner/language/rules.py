@@ -93,6 +93,13 @@
    'nvm, the cabin') correct; a few French and Spanish connectives and 'rn', 'xD', 'w/' are read; an adverb
    before a participle stays in the name ('the freshly painted gate'); 'lastly, after X, Y' is ordered by the
    'after'; 'station 1 is X' labels; 'watching out for' avoids.
+11. Also (the tenth round, two more blind batches): in an instruction naming the park's objects, a sentence that
+   names none of them and asks to go nowhere is context ('The rain has stopped.', 'Any questions, ask Tom.'), and a
+   title before a colon ('Perimeter check:') names no place; 'on the way back to X, stop at Y' stops at Y before
+   the return; 'whichever X is nearer Y' is 'X nearer Y'; formal passives ('is to be reached', 'the robot parked
+   at X'); Markdown tables, JSON-ish objects and 'key=value' labels are read as the lists and labels they hold; a
+   'tell them' says, it visits no one; 'the latter' of a list presented in an earlier sentence takes its place
+   there; a few German connectives.
 """
 
 from __future__ import annotations
@@ -112,6 +119,7 @@ _RELATIONS = {"near", "next to", "beside", "in front of", "close to", "behind", 
               "under", "beneath", "below", "underneath", "with", "of", "across from", "in", "alongside", "between",
               "halfway between", "midway between",
               "beyond", "nearest", "closest to", "nearest to", "closest", "furthest from", "farthest from",
+              "nearer", "nearer to", "closer to",
               "right next to", "to the left of", "to the right of", "on the left of", "on the right of", "left of",
               "right of",
               "parked by", "parked next to", "at", "overlooking", *RELATION_CUES}
@@ -152,6 +160,7 @@ _PAST = {"left", "got", "lost", "saw", "went", "came", "forgot", "found", "took"
          "sat", "ran", "drove", "dropped", "parked", "passed", "visited", "walked"}
 # 'the fountain is off today, so skip it', 'no need to visit them': the one just named is left out
 _LEAVE_OUT = {"skip", "scratch", "no need to visit", "no need to go to", "bypass", "miss out", "leave out"}
+_TELLING = {"tell", "ask", "remind", "warn", "show", "give", "call", "text", "let"}  # 'tell them': said, not visited
 _REPORTING = {"told", "said", "says", "asked", "asks", "wants", "wanted"}  # 'she said to go to the kiosk'
 _GROUP_VERBS = {"gather", "meet", "wait", "eat", "sit", "stand", "play", "work"}  # 'the guests gather at the cabin'
 _LEFT_VERBS = {"left", "dropped", "forgot", "lost", "misplaced", "blew"}  # 'I left my keys on the bench'
@@ -180,7 +189,14 @@ _POSITIONS = {"one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "first": 1, 
 _CARDINALS = {"one", "two", "three", "four", "five", *(str(n) for n in range(1, 10))}
 _COMES = {"comes", "goes", "is", "lies", "sits"}  # 'and the slide comes in between'
 _GOAL_MODIFIERS = {"final", "last", "actual", "real", "ultimate", "end"}  # "isn't the final destination"
-_POSITION_NOUNS = {"stop", "place", "destination", "visit", "waypoint", "point", "landmark", "location"}
+_POSITION_NOUNS = {"stop", "place", "destination", "visit", "waypoint", "point", "landmark", "location", "drop"}
+# A sentence opening with one of these asks to go somewhere (see _context_dropped).
+_GOING = {"go", "head", "walk", "drive", "move", "proceed", "continue", "take", "bring", "lead", "roll", "return",
+          "travel", "ride", "navigate", "carry", "follow", "guide", "steer", "cruise", "trundle", "wander", "advance",
+          "pop", "nip", "hop", "zip", "dash", "stroll", "jog", "amble", "turn", "bear", "veer", "make your way"}
+_COURTESIES = {"please", "kindly", "ok", "okay", "now", "so", "and", "robot", "hey", "hi", "right", "alright"}
+_BIDDING_CUES = {"seq", "after", "before", "before_ref", "first", "way", "lead", "pin", "neg", "negshort"}
+_PLACING_CUES = {"way", "pin", "first", "before_ref"}
 _CLAUSE_STARTERS = ("verb", "after", "before", "seq", "lead", "neg", "negshort", "offneg", "first", "way", "pin",
                     "before_ref", "but")
 
@@ -202,6 +218,8 @@ class _Mention:
     soft_avoid: bool = False  # avoided only as a stop ('don't stop at X'): a later way past it visits it
     presented: bool = False  # introduced by a 'there is' clause ('there's a bench behind the statue')
     position: int | None = None  # the place in the route a label gives it ('the kiosk is stop two')
+    sentence: int = 0  # the sentence it was named in
+    bidden: bool = False  # its sentence opens with a request to go ('Then the windmill.', 'Drive to the barn.')
 
     @property
     def phrase(self) -> str:
@@ -393,7 +411,8 @@ class RuleBasedExtractor(LandmarkExtractor):
     def parse(self, instruction: str) -> InstructionParse:
         segments, avoid, stay_on, scene = self._clauses(instruction)
         # 'There's a bench by the hedge - stop there.': a scene no later clause refers to is where to go
-        route = self._assemble(segments) or list({m.phrase: m for m in scene}.values())
+        route = self._context_dropped(self._assemble(segments), segments) \
+            or list({m.phrase: m for m in scene}.values())
         if len(route) > 1 and all(m.position is not None for m in route) \
                 and len({m.position for m in route}) == len(route):
             route.sort(key=lambda m: m.position)  # 'the fountain is stop two; the kiosk is stop one'
@@ -410,6 +429,42 @@ class RuleBasedExtractor(LandmarkExtractor):
                 avoided.append(Landmark(m.name, m.qualifier))
         return InstructionParse(tuple(Landmark(m.name, m.qualifier) for m in order), tuple(avoided),
                                 self._surfaces(stay_on))
+
+    def _context_dropped(self, route: list[_Mention], segments: list[list[_Clause]]) -> list[_Mention]:
+        """An instruction naming the park's objects, told inside a longer message: a sentence that names none of
+        them and does not ask to go anywhere is context ('The rain has stopped.', 'We're setting up the charity fun
+        run tomorrow.', 'Any questions, ask Tom.'): what it names is no place of the route. One that asks ('Then the
+        windmill.', 'The scarecrow is the goal.') keeps what it names."""
+        if not any(self._names_object(m.name.split()) for m in route):
+            return route
+        pinned = {id(m) for segment in segments for c in segment if c.pin for _, m in c.phrases}
+        live = {m.sentence for m in route if self._known(m) or m.bidden or id(m) in pinned}
+        return [m for m in route if m.sentence in live]
+
+    def _known(self, mention: _Mention) -> bool:
+        """Whether a landmark's name has a word of the park's lexicon (the catalogue's or everyday park objects)."""
+        words = mention.name.split()
+        return self._names_object(words) or bool(set(words) & self._lexicon_words)
+
+    @staticmethod
+    def _bids(tokens: list[tuple[str, str, int | None]], i: int) -> bool:
+        """Whether the sentence opening at token i asks to go somewhere: its first word (courtesies and fillers
+        aside) is a verb of going or visiting, a sequence word, a preposition of the way or an order marker, or it
+        places what it names on the route ('on the way', 'in that order', 'is the goal')."""
+        j = i
+        while j < len(tokens) and (tokens[j][1] in ("drop", "comma") or tokens[j][0] in _COURTESIES):
+            j += 1
+        if j < len(tokens):
+            text, kind, role = tokens[j]
+            if (kind == "verb" and (role is not None or text in _GOING)) or kind in _BIDDING_CUES or (
+                    kind in ("hard", "prep") and text not in ".;!?"):
+                return True  # 'Then the windmill.', 'To the kiosk next.'
+        for text, kind, _ in tokens[i:]:
+            if text in ".;!?":
+                return False
+            if kind in _PLACING_CUES:
+                return True
+        return False
 
     @staticmethod
     def _as_presented(mention: _Mention, scene: list[_Mention]) -> _Mention:
@@ -438,7 +493,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         avoid: list[_Mention] = []
         scene: list[_Mention] = []
         scene_sentence: dict[int, int] = {}  # the sentence each scene landmark was named in
-        sentences = {"read": 0}
+        sentences = {"read": 0, "bidden": self._bids(tokens, 0), "start": 0}
         listed: list[_Mention] = []  # every landmark read, for 'the former' and 'the latter'
         stay_on: list[str] = []
         np: list[str] = []
@@ -566,6 +621,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             reference = name in (["latter"], ["former"]) and len(listed) >= (1 if name == ["latter"] else 2)
             if reference:
                 named = listed[-1 if name == ["latter"] else -2]  # 'a kiosk and a fountain; the latter first'
+                if named.sentence < sentences["read"]:
+                    unsay(named)  # 'The gate and the slide are on your list. Visit the latter': presented there
                 name, qualifier, head = named.name.split(), named.qualifier.split(), named.head.split()
             if qualifier and self._related_object(qualifier) is None:
                 qualifier = []  # 'the gate on a bearing of 040', 'the guidepost with the kids': relates to no place
@@ -613,6 +670,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             role = st.role
             if role is None:
                 role = st.verb_role if st.verb_role is not None else st.weak
+            mention.sentence, mention.bidden = sentences["read"], sentences["bidden"]
             mention.role = GOAL if role is None else role
             if st.heading:
                 memory["heading"] = mention
@@ -803,6 +861,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             if text in ".;!?":
                 close_np()  # a fallback ends with its sentence
                 sentences["read"] += 1
+                sentences["bidden"], sentences["start"] = self._bids(tokens, i + 1), i + 1
                 plan_b["on"] = story["on"] = False
             elif (i == 0 or tokens[i - 1][0] in ".;!?") and story_ahead(i):
                 st.existential = True  # 'Yesterday I parked my car near the kiosk.': the scene, not the route
@@ -891,7 +950,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             referent = memory["last"]
             goes_there = kind == "way" and text in ("go there", "get there", "head there") and not clause().phrases
             refers_back = (text in ("it", "them", "there") and st.introduced) or goes_there
-            if text in ("them", "him", "her") and st.introduced and not (st.neg or np) and story["people_at"]:
+            if text in ("them", "him", "her") and st.introduced and not (st.neg or np) and story["people_at"] \
+                    and tokens[i - 1][0] not in _TELLING:  # ('... and tell them it's lunchtime': no visit)
                 add_landmark(story["people_at"])  # 'the kids are at the slide; go past the statue and meet them'
                 memory["last"] = memory["positive"] = story["people_at"]
                 continue
@@ -1006,6 +1066,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                     close_np()
                     st.relative = False
                     st.listing = st.listing or text == ":"
+                    if text == ":" and not any(t[1] == "comma" for t in tokens[sentences["start"]:i]):
+                        # 'Perimeter check:', 'For the scarecrow competition:': a title, no place
+                        title = [m for segment in segments for c in segment for _, m in c.phrases
+                                 if m.sentence == sentences["read"]]
+                        if not any(self._names_object(m.name.split()) for m in title):
+                            for m in title:
+                                unsay(m)
                     if c.verbs:  # 'go to the shed, the hut is locked': what follows has its own subject
                         c.verb_mark = len(c.phrases)
                     ahead = next_significant(i)
@@ -1207,7 +1274,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                                                            else None):
                 c = clause()
                 if np and c.opener == "sub" and c.after_comma and not text.endswith(("ing", "ed")) \
-                        and text not in _AUXILIARIES and (c.verbs or (np[-1] in self._nouns
+                        and text not in _AUXILIARIES and (c.verbs or ((np[-1] in self._nouns or np[-1] in self._names)
                                                                       and not text.endswith("s"))):
                     # 'before you go to the cabin check the tank', 'after kiosk go fountain': the fronted clause
                     # ends at a verb (an imperative, not its subject's verb: 'once the kiosk comes into view')
@@ -1444,7 +1511,10 @@ class RuleBasedExtractor(LandmarkExtractor):
             else:
                 # ', after passing the hut,' hangs on what follows; ', having passed the post,' on what it follows
                 enclosed = c.after_comma and c.ends_with_comma and clauses[next_main].phrases
-                host = next_main if enclosed and not c.marker.startswith("having") else prev_main
+                # ', and on the way back to the shelter stop by the fountain': what follows is done on that way
+                on_way = c.kind == "before" and c.after_comma and " way " in f" {c.marker} " \
+                    and clauses[next_main].phrases
+                host = next_main if (enclosed and not c.marker.startswith("having")) or on_way else prev_main
             hosts[k] = host
             if c.kind == "before" and c.refers and not c.phrases:
                 clauses[host].rel = clauses[host].rel or "first"
@@ -1512,7 +1582,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             known = {m.phrase: m for m in placed + pinned}
             in_subordinate: set[str] = set()  # the landmarks this step's subordinate clauses named so far
             for idx, c in enumerate(segment):
-                if c.kind in ("before", "after") and c.phrases and all(m.phrase in known for _, m in c.phrases):
+                back = " back " in f" {c.marker} "  # 'on the way back to the shelter': a return, no anchor
+                if c.kind in ("before", "after") and c.phrases and all(m.phrase in known for _, m in c.phrases) \
+                        and not back:
                     if c.kind == "before":
                         host = next((o for o in segment[idx + 1:] if o.kind == "main" and o.phrases), None)
                         if host is None and idx in hosts and segment[hosts[idx]].phrases:
