@@ -231,6 +231,96 @@ def test_policy_moved_along_its_route_relocalises_and_counts_the_landmarks_passe
     assert len(policy.frames) <= 1  # the view history of the old place was dropped
 
 
+def test_carried_off_the_routes_way_it_plans_around_where_it_was(env_and_task):
+    """An operator carrying the robot to a place beside no route node ahead says the route's way was wrong there:
+    the edges at the graph nodes near where it was are blocked and the route planned anew; carried along the route,
+    nothing is blocked."""
+    policy, _ = _started(env_and_task)
+    f, r = policy.follower, policy.follower.route
+    cfg = f.config
+
+    def aside_of(k: int, sign: float) -> np.ndarray:  # a point beside the route at node k + 2
+        ahead = r.positions[k + 1] - r.positions[k]
+        side = sign * np.array([-ahead[1], ahead[0]]) / max(np.hypot(*ahead), 1e-9)
+        return r.positions[k + 2] + side * 0.5 * (cfg.detour_block_m + cfg.replan_m)
+
+    k, sign = next((k, sign) for k in range(len(r.nodes) - 3) for sign in (1.0, -1.0)
+                   if np.hypot(*(r.positions[k:k + cfg.relocalise_ahead + 1] - aside_of(k, sign)).T).min()
+                   > cfg.detour_block_m)  # where the route does not double back on itself
+    f.current = k
+    f.relocate(r.positions[k + 2], 10.0, came_from=r.positions[k])  # carried on along the route
+    assert not f.blocked and f.plans == 1
+    aside, was = aside_of(k, sign), r.positions[k].copy()
+    f.current = k
+    f.relocate(aside, 20.0, came_from=was)
+    assert f.blocked and f.plans == 2 and "planning around" in " ".join(f.events)
+    near = set(np.flatnonzero(np.hypot(*(f.node_positions - was).T) <= cfg.detour_block_m).tolist())
+    assert all(u in near or v in near for u, v in f.blocked)
+    assert not set(f.route.nodes) & (near - set(np.flatnonzero(
+        np.hypot(*(f.node_positions - aside).T) <= cfg.detour_block_m).tolist()))
+
+
+def _facing(xy: np.ndarray, heading: float, metres: float) -> tuple[float, float, float]:
+    """A pose `metres` before xy (negative: past it), driving along `heading` towards it."""
+    return (*(np.asarray(xy) - metres * np.array([math.cos(heading), math.sin(heading)])), heading)
+
+
+def test_a_landmark_is_passed_at_its_node_by_gps_not_when_the_localiser_reaches_it(env_and_task):
+    """With a fix, a landmark counts as passed (and the last as arrived at) only once its node is within
+    landmark_reach_m, or within landmark_pass_m (arrive_m) and abeam or behind; until then the localised node stays
+    before it, so the subgoal and the Global Planner's goal are the landmark's node. Without a fix, the localiser's
+    index and the distance head decide."""
+    import torch
+
+    policy, _ = _started(env_and_task)
+    f, r = policy.follower, policy.follower.route
+    cfg = f.config
+    first = r.landmark_index[0]
+    assert len(r.landmark_index) >= 2 and first >= 1
+    r.images = torch.arange(len(r.nodes), dtype=torch.float32)[:, None]  # each node's "image" is its index
+    f.distance_fn = lambda context, goals, loc: (goals[:, 0] - first).abs()  # the localiser: "at the landmark"
+    context = torch.zeros(1, 1)
+    f.current = first - 1
+    h = 0.3
+    short = _facing(r.positions[first], h, 0.8 * cfg.landmark_pass_m)  # the node ahead, not yet reached
+    assert 0.8 * cfg.landmark_pass_m > cfg.landmark_reach_m
+    f.localise(context, short, True, 0.0)
+    assert f.passed == 0 and f.current == first - 1 and f.subgoal_index() == first
+    assert np.allclose(f.point_ahead(1000.0), r.positions[first])
+    f.localise(context, _facing(r.positions[first], h, -0.8 * cfg.landmark_pass_m), True, 1.0)  # just past it
+    assert f.passed == 1 and f.current >= first
+    assert not np.allclose(f.point_ahead(1000.0), r.positions[first])
+    f.distance_fn = None
+    while len(r.landmark_index) > 1:  # on to the last landmark through the others' nodes
+        f.current = r.landmark_index[0] - 1
+        f.localise(None, (*r.positions[r.landmark_index[0]], h), True, 2.0)
+    last = r.positions[-1]
+    approach = 0.5 * (cfg.landmark_reach_m + cfg.arrive_m)
+    assert not f.arrived(_facing(last, h, approach), True)  # still ahead, beyond the reach radius
+    assert f.arrived(_facing(last, h, -approach), True)  # abeam or behind
+    assert f.arrived(_facing(last, h + 2.0, 0.9 * cfg.landmark_reach_m), True)  # within reach, any bearing
+    assert not f.arrived(_facing(last, h, -1.1 * cfg.arrive_m), True)
+    # Without a fix: the distance head on the last node.
+    f.distance_fn, f.current = (lambda context, goals, loc: goals[:, 0]), f.last_index
+    f.last_distances = {f.last_index: cfg.arrive_frames + 1.0}
+    assert not f.arrived(_facing(last, h, 0.0), False)
+    f.last_distances = {f.last_index: cfg.arrive_frames}
+    assert f.arrived(_facing(last, h, 100.0), False)
+
+
+def test_without_a_fix_the_localiser_passes_a_landmark(env_and_task):
+    import torch
+
+    policy, _ = _started(env_and_task)
+    f, r = policy.follower, policy.follower.route
+    first = r.landmark_index[0]
+    r.images = torch.arange(len(r.nodes), dtype=torch.float32)[:, None]
+    f.distance_fn = lambda context, goals, loc: (goals[:, 0] - first).abs()
+    f.current = first - 1
+    f.localise(torch.zeros(1, 1), _facing(r.positions[first], 0.0, 50.0), False, 0.0)
+    assert f.current == first and f.passed == 1
+
+
 def _observation_at(policy, o, xy, dt: float) -> Observation:
     lon, lat = policy._gps_to_map.transform(*xy, direction="INVERSE")
     return Observation(o.rgb, np.array([lat, lon, 1.0]), o.heading, o.time + dt)
@@ -263,14 +353,14 @@ def test_the_last_landmark_seen_as_well_as_its_node_sees_it_ends_the_drive(env_a
     for k in range(n - 1):  # matching cycles, one short of enough, then a poorer one: the count starts again
         f.see_last_landmark(good + 0.01, node_s, 10.0 + k)
     f.see_last_landmark(good - 0.02, node_s, 10.0 + n)
-    assert not f.arrived(last)
+    assert not f.arrived(last, True)
     for k in range(n - 1):
         f.see_last_landmark(good + 0.01, node_s, 20.0 + k)
-    assert not f.arrived(last) and f.last_landmark_in_reach(far, True) is None  # out of reach: starts again too
+    assert not f.arrived(last, True) and f.last_landmark_in_reach(far, True) is None  # out of reach: starts again too
     for k in range(n):
-        assert not f.arrived(last)
+        assert not f.arrived(last, True)
         f.see_last_landmark(good + 0.01, node_s, 30.0 + k)
-    assert f.arrived(last) and "sees the last landmark" in f.events[-1]
+    assert f.arrived(last, True) and "sees the last landmark" in f.events[-1]
     assert f.last_landmark_in_reach(last, True) is None  # asked once, not every cycle after
 
 

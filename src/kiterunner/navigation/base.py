@@ -356,7 +356,7 @@ class RouteFollowingPolicy(NavigationPolicy):
         seen = None if blind else f.last_landmark_in_reach(pose, fix_ok)
         if seen is not None:
             f.see_last_landmark(self._view_similarity(o.rgb, seen[0]), seen[1], t)
-        if f.arrived(pose):
+        if f.arrived(pose, fix_ok):
             self._done = True
             return Action.stop(done=True, status="arrived"), None
         sub = f.subgoal_index()

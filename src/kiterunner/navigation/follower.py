@@ -47,14 +47,25 @@ class FollowerConfig:
     gps_jump_m: float = 6.0
     relocalise_m: float = 10.0
     relocalise_ahead: int = 12  # route nodes past the current one that GPS relocalisation may jump to
+    # Carried by an operator to a place further than this from every route node ahead: the route's way was wrong
+    # there; the graph edges within this of where the robot was are blocked and the route planned anew (0: off).
+    detour_block_m: float = 5.0
     replan_m: float = 18.0
     subgoal_ahead: int = 1  # the subgoal is this many route nodes past the localised one
     goal_ahead_m: float = 8.0  # the scoring goal lies this far along the route
-    arrive_m: float = 3.0  # arrived: on the last node and this close to it by GPS
-    # A landmark's node lies next to the landmark (where its views match best): an intermediate one counts as passed
-    # this close by GPS, and the robot heads on to the node after it instead of into the landmark.
+    # A landmark is where its node is, by GPS, not where the localiser's index says: seen from a few nodes before its
+    # node a landmark's view already looks reached, and the robot, steering for the node after it, turned back
+    # short of the landmark on a route out to it and back (the near misses, 8-9 m from landmarks whose nodes lie
+    # 4-6 m from them, of held-out park 1003). So until a landmark's node is reached the localised node stays
+    # before it (the subgoal is the landmark's node) and the Global Planner's goal stays at it. Reached: within
+    # `landmark_reach_m` by GPS, or within `landmark_pass_m` (`arrive_m` for the last landmark) with the node
+    # abeam or behind (the closest the robot comes on its way past); the node itself can lie against the landmark
+    # (the robot heads on to the node after it instead of into the landmark). Without a usable fix, the localiser's
+    # index passes landmarks and the distance head (`arrive_frames`) says when the last one is reached.
+    landmark_reach_m: float = 2.0
     landmark_pass_m: float = 5.0
-    arrive_frames: float = 2.0  # ... or the distance head puts it this few frames away
+    arrive_m: float = 3.0
+    arrive_frames: float = 2.0
     # ... or, once the robot has been carried back from the last stretch (a GPS jump: it hit something there, the
     # landmark itself when GPS puts its node inside it), within `view_m` of the last landmark's node by GPS, when the
     # camera's view matches the landmark's words at least `view_ratio` times as well as that node's own views do (the
@@ -75,7 +86,8 @@ class FollowerConfig:
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ConfigError(f"FollowerConfig.{name} must be a positive integer, got {v!r}")
         for name in ("margin_frames", "margin_m", "gps_timeout_s", "gps_jump_m", "relocalise_m",
-                     "replan_m", "goal_ahead_m", "arrive_m", "landmark_pass_m", "arrive_frames", "turn_in_place_deg",
+                     "replan_m", "goal_ahead_m", "arrive_m", "landmark_reach_m", "landmark_pass_m", "arrive_frames",
+                     "detour_block_m", "turn_in_place_deg",
                      "view_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
@@ -265,6 +277,30 @@ class RouteFollower:
         self.events.append(f"t={t:.0f}s: moved by GPS; relocalised from route node {self.current} to {k}")
         self.current = k
         self._pass_landmarks()
+        if came_from is not None and cfg.detour_block_m > 0 and d.min() > cfg.detour_block_m:
+            self._avoid_where_carried_from(came_from, xy, t)
+
+    def _avoid_where_carried_from(self, came_from: np.ndarray, xy: np.ndarray, t: float) -> None:
+        """Carried off the route to a place beside none of its nodes ahead: the way the route took where the robot
+        was is not the way (an operator brings a robot back to where it should be), so the graph edges at the nodes
+        within `detour_block_m` of there are blocked and the route is planned anew from here; no way round: the
+        route is kept, unblocked."""
+        cfg = self.config
+        near_from = np.hypot(*(self.node_positions - came_from).T) <= cfg.detour_block_m
+        near_here = np.hypot(*(self.node_positions - xy).T) <= cfg.detour_block_m
+        rows = self.adjacency.tocsr()
+        edges = {tuple(sorted((int(u), int(v)))) for u in np.flatnonzero(near_from & ~near_here)
+                 for v in rows.indices[rows.indptr[u]:rows.indptr[u + 1]]} - self.blocked
+        if not edges:
+            return
+        self.blocked |= edges
+        self.events.append(f"t={t:.0f}s: carried off the route's way; planning around the {len(edges)} graph edges "
+                           "where it was")
+        try:
+            self.plan(xy, t)
+        except KiterunnerError:
+            self.blocked -= edges
+            self.events.append(f"t={t:.0f}s: no route around where it was; keeping the route")
 
     # --- localisation --------------------------------------------------------------------------------------
 
@@ -310,14 +346,28 @@ class RouteFollower:
             if nearest != self.current:
                 self.events.append(f"t={t:.0f}s: relocalised from route node {self.current} to {nearest} by GPS")
                 self.current = nearest
-        if len(r.landmark_index) > 1 and fix_ok and \
-                np.hypot(*(r.positions[r.landmark_index[0]] - xy)) <= cfg.landmark_pass_m:
+        if not fix_ok:
+            self._pass_landmarks()
+            return self.current
+        while len(r.landmark_index) > 1 and self.at_node(r.landmark_index[0], pose, cfg.landmark_pass_m):
             self.current = max(self.current, r.landmark_index[0])
-        self._pass_landmarks()
+            r.landmark_index.pop(0)
+            self.passed += 1
+        if len(r.landmark_index) > 1:
+            self.current = min(self.current, max(r.landmark_index[0] - 1, 0))
         return self.current
 
+    def at_node(self, k: int, pose: tuple[float, float, float], radius: float) -> bool:
+        """Route node k reached by GPS: within `landmark_reach_m`, or within `radius` and abeam or behind."""
+        r, cfg = self.route, self.config
+        d = float(np.hypot(*(r.positions[k] - np.array(pose[:2]))))
+        if d <= cfg.landmark_reach_m:
+            return True
+        return d <= radius and float(to_robot_frame(r.positions[k][None], np.array(pose[:2]), pose[2])[0, 0]) <= 0.0
+
     def _pass_landmarks(self) -> None:
-        """Every landmark but the last whose node the localised one has reached is passed."""
+        """Every landmark but the last whose node the localised one has reached is passed (moved by an operator,
+        or localised without GPS)."""
         r = self.route
         while len(r.landmark_index) > 1 and self.current >= r.landmark_index[0]:
             r.landmark_index.pop(0)
@@ -357,27 +407,28 @@ class RouteFollower:
         return min(self.current + self.config.subgoal_ahead, self.last_index)
 
     def point_ahead(self, metres: float) -> np.ndarray:
-        """The route point `metres` of route past the localised node (the last node at most)."""
+        """The route point `metres` of route past the localised node, the next landmark's node at most."""
         r = self.route
-        s = min(r.cumulative[self.current] + metres, r.cumulative[-1])
+        s = min(r.cumulative[self.current] + metres, r.cumulative[r.landmark_index[0]])
         k = int(np.searchsorted(r.cumulative, s, side="right") - 1)
         if k >= self.last_index:
             return r.positions[-1].copy()
         f = (s - r.cumulative[k]) / max(r.cumulative[k + 1] - r.cumulative[k], 1e-9)
         return r.positions[k] + f * (r.positions[k + 1] - r.positions[k])
 
-    def arrived(self, pose: tuple[float, float, float]) -> bool:
-        """Every earlier landmark passed, and the camera has seen the last one (see_last_landmark), or the robot is
-        on the last route node and close to it by GPS or by the distance head."""
+    def arrived(self, pose: tuple[float, float, float], fix_ok: bool) -> bool:
+        """Every earlier landmark passed, and the camera has seen the last one (see_last_landmark), or the last
+        route node is reached by GPS (`at_node`), or without a fix, the robot is localised on it and the distance
+        head puts it `arrive_frames` away at most."""
         if len(self.route.landmark_index) > 1:
             return False
         if self.view_arrived:
             return True
-        if self.current != self.last_index:
-            return False
-        near = np.hypot(*(self.route.positions[-1] - np.array(pose[:2]))) <= self.config.arrive_m
+        if fix_ok:
+            return self.at_node(self.last_index, pose, self.config.arrive_m)
         frames = self.last_distances.get(self.last_index, math.inf)
-        return bool(near or (self.distance_fn is not None and frames <= self.config.arrive_frames))
+        return bool(self.current == self.last_index and self.distance_fn is not None
+                    and frames <= self.config.arrive_frames)
 
 
 def crs_transformer(src_epsg: int, dst_crs) -> Callable[[np.ndarray], np.ndarray]:
