@@ -208,10 +208,11 @@ def test_pose_filter_restarts_at_a_jump_instead_of_smoothing_it():
     assert not f.jumped and f.pose[:2] == (40.0, 5.0)
 
 
-def _started(env_and_task):
-    """A GPS-only policy that has acted once on the task (its route planned), and that first observation."""
+def _started(env_and_task, **follower):
+    """A GPS-only policy (route following configured by `follower`) that has acted once on the task (its route
+    planned), and that first observation."""
     _, obs, task = env_and_task
-    policy = make_policy("gp-only", seed=0, **FAST)
+    policy = make_policy("gp-only", seed=0, **FAST, **({"follower": follower} if follower else {}))
     policy.reset(task)
     o = Observation.from_env(obs)
     policy.act(o)
@@ -260,6 +261,41 @@ def test_carried_off_the_routes_way_it_plans_around_where_it_was(env_and_task):
         np.hypot(*(f.node_positions - aside).T) <= cfg.detour_block_m).tolist()))
 
 
+def _views_seeing(f, place: np.ndarray, j: int, score: float) -> tuple[np.ndarray, np.ndarray]:
+    """(node of each image, similarity [K, n]) where every view looking at `place` (within 30 degrees) scores
+    `score` for landmark j and every other view -1."""
+    node_of = np.concatenate([[u] * len(f.graph.image_headings(u)) for u in range(len(f.graph))])
+    headings = np.concatenate([f.graph.image_headings(u) for u in range(len(f.graph))])
+    to_place = place - f.node_positions[node_of]
+    bearing = np.arctan2(to_place[:, 1], to_place[:, 0])
+    sees = np.abs((bearing - headings + np.pi) % (2 * np.pi) - np.pi) <= np.radians(30)
+    sims = np.full((len(node_of), len(f.landmarks)), -1.0)
+    sims[:, j] = np.where(sees & (np.hypot(*to_place.T) > 1.0), score, -1.0)
+    return node_of, sims
+
+
+def test_a_landmark_is_approached_where_the_views_around_its_node_locate_it(env_and_task):
+    """The views of the nodes around a landmark's matched node that match it vote for where it is: a place further
+    than approach_beyond_m from the node makes the node nearest it the landmark's, and the route goes on there; a
+    place near the node leaves it."""
+    policy, o = _started(env_and_task)
+    f = policy.follower
+    cfg = f.config
+    j = len(f.landmarks) - 1
+    v = f.route.nodes[-1]
+    d = np.hypot(*(f.node_positions - f.node_positions[v]).T)
+    far = int(np.flatnonzero((d > cfg.approach_beyond_m + 2.0) & (d < cfg.approach_radius_m - 2.0))[0])
+    f.view_similarity = _views_seeing(f, f.node_positions[far], j, float(f.similarity[v, j]) + 0.1)
+    u = f._approach_node(v, j)
+    gap = np.hypot(*(f.node_positions[u] - f.node_positions[far]))
+    assert u != v and gap <= 0.5 * d[far]  # (4 views a node: the located place is a few metres off)
+    f.plan(f.route.positions[0], 5.0)
+    assert f.route.nodes[-1] == u and f.route.nodes[f.route.landmark_index[-1]] == u
+    near = int(np.flatnonzero((d > 1.5) & (d < cfg.approach_beyond_m - 2.0))[0])
+    f.view_similarity = _views_seeing(f, f.node_positions[near], j, float(f.similarity[v, j]) + 0.1)
+    assert f._approach_node(v, j) == v
+
+
 def _facing(xy: np.ndarray, heading: float, metres: float) -> tuple[float, float, float]:
     """A pose `metres` before xy (negative: past it), driving along `heading` towards it."""
     return (*(np.asarray(xy) - metres * np.array([math.cos(heading), math.sin(heading)])), heading)
@@ -272,7 +308,7 @@ def test_a_landmark_is_passed_at_its_node_by_gps_not_when_the_localiser_reaches_
     index and the distance head decide."""
     import torch
 
-    policy, _ = _started(env_and_task)
+    policy, _ = _started(env_and_task, approach_radius_m=0.0)  # the route ends at the matched nodes
     f, r = policy.follower, policy.follower.route
     cfg = f.config
     first = r.landmark_index[0]

@@ -124,6 +124,16 @@ def _graph(folder: str, mtime_ns: int) -> TopologicalGraph:
 
 
 @functools.lru_cache(maxsize=16)
+def _view_similarity(folder: str, mtime_ns: int, matcher: str, matcher_path: str | None, landmarks: tuple[str, ...]):
+    """(node of each image, each image's cosine with each landmark) of the graph."""
+    from kiterunner.graph.similarity import image_embeddings
+
+    m = _matcher(matcher, matcher_path)
+    node_of, emb = image_embeddings(_graph(folder, mtime_ns), m)
+    return node_of, emb @ m.encode_texts(list(landmarks)).T
+
+
+@functools.lru_cache(maxsize=16)
 def _similarity(folder: str, mtime_ns: int, matcher: str, matcher_path: str | None, landmarks: tuple[str, ...]):
     from kiterunner.graph.similarity import similarity_matrix
 
@@ -226,7 +236,8 @@ class RouteFollowingPolicy(NavigationPolicy):
             self.graph, self.landmarks, S, nodes, prepare, cfg.follower, cfg.route, cfg.min_match_score,
             distance_fn=planner.predict_distance if planner else None,
             localisation_features=planner.localisation if planner else None,
-            adjacency=self._adjacency(graph_key, nodes), avoid=self.avoid, avoid_similarity=avoid_S)
+            adjacency=self._adjacency(graph_key, nodes), avoid=self.avoid, avoid_similarity=avoid_S,
+            view_similarity=_view_similarity(*graph_key, cfg.matcher, cfg.matcher_path, tuple(self.landmarks)))
         self.pose = PoseFilter(cfg.follower.gps_alpha, cfg.follower.gps_beta, cfg.follower.gps_jump_m)
         span = (planner.context_frames - 1) * planner.context_stride + 1 if planner else 1
         self.frames: deque = deque(maxlen=span)

@@ -64,6 +64,20 @@ class FollowerConfig:
     # index passes landmarks and the distance head (`arrive_frames`) says when the last one is reached.
     landmark_reach_m: float = 2.0
     landmark_pass_m: float = 5.0
+    # The node the VLP matched to a landmark is where its views match best, which can be 8-10 m from a large
+    # landmark (it fills the view from there: training park 902's failures stopped 9-12 m from the last one). So
+    # the landmark is located by the views that see it: each view of a node within `approach_radius_m` of the
+    # matched node that matches the landmark at least the matched node's score less `approach_tolerance` votes,
+    # by its excess, for the ground within `approach_cone_deg` of its heading and `approach_range_m` of its node;
+    # when the most voted place lies further than `approach_beyond_m` from the matched node (success counts within
+    # 8 m), the graph node nearest it is the landmark's, and the route goes on to it (and back, for a landmark on
+    # the way). Chosen on training parks 900-902: of 44 landmarks, the 4 whose matched node lay more
+    # than 8 m from them came within 8 m, none went out (median 3.7 -> 2.8 m); 0 turns it off.
+    approach_radius_m: float = 12.0
+    approach_range_m: float = 15.0
+    approach_cone_deg: float = 40.0
+    approach_tolerance: float = 0.05
+    approach_beyond_m: float = 6.0
     arrive_m: float = 3.0
     arrive_frames: float = 2.0
     # ... or, once the robot has been carried back from the last stretch (a GPS jump: it hit something there, the
@@ -87,7 +101,8 @@ class FollowerConfig:
                 raise ConfigError(f"FollowerConfig.{name} must be a positive integer, got {v!r}")
         for name in ("margin_frames", "margin_m", "gps_timeout_s", "gps_jump_m", "relocalise_m",
                      "replan_m", "goal_ahead_m", "arrive_m", "landmark_reach_m", "landmark_pass_m", "arrive_frames",
-                     "detour_block_m", "turn_in_place_deg",
+                     "detour_block_m", "approach_radius_m", "approach_range_m", "approach_cone_deg",
+                     "approach_tolerance", "approach_beyond_m", "turn_in_place_deg",
                      "view_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
@@ -176,7 +191,8 @@ class RouteFollower:
     a head on images only, given None);
     adjacency: the graph's edge lengths to route on (default: the graph's own; a method with a map may add edges);
     avoid, avoid_similarity: landmarks the instruction says to keep away from and their similarity [N, len(avoid)]:
-    the route pays extra to pass the nodes like them."""
+    the route pays extra to pass the nodes like them; view_similarity: (node of each image [K], each image's cosine
+    with each landmark [K, n]), for the approach to a landmark (None: the route ends at the matched nodes)."""
 
     def __init__(self, graph: TopologicalGraph, landmarks: Sequence[str], similarity: np.ndarray,
                  node_positions: np.ndarray, prepare: Callable[[list[np.ndarray]], torch.Tensor],
@@ -184,8 +200,10 @@ class RouteFollower:
                  min_match_score: float | None = None, distance_fn: DistanceFn | None = None,
                  localisation_features: Callable[[Sequence[Sequence[float] | None]], torch.Tensor] | None = None,
                  adjacency: sparse.spmatrix | None = None, avoid: Sequence[str] = (),
-                 avoid_similarity: np.ndarray | None = None) -> None:
+                 avoid_similarity: np.ndarray | None = None,
+                 view_similarity: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         self.graph = graph
+        self.view_similarity = view_similarity
         self.avoid, self.avoid_similarity = list(avoid), avoid_similarity
         self.landmarks = list(landmarks)
         self.similarity = np.asarray(similarity)
@@ -217,7 +235,7 @@ class RouteFollower:
         ir = route_for_landmarks(self.graph, [self.landmarks[j] for j in todo], self.similarity[:, todo], start,
                                  self.route_config, self.min_match_score, sorted(self.blocked), self.adjacency,
                                  self.avoid, self.avoid_similarity)
-        path = ir.plan.path
+        path, marks = self._approached(list(ir.plan.path), list(ir.plan.landmark_nodes), todo)
         pos = self.node_positions[path]
         headings, images = [], []
         for k, node in enumerate(path):
@@ -231,7 +249,7 @@ class RouteFollower:
             images.append(read_node_image(self.graph.folder / self.graph.node(node).images[best]))
         # The route index of each landmark's node: the first occurrence after the previous landmark's.
         index, k = [], 0
-        for v in ir.plan.landmark_nodes:
+        for v in marks:
             k = path.index(v, k)
             index.append(k)
         self.route = RouteState(list(path), pos, headings, self.prepare(images), index)
@@ -240,6 +258,73 @@ class RouteFollower:
         if self.plans > 1:
             self.events.append(f"t={t:.0f}s: lost the route, replanned from node {start} through "
                                f"{len(todo)} remaining landmark(s)")
+
+    def _approached(self, path: list[int], marks: list[int], columns: list[int]) -> tuple[list[int], list[int]]:
+        """The route and its landmark nodes with each landmark's approach (see FollowerConfig.approach_radius_m):
+        `marks` are the matched nodes of the landmarks in `columns` of the similarity, in route order."""
+        if self.config.approach_radius_m <= 0 or self.view_similarity is None:
+            return path, marks
+        out_path, out_marks, k = list(path), [], 0
+        for n, (v, j) in enumerate(zip(marks, columns)):
+            k = out_path.index(v, k)
+            u = self._approach_node(v, j)
+            way = self._way(v, u) if u != v else None
+            if way is None:
+                out_marks.append(v)
+                continue
+            last = n == len(marks) - 1
+            out_path[k + 1:k + 1] = way[1:] + ([] if last else way[::-1][1:])
+            out_marks.append(u)
+            k += len(way) - 1
+        return out_path, out_marks
+
+    def _approach_node(self, v: int, j: int) -> int:
+        """The graph node nearest where the views around node v locate landmark j (v itself if no view does)."""
+        cfg = self.config
+        node_of, sims = self.view_similarity
+        here = self.node_positions[v]
+        voters = np.flatnonzero(np.hypot(*(self.node_positions - here).T) <= cfg.approach_radius_m)
+        views = np.flatnonzero(np.isin(node_of, voters))
+        weight = sims[views, j] - (float(self.similarity[v, j]) - cfg.approach_tolerance)
+        views, weight = views[weight > 0], weight[weight > 0]
+        if not len(views):
+            return v
+        headings = {u: self.graph.image_headings(int(u)) for u in np.unique(node_of[views])}
+        first = {u: int(np.flatnonzero(node_of == u)[0]) for u in headings}
+        span = cfg.approach_radius_m + cfg.approach_range_m
+        xs = np.arange(-span, span + 1e-9, 0.5)
+        gx, gy = np.meshgrid(xs + here[0], xs + here[1])
+        votes = np.zeros_like(gx)
+        cone = math.radians(cfg.approach_cone_deg)
+        for i, w in zip(views, weight):
+            u = int(node_of[i])
+            h = headings[u][i - first[u]]
+            dx, dy = gx - self.node_positions[u][0], gy - self.node_positions[u][1]
+            dist = np.hypot(dx, dy)
+            off = np.abs((np.arctan2(dy, dx) - h + math.pi) % (2 * math.pi) - math.pi)
+            votes += w * ((off <= cone) & (dist >= 1.0) & (dist <= cfg.approach_range_m))
+        peak = np.unravel_index(int(np.argmax(votes)), votes.shape)
+        place = np.array([gx[peak], gy[peak]])
+        if np.hypot(*(place - here)) <= cfg.approach_beyond_m:
+            return v  # near enough to count as there
+        return int(np.argmin(np.hypot(*(self.node_positions - place).T)))
+
+    def _way(self, v: int, u: int) -> list[int] | None:
+        """The graph's shortest way from node v to node u (nodes, v first), avoiding blocked edges; None if none
+        within four times the approach radius."""
+        from scipy.sparse.csgraph import dijkstra
+
+        adj = self.adjacency.tolil(copy=True) if self.blocked else self.adjacency
+        for a, b in self.blocked:
+            adj[a, b] = adj[b, a] = 0
+        dist, pred = dijkstra(sparse.csr_matrix(adj), indices=v, return_predecessors=True,
+                              limit=4.0 * self.config.approach_radius_m)
+        if not np.isfinite(dist[u]):
+            return None
+        way = [u]
+        while way[-1] != v:
+            way.append(int(pred[way[-1]]))
+        return way[::-1]
 
     def block_ahead(self, xy: np.ndarray, t: float) -> None:
         """The robot is stuck on its way to the next route node: that edge (and the one after it) cannot be driven
