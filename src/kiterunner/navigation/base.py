@@ -133,11 +133,12 @@ def _view_similarity(folder: str, mtime_ns: int, matcher: str, matcher_path: str
     return node_of, emb @ m.encode_texts(list(landmarks)).T
 
 
-@functools.lru_cache(maxsize=16)
 def _similarity(folder: str, mtime_ns: int, matcher: str, matcher_path: str | None, landmarks: tuple[str, ...]):
-    from kiterunner.graph.similarity import similarity_matrix
+    """S [|V|, n]: each node's best view (the view similarities are computed once and kept)."""
+    from kiterunner.graph.similarity import max_over_images
 
-    return similarity_matrix(_graph(folder, mtime_ns), _matcher(matcher, matcher_path), list(landmarks))
+    return max_over_images(*_view_similarity(folder, mtime_ns, matcher, matcher_path, landmarks),
+                           len(_graph(folder, mtime_ns)))
 
 
 def point_along(trajectory: np.ndarray, metres: float) -> tuple[float, float]:

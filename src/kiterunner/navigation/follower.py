@@ -28,7 +28,7 @@ from kiterunner.geo import to_robot_frame
 from kiterunner.graph.graph import TopologicalGraph, read_node_image
 from kiterunner.graph.route import RouteConfig
 from kiterunner.local_planner.data import wrap
-from kiterunner.navigation.route import route_for_landmarks
+from kiterunner.navigation.route import route_for_landmarks, without_edges
 
 
 @dataclass(frozen=True)
@@ -314,9 +314,7 @@ class RouteFollower:
         within four times the approach radius."""
         from scipy.sparse.csgraph import dijkstra
 
-        adj = self.adjacency.tolil(copy=True) if self.blocked else self.adjacency
-        for a, b in self.blocked:
-            adj[a, b] = adj[b, a] = 0
+        adj = without_edges(self.adjacency, sorted(self.blocked))
         dist, pred = dijkstra(sparse.csr_matrix(adj), indices=v, return_predecessors=True,
                               limit=4.0 * self.config.approach_radius_m)
         if not np.isfinite(dist[u]):

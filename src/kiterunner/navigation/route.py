@@ -70,6 +70,16 @@ def unmatched_landmarks(landmarks: Sequence[str], similarity: np.ndarray, thresh
     return [(name, float(b)) for name, b in zip(landmarks, best) if not b >= threshold]
 
 
+def without_edges(adjacency: sparse.spmatrix, edges: Sequence[tuple[int, int]]) -> sparse.spmatrix:
+    """The adjacency with the undirected `edges` taken out (the same matrix when there are none)."""
+    if not edges:
+        return adjacency
+    out = adjacency.tolil(copy=True)
+    for u, v in edges:
+        out[u, v] = out[v, u] = 0
+    return out.tocsr()
+
+
 def route_for_landmarks(graph: TopologicalGraph | None, landmarks: Sequence[str], similarity: np.ndarray, start: int,
                         config: RouteConfig | None = None,
                         min_match_score: float | None = DEFAULT_MIN_MATCH_SCORE,
@@ -87,12 +97,7 @@ def route_for_landmarks(graph: TopologicalGraph | None, landmarks: Sequence[str]
             raise UnmatchedLandmarkError(bad, min_match_score)
     own = graph.adjacency() if graph is not None else adjacency
     adjacency = own if adjacency is None else adjacency
-    if blocked_edges:
-        adjacency = adjacency.tolil()
-        for u, v in blocked_edges:
-            adjacency[u, v] = 0
-            adjacency[v, u] = 0
-        adjacency = adjacency.tocsr()
+    adjacency = without_edges(adjacency, blocked_edges)
     # The matching scores' neighbourhoods are the graph's own (edges added for routing would blur them), the route
     # runs on `adjacency`.
     cfg = config or RouteConfig()
