@@ -61,6 +61,18 @@ def test_summary_groups(records):
     assert gnm["spl_mean"] == pytest.approx(0.6 * 4 / 6)  # failed and crashed trials score 0
 
 
+def test_collisions_counted_by_what_was_hit():
+    events = [{"t": 1.0, "kind": "collision", "x": 0.0, "y": 0.0, "with": "static"},
+              {"t": 2.0, "kind": "off_route", "x": 0.0, "y": 0.0},
+              {"t": 3.0, "kind": "collision", "x": 0.0, "y": 0.0, "with": "pedestrian"},
+              {"t": 4.0, "kind": "collision", "x": 0.0, "y": 0.0, "with": "static"}]
+    old = {**record("kiterunner", "structured", 1, ic=1, pe=1.1, et=100.0),
+           "intervention_events": [{"t": 1.0, "kind": "collision", "x": 0.0, "y": 0.0}]}  # written before "with"
+    rs = [{**record("kiterunner", "structured", 0, ic=4, pe=1.1, et=100.0), "intervention_events": events}, old]
+    stats = summarise(rs)["groups"]["structured"]["kiterunner"]
+    assert stats["collisions_by_what"] == {"pedestrian": 1, "static": 2, "unknown": 1}
+
+
 def test_summary_tests_pair_trials(records):
     t = summarise(records)["tests"]["structured"]["gnm"]
     assert t["pairs"] == 6

@@ -449,6 +449,9 @@ def test_short_trials_of_every_method_end_to_end(small_park):
         assert r["status"] == "ok", r.get("traceback")
         assert r["method"] == name and r["planning_cycles"] > 0 and r["path_length_m"] >= 0
         assert r["execution_time_s"] > 0 and len(r["path"]) >= 2 and r["landmarks"] == len(assets.tasks[0].phrases)
+        for e in r["intervention_events"]:  # a collision says what was hit
+            assert (e["kind"] == "collision") == ("with" in e)
+            assert e.get("with", "static") in {"static", "pedestrian", "vehicle", "terrain", "boundary"}
 
 
 def test_an_unmatched_instruction_is_recorded_as_a_crashed_trial(small_park):

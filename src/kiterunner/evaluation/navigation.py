@@ -16,8 +16,8 @@ task's reach of it) and stopped within reach of the last one.
 
 Trials of one method run in lockstep in one process (`NavigationPolicy.act_batch` batches their network calls);
 `workers` processes split the trials. Every finished trial is appended to OUT/trials*.jsonl at once (a line per
-trial, flushed); a re-run skips the trials already there, and a trial that raises is recorded as crashed with its
-reason while the others go on.
+trial, flushed; a collision event names what was hit); a re-run skips the trials already there, and a trial that
+raises is recorded as crashed with its reason while the others go on.
 """
 
 from __future__ import annotations
@@ -311,7 +311,10 @@ def _advance(cfg: HarnessConfig, t: _Trial, action) -> bool:
         if ev.reset_free:  # else no free place on the route near it: the robot is left where it is
             t.carried_m += math.hypot(rx - x, ry - y)
             env.teleport(rx, ry, ryaw)
-        t.events.append({"t": round(now - t.t_start, 2), "kind": ev.kind, "x": round(x, 2), "y": round(y, 2)})
+        event = {"t": round(now - t.t_start, 2), "kind": ev.kind, "x": round(x, 2), "y": round(y, 2)}
+        if ev.kind == "collision":  # what was hit: "static", "pedestrian", "vehicle", "terrain" or "boundary"
+            event["with"] = info["collided_with"]
+        t.events.append(event)
         # Carried past a landmark's approach point on the route, the robot has passed that landmark.
         passed = np.cumsum(spec.optimal.leg_lengths)
         while t.reached < len(spec.landmark_xy) - 1 and ev.reset_s >= passed[t.reached]:

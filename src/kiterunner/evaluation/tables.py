@@ -79,6 +79,17 @@ def _std(v: Sequence[float]) -> float:
     return float(np.std(v, ddof=1)) if len(v) >= 2 else math.nan
 
 
+def _collisions_by_what(rs: list[dict]) -> dict[str, int]:
+    """Collision interventions counted by what was hit (records written before it was recorded: "unknown")."""
+    counts: dict[str, int] = {}
+    for r in rs:
+        for e in r.get("intervention_events", []):
+            if e["kind"] == "collision":
+                what = e.get("with") or "unknown"
+                counts[what] = counts.get(what, 0) + 1
+    return dict(sorted(counts.items()))
+
+
 def _group_stats(rs: list[dict]) -> dict:
     ic = [r["interventions"] for r in rs]
     pe = [r["pe"] for r in rs if r["pe"] is not None]
@@ -89,6 +100,7 @@ def _group_stats(rs: list[dict]) -> dict:
             "et_mean": _mean(et), "et_std": _std(et),
             "spl_mean": _mean([float(r["spl"]) if succeeded(r) else 0.0 for r in rs]),
             "collisions_mean": _mean([r["collisions"] for r in rs]),
+            "collisions_by_what": _collisions_by_what(rs),
             "compute_ms_median": float(np.median(ms)) if ms else math.nan,
             "crashed": sum(r["status"] == "crashed" for r in rs)}
 
