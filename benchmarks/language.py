@@ -3,13 +3,12 @@ its dev half and its held-out half have been seen while tuning the parser rules)
 133-instruction set, on the tuning set (instructions_tuning.json: styles unlike the others, written for the second
 to tenth rounds of parser work, the sixth to tenth rounds' batches by writers blind to the parser, and tuned on as a
 whole)
-and, when they exist, on the five fresh sets
+and, when they exist, on the six fresh sets
 (src/kiterunner/language/instructions_fresh.json, written after the second round's tuning, instructions_fresh2.json,
 written and frozen before the third round's, instructions_fresh3.json, written and frozen before the fourth round's by
-its tuner, instructions_fresh4.json, written blind to the parser and frozen before the eighth round's, and
-instructions_fresh5.json, written the same way and frozen before the tenth round's; none seen while tuning: the honest
-tests; after the tenth round they have been scored thirteen, eleven, nine, four and two times, by aggregate figures
-only);
+its tuner, instructions_fresh4.json, written blind to the parser and frozen before the eighth round's,
+instructions_fresh5.json, written the same way and frozen before the tenth round's, and instructions_fresh6.json, frozen
+before the eleventh round's; none seen while tuning: the honest tests, scored by aggregate figures only);
 avoided-landmark recall on the instructions that name landmarks to avoid; the time per instruction.
 
 Targets (issue 13): >= 95% exact on the held-out sets never seen while tuning (every fresh set present; without
@@ -41,7 +40,8 @@ FRESH_KEYS = {"fresh held-out set (never seen while tuning)": "fresh",
               "second fresh held-out set (frozen before round 3)": "fresh2",
               "third fresh held-out set (frozen before round 4)": "fresh3",
               "fourth fresh held-out set (frozen before round 8)": "fresh4",
-              "fifth fresh held-out set (frozen before round 10)": "fresh5"}
+              "fifth fresh held-out set (frozen before round 10)": "fresh5",
+              "sixth fresh held-out set (frozen before round 11)": "fresh6"}
 
 
 def _parse(extractor, instruction: str) -> InstructionParse | str:
