@@ -6,8 +6,8 @@ Two sets ship with the package:
   * "people" (instructions_people.json): 384 instructions written in many people's own styles, labelled also with
     the landmarks to avoid and the surfaces to keep to; half held out by a seeded random draw, frozen (committed)
     before the parser was tuned on the other half (both halves have since been seen while tuning);
-  * "tuning" (instructions_tuning.json): 4208 instructions in styles unlike the other two, written for the parser's
-    second to ninth rounds in batches (the sixth to ninth rounds' by writers who never saw the parser or the
+  * "tuning" (instructions_tuning.json): 5000 instructions in styles unlike the other two, written for the parser's
+    second to eleventh rounds in batches (the sixth to eleventh rounds' by writers who never saw the parser or the
     other sets), each labelled before the parser was run on it, then tuned on as a whole; it declares itself so
     (a top-level "all_dev": true: every entry is in split "dev");
 and fresh held-out sets may be added:
