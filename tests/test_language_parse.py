@@ -1673,3 +1673,25 @@ def test_eighth_to_tenth_round_constructions(parser, instruction, landmarks, avo
     each written blind to the parser), tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # a phrase naming no park object, beside ones that do, is a place only where the way's words put it
+    ("Head to the kiosk, count the ducks, then go to the statue.", ["kiosk", "statue"], []),
+    ("Drive to the hut and tell them the delivery is late.", ["hut"], []),
+    ("Go to the boathouse, then the lamppost.", ["boathouse", "lamppost"], []),
+    ("The slide, the swing, and the slide once more.", ["slide", "swing", "slide"], []),
+    # a negation ends where the way goes on ('while you', 'as you', a clause with its own subject)
+    ("Avoid the pond while you drive to the boathouse.", ["boathouse"], ["pond"]),
+    ("Keep away from the fountain as you head to the barn.", ["barn"], ["fountain"]),
+    ("Stay off the lawn while driving to the gate.", ["gate"], []),
+    ("Don't stop at the kiosk, your goal is the gate.", ["gate"], ["kiosk"]),
+    # 'X + Y' lists and 'label = value' steps
+    ("Goal = statue; via = kiosk + bench.", ["kiosk", "bench", "statue"], []),
+    ("Sequence = gate > kiosk > statue", ["gate", "kiosk", "statue"], []),
+])
+def test_eleventh_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the eleventh round's two batches (instructions_tuning.json, ids 4602-5000, each written
+    blind to the parser), tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

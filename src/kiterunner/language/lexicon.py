@@ -417,7 +417,8 @@ _LIST_MARK = re.compile(r"(?:^|(?<=\s))(?:\d{1,2}[.)]|\(\d{1,2}\)|\(?[a-h]\)|\(?
                         r"|(?:^|(?<=\s))\d{1,2}-(?=[a-z])")  # '1-gate 2-cabin'
 # 'start: gate; middle - signpost; end: hut': labelled steps of a route
 _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginning|middle|then|next|via|end|finish|goal|"
-                          r"destination|dest|objective|target|checkpoint|final|final stop|last stop|route|route plan|"
+                          r"destination|final destination|dest|objective|target|checkpoint|final|final stop|last stop|"
+                          r"route|route plan|sequence|order|stops|"
                           r"origin|pts|points|"
                           r"hazards?|dangers?|no-go|no go|excluded|exclude|excl|exclusions?|exclusion zone|keep-out|"
                           r"keep out|"
@@ -430,7 +431,8 @@ _ROUTE_LABEL = re.compile(r"(?:^|(?<=[.;,:!?])|(?<=[.;,:!?] ))\s*(start|beginnin
 _LABEL_AS = {"start": "start at", "beginning": "start at", "middle": "then", "then": "then", "next": "then",
              "via": "via", "end": "end at", "finish": "end at", "goal": "end at", "destination": "end at",
              "dest": "end at", "objective": "end at", "target": "end at", "checkpoint": "via", "final": "end at",
-             "final stop": "end at",
+             "final stop": "end at", "final destination": "end at", "sequence": "take", "order": "take",
+             "stops": "take",
              "last stop": "end at", "route": "take", "route plan": "take", "pts": "take", "points": "take",
              "origin": "start at", "hazard": "avoid", "surface": "stay on", "base": "end at",
              "hazards": "avoid", "danger": "avoid", "dangers": "avoid", "no-go": "avoid", "no go": "avoid",
@@ -452,7 +454,7 @@ _ARROW = re.compile(r"\s*(?:->|=>|\u2192|>+)\s*")
 _DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")
 _TWO_AS_TO = re.compile(r"(?<![\d.])\b2\s+(?=the\b|a\b|an\b)")
 _FOUR_AS_FOR = re.compile(r"(?<![\d.])\b4\s+(?=a\s+(?:bit|while|moment|minute|sec|second)\b)")  # '4 a bit'
-_SEPARATOR = re.compile(r"\s+/\s+|\s*\|\s*")  # 'fountain / kiosk / gate', 'fountain | kiosk'
+_SEPARATOR = re.compile(r"\s+/\s+|\s*\|\s*|\s+\+\s+")  # 'fountain / kiosk / gate', 'fountain | kiosk', 'kiosk + gate'
 
 _QUANTITY = re.compile(r"\b(?:a couple of|a pair of|a few|a bunch of|lots of|a lot of|a number of|"
                        r"several)\s+")

@@ -100,6 +100,12 @@
    at X'); Markdown tables, JSON-ish objects and 'key=value' labels are read as the lists and labels they hold; a
    'tell them' says, it visits no one; 'the latter' of a list presented in an earlier sentence takes its place
    there; a few German connectives.
+12. Also (the eleventh round, two more blind batches): in a sentence that names the park's objects, a phrase naming
+   none is a place only where the way's words put it (a preposition or verb of going, a sequence or order word, a
+   list of places it continues) or where it is does ('the keys by the bench'), else it is what the request is
+   about ('count the coins', 'tell her I am late'); a negation ends at 'while you' / 'as you' / 'while driving' and
+   at a clause with its own subject ('don't stop at X, your goal is Y'); 'X + Y' is a list; 'label = value' steps
+   take the sequence, order, stops and final-destination labels too.
 """
 
 from __future__ import annotations
@@ -220,6 +226,7 @@ class _Mention:
     position: int | None = None  # the place in the route a label gives it ('the kiosk is stop two')
     sentence: int = 0  # the sentence it was named in
     bidden: bool = False  # its sentence opens with a request to go ('Then the windmill.', 'Drive to the barn.')
+    cued: bool = False  # a preposition, verb or word of the way placed it on the route
 
     @property
     def phrase(self) -> str:
@@ -439,12 +446,30 @@ class RuleBasedExtractor(LandmarkExtractor):
             return route
         pinned = {id(m) for segment in segments for c in segment if c.pin for _, m in c.phrases}
         live = {m.sentence for m in route if self._known(m) or m.bidden or id(m) in pinned}
-        return [m for m in route if m.sentence in live]
+        # In a sentence that names them, a phrase naming no park object is a place of the route only if the way's
+        # words place it there ('to the boathouse', 'then the lamppost', 'on the way', 'last'), or where it is
+        # does ('the keys by the bench'); else it is what the request is about ('count the coins', 'for the
+        # history bit', 'wait for the number 12').
+        placed = pinned | {id(m) for segment in segments for c in segment if c.rel or c.marker for _, m in c.phrases}
+        opening = {id(next(m for m in route if m.sentence == k)) for k in {m.sentence for m in route}}
+        return [m for m in route if m.sentence in live and (
+            self._known(m) or m.cued or (m.bidden and id(m) in opening) or id(m) in placed
+            or self._names_object(m.qualifier.split())
+            or bool(set(m.qualifier.split()) & self._lexicon_words))]
 
     def _known(self, mention: _Mention) -> bool:
         """Whether a landmark's name has a word of the park's lexicon (the catalogue's or everyday park objects)."""
         words = mention.name.split()
         return self._names_object(words) or bool(set(words) & self._lexicon_words)
+
+    @staticmethod
+    def _subject_clause(tokens: list[tuple[str, str, int | None]], i: int) -> bool:
+        """Whether a clause with its own subject opens at token i ('..., your goal is the hut', '... - the shelter
+        is where you wait'): a noun phrase, then 'is' or 'are'."""
+        j = i
+        while j < len(tokens) and tokens[j][1] in ("det", "word", "noun"):
+            j += 1
+        return i < j < len(tokens) and tokens[j - 1][1] in ("word", "noun") and tokens[j][0] in ("is", "are")
 
     @staticmethod
     def _bids(tokens: list[tuple[str, str, int | None]], i: int) -> bool:
@@ -499,8 +524,9 @@ class RuleBasedExtractor(LandmarkExtractor):
         np: list[str] = []
         st = _State()
         # ('heading': the last landmark read after 'towards', which a 'but stop at X' leaves a heading only)
-        memory: dict[str, _Mention | None] = {"last": None, "positive": None, "heading": None}
+        memory: dict[str, _Mention | None] = {"last": None, "positive": None, "heading": None, "added": None}
         closed_at = {"positive": -1}  # the token that ended the last landmark's phrase
+        added_at = {"i": -1}  # the token that ended the last landmark's phrase added to the route
         # After a correction, the landmarks before the one it replaced that its further landmarks replace too
         # ('visit the fountain and the kiosk. Actually, make that the statue and the kiosk').
         correcting: dict[str, list[_Mention] | int] = {"earlier": [], "added": 0}
@@ -671,6 +697,15 @@ class RuleBasedExtractor(LandmarkExtractor):
             if role is None:
                 role = st.verb_role if st.verb_role is not None else st.weak
             mention.sentence, mention.bidden = sentences["read"], sentences["bidden"]
+            # a way's word placed it ('to', 'past', 'visit'), or it goes on a list of places ('the kiosk, then the
+            # slide')
+            before, listed_after = memory["added"], all(
+                tokens[k][1] not in ("verb", "prep", "weak") or tokens[k][0] in mention.name.split()
+                for k in range(added_at["i"] + 1, min(i, len(tokens))))
+            mention.cued = role is not None or bool(clause().marker) or (
+                before is not None and before.sentence == mention.sentence and listed_after
+                and (before.cued or self._known(before)))
+            memory["added"], added_at["i"] = mention, i
             mention.role = GOAL if role is None else role
             if st.heading:
                 memory["heading"] = mention
@@ -877,9 +912,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()  # 'go to the kiosk if it's open, otherwise the booth', '... unless there's a queue'
                 plan_b["on"] = True
                 continue
-            elif text == "as" and i + 1 < len(tokens) and tokens[i + 1][0] in ("you", "we") and st.neg:
-                close_np()
-                st.neg = None  # 'steer clear of the fence as you head to the container': the negation ends
+            elif text in ("as", "while", "whilst") and i + 1 < len(tokens) and (st.neg or st.offneg) and (
+                    tokens[i + 1][0] in ("you", "we") or tokens[i + 1][0].endswith("ing")):
+                close_np()  # 'steer clear of the fence as you head to the container', 'keep off the lawn while
+                st.neg, st.offneg = None, False  # driving to the gate': the negation ends, the way goes on
             elif text in ("while", "whilst") and i + 1 < len(tokens) and tokens[i + 1][0] in _SUBJECTS:
                 close_np()
                 st.existential = True  # 'take the little one to the slide while I wait at the bench': not the route
@@ -1077,6 +1113,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                         c.verb_mark = len(c.phrases)
                     ahead = next_significant(i)
                     if st.neg == "short" or (text == ":" and st.neg and clause().avoided) or (
+                            st.neg and text != ":" and self._subject_clause(tokens, i + 1)) or (
                             st.neg and ahead is not None and ahead[1] == "prep" and ahead[2] in (GOAL, START)) or (
                             st.neg and i + 1 < len(tokens) and tokens[i + 1][0] in _INSTEAD_FOCUS):
                         # 'everywhere except the fountain: the kiosk, ...'; ', avoiding X, to Y'; 'no need to visit
@@ -1163,6 +1200,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     c.phrases for c in segments[-2]) and any(c.phrases for c in segments[-3]):
                 close_np()  # 'Head to the fountain. Go past the statue; it's on the way.': before the fountain
                 next(c for c in reversed(segments[-2]) if c.phrases).rel = "way"
+            elif kind == "way" and text.startswith("as you") and (st.neg or st.offneg):
+                close_np()  # 'stay away from the fountain as you go to the kiosk': the negation ends there
+                st.neg, st.offneg = None, False
             elif kind in ("first", "before_ref", "way"):
                 clause().positioned = clause().positioned or bool(np)  # 'the statue first, and ...'
                 said_of_phrase = kind == "before_ref" and (bool(np) or tokens[i - 1][0] in ("comes", "come", "goes",
