@@ -1689,6 +1689,10 @@ def test_eighth_to_tenth_round_constructions(parser, instruction, landmarks, avo
     # 'X + Y' lists and 'label = value' steps
     ("Goal = statue; via = kiosk + bench.", ["kiosk", "bench", "statue"], []),
     ("Sequence = gate > kiosk > statue", ["gate", "kiosk", "statue"], []),
+    # steps numbered out of order; back where it started; detours around what to avoid
+    ("Step 2: the gate. Step 3: the statue. Step 1: the kiosk.", ["kiosk", "gate", "statue"], []),
+    ("Leave from the shed, loop out to the tank, and finish back where you started.", ["shed", "tank", "shed"], []),
+    ("Detour around the fountain and make your way to the kiosk.", ["kiosk"], ["fountain"]),
 ])
 def test_eleventh_round_constructions(parser, instruction, landmarks, avoid):
     """Constructions found by the eleventh round's two batches (instructions_tuning.json, ids 4602-5000, each written

@@ -138,7 +138,8 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      *(f"{keep} {who} {away}" for keep in ("keep", "keeping") for who in ("him", "her", "it", "them", "us", "me")
        for away in ("away from", "well away from", "clear of", "well clear of")), "stay out of", "keep out of",
      "don't stop at", "do not stop at", "give a wide berth to",
-     "avoid going by", "dodge", "dodging", "evade", "evading", "bypass", "ignore", "ignoring",
+     "avoid going by", "dodge", "dodging", "evade", "evading", "bypass", "ignore", "ignoring", "detour around",
+     "detouring around", "make a detour around", "making a detour around",
      "under no circumstances", "on no account", "in no case",
      "bypassing", "watch out for", "watching out for", "looking out for", "beware of", "be careful of",
      "careful of", "be careful around", "careful around", "careful near", "be careful near", "careful with",
@@ -725,10 +726,12 @@ _REVERSE_CUE = re.compile(r"\b(?:read (?:these|them|it) )?(?:bottom-up|bottom up
 _LIST_POSITIONS = re.compile(r"\b(?:before|after|start|begin|first|last|ends?|comes|where|finish|meaning)\b")
 # '(3) monument, (1) entrance gate, (2) pv panel', '3. gate 2. kiosk 1. statue': numbered items in their numbers'
 # order
-# '(3) monument', '3. monument', '3: monument', 'WP3=monument' (a waypoint's number)
-_NUMBERED = re.compile(r"(?:^|(?<=[\s:]))(?:\((?P<a>[1-9])\)|(?P<b>[1-9])[.):]|(?i:wp)(?P<c>[1-9])\s*[=:])\s*"
+# '(3) monument', '3. monument', '3: monument', 'WP3=monument', 'Step 3: monument' (a waypoint's number)
+_NUMBERED = re.compile(r"(?:^|(?<=[\s:]))(?:\((?P<a>[1-9])\)|(?P<b>[1-9])[.):]|(?i:wp)(?P<c>[1-9])\s*[=:]|"
+                       r"(?i:step)\s+(?P<d>[1-9])\s*[:.)])\s*"
                        r"(?P<item>[^,;.\n()=]*?[a-z][^,;.\n()=]*?)"
-                       r"(?P<sep>\s*[,;\n]\s*|\s*\.\s+|\s+(?=\(?[1-9][.):]\s|(?i:wp)[1-9]\s*[=:])|\s*$|(?=\.))")
+                       r"(?P<sep>\s*[,;\n]\s*|\s*\.\s+|\s+(?=\(?[1-9][.):]\s|(?i:wp)[1-9]\s*[=:]|(?i:step)\s+[1-9])|"
+                       r"\s*$|(?=\.))")
 # 'the cabin is (3), the tank is (1)': the number after its item
 _NUMBER_AFTER = re.compile(r"(?:^|(?<=[,;:.]\s)|(?<=[,;]))\s*(?P<item>[A-Za-z][A-Za-z ]*?)\s+(?:is|=)\s*"
                            r"\((?P<n>[1-9])\)(?=\s*[,;.]|\s*$)")
@@ -739,7 +742,7 @@ _HOLD_AT_WAYPOINT = re.compile(r"(?i)\b(?:hold|stop|wait|end|finish|park)\s+(?:a
 def _by_numbers(text: str) -> str:
     text = _HOLD_AT_WAYPOINT.sub("", _NUMBER_AFTER.sub(lambda m: f" ({m.group('n')}) {m.group('item')}", text))
     found = list(_NUMBERED.finditer(text))
-    numbers = [int(m.group("a") or m.group("b") or m.group("c")) for m in found]
+    numbers = [int(m.group("a") or m.group("b") or m.group("c") or m.group("d")) for m in found]
     if len(found) < 2 or sorted(numbers) != list(range(1, len(found) + 1)) or numbers == sorted(numbers) \
             or any(a.end() != b.start() for a, b in zip(found, found[1:])):
         return _WAYPOINT_LABEL.sub(" ", text)  # in order already: 'WP1=kiosk, WP2=gate' is 'kiosk, gate'
@@ -827,8 +830,8 @@ def _catalogue_words() -> frozenset[str]:
 
 
 # 'and then come back to where you started', 'return to the starting point': back to the start, if one is named
-_BACK_TO_START = re.compile(r"(?:\s*\band\b)?(?:\s*\bthen\b)?(?:\s*\byou\b)?\s*\b(?:come|go|head|get|drive|run|roll|"
-                            r"return|make your way)\s+(?:back\s+)?(?:to\s+)?"
+_BACK_TO_START = re.compile(r"(?:\s*\band\b)?(?:\s*\bthen\b)?(?:\s*\byou\b)?\s*(?:\b(?:come|go|head|get|drive|run|roll|"
+                            r"return|make your way|finish|end|end up|arrive|loop)\s+(?:back\s+)?|\bback\s+)(?:to\s+)?"
                             r"(?:(?:where|the (?:place|spot|point) where)\s+"
                             r"(?:you|we|i)\s+(?:started|began|set off|set out|start|begin)|(?<=to )the (?:start|"
                             r"starting point|starting place|beginning))\b")

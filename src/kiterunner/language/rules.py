@@ -105,7 +105,8 @@
    list of places it continues) or where it is does ('the keys by the bench'), else it is what the request is
    about ('count the coins', 'tell her I am late'); a negation ends at 'while you' / 'as you' / 'while driving' and
    at a clause with its own subject ('don't stop at X, your goal is Y'); 'X + Y' is a list; 'label = value' steps
-   take the sequence, order, stops and final-destination labels too.
+   take the sequence, order, stops and final-destination labels too; 'Step 3: X. Step 1: Y.' is ordered by its
+   numbers; 'finish back where you started' returns to the start; 'detour around X' avoids X.
 """
 
 from __future__ import annotations
