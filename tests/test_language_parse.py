@@ -1693,6 +1693,10 @@ def test_eighth_to_tenth_round_constructions(parser, instruction, landmarks, avo
     ("Step 2: the gate. Step 3: the statue. Step 1: the kiosk.", ["kiosk", "gate", "statue"], []),
     ("Leave from the shed, loop out to the tank, and finish back where you started.", ["shed", "tank", "shed"], []),
     ("Detour around the fountain and make your way to the kiosk.", ["kiosk"], ["fountain"]),
+    # fallbacks after 'and', in parentheses, after 'in case', and ending at 'instead' with the route going on
+    ("Go to the shed, and if it is shut, go to the hut instead; then on to the gate.", ["shed", "gate"], []),
+    ("Pass the fountain (if it's busy, use the statue instead) and stop at the kiosk.", ["fountain", "kiosk"], []),
+    ("Visit the slide. In case it is busy, go to the swings instead.", ["slide"], []),
 ])
 def test_eleventh_round_constructions(parser, instruction, landmarks, avoid):
     """Constructions found by the eleventh round's two batches (instructions_tuning.json, ids 4602-5000, each written

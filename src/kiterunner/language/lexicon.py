@@ -709,6 +709,7 @@ _THING_AT = re.compile(r"\b(?:the|your) ((?:[a-z]+ )?[a-z]+) (?:is|are|lies|lie|
                        r"(?: hidden| buried| hid)? (?:at|by|near|under|behind|beside|in|on|next to|inside|underneath)"
                        r"(?: the (?:foot|base|bottom) of)? (?=(?:the|a) )")
 _PAREN = re.compile(r"\(([^()]*)\)")
+_IN_CASE = re.compile(r"\bin (?:the )?case (?:that )?(?=it\b|the\b|you\b|they\b|there\b|this\b|that\b)")  # 'if'
 # 'go to the yellow kiosk, or no, the blue kiosk': a correction
 _OR_NO = re.compile(r"\bor no\b(?! (?:one|need|other|more|longer)\b)")
 _HOMOPHONES = [(re.compile(r"\bgaits?\b"), "gate"), (re.compile(r"\b(straw|hay) bail(s?)\b"), r"\1 bale\2"),
@@ -771,6 +772,8 @@ def _paren(match: re.Match) -> str:
     words = [w.strip(",.;:!?") for w in match.group(1).lower().split()]
     if words and words[-1] == "one" and all(w in adjectives for w in words[:-1]):
         return "(" + " ".join(words[:-1]) + ")"
+    if words and words[0] in ("if", "otherwise", "alternatively", "unless"):
+        return f" , {match.group(1)} , "  # '(if it's closed, use the green gate instead)': a fallback, as a clause
     if not words or any(w in nouns or w in adjectives or w.isdigit() or len(w) == 1 for w in words):
         return match.group(0)
     return " , " if len(words) > 2 else " "
@@ -959,7 +962,7 @@ def clean_text(instruction: str) -> str:
     dashes as commas, and chat shorthand spelt out."""
     text = _chat_edits(_symbols(_json_like(_tables(instruction.replace("\u2019", "'").replace("\u2018", "'")))))
     text = _by_numbers(_unnickname(text))
-    text = text.lower().replace("\u201c", '"')
+    text = _IN_CASE.sub("if ", text.lower().replace("\u201c", '"'))
     text = _PAREN.sub(_paren, re.sub(r"\s*\((?:waypoint|goal|final|end|stop|start|pass|via|finish|ordered)\)", "",
                                      text))
     text = _ASIDE.sub(_aside, _BULLET.sub(" . ", text)).replace("and/or", "and")

@@ -106,7 +106,8 @@
    about ('count the coins', 'tell her I am late'); a negation ends at 'while you' / 'as you' / 'while driving' and
    at a clause with its own subject ('don't stop at X, your goal is Y'); 'X + Y' is a list; 'label = value' steps
    take the sequence, order, stops and final-destination labels too; 'Step 3: X. Step 1: Y.' is ordered by its
-   numbers; 'finish back where you started' returns to the start; 'detour around X' avoids X.
+   numbers; 'finish back where you started' returns to the start; 'detour around X' avoids X; a fallback may
+   follow 'and', stand in parentheses or open with 'in case', and ends at 'instead' when the route goes on.
 """
 
 from __future__ import annotations
@@ -865,7 +866,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             or 'but' when the sentence says 'instead' ('go to the kiosk, but if the queue is long, the booth instead')."""
             mid_sentence = bool(i) and tokens[i - 1][0] not in ".;!?"
             if not any(c.phrases for segment in segments for c in segment) or (
-                    mid_sentence and tokens[i - 1][1] not in ("comma", "but")):
+                    mid_sentence and tokens[i - 1][1] not in ("comma", "but", "and")):
                 return False
             if tokens[i][0] in ("otherwise", "alternatively"):
                 return True
@@ -899,6 +900,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 sentences["read"] += 1
                 sentences["bidden"], sentences["start"] = self._bids(tokens, i + 1), i + 1
                 plan_b["on"] = story["on"] = False
+            elif text == "instead" and plan_b["on"] and i + 1 < len(tokens) and (
+                    tokens[i + 1][1] == "comma" or tokens[i + 1][0] in ("then", "and")):
+                close_np()  # '..., if it is closed, the green kiosk instead, then the bus stop': the route goes on
+                plan_b["on"] = False
             elif (i == 0 or tokens[i - 1][0] in ".;!?") and story_ahead(i):
                 st.existential = True  # 'Yesterday I parked my car near the kiosk.': the scene, not the route
                 story["on"] = True
