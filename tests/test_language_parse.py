@@ -1697,6 +1697,10 @@ def test_eighth_to_tenth_round_constructions(parser, instruction, landmarks, avo
     ("Go to the shed, and if it is shut, go to the hut instead; then on to the gate.", ["shed", "gate"], []),
     ("Pass the fountain (if it's busy, use the statue instead) and stop at the kiosk.", ["fountain", "kiosk"], []),
     ("Visit the slide. In case it is busy, go to the swings instead.", ["slide"], []),
+    # a person named where they are: the place
+    ("Meet Anna at the kiosk, then walk her over to the gate.", ["kiosk", "gate"], []),
+    ("Take the parcel to Dr. Okafor by the fountain.", ["fountain"], []),
+    ("Stop at the kiosk. Then the gate.", ["kiosk", "gate"], []),
 ])
 def test_eleventh_round_constructions(parser, instruction, landmarks, avoid):
     """Constructions found by the eleventh round's two batches (instructions_tuning.json, ids 4602-5000, each written

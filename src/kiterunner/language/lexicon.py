@@ -344,7 +344,8 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "baby", "dog", "partner", "colleague", "teacher", "vendor", "guard", "owner", "folks", "grandmother",
            "grandfather", "grandson", "granddaughter", "aunt", "uncle", "nephew", "niece", "cousin", "neighbour",
            "neighbor", "boss", "everyone", "somebody", "someone", "group", "team", "visitor", "visitors", "farmer",
-           "ranger", "gardener", "driver", "worker", "workers", "staff", "keeper", "warden", "attendant",
+           "ranger", "gardener", "gardeners", "holder", "stallholder", "seller", "driver", "worker", "workers",
+           "staff", "keeper", "warden", "attendant",
            "caretaker", "crowd", "crowds", "queue", "queues", "tourists", "tourist", "joggers", "cyclists",
            "passers-by", "grandad", "granddad", "nan", "nana", "lad", "lads", "lass", "class", "pupils", "students",
            "courier", "vet", "manager", "groundsmen", "groundsman", "council", "pairs", "goats", "sheep", "cows",
@@ -709,6 +710,9 @@ _THING_AT = re.compile(r"\b(?:the|your) ((?:[a-z]+ )?[a-z]+) (?:is|are|lies|lie|
                        r"(?: hidden| buried| hid)? (?:at|by|near|under|behind|beside|in|on|next to|inside|underneath)"
                        r"(?: the (?:foot|base|bottom) of)? (?=(?:the|a) )")
 _PAREN = re.compile(r"\(([^()]*)\)")
+# 'meet Anna at the kiosk', 'to Mr. Patel at the shelter': a person named where they are
+_NAMED_PERSON = re.compile(r"(?:\b(?P<title>Mr|Mrs|Ms|Dr|Prof)\.?\s+)?\b(?P<name>[A-Z][a-z]+)"
+                           r"(?=\s+(?:at|by|near|beside|next to)\s+(?:the|a|an)\b)")
 _IN_CASE = re.compile(r"\bin (?:the )?case (?:that )?(?=it\b|the\b|you\b|they\b|there\b|this\b|that\b)")  # 'if'
 # 'go to the yellow kiosk, or no, the blue kiosk': a correction
 _OR_NO = re.compile(r"\bor no\b(?! (?:one|need|other|more|longer)\b)")
@@ -957,10 +961,21 @@ def _json_like(text: str) -> str:
     return re.sub(r'["{}\[\]]', " ", stripped)
 
 
+def _named_person(match: re.Match) -> str:
+    before = match.string[:match.start()].rstrip()
+    sentence_start = not before or before[-1] in ".!?:;\n"
+    words = _catalogue_words() | {w for n in PARK_NOUNS for w in n.split()}
+    if match.group("name").lower() in words | COLOUR_WORDS | SIZE_WORDS or (
+            sentence_start and not match.group("title")):
+        return match.group(0)  # 'Stop at the kiosk', 'the Kiosk at the gate': no one's name
+    return "the person"
+
+
 def clean_text(instruction: str) -> str:
     """The instruction lower-cased, with tables, list markers, bullets, line breaks and arrows as sentence steps,
     dashes as commas, and chat shorthand spelt out."""
     text = _chat_edits(_symbols(_json_like(_tables(instruction.replace("\u2019", "'").replace("\u2018", "'")))))
+    text = _NAMED_PERSON.sub(_named_person, text)
     text = _by_numbers(_unnickname(text))
     text = _IN_CASE.sub("if ", text.lower().replace("\u201c", '"'))
     text = _PAREN.sub(_paren, re.sub(r"\s*\((?:waypoint|goal|final|end|stop|start|pass|via|finish|ordered)\)", "",

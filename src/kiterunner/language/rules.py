@@ -107,7 +107,8 @@
    at a clause with its own subject ('don't stop at X, your goal is Y'); 'X + Y' is a list; 'label = value' steps
    take the sequence, order, stops and final-destination labels too; 'Step 3: X. Step 1: Y.' is ordered by its
    numbers; 'finish back where you started' returns to the start; 'detour around X' avoids X; a fallback may
-   follow 'and', stand in parentheses or open with 'in case', and ends at 'instead' when the route goes on.
+   follow 'and', stand in parentheses or open with 'in case', and ends at 'instead' when the route goes on; a
+   capitalised name (with or without 'Mr.', 'Dr.') before 'at / by / near the X' is a person there.
 """
 
 from __future__ import annotations
