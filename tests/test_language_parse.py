@@ -1701,6 +1701,9 @@ def test_eighth_to_tenth_round_constructions(parser, instruction, landmarks, avo
     ("Meet Anna at the kiosk, then walk her over to the gate.", ["kiosk", "gate"], []),
     ("Take the parcel to Dr. Okafor by the fountain.", ["fountain"], []),
     ("Stop at the kiosk. Then the gate.", ["kiosk", "gate"], []),
+    # non-native 'after to Y' / 'after you must arrive to Y': then Y
+    ("You go to the shed, after to the tank, after to the gate, finish.", ["shed", "tank", "gate"], []),
+    ("Go to the kiosk, after you pass the fountain.", ["fountain", "kiosk"], []),
 ])
 def test_eleventh_round_constructions(parser, instruction, landmarks, avoid):
     """Constructions found by the eleventh round's two batches (instructions_tuning.json, ids 4602-5000, each written

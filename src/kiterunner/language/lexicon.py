@@ -852,6 +852,8 @@ _ONE_OF_GROUP = re.compile(r"\bthe (?P<adj>[a-z]+ )of the (?:two|three|four|seve
                            r"(?:es|s)\b")
 # phrasings read as plainer ones
 _REPHRASED = [(re.compile(r"\b(?:one|a) full (loop|lap|circuit|circle|turn)\b"), r"a \1"),
+                   # non-native 'go to X, after to Y', 'go first to X, after you must arrive to Y': then
+                   (re.compile(r",\s*after\s+(?=to\b|you (?:must|should|will|have to|go|drive)\b)"), ", then "),
                    (re.compile(r",? (?:and )?with (?:it|them|that|this) (?:behind|at your back)(?: you)?\b"), " ,"),
                    (re.compile(r"(?:^|(?<=[.;!?] ))(?:can't|cannot|couldn't|won't|wouldn't) you (?:just )?"), ""),
                    # 'lastly, after X and Y, check Z': the 'after' orders it

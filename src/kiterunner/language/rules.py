@@ -108,7 +108,8 @@
    take the sequence, order, stops and final-destination labels too; 'Step 3: X. Step 1: Y.' is ordered by its
    numbers; 'finish back where you started' returns to the start; 'detour around X' avoids X; a fallback may
    follow 'and', stand in parentheses or open with 'in case', and ends at 'instead' when the route goes on; a
-   capitalised name (with or without 'Mr.', 'Dr.') before 'at / by / near the X' is a person there.
+   capitalised name (with or without 'Mr.', 'Dr.') before 'at / by / near the X' is a person there; non-native
+   ', after to Y' and ', after you must arrive to Y' go on to Y.
 """
 
 from __future__ import annotations
