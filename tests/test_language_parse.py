@@ -1704,6 +1704,9 @@ def test_eighth_to_tenth_round_constructions(parser, instruction, landmarks, avo
     # non-native 'after to Y' / 'after you must arrive to Y': then Y
     ("You go to the shed, after to the tank, after to the gate, finish.", ["shed", "tank", "gate"], []),
     ("Go to the kiosk, after you pass the fountain.", ["fountain", "kiosk"], []),
+    # 'is your second' as 'is your second stop'; 'the smaller of the two' of a group named before
+    ("The shed is your second, and the gate is your first.", ["gate", "shed"], []),
+    ("There are two benches by the slide; stop at the bigger of the two.", ["bigger bench"], []),
 ])
 def test_eleventh_round_constructions(parser, instruction, landmarks, avoid):
     """Constructions found by the eleventh round's two batches (instructions_tuning.json, ids 4602-5000, each written

@@ -848,10 +848,18 @@ _BACK_TO_START = re.compile(r"(?:\s*\band\b)?(?:\s*\bthen\b)?(?:\s*\byou\b)?\s*(
 _OF_THE_GROUP = re.compile(r"(?:^|(?<=[.;!?] ))of (?:all )?the (?:two |three |four |several )?"
                            r"(?P<noun>(?:[a-z]+ )?[a-z]+?)(?:es|s)? ?, (?P<rest>[^.;!?]*?)"
                            r"\bthe (?P<adj>(?:[a-z]+ )?)one\b")
+# 'there are two water tanks; go to the smaller of the two': the smaller water tank
+_OF_THE_NAMED_GROUP = re.compile(r"\bthere (?:are|were) (?:two|three|four|several) "
+                                 r"(?P<noun>(?:[a-z]+ )?[a-z]+?)(?:es|s)\b"
+                                 r"(?P<mid>[^.!?]*?)\bthe (?P<adj>[a-z]+) of (?:the (?:two|three|four)|them(?: all)?)\b"
+                                 r"(?! [a-z]+s\b)")
 _ONE_OF_GROUP = re.compile(r"\bthe (?P<adj>[a-z]+ )of the (?:two|three|four|several) (?P<noun>(?:[a-z]+ )?[a-z]+?)"
                            r"(?:es|s)\b")
 # phrasings read as plainer ones
 _REPHRASED = [(re.compile(r"\b(?:one|a) full (loop|lap|circuit|circle|turn)\b"), r"a \1"),
+                   # 'the cabin is your second, and the post your third': stops, as 'your second stop'
+                   (re.compile(r"\b((?:is|are) (?:your|the|my|our) (?:first|second|third|fourth|fifth|sixth|last|"
+                               r"final))(?=\s*(?:[,.;!?]|and\b|$))"), r"\1 stop"),
                    # non-native 'go to X, after to Y', 'go first to X, after you must arrive to Y': then
                    (re.compile(r",\s*after\s+(?=to\b|you (?:must|should|will|have to|go|drive)\b)"), ", then "),
                    (re.compile(r",? (?:and )?with (?:it|them|that|this) (?:behind|at your back)(?: you)?\b"), " ,"),
@@ -903,6 +911,8 @@ def _restructure(text: str) -> str:
     text = _BACK_TO_START.sub(" and back", _REVERSED_LIST.sub(_reverse_list, text))
     for pattern, repl in _REPHRASED:
         text = pattern.sub(repl, text)
+    text = _OF_THE_NAMED_GROUP.sub(lambda m: f"{m.group(0)[:m.start('mid') - m.start()]}{m.group('mid')}the "
+                                             f"{m.group('adj')} {m.group('noun')}", text)
     return _ONE_OF_GROUP.sub(_grouped, _OF_THE_GROUP.sub(_grouped, text))
 
 

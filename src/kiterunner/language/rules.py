@@ -109,7 +109,8 @@
    numbers; 'finish back where you started' returns to the start; 'detour around X' avoids X; a fallback may
    follow 'and', stand in parentheses or open with 'in case', and ends at 'instead' when the route goes on; a
    capitalised name (with or without 'Mr.', 'Dr.') before 'at / by / near the X' is a person there; non-native
-   ', after to Y' and ', after you must arrive to Y' go on to Y.
+   ', after to Y' and ', after you must arrive to Y' go on to Y; 'X is your second' is its second stop; 'there are
+   two tanks; go to the smaller of the two' is the smaller tank.
 """
 
 from __future__ import annotations
