@@ -1707,6 +1707,10 @@ def test_eighth_to_tenth_round_constructions(parser, instruction, landmarks, avo
     # 'is your second' as 'is your second stop'; 'the smaller of the two' of a group named before
     ("The shed is your second, and the gate is your first.", ["gate", "shed"], []),
     ("There are two benches by the slide; stop at the bigger of the two.", ["bigger bench"], []),
+    # a landmark named again only as what 'before' / 'after' hangs on is the earlier one, in the anchor's place
+    ("End at the gate; before that the red kiosk, and before the kiosk the statue.", ["statue", "red kiosk", "gate"],
+     []),
+    ("Go to the yellow slide, then the kiosk, then the slide again.", ["yellow slide", "kiosk", "slide"], []),
 ])
 def test_eleventh_round_constructions(parser, instruction, landmarks, avoid):
     """Constructions found by the eleventh round's two batches (instructions_tuning.json, ids 4602-5000, each written

@@ -110,7 +110,9 @@
    follow 'and', stand in parentheses or open with 'in case', and ends at 'instead' when the route goes on; a
    capitalised name (with or without 'Mr.', 'Dr.') before 'at / by / near the X' is a person there; non-native
    ', after to Y' and ', after you must arrive to Y' go on to Y; 'X is your second' is its second stop; 'there are
-   two tanks; go to the smaller of the two' is the smaller tank.
+   two tanks; go to the smaller of the two' is the smaller tank; a landmark named again, less exactly, only as what
+   a 'before' / 'after' clause hangs on ('before that the yellow slide, and before the slide the post') is the
+   earlier one, which moves to the anchor's place.
 """
 
 from __future__ import annotations
@@ -423,7 +425,7 @@ class RuleBasedExtractor(LandmarkExtractor):
     def parse(self, instruction: str) -> InstructionParse:
         segments, avoid, stay_on, scene = self._clauses(instruction)
         # 'There's a bench by the hedge - stop there.': a scene no later clause refers to is where to go
-        route = self._context_dropped(self._assemble(segments), segments) \
+        route = self._anchors_restated(self._context_dropped(self._assemble(segments), segments), segments) \
             or list({m.phrase: m for m in scene}.values())
         if len(route) > 1 and all(m.position is not None for m in route) \
                 and len({m.position for m in route}) == len(route):
@@ -441,6 +443,25 @@ class RuleBasedExtractor(LandmarkExtractor):
                 avoided.append(Landmark(m.name, m.qualifier))
         return InstructionParse(tuple(Landmark(m.name, m.qualifier) for m in order), tuple(avoided),
                                 self._surfaces(stay_on))
+
+    @staticmethod
+    def _anchors_restated(route: list[_Mention], segments: list[list[_Clause]]) -> list[_Mention]:
+        """'..., before that the yellow slide, and before the slide the red road post': a landmark named again only
+        as what a 'before' / 'after' clause hangs on is the earlier one, which takes the anchor's place in the
+        order (the anchor's step is where the relation put it)."""
+        anchors = {id(c.phrases[0][1]) for segment in segments for c in segment
+                   if c.kind in ("after", "before") and c.marker and len(c.phrases) == 1}
+        out = list(route)
+        for m in route:
+            if id(m) not in anchors or m.qualifier:
+                continue
+            words, at = set(m.name.split()), out.index(m)
+            earlier = next((k for k, e in enumerate(out[:at]) if words < set(e.name.split())
+                            and m.head.split()[-1] in e.name.split()), None)
+            if earlier is not None:
+                out[at] = out[earlier]
+                del out[earlier]
+        return out
 
     def _context_dropped(self, route: list[_Mention], segments: list[list[_Clause]]) -> list[_Mention]:
         """An instruction naming the park's objects, told inside a longer message: a sentence that names none of
