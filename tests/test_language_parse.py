@@ -1711,6 +1711,11 @@ def test_eighth_to_tenth_round_constructions(parser, instruction, landmarks, avo
     ("End at the gate; before that the red kiosk, and before the kiosk the statue.", ["statue", "red kiosk", "gate"],
      []),
     ("Go to the yellow slide, then the kiosk, then the slide again.", ["yellow slide", "kiosk", "slide"], []),
+    # 'X, yeah the orange X' says X more exactly; 'stop at the last one' of a list of single places is its last
+    ("Then the slide, yeah the orange slide.", ["orange slide"], []),
+    ("Route: red gate, green gate, black gate, and stop at the last one.", ["red gate", "green gate", "black gate"],
+     []),
+    ("Go past all the hay bales and stop at the last one.", ["hay bales", "last hay bale"], []),
 ])
 def test_eleventh_round_constructions(parser, instruction, landmarks, avoid):
     """Constructions found by the eleventh round's two batches (instructions_tuning.json, ids 4602-5000, each written

@@ -112,7 +112,8 @@
    ', after to Y' and ', after you must arrive to Y' go on to Y; 'X is your second' is its second stop; 'there are
    two tanks; go to the smaller of the two' is the smaller tank; a landmark named again, less exactly, only as what
    a 'before' / 'after' clause hangs on ('before that the yellow slide, and before the slide the post') is the
-   earlier one, which moves to the anchor's place.
+   earlier one, which moves to the anchor's place; 'the slide, yeah the orange slide' says it more exactly; 'stop
+   at the last one' after a list of single places is the list's last.
 """
 
 from __future__ import annotations
@@ -169,6 +170,8 @@ _NEVER_NOUNS = {"go", "goes", "proceed", "continue", "come", "get", "reach", "fi
 _FALLBACK_WORDS = {"instead", "busy", "closed", "blocked", "shut", "locked", "full", "crowded", "missing", "gone"}
 # A story told around the request: its subject and past-tense verbs ('I parked', 'we got lost').
 _SUBJECTS = {"i", "we", "he", "she", "they"}
+# between a landmark and its restatement ('the slide, yeah the orange one')
+_AFFIRMATIONS = {"yeah", "yes", "yep", "yup", "right", "i mean", "that is", "namely"}
 _PAST = {"left", "got", "lost", "saw", "went", "came", "forgot", "found", "took", "put", "had", "was", "were", "met",
          "sat", "ran", "drove", "dropped", "parked", "passed", "visited", "walked"}
 # 'the fountain is off today, so skip it', 'no need to visit them': the one just named is left out
@@ -212,6 +215,12 @@ _BIDDING_CUES = {"seq", "after", "before", "before_ref", "first", "way", "lead",
 _PLACING_CUES = {"way", "pin", "first", "before_ref"}
 _CLAUSE_STARTERS = ("verb", "after", "before", "seq", "lead", "neg", "negshort", "offneg", "first", "way", "pin",
                     "before_ref", "but")
+
+
+def _plural(name: str, lexicon_words: set[str]) -> bool:
+    """Whether a landmark phrase names several ('the hay bales'), by its last word's '-s' or '-es' plural."""
+    last = name.split()[-1]
+    return last.endswith("s") and (last[:-1] in lexicon_words or last[:-2] in lexicon_words)
 
 
 def _is_thing(word: str) -> bool:
@@ -639,6 +648,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 modifiers = [w for w in name if w not in ("one", "ones")]
                 if not modifiers and not qualifier:
                     return
+                if modifiers in (["last"], ["final"]) and not qualifier and len(listed) > 1 \
+                        and antecedent is listed[-1] and not _plural(antecedent.name, self._lexicon_words) \
+                        and any(m is antecedent for c in segments[-1] for _, m in c.phrases):
+                    return  # 'white gate, green gate, black gate, and stop at the last one': the black gate
                 head = antecedent.head.split()
                 plural = head[-1][:-1] in self._lexicon_words or not head[-1].endswith(("ss", "us", "is"))
                 if name[-1] == "one" and head[-1].endswith("s") and plural:
@@ -709,7 +722,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 return
             # 'the booth, the phone booth', 'the bench, the bench by the hedge': the same landmark said more exactly
             appositive = closed_at["positive"] >= 0 and tokens[closed_at["positive"]][1] == "comma" and all(
-                tokens[k][1] in ("det", "noun", "word", "rel", "weak") for k in range(closed_at["positive"] + 1, i))
+                tokens[k][1] in ("det", "noun", "word", "rel", "weak") or tokens[k][0] in _AFFIRMATIONS
+                for k in range(closed_at["positive"] + 1, i))
             if appositive and previous is not None and not resolved and same_step and self._restates(previous, mention):
                 previous.name, previous.head = mention.name, mention.head
                 previous.qualifier = mention.qualifier or previous.qualifier
