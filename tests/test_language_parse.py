@@ -1716,6 +1716,9 @@ def test_eighth_to_tenth_round_constructions(parser, instruction, landmarks, avo
     ("Route: red gate, green gate, black gate, and stop at the last one.", ["red gate", "green gate", "black gate"],
      []),
     ("Go past all the hay bales and stop at the last one.", ["hay bales", "last hay bale"], []),
+    # a new plan replaces the old one; '..., and when you see X, stop': X is where it stops, last
+    ("Go to the kiosk, then the gate. Change of plan: the statue, then the fountain.", ["statue", "fountain"], []),
+    ("Go past the kiosk, and when you see the gate, stop.", ["kiosk", "gate"], []),
 ])
 def test_eleventh_round_constructions(parser, instruction, landmarks, avoid):
     """Constructions found by the eleventh round's two batches (instructions_tuning.json, ids 4602-5000, each written

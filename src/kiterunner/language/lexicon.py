@@ -713,6 +713,9 @@ _PAREN = re.compile(r"\(([^()]*)\)")
 # 'meet Anna at the kiosk', 'to Mr. Patel at the shelter': a person named where they are
 _NAMED_PERSON = re.compile(r"(?:\b(?P<title>Mr|Mrs|Ms|Dr|Prof)\.?\s+)?\b(?P<name>[A-Z][a-z]+)"
                            r"(?=\s+(?:at|by|near|beside|next to)\s+(?:the|a|an)\b)")
+# 'Plan was X, then Y. Change of plan: Z.': what came before the new plan is dropped
+_NEW_PLAN = re.compile(r"^.*(?:^|[.;!?]\s*)(?:(?:a |but )?change of plans?|(?:the |a |my |our )?new plan|plan change|"
+                       r"(?:the |a )?different plan|plan b)\b\s*(?:is\b)?\s*[:,-]?\s*", re.DOTALL)
 _IN_CASE = re.compile(r"\bin (?:the )?case (?:that )?(?=it\b|the\b|you\b|they\b|there\b|this\b|that\b)")  # 'if'
 # 'go to the yellow kiosk, or no, the blue kiosk': a correction
 _OR_NO = re.compile(r"\bor no\b(?! (?:one|need|other|more|longer)\b)")
@@ -989,7 +992,7 @@ def clean_text(instruction: str) -> str:
     text = _chat_edits(_symbols(_json_like(_tables(instruction.replace("\u2019", "'").replace("\u2018", "'")))))
     text = _NAMED_PERSON.sub(_named_person, text)
     text = _by_numbers(_unnickname(text))
-    text = _IN_CASE.sub("if ", text.lower().replace("\u201c", '"'))
+    text = _NEW_PLAN.sub("", _IN_CASE.sub("if ", text.lower().replace("\u201c", '"')))
     text = _PAREN.sub(_paren, re.sub(r"\s*\((?:waypoint|goal|final|end|stop|start|pass|via|finish|ordered)\)", "",
                                      text))
     text = _ASIDE.sub(_aside, _BULLET.sub(" . ", text)).replace("and/or", "and")

@@ -113,7 +113,8 @@
    two tanks; go to the smaller of the two' is the smaller tank; a landmark named again, less exactly, only as what
    a 'before' / 'after' clause hangs on ('before that the yellow slide, and before the slide the post') is the
    earlier one, which moves to the anchor's place; 'the slide, yeah the orange slide' says it more exactly; 'stop
-   at the last one' after a list of single places is the list's last.
+   at the last one' after a list of single places is the list's last; a sentence opening 'change of plan' / 'new
+   plan' replaces all that came before; in '..., and when you see X, stop', X is where it stops.
 """
 
 from __future__ import annotations
@@ -1579,6 +1580,10 @@ class RuleBasedExtractor(LandmarkExtractor):
             if c.kind == "main" and not c.phrases and not c.negated and nxt.kind == "after" \
                     and nxt.marker in _WHEN and not nxt.after_comma:
                 nxt.kind = "main"
+            # '..., and when you see the gate, stop.': the place the 'when' clause names is where the next one acts
+            if c.kind == "after" and c.marker in _WHEN and c.ends_with_comma and c.phrases \
+                    and nxt.kind == "main" and not nxt.phrases and not nxt.negated:
+                c.kind = "main"
         mains = [k for k, c in enumerate(clauses) if c.kind == "main"]
         if not mains:
             return {}
