@@ -1719,6 +1719,10 @@ def test_eighth_to_tenth_round_constructions(parser, instruction, landmarks, avo
     # a new plan replaces the old one; '..., and when you see X, stop': X is where it stops, last
     ("Go to the kiosk, then the gate. Change of plan: the statue, then the fountain.", ["statue", "fountain"], []),
     ("Go past the kiosk, and when you see the gate, stop.", ["kiosk", "gate"], []),
+    # 'by the time the sun sets', 'until the gardeners finish': a time, no place ('until you arrive at X' goes on)
+    ("Reach the shed by the time the sun sets.", ["shed"], []),
+    ("Wait at the gate until the gardeners finish mowing, then go to the kiosk.", ["gate", "kiosk"], []),
+    ("Continue past the statue until you arrive at the kiosk.", ["statue", "kiosk"], []),
 ])
 def test_eleventh_round_constructions(parser, instruction, landmarks, avoid):
     """Constructions found by the eleventh round's two batches (instructions_tuning.json, ids 4602-5000, each written

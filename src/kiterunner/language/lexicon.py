@@ -701,7 +701,13 @@ _NOT_PLACES = [(re.compile(r"\buntil further notice\b|,? and (?:nothing|nowhere)
                            r"(?:with|in|wearing|holding|carrying) (?:the|a|an|his|her|their) (?:[a-z]+ ){0,2}?[a-z]+ "
                            r"(?=(?:by|at|near|next to|beside|behind|in front of) )"), lambda m: m.group(1) + " "),
                (re.compile(r"\bits (?=(?:packed|busy|closed|full|crowded|shut|locked|broken|open|wet|muddy)\b)"),
-                lambda m: "it's ")]
+                lambda m: "it's "),
+               # 'by the time the sun sets', 'until the gardeners finish mowing': a time, no place
+               (re.compile(r"\bby the time (?:the |a )?[a-z]+ [a-z]+\b|"
+                           r"\buntil (?:the |a )?(?!(?:you|we|i|they|it|he|she)\b)(?P<who>[a-z]+) "
+                           r"(?:finish|finishes|are done|is done|leave|leaves|go|goes|have gone|has gone|pass|passes|"
+                           r"stop|stops|arrive|arrives)\b(?: [a-z]+ing\b)?"),
+                lambda m: m.group(0) if m.group("who") and m.group("who") in _catalogue_words() else "")]
 # a trailing role in a list ('red post - avoid', 'gate - pass'): the role, not a landmark
 _ROLE_AVOID = re.compile(r"(?:^|(?<=[.;]))\s*([a-z][a-z ]*?)\s+,\s+(?:avoid|skip|exclude|excluded)(?=\s*[.;]|\s*$)")
 _ROLE_PASS = re.compile(r"\s+,\s+(?:pass|stop|visit|waypoint|goal|via|end|start|finish)(?=\s*[.;]|\s*$)")

@@ -114,7 +114,8 @@
    a 'before' / 'after' clause hangs on ('before that the yellow slide, and before the slide the post') is the
    earlier one, which moves to the anchor's place; 'the slide, yeah the orange slide' says it more exactly; 'stop
    at the last one' after a list of single places is the list's last; a sentence opening 'change of plan' / 'new
-   plan' replaces all that came before; in '..., and when you see X, stop', X is where it stops.
+   plan' replaces all that came before; in '..., and when you see X, stop', X is where it stops; 'by the time the
+   sun sets' and 'until the gardeners finish' are times, no place.
 """
 
 from __future__ import annotations
