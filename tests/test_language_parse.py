@@ -1136,7 +1136,7 @@ def _language_benchmark():
 
 
 @pytest.mark.parametrize("name, size", [("fresh2", 300), ("fresh3", 300), ("fresh4", 300), ("fresh5", 294),
-                                        ("fresh6", 300)])
+                                        ("fresh6", 300), ("fresh7", 295)])
 def test_later_fresh_sets_are_big_held_out_and_new(name, size):
     """Only their size, split and labels' coverage are checked here: the parser is never run on them in the tests."""
     examples = load_instruction_set(name=name)
@@ -1193,7 +1193,7 @@ def test_benchmark_checks_the_targets_on_every_fresh_set_and_hides_their_failure
                all_heldout=True)  # mislabelled too
     sets = ["--fresh-set", str(fresh), "--fresh2-set", str(fresh2), "--fresh3-set", str(fresh3),
             "--fresh4-set", str(tmp_path / "absent4.json"), "--fresh5-set", str(tmp_path / "absent5.json"),
-            "--fresh6-set", str(tmp_path / "absent6.json")]
+            "--fresh6-set", str(tmp_path / "absent6.json"), "--fresh7-set", str(tmp_path / "absent7.json")]
     benchmark.main([*sets, "--repeats", "1"])
     out = capsys.readouterr().out
     assert "Pass the statue" not in out and "1 fresh2-set failures not shown" in out
