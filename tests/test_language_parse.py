@@ -10,6 +10,7 @@ import json
 from pathlib import Path
 
 import pytest
+import torch
 
 from kiterunner.catalogue import landmark_types_for
 from kiterunner.cli import main
@@ -1148,6 +1149,25 @@ def test_later_fresh_sets_are_big_held_out_and_new(name, size):
     tuned_on = {ex.instruction.lower() for name in ("project", "people", "tuning")
                 for ex in load_instruction_set(name=name)}
     assert not tuned_on & {ex.instruction.lower() for ex in examples}
+
+
+def test_learned_filter_benchmark_judges_only_unknown_english_names_and_keeps_one_landmark():
+    """benchmarks/language_learned.py judges the landmarks whose words the parser does not know as park objects
+    and that are English (not misspelt names), and never drops an instruction's every landmark."""
+    spec = importlib.util.spec_from_file_location("language_learned",
+                                                  Path(__file__).parents[1] / "benchmarks" / "language_learned.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    judged = bench.UnknownWords()
+    assert judged("glory") and judged("number 9") and judged("tennis court") and judged("gloves")
+    assert not judged("bench") and not judged("red kiosk") and not judged("kiosque") and not judged("benches")
+    result = InstructionParse((Landmark("level"), Landmark("cistern")))
+    assert bench.filtered(result, {0}) == ["cistern"] and bench.filtered(result, {0, 1}) == ["level", "cistern"]
+    assert bench.filtered(None, set()) == ["<no parse>"]
+    x = torch.tensor([[1.0, 0.0], [0.9, 0.1], [0.0, 1.0], [0.1, 0.9]])
+    w, b = bench.fit(x, torch.tensor([1.0, 1.0, 0.0, 0.0]), 1e-3)
+    p = torch.sigmoid(x @ w + b)
+    assert (p[:2] > 0.5).all() and (p[2:] < 0.5).all()
 
 
 def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, capsys):
