@@ -118,7 +118,8 @@ def test_language_never_imports_the_simulator():
 
 
 def test_factory():
-    assert isinstance(make_extractor(), RuleBasedExtractor)
+    offline = make_extractor()
+    assert isinstance(offline.inner, RuleBasedExtractor) and offline.place_filter.weight.shape == (384,)
     with pytest.raises(KiterunnerError, match="unknown landmark backend"):
         make_extractor("gpt5000")
 

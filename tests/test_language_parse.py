@@ -9,13 +9,14 @@ import importlib.util
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
 from kiterunner.catalogue import landmark_types_for
 from kiterunner.cli import main
-from kiterunner.errors import KiterunnerError
-from kiterunner.language import InstructionParse, Landmark, RuleBasedExtractor
+from kiterunner.errors import ConfigError, KiterunnerError
+from kiterunner.language import InstructionParse, Landmark, RuleBasedExtractor, make_extractor
 from kiterunner.language.instruction_set import heldout_by_draw, load_instruction_set
 
 
@@ -1151,23 +1152,65 @@ def test_later_fresh_sets_are_big_held_out_and_new(name, size):
     assert not tuned_on & {ex.instruction.lower() for ex in examples}
 
 
-def test_learned_filter_benchmark_judges_only_unknown_english_names_and_keeps_one_landmark():
-    """benchmarks/language_learned.py judges the landmarks whose words the parser does not know as park objects
-    and that are English (not misspelt names), and never drops an instruction's every landmark."""
-    spec = importlib.util.spec_from_file_location("language_learned",
-                                                  Path(__file__).parents[1] / "benchmarks" / "language_learned.py")
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
-    judged = bench.UnknownWords()
+def test_place_filter_judges_unknown_english_names_and_never_drops_every_landmark():
+    """The offline backend's learned part judges only landmarks that name no park object the parser knows and are
+    English (a misspelt name is the speller's), drops those it finds unlikely places, never all of a parse's."""
+    from kiterunner.language.place_filter import (FilteredExtractor, PlaceFilter, PlaceFilterConfig, UnknownWords,
+                                                  fit_logistic)
+
+    judged = UnknownWords()
     assert judged("glory") and judged("number 9") and judged("tennis court") and judged("gloves")
     assert not judged("bench") and not judged("red kiosk") and not judged("kiosque") and not judged("benches")
-    result = InstructionParse((Landmark("level"), Landmark("cistern")))
-    assert bench.filtered(result, {0}) == ["cistern"] and bench.filtered(result, {0, 1}) == ["level", "cistern"]
-    assert bench.filtered(None, set()) == ["<no parse>"]
     x = torch.tensor([[1.0, 0.0], [0.9, 0.1], [0.0, 1.0], [0.1, 0.9]])
-    w, b = bench.fit(x, torch.tensor([1.0, 1.0, 0.0, 0.0]), 1e-3)
+    w, b = fit_logistic(x, torch.tensor([1.0, 1.0, 0.0, 0.0]), 1e-3)
     p = torch.sigmoid(x @ w + b)
     assert (p[:2] > 0.5).all() and (p[2:] < 0.5).all()
+
+    class Scripted(PlaceFilter):  # "level" is no place, anything else is
+        def probability(self, names):
+            return np.array([0.0 if n == "level" else 1.0 for n in names])
+
+    filt = Scripted(PlaceFilterConfig(), np.zeros(384), 0.0)
+    both = InstructionParse((Landmark("level"), Landmark("cistern")), avoid=(Landmark("gate"),))
+    assert filt.apply(both) == InstructionParse((Landmark("cistern"),), avoid=(Landmark("gate"),))
+    alone = InstructionParse((Landmark("level"),))
+    assert filt.apply(alone) == alone
+    offline = FilteredExtractor(RuleBasedExtractor(), filt)
+    assert "level" not in offline.extract("Go to the cistern and check the level, then the cabin.")
+    assert type(make_extractor("offline")).__name__ == "FilteredExtractor"
+
+
+def test_place_filter_train_command_writes_a_filter_the_parser_can_load(tmp_path, capsys):
+    from kiterunner.language.place_filter import PlaceFilter
+
+    out = tmp_path / "pf"
+    assert main(["place-filter", "train", "--out", str(out), "--exclude-tuning-ids", "5001-5398"]) in (0, None)
+    assert "judged landmarks" in capsys.readouterr().out
+    filt = PlaceFilter.from_pretrained(out)
+    record = json.loads((out / "training.json").read_text())
+    assert record["excluded_tuning_ids"] == [5001, 5398] and record["judged_landmarks"] > 20
+    assert filt.probability(["tennis court"])[0] > filt.probability(["order doesn't matter"])[0]
+    assert main(["place-filter", "train", "--out", str(tmp_path / "bad"), "--exclude-tuning-ids", "a-b"]) == 2
+    assert "FIRST-LAST" in capsys.readouterr().err
+
+
+def test_place_filter_round_trips_and_refuses_a_bad_checkpoint(tmp_path):
+    from kiterunner.errors import CheckpointError
+    from kiterunner.language.place_filter import PlaceFilter, PlaceFilterConfig, shipped_place_filter
+
+    shipped = shipped_place_filter()
+    assert shipped.weight.shape == (384,) and np.isfinite(shipped.weight).all()
+    shipped.save_pretrained(tmp_path / "pf", {"note": "copy"})
+    again = PlaceFilter.from_pretrained(tmp_path / "pf")
+    assert np.array_equal(again.weight, shipped.weight) and again.bias == shipped.bias
+    assert again.config == shipped.config
+    with pytest.raises(ConfigError, match="threshold"):
+        PlaceFilterConfig(threshold=1.5)
+    with pytest.raises(CheckpointError, match="384"):
+        PlaceFilter(PlaceFilterConfig(), np.zeros(10), 0.0)
+    (tmp_path / "pf" / "model.safetensors").write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="corrupt"):
+        PlaceFilter.from_pretrained(tmp_path / "pf")
 
 
 def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, capsys):

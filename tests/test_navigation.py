@@ -261,6 +261,54 @@ def test_carried_off_the_routes_way_it_plans_around_where_it_was(env_and_task):
         np.hypot(*(f.node_positions - aside).T) <= cfg.detour_block_m).tolist()))
 
 
+def test_relocalised_onto_ground_the_route_passes_twice_it_takes_the_first_pass(env_and_task):
+    """On a route out to a landmark and back, a robot carried a short way is put on the way out, not on the way back
+    beside it (which would count a landmark it never reached as passed), both by a GPS jump and by drift."""
+    from kiterunner.navigation.follower import RouteState
+
+    policy, _ = _started(env_and_task)
+    f, r = policy.follower, policy.follower.route
+    idx = list(range(6)) + list(range(4, -1, -1))  # out to route node 5 (a landmark) and back
+    side = np.array([0.0, 1.0])
+    back = r.positions[0] + np.array([[8.0 * k, 0.0] for k in idx])  # nodes 8 m apart, as on the parks' lanes
+    back[6:] += 1.5 * side  # the way back runs 1.5 m beside the way out
+    f.route = RouteState([r.nodes[i] for i in idx], back, [r.headings[i] for i in idx], r.images[idx],
+                         [5, len(idx) - 1])
+    f.current, f.passed = 1, 0
+    f.relocate(back[2] + 1.4 * side, 10.0, came_from=back[1])  # a little nearer the way back's node
+    assert f.current == 2 and f.passed == 0 and f.route.landmark_index == [5, len(idx) - 1]
+    f.current = 1
+    f.localise(None, (*(back[3] + 1.4 * side), 0.0), True, 11.0)  # by GPS, far from the localised node
+    assert f.current == 3 and f.passed == 0
+
+
+def test_blocked_edges_that_cut_the_robot_off_from_a_landmark_are_lifted(env_and_task):
+    """Blocks that leave the start no way to the nodes that look like a landmark would make the route visit
+    look-alikes within reach (a drive once "arrived" far from its goal): a replan lifts them; a caller that has
+    just blocked edges (strict) gets NoRouteError instead, and keeps its route."""
+    from kiterunner.graph.route import NoRouteError
+
+    policy, _ = _started(env_and_task)
+    f = policy.follower
+    xy = f.route.positions[0].copy()
+    free = (list(f.route.nodes), list(f.route.landmark_index))
+    start = f.route.nodes[0]
+    rows = f.adjacency.tocsr()
+    boxed = {tuple(sorted((start, int(v)))) for v in rows.indices[rows.indptr[start]:rows.indptr[start + 1]]}
+    assert f._cut_off(start, list(range(len(f.landmarks)))) == []
+    f.blocked = set(boxed)
+    assert f._cut_off(start, list(range(len(f.landmarks))))
+    with pytest.raises(NoRouteError, match="cut the robot off"):
+        f.plan(xy, 5.0, strict=True)
+    assert f.blocked == boxed
+    f.plan(xy, 6.0)
+    assert not f.blocked and "lifting all" in " ".join(f.events)
+    assert (list(f.route.nodes), list(f.route.landmark_index)) == free
+    f.blocked = {next(iter(boxed))}  # one edge of several: the start still reaches everything
+    if len(boxed) > 1:
+        assert f._cut_off(start, list(range(len(f.landmarks)))) == []
+
+
 def _views_seeing(f, place: np.ndarray, j: int, score: float) -> tuple[np.ndarray, np.ndarray]:
     """(node of each image, similarity [K, n]) where every view looking at `place` (within 30 degrees) scores
     `score` for landmark j and every other view -1."""

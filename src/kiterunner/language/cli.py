@@ -45,8 +45,37 @@ def _cmd_landmarks(args: argparse.Namespace) -> None:
                               f"{', '.join(map(str, missing))}")
 
 
+def _cmd_place_filter_train(args: argparse.Namespace) -> None:
+    from kiterunner.language.place_filter import PlaceFilterConfig, train_place_filter
+    from kiterunner.outputs import prepare_output_dir
+
+    out = prepare_output_dir(args.out, "place filter")
+    exclude = None
+    if args.exclude_tuning_ids:
+        lo, _, hi = args.exclude_tuning_ids.partition("-")
+        try:
+            exclude = (int(lo), int(hi or lo))
+        except ValueError:
+            raise KiterunnerError(f"--exclude-tuning-ids must be FIRST-LAST, got {args.exclude_tuning_ids!r}") from None
+    config = PlaceFilterConfig(threshold=args.threshold, l2=args.l2)
+    filt, record = train_place_filter(config, exclude_ids=exclude)
+    record["command"] = " ".join(["kiterunner", "place-filter", "train", *sys.argv[3:]])
+    filt.save_pretrained(out, record)
+    print(f"place filter trained on {record['judged_landmarks']} judged landmarks ({record['kept_by_labels']} kept "
+          f"by the labels) of {record['instructions']} instructions; written to {out}")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add `landmarks` to the top-level parser."""
+    """Add `landmarks` and `place-filter` to the top-level parser."""
+    pf = sub.add_parser("place-filter", help="the offline parser's learned filter of landmarks that name no "
+                                             "known park object").add_subparsers(dest="place_filter_command",
+                                                                                 required=True)
+    t = pf.add_parser("train", help="train it on the instruction sets the parser was tuned on (seconds)")
+    t.add_argument("--out", required=True, help="folder for model.safetensors, config.json and training.json")
+    t.add_argument("--threshold", type=float, default=0.3, help="drop a judged landmark below this probability")
+    t.add_argument("--l2", type=float, default=1e-3, help="L2 weight of the logistic regression")
+    t.add_argument("--exclude-tuning-ids", help="leave these tuning-set ids out, FIRST-LAST (a held-out batch)")
+    t.set_defaults(func=_cmd_place_filter_train)
     p = sub.add_parser("landmarks", help="list the landmarks of a navigation instruction in travel order",
                        description="Print the landmarks of INSTRUCTION in travel order, one a line (with --json, "
                                    "one JSON list; with --detail, a JSON object that adds the landmarks to avoid "

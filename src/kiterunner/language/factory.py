@@ -15,14 +15,16 @@ def make_extractor(backend: str = "offline", **config) -> LandmarkExtractor:
     """The extractor for a backend name: 'offline' (rule-based parser) or 'openai' (any OpenAI-compatible LLM).
 
     Keyword arguments configure the backend: for 'openai' they are LLMConfig fields (unset ones come from the
-    environment); 'offline' takes none.
+    environment); 'offline' takes none. The offline backend is the rules and then the shipped place filter (see
+    language.place_filter).
     """
     if backend == "offline":
         if config:
             raise KiterunnerError(f"the offline landmark parser takes no options, got {sorted(config)}")
+        from kiterunner.language.place_filter import FilteredExtractor, shipped_place_filter
         from kiterunner.language.rules import RuleBasedExtractor
 
-        return RuleBasedExtractor()
+        return FilteredExtractor(RuleBasedExtractor(), shipped_place_filter())
     if backend == "openai":
         from kiterunner.language.llm import LLMConfig, OpenAIExtractor
 

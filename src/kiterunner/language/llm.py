@@ -20,7 +20,6 @@ import yaml
 
 from kiterunner.errors import ConfigError, KiterunnerError
 from kiterunner.language.extractor import PARSE_SCHEMA, InstructionParse, LandmarkExtractor, ParseResultError
-from kiterunner.language.rules import RuleBasedExtractor
 from kiterunner.outputs import atomic_write_bytes
 
 RESPONSE_FORMATS = ("json_schema", "json_object", "none")
@@ -152,7 +151,9 @@ class OpenAIExtractor(LandmarkExtractor):
         self.config = config if config is not None else LLMConfig.from_env()
         self._client = None
         self._response_format = self.config.response_format
-        self._offline = RuleBasedExtractor()
+        from kiterunner.language.factory import make_extractor
+
+        self._offline = make_extractor("offline")
         self.cache_dir = Path(self.config.cache_dir) if self.config.cache_dir else default_cache_dir()
 
     def _get_client(self):

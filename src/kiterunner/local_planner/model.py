@@ -4,6 +4,8 @@ features, a FiLM-conditioned 1-D temporal U-Net noise predictor, a temporal-dist
 
 from __future__ import annotations
 
+import functools
+
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -260,10 +262,17 @@ class ConditionalUnet1d(nn.Module):
 
 
 def make_scheduler(cfg: LocalPlannerConfig, kind: str = "ddpm"):
-    """diffusers' DDPM (the paper's sampler) or DDIM (the fast option) over the model's training noise schedule."""
+    """diffusers' DDPM (the paper's sampler) or DDIM (the fast option) over the model's training noise schedule.
+    One instance per schedule and kind is shared: building one costs about 10 ms, a tenth of a batched planning
+    call, and `denoise` sets its timesteps afresh on every call (adding noise in training reads no timesteps)."""
+    return _scheduler(cfg.diffusion_train_steps, cfg.beta_schedule, kind)
+
+
+@functools.lru_cache(maxsize=8)
+def _scheduler(train_steps: int, beta_schedule: str, kind: str):
     from diffusers import DDIMScheduler, DDPMScheduler
 
-    common = dict(num_train_timesteps=cfg.diffusion_train_steps, beta_schedule=cfg.beta_schedule, clip_sample=True,
+    common = dict(num_train_timesteps=train_steps, beta_schedule=beta_schedule, clip_sample=True,
                   prediction_type="epsilon")
     if kind == "ddpm":
         return DDPMScheduler(**common)
