@@ -1222,7 +1222,7 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
         {"id": 2, "instruction": "Pass the statue, then the slide.", "landmarks": ["slide", "statue"]}],  # mislabelled
         all_heldout=True)
     # the packaged later fresh sets are not scored here
-    no_later = [arg for n in (2, 3, 4, 5, 6) for arg in (f"--fresh{n}-set", str(tmp_path / f"absent{n}.json"))]
+    no_later = [arg for n in (2, 3, 4, 5, 6, 7) for arg in (f"--fresh{n}-set", str(tmp_path / f"absent{n}.json"))]
     benchmark.main(["--fresh-set", str(fresh), "--repeats", "1", *no_later])
     out = capsys.readouterr().out
     row = next(line for line in out.splitlines() if line.startswith("fresh held-out set (never seen while tuning)"))
@@ -1234,7 +1234,7 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     assert result["n_tuning"] == len(load_instruction_set(name="tuning")) and 0 < result["exact_tuning"] <= 1
     assert result["targets_checked_on"] == ["fresh held-out set (never seen while tuning)"]
     assert result["targets_checked_on_unseen_set"] is True
-    assert all(result[f"exact_fresh{n}"] is None for n in (2, 3, 4, 5, 6))
+    assert all(result[f"exact_fresh{n}"] is None for n in (2, 3, 4, 5, 6, 7))
     assert result["meets_targets"] is False
     benchmark.main(["--fresh-set", str(fresh), "--repeats", "1", "--show-heldout-failures", *no_later])
     assert "fresh held-out set (never seen while tuning) #2: Pass the statue" in capsys.readouterr().out
@@ -1786,9 +1786,26 @@ def test_eighth_to_tenth_round_constructions(parser, instruction, landmarks, avo
     ("Reach the shed by the time the sun sets.", ["shed"], []),
     ("Wait at the gate until the gardeners finish mowing, then go to the kiosk.", ["gate", "kiosk"], []),
     ("Continue past the statue until you arrive at the kiosk.", ["statue", "kiosk"], []),
+    # round 12: words cut off and said again; a name repeated while the speaker finds the next words
+    ("Head to the ki- kiosk and then the foun- the fountain.", ["kiosk", "fountain"], []),
+    ("Drive to the shed, the shed, yes the blue one.", ["blue shed"], []),
+    ("Go to the kiosk and the slide, slide first.", ["slide", "kiosk"], []),
+    # corrections said as mistakes owned up to; 'X's' before 'off', 'not', 'still' is 'X is'
+    ("The barn first. Sorry, I misspoke, the silo first.", ["silo"], []),
+    ("The shed's off limits today; the hut is the target.", ["hut"], ["shed"]),
+    # avoidance said after the landmark
+    ("Go to the kiosk. Fountain: avoid.", ["kiosk"], ["fountain"]),
+    ("Head for the gate; the statue can be skipped.", ["gate"], ["statue"]),
+    ("The slide isn't the goal today, go to the bench.", ["bench"], ["slide"]),
+    # a landmark counted from another ('past', 'you see after') is one landmark
+    ("Park at the second bench past the fountain.", ["second bench past the fountain"], []),
+    ("Go to the first kiosk you come to after the gate.", ["first kiosk after the gate"], []),
+    # a noun used as a verb on what was just named ('bin them')
+    ("Collect the cups from the picnic table and bin them at the kiosk.", ["picnic table", "kiosk"], []),
+    ("Go to the shed, then bin them at the gate.", ["shed", "gate"], []),
 ])
-def test_eleventh_round_constructions(parser, instruction, landmarks, avoid):
-    """Constructions found by the eleventh round's two batches (instructions_tuning.json, ids 4602-5000, each written
-    blind to the parser), tried on sentences in no instruction set."""
+def test_eleventh_and_twelfth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the eleventh and twelfth rounds' batches (instructions_tuning.json, ids 4602-5398, each
+    written blind to the parser), tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

@@ -60,7 +60,8 @@ _cue("correct", None, "no wait", "no , wait", "wait , no", "wait no", "i mean", 
      "wait a second", "hang on", "actually no", "actually , no", "no , actually", "no actually", "i meant",
      "i meant to say", "meant", "oh no", "on second thought", "on second thoughts", "change of plan", "or actually",
      "or rather", "or better", "actually , make it", "actually make it", "no , make it", "no make it",
-     "or make it")
+     "or make it", "i misspoke", "sorry , i misspoke", "i've got that wrong", "i got that wrong", "got that wrong",
+     "hold on , i've got that wrong", "my bad")
 _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
      "preceded by", "not before", "but not before", "not until", "but not until", "not till", "on arrival at",
      "upon arrival at", "on arriving at", "upon arriving at", "upon reaching", "on reaching",
@@ -450,7 +451,19 @@ _LABEL_AS = {"start": "start at", "beginning": "start at", "middle": "then", "th
 # "the gate's the goal", "the kiosk's on the left": 's is 'is' before an article or a preposition
 _CONTRACTED_IS = re.compile(r"(?<=[a-z])'s(?=\s+(?:the|a|an|your|my|our|on|in|at|near|next|by|behind|where|over|just|"
                             r"right|past|beyond|opposite|beside|shut|open|closed|locked|free|busy|empty|full|clear|"
-                            r"been|out|[a-z]{3,}ed)\b)")  # "the gate's padlocked", "the tank's been moved"
+                            r"been|out|off|not|still|always|usually|currently|probably|now|too|[a-z]{3,}ed)\b)")
+# "the gate's padlocked", "the tank's been moved", "the water tank's off limits"
+# Avoidance said after the landmark: 'Black gate: avoid.', 'the cabin can be skipped', 'the hut isn't the goal this
+# time' (a landmark named first, then what to do about it).
+_AVOID_AFTER = re.compile(r"(^|[.;!?]\s+|,\s+)((?:the\s+)?(?:[a-z]+\s+){0,3}[a-z]+)(?:\s*:\s*avoid(?:\s+it)?"
+                          r"|\s+can be (?:skipped|left out|missed)|\s+(?:is not|isn't) (?:the|your) (?:goal|target|"
+                          r"destination)(?: this time| today)?)(?=\s*[.;!?,]|\s*$)")
+# 'the first cabin you see after the gate' is 'the first cabin after the gate': counted from a landmark.
+_COUNTED_SEEN = re.compile(r"\b((?:first|second|third|fourth|fifth|next|last) [a-z]+(?: [a-z]+)?) (?:that )?"
+                           r"you(?:'ll)? (?:see|come to|reach|find|pass|get to|meet|come across)"
+                           r"(?= (?:after|past|beyond|before) )")
+# A word cut off and said again ('the sta- statue', 'the red p- post', 'hay— hay bale'): the fragment goes.
+_CUT_OFF = re.compile(r"\b([a-z]+)[-\u2013\u2014](?:\s+|\s*\.\.\.\s*)(?=(?:(?:the|a|an)\s+)?\1)")
 _BULLET = re.compile(r"[\n\r\u2022\u00b7\u25aa\u25e6\u2023*]+")
 _ARROW = re.compile(r"\s*(?:->|=>|\u2192|>+)\s*")
 _DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")
@@ -998,11 +1011,12 @@ def clean_text(instruction: str) -> str:
     text = _chat_edits(_symbols(_json_like(_tables(instruction.replace("\u2019", "'").replace("\u2018", "'")))))
     text = _NAMED_PERSON.sub(_named_person, text)
     text = _by_numbers(_unnickname(text))
-    text = _NEW_PLAN.sub("", _IN_CASE.sub("if ", text.lower().replace("\u201c", '"')))
+    text = _CUT_OFF.sub("", _NEW_PLAN.sub("", _IN_CASE.sub("if ", text.lower().replace("\u201c", '"'))))
     text = _PAREN.sub(_paren, re.sub(r"\s*\((?:waypoint|goal|final|end|stop|start|pass|via|finish|ordered)\)", "",
                                      text))
     text = _ASIDE.sub(_aside, _BULLET.sub(" . ", text)).replace("and/or", "and")
     text = _ROUTE_LABEL.sub(lambda m: f" {_LABEL_AS[m.group(1)]} ", _CONTRACTED_IS.sub(" is", text))
+    text = _COUNTED_SEEN.sub(r"\1", _AVOID_AFTER.sub(r"\1avoid \2", text))
     text = _LIST_MARK.sub(" . ", text)
     text = _FOUR_AS_FOR.sub("for ", _TWO_AS_TO.sub("to ", text))
     text = _SEPARATOR.sub(" , ", text)

@@ -367,6 +367,10 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif out[k][1] == "drop" and out[k][0].endswith("ly") and out[k + 1][0].endswith("ed") \
                     and out[k - 1][1] in ("det", "word"):
                 out[k] = (out[k][0], "word", None)  # 'the newly painted gate': part of its name
+            elif out[k][1] == "noun" and " " not in out[k][0] and out[k + 1][0] in ("them", "it", "those") \
+                    and out[k - 1][1] in ("and", "comma", "hard") \
+                    and not (k + 2 < len(out) and out[k + 2][0] in ("is", "was", "will")):  # ('fountain it is')
+                out[k] = (out[k][0], "verb", None)  # '... and bin them at the bus stop': a noun used as a verb
             elif out[k][0] in ("halfway", "midway") and out[k + 1][0] == "between" \
                     and out[k - 1][1] in ("noun", "word"):
                 out[k] = (out[k][0], "word", None)  # 'the bench halfway between X and Y': its relation
@@ -417,7 +421,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if i + n > len(words):
                     continue
                 rel = " ".join(words[i:i + n])
-                if (rel in _RELATIONS and rel != "of") or rel in ("before", "after"):
+                if (rel in _RELATIONS and rel != "of") or rel in ("before", "after", "past", "beyond"):
                     if any(" ".join(words[j:k]) in self._names for j in range(i) for k in range(i + 1, len(words) + 1)):
                         continue
                     return words[:i], words[i:]
@@ -726,6 +730,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             appositive = closed_at["positive"] >= 0 and tokens[closed_at["positive"]][1] == "comma" and all(
                 tokens[k][1] in ("det", "noun", "word", "rel", "weak") or tokens[k][0] in _AFFIRMATIONS
                 for k in range(closed_at["positive"] + 1, i))
+            said_again = previous is not None and mention.name == previous.name  # '..., statue first': an order
+            if said_again and (nxt := next_significant(i - 1)) is not None and nxt[0] in _POSITIONS:
+                appositive = False
             if appositive and previous is not None and not resolved and same_step and self._restates(previous, mention):
                 previous.name, previous.head = mention.name, mention.head
                 previous.qualifier = mention.qualifier or previous.qualifier
@@ -1202,6 +1209,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     unsay(memory["heading"])  # 'head towards the shed, but stop at the bale': the shed is a heading
                 if starts_clause(next_significant(i)):
                     new_clause()
+            elif text in ("past", "beyond") and np and set(np) & _COUNTED and np[-1] not in _COUNTED:
+                np.append(text)  # 'the third hay bale past the red post' is one landmark, as with 'after'
             elif kind == "after" and text == "after" and i + 1 < len(tokens) and tokens[i + 1][1] == "verb" \
                     and not tokens[i + 1][0].endswith("ing") and "'" not in tokens[i + 1][0] \
                     and tokens[i + 1][0] not in _AUXILIARIES:
@@ -1401,7 +1410,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 new_clause(after_comma=True)
                 st.det = True
             elif kind == "det":
-                if np and np[-1] not in _RELATIONS | _SURFACE_RELATIONS | {"before", "after", "and"}:
+                if np and np[-1] not in _RELATIONS | _SURFACE_RELATIONS | {"before", "after", "past", "beyond", "and"}:
                     close_np(before_word=True)
                 if np:
                     np.append("the" if text == "teh" else text)
@@ -1562,12 +1571,14 @@ class RuleBasedExtractor(LandmarkExtractor):
 
     @staticmethod
     def _restates(previous: _Mention, mention: _Mention) -> bool:
-        """Whether `mention` names `previous` again with more words: its name holds previous's and its head is
-        previous's ('phone booth' after 'booth'), or it adds a qualifier to the same name."""
+        """Whether `mention` names `previous` again: with more words (its name holds previous's and its head is
+        previous's: 'phone booth' after 'booth'), with a qualifier added to the same name, or word for word, as a
+        speaker repeats a name while finding the next words ('the statue, the statue, yes the grey one')."""
         words, earlier = mention.name.split(), previous.name.split()
         if not set(earlier) <= set(words) or words[-1] != earlier[-1]:
             return False
-        return len(words) > len(earlier) or bool(mention.qualifier and not previous.qualifier)
+        return len(words) > len(earlier) or bool(mention.qualifier and not previous.qualifier) or (
+            words == earlier and mention.qualifier == previous.qualifier)
 
     @staticmethod
     def _hosts(clauses: list[_Clause]) -> dict[int, int]:
