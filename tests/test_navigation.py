@@ -307,6 +307,11 @@ def test_blocked_edges_that_cut_the_robot_off_from_a_landmark_are_lifted(env_and
     f.blocked = {next(iter(boxed))}  # one edge of several: the start still reaches everything
     if len(boxed) > 1:
         assert f._cut_off(start, list(range(len(f.landmarks)))) == []
+    # Reachable but only through look-alikes below the calibrated threshold: lifted too.
+    f._cut_off = lambda start, columns: []
+    f.blocked = set(boxed)
+    f.plan(xy, 7.0)
+    assert not f.blocked and (list(f.route.nodes), list(f.route.landmark_index)) == free
 
 
 def _views_seeing(f, place: np.ndarray, j: int, score: float) -> tuple[np.ndarray, np.ndarray]:

@@ -116,6 +116,15 @@
    at the last one' after a list of single places is the list's last; a sentence opening 'change of plan' / 'new
    plan' replaces all that came before; in '..., and when you see X, stop', X is where it stops; 'by the time the
    sun sets' and 'until the gardeners finish' are times, no place.
+13. Also (the twelfth round, two more blind batches): a word cut off and said again ('the sta- statue', 'hay— hay
+   bale') is said once; a name repeated word for word while the speaker finds the next words ('the statue, the
+   statue, yes the grey one') is one landmark, unless an order word follows ('..., statue first'); 'I misspoke',
+   "I've got that wrong", 'my bad' correct; "X's" before 'off', 'not', 'still', 'now' is 'X is'; avoidance said
+   after the landmark ('Fountain: avoid', 'the cabin can be skipped', "the hut isn't the goal this time"); 'the
+   second bench past the fountain' and 'the first kiosk you come to after the gate' are one landmark counted from
+   another; a noun right after 'and' / 'then' / a comma and before 'them' / 'it' is a verb ('bin them').
+   The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
+   learned filter finds unlikely places (language.place_filter).
 """
 
 from __future__ import annotations

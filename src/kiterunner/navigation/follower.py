@@ -28,7 +28,7 @@ from kiterunner.geo import to_robot_frame
 from kiterunner.graph.graph import TopologicalGraph, read_node_image
 from kiterunner.graph.route import NoRouteError, RouteConfig
 from kiterunner.local_planner.data import wrap
-from kiterunner.navigation.route import route_for_landmarks, without_edges
+from kiterunner.navigation.route import DEFAULT_MIN_MATCH_SCORE, route_for_landmarks, without_edges
 
 
 @dataclass(frozen=True)
@@ -240,12 +240,18 @@ class RouteFollower:
 
     def plan(self, xy: np.ndarray, t: float, *, strict: bool = False) -> None:
         """(Re)plan from the graph node nearest to xy through the landmarks not passed yet. When the blocked edges
-        cut the start off from the nodes that look like a landmark, the route would visit look-alikes within reach
-        (a robot boxed in by blocks once "arrived" 154 m from its goal): strict, NoRouteError is raised (the caller
-        that just blocked edges takes them back); else every block is lifted, as they were guesses."""
+        cut the start off from the nodes that look like a landmark, or leave a route whose node for a landmark
+        matches it below the calibrated threshold (no node matches that poorly on a free graph), the route would
+        visit look-alikes within reach (boxed-in replans 'arrived' 154 m and 33 m from their goals on parks 1005
+        and 1006): strict, NoRouteError is raised (the caller that just blocked edges takes them back); else every
+        block is lifted, as they were guesses."""
         start = int(np.argmin(np.hypot(*(self.node_positions - xy).T)))
         todo = list(range(self.passed, len(self.landmarks)))
         cut = self._cut_off(start, todo)
+        ir = None if cut else self._route(start, todo)
+        if ir is not None and self.blocked:
+            floor = DEFAULT_MIN_MATCH_SCORE if self.min_match_score is None else self.min_match_score
+            cut = [j for j, v in zip(todo, ir.plan.landmark_nodes) if self.similarity[v, j] < floor]
         if cut:
             names = ", ".join(repr(self.landmarks[j]) for j in cut)
             if strict:
@@ -253,9 +259,7 @@ class RouteFollower:
             self.events.append(f"t={t:.0f}s: the blocked edges cut it off from {names}; lifting all "
                                f"{len(self.blocked)} blocks")
             self.blocked.clear()
-        ir = route_for_landmarks(self.graph, [self.landmarks[j] for j in todo], self.similarity[:, todo], start,
-                                 self.route_config, self.min_match_score, sorted(self.blocked), self.adjacency,
-                                 self.avoid, self.avoid_similarity)
+            ir = self._route(start, todo)
         path, marks = self._approached(list(ir.plan.path), list(ir.plan.landmark_nodes), todo)
         pos = self.node_positions[path]
         headings, images = [], []
@@ -279,6 +283,12 @@ class RouteFollower:
         if self.plans > 1:
             self.events.append(f"t={t:.0f}s: lost the route, replanned from node {start} through "
                                f"{len(todo)} remaining landmark(s)")
+
+    def _route(self, start: int, todo: list[int]):
+        """The instruction route from node `start` through the landmarks `todo`, around the blocked edges."""
+        return route_for_landmarks(self.graph, [self.landmarks[j] for j in todo], self.similarity[:, todo], start,
+                                   self.route_config, self.min_match_score, sorted(self.blocked), self.adjacency,
+                                   self.avoid, self.avoid_similarity)
 
     def _cut_off(self, start: int, columns: list[int], tolerance: float = 0.02) -> list[int]:
         """The landmarks (of `columns`) whose best node the start can reach only through blocked edges: the best
