@@ -21,10 +21,9 @@ def make_extractor(backend: str = "offline", **config) -> LandmarkExtractor:
     if backend == "offline":
         if config:
             raise KiterunnerError(f"the offline landmark parser takes no options, got {sorted(config)}")
-        from kiterunner.language.place_filter import FilteredExtractor, shipped_place_filter
-        from kiterunner.language.rules import RuleBasedExtractor
+        from kiterunner.language.place_filter import offline_extractor
 
-        return FilteredExtractor(RuleBasedExtractor(), shipped_place_filter())
+        return offline_extractor()
     if backend == "openai":
         from kiterunner.language.llm import LLMConfig, OpenAIExtractor
 

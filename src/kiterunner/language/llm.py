@@ -20,6 +20,7 @@ import yaml
 
 from kiterunner.errors import ConfigError, KiterunnerError
 from kiterunner.language.extractor import PARSE_SCHEMA, InstructionParse, LandmarkExtractor, ParseResultError
+from kiterunner.language.place_filter import offline_extractor
 from kiterunner.outputs import atomic_write_bytes
 
 RESPONSE_FORMATS = ("json_schema", "json_object", "none")
@@ -151,9 +152,7 @@ class OpenAIExtractor(LandmarkExtractor):
         self.config = config if config is not None else LLMConfig.from_env()
         self._client = None
         self._response_format = self.config.response_format
-        from kiterunner.language.factory import make_extractor
-
-        self._offline = make_extractor("offline")
+        self._offline = offline_extractor()
         self.cache_dir = Path(self.config.cache_dir) if self.config.cache_dir else default_cache_dir()
 
     def _get_client(self):

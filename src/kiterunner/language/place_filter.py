@@ -156,6 +156,13 @@ class FilteredExtractor(LandmarkExtractor):
         return self.place_filter.apply(self.inner.parse(instruction))
 
 
+def offline_extractor() -> FilteredExtractor:
+    """The offline backend: the rule-based parser, then the shipped place filter."""
+    from kiterunner.language.rules import RuleBasedExtractor
+
+    return FilteredExtractor(RuleBasedExtractor(), shipped_place_filter())
+
+
 def judged_examples(extractor: LandmarkExtractor, examples, judged: UnknownWords) -> tuple[list[str], list[float]]:
     """(name, label) of every judged landmark the extractor reads in `examples`: 1 when the hand labels have its
     phrase among the landmarks, else 0."""
