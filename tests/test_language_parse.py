@@ -1797,6 +1797,7 @@ def test_eighth_to_tenth_round_constructions(parser, instruction, landmarks, avo
     ("Go to the kiosk. Fountain: avoid.", ["kiosk"], ["fountain"]),
     ("Head for the gate; the statue can be skipped.", ["gate"], ["statue"]),
     ("The slide isn't the goal today, go to the bench.", ["bench"], ["slide"]),
+    ("Skip the kiosk, the last stop is the shed.", ["shed"], ["kiosk"]),  # a negation ends at its own subject
     # a landmark counted from another ('past', 'you see after') is one landmark
     ("Park at the second bench past the fountain.", ["second bench past the fountain"], []),
     ("Go to the first kiosk you come to after the gate.", ["first kiosk after the gate"], []),

@@ -104,7 +104,8 @@ class PlaceFilter:
         self.judged = UnknownWords()
         self._tower = None
 
-    def _embed(self, names: Sequence[str]) -> np.ndarray:
+    def embed(self, names: Sequence[str]) -> np.ndarray:
+        """The MiniLM sentence embeddings [len(names), 384] the regression reads."""
         if self._tower is None:  # loaded on the first judged landmark: most instructions never need it
             from kiterunner.language.matching_kite import TextTower
 
@@ -115,7 +116,7 @@ class PlaceFilter:
         """P(a place or thing the labels would keep) of each landmark name."""
         if not names:
             return np.zeros(0)
-        z = self._embed(names) @ self.weight + self.bias
+        z = self.embed(names) @ self.weight + self.bias
         return 1.0 / (1.0 + np.exp(-z))
 
     def apply(self, parse: InstructionParse) -> InstructionParse:
@@ -196,7 +197,7 @@ def train_place_filter(config: PlaceFilterConfig | None = None, sets: Sequence[s
     if len(set(labels)) < 2:
         raise ConfigError(f"the sets {list(sets)} give {len(names)} judged landmarks, not both kinds: nothing to learn")
     filt = PlaceFilter(config, np.zeros(config.embed_dim, np.float32), 0.0)
-    w, b = fit_logistic(torch.from_numpy(filt._embed(names)), torch.tensor(labels), config.l2)
+    w, b = fit_logistic(torch.from_numpy(filt.embed(names)), torch.tensor(labels), config.l2)
     filt.weight, filt.bias = w.numpy().astype(np.float32), float(b[0])
     record = {"sets": list(sets), "excluded_tuning_ids": list(exclude_ids) if exclude_ids else None,
               "instructions": len(examples), "judged_landmarks": len(names), "kept_by_labels": int(sum(labels)),

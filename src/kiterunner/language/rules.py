@@ -122,7 +122,8 @@
    "I've got that wrong", 'my bad' correct; "X's" before 'off', 'not', 'still', 'now' is 'X is'; avoidance said
    after the landmark ('Fountain: avoid', 'the cabin can be skipped', "the hut isn't the goal this time"); 'the
    second bench past the fountain' and 'the first kiosk you come to after the gate' are one landmark counted from
-   another; a noun right after 'and' / 'then' / a comma and before 'them' / 'it' is a verb ('bin them').
+   another; a noun right after 'and' / 'then' / a comma and before 'them' / 'it' is a verb ('bin them'); a
+   negation ends at '..., the last stop is X' as at other clauses with their own subject.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
 """
@@ -515,11 +516,13 @@ class RuleBasedExtractor(LandmarkExtractor):
     @staticmethod
     def _subject_clause(tokens: list[tuple[str, str, int | None]], i: int) -> bool:
         """Whether a clause with its own subject opens at token i ('..., your goal is the hut', '... - the shelter
-        is where you wait'): a noun phrase, then 'is' or 'are'."""
-        j = i
-        while j < len(tokens) and tokens[j][1] in ("det", "word", "noun"):
+        is where you wait', '..., the last stop is the hut'): a noun phrase, then 'is' or 'are'."""
+        j, counted = i, ORDINALS | {"final"}
+        while j < len(tokens) and (tokens[j][1] in ("det", "word", "noun") or tokens[j][0] in counted or (
+                tokens[j][0] in _POSITION_NOUNS and j > i and tokens[j - 1][0] in counted)):
             j += 1
-        return i < j < len(tokens) and tokens[j - 1][1] in ("word", "noun") and tokens[j][0] in ("is", "are")
+        return i < j < len(tokens) and (tokens[j - 1][1] in ("word", "noun") or tokens[j - 1][0] in _POSITION_NOUNS) \
+            and tokens[j][0] in ("is", "are")
 
     @staticmethod
     def _bids(tokens: list[tuple[str, str, int | None]], i: int) -> bool:
