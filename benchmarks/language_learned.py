@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
                 where.append((i, k))
                 names.append(lm.name)
                 labels.append(float(lm.phrase in ex.landmarks))
-    features = torch.from_numpy(shipped._embed(names))
+    features = torch.from_numpy(shipped.embed(names))
     y = torch.tensor(labels)
     groups: dict[str, list[int]] = defaultdict(list)
     for i, name in enumerate(names):
