@@ -21,15 +21,18 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from kiterunner.errors import KiterunnerError
 from kiterunner.language.instruction_set import load_instruction_set
 from kiterunner.language.place_filter import (
     TUNED_ON,
+    PlaceFilter,
     PlaceFilterConfig,
     UnknownWords,
     fit_logistic,
+    judged_landmarks,
+    read_all,
     shipped_place_filter,
     train_place_filter,
+    without_landmarks,
 )
 from kiterunner.language.rules import RuleBasedExtractor
 
@@ -38,16 +41,6 @@ FRESH = ("fresh", "fresh2", "fresh3", "fresh4", "fresh5", "fresh6", "fresh7")
 
 def exact(readings, examples) -> int:
     return sum(r is not None and r.phrases == list(ex.landmarks) for r, ex in zip(readings, examples))
-
-
-def read_all(extractor, examples) -> list:
-    out = []
-    for ex in examples:
-        try:
-            out.append(extractor.parse(ex.instruction))
-        except KiterunnerError:
-            out.append(None)
-    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -62,14 +55,9 @@ def main(argv: list[str] | None = None) -> int:
     # 1. Leave one name out on the tuned-on sets.
     tuned = [ex for name in TUNED_ON for ex in load_instruction_set(name=name)]
     readings = read_all(rules, tqdm(tuned, desc="reading the tuned-on sets", leave=False))
-    where, names, labels = [], [], []
-    for i, (ex, r) in enumerate(zip(tuned, readings)):
-        for k, lm in enumerate(r.landmarks if r else ()):
-            if judged(lm.name):
-                where.append((i, k))
-                names.append(lm.name)
-                labels.append(float(lm.phrase in ex.landmarks))
-    features = torch.from_numpy(shipped.embed(names))
+    found = judged_landmarks(readings, tuned, judged)
+    names, labels = [name for _, _, name, _ in found], [label for *_, label in found]
+    features = torch.from_numpy(PlaceFilter.embed(names))
     y = torch.tensor(labels)
     groups: dict[str, list[int]] = defaultdict(list)
     for i, name in enumerate(names):
@@ -81,13 +69,10 @@ def main(argv: list[str] | None = None) -> int:
         w, b = fit_logistic(features[keep], y[keep], config.l2)
         p_out[idx] = torch.sigmoid(features[idx] @ w + b).numpy()
     drop: dict[int, set[int]] = defaultdict(set)
-    for (i, k), p in zip(where, p_out):
+    for (i, k, _, _), p in zip(found, p_out):
         if p < config.threshold:
             drop[i].add(k)
-    loo = []
-    for i, r in enumerate(readings):
-        kept = tuple(lm for k, lm in enumerate(r.landmarks) if k not in drop[i]) if r else ()
-        loo.append(r if r is None or not kept else type(r)(kept, r.avoid, r.stay_on))
+    loo = [None if r is None else without_landmarks(r, drop[i]) for i, r in enumerate(readings)]
     yy = np.array(labels) > 0
     loo_row = {"n": len(tuned), "rules": exact(readings, tuned), "filtered": exact(loo, tuned),
                "judged": len(names), "kept_right": float(np.mean(p_out[yy] >= config.threshold)),

@@ -7,6 +7,7 @@ contrastively (kiterunner.language.matching_train) so that views of a landmark l
 
 from __future__ import annotations
 
+import functools
 import os
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -114,6 +115,13 @@ class TextTower:
         return np.stack([self._cache[t] for t in texts])
 
 
+@functools.cache
+def shared_text_tower(device: str = "cpu") -> TextTower:
+    """One MiniLM text tower per process and device: the matcher and the place filter both read it, and loading it
+    takes seconds."""
+    return TextTower(device)
+
+
 class KiteMatcher(ImageTextMatcher):
     def __init__(self, config: KiteMatcherConfig, tower: ImageTower | None = None, *, device: str = "cpu",
                  matcher_id: str = "kite-untrained") -> None:
@@ -126,7 +134,7 @@ class KiteMatcher(ImageTextMatcher):
     @property
     def text_tower(self) -> TextTower:
         if self._text is None:
-            self._text = TextTower(self.device)
+            self._text = shared_text_tower(self.device)
         return self._text
 
     def prepare(self, images: Sequence[np.ndarray]) -> torch.Tensor:

@@ -92,6 +92,12 @@ def fit_logistic(features: torch.Tensor, labels: torch.Tensor, l2: float) -> tup
     return w.detach(), b.detach()
 
 
+def without_landmarks(parse: InstructionParse, drop: set[int]) -> InstructionParse:
+    """The parse without the landmarks at the indices `drop` (all kept when every one would go)."""
+    kept = tuple(lm for k, lm in enumerate(parse.landmarks) if k not in drop)
+    return replace(parse, landmarks=kept) if kept else parse
+
+
 class PlaceFilter:
     """The logistic regression over MiniLM embeddings, and the rule that applies it to a parse."""
 
@@ -102,15 +108,14 @@ class PlaceFilter:
                                   f"finite bias, got shape {weight.shape}")
         self.config, self.weight, self.bias = config, weight, float(bias)
         self.judged = UnknownWords()
-        self._tower = None
 
-    def embed(self, names: Sequence[str]) -> np.ndarray:
-        """The MiniLM sentence embeddings [len(names), 384] the regression reads."""
-        if self._tower is None:  # loaded on the first judged landmark: most instructions never need it
-            from kiterunner.language.matching_kite import TextTower
+    @staticmethod
+    def embed(names: Sequence[str]) -> np.ndarray:
+        """The MiniLM sentence embeddings [len(names), 384] the regression reads (the matcher's text tower, loaded
+        on the first judged landmark: most instructions never need it)."""
+        from kiterunner.language.matching_kite import shared_text_tower
 
-            self._tower = TextTower()
-        return self._tower.encode(list(names))
+        return shared_text_tower().encode(list(names))
 
     def probability(self, names: Sequence[str]) -> np.ndarray:
         """P(a place or thing the labels would keep) of each landmark name."""
@@ -125,9 +130,7 @@ class PlaceFilter:
         if not judged:
             return parse
         p = self.probability([parse.landmarks[k].name for k in judged])
-        drop = {k for k, q in zip(judged, p) if q < self.config.threshold}
-        kept = tuple(lm for k, lm in enumerate(parse.landmarks) if k not in drop)
-        return replace(parse, landmarks=kept) if kept else parse
+        return without_landmarks(parse, {k for k, q in zip(judged, p) if q < self.config.threshold})
 
     def save_pretrained(self, folder: str | Path, training: dict) -> Path:
         return write_checkpoint(folder, {"weight": torch.from_numpy(self.weight), "bias": torch.tensor([self.bias])},
@@ -164,22 +167,25 @@ def offline_extractor() -> FilteredExtractor:
     return FilteredExtractor(RuleBasedExtractor(), shipped_place_filter())
 
 
-def judged_examples(extractor: LandmarkExtractor, examples, judged: UnknownWords) -> tuple[list[str], list[float]]:
-    """(name, label) of every judged landmark the extractor reads in `examples`: 1 when the hand labels have its
-    phrase among the landmarks, else 0."""
+def read_all(extractor: LandmarkExtractor, examples) -> list[InstructionParse | None]:
+    """The extractor's reading of each example (None where it raises)."""
     from kiterunner.errors import KiterunnerError
 
-    names, labels = [], []
+    out = []
     for ex in examples:
         try:
-            result = extractor.parse(ex.instruction)
+            out.append(extractor.parse(ex.instruction))
         except KiterunnerError:
-            continue
-        for lm in result.landmarks:
-            if judged(lm.name):
-                names.append(lm.name)
-                labels.append(float(lm.phrase in ex.landmarks))
-    return names, labels
+            out.append(None)
+    return out
+
+
+def judged_landmarks(readings: Sequence[InstructionParse | None], examples, judged: UnknownWords
+                     ) -> list[tuple[int, int, str, float]]:
+    """(example index, landmark index, name, label) of every judged landmark of the readings: label 1 when the
+    example's hand labels have its phrase among the landmarks, else 0."""
+    return [(i, k, lm.name, float(lm.phrase in ex.landmarks)) for i, (ex, r) in enumerate(zip(examples, readings))
+            for k, lm in enumerate(r.landmarks if r else ()) if judged(lm.name)]
 
 
 def train_place_filter(config: PlaceFilterConfig | None = None, sets: Sequence[str] = TUNED_ON,
@@ -193,7 +199,8 @@ def train_place_filter(config: PlaceFilterConfig | None = None, sets: Sequence[s
     rules, judged = RuleBasedExtractor(), UnknownWords()
     examples = [ex for name in sets for ex in load_instruction_set(name=name)
                 if not (exclude_ids and name == "tuning" and exclude_ids[0] <= ex.id <= exclude_ids[1])]
-    names, labels = judged_examples(rules, examples, judged)
+    found = judged_landmarks(read_all(rules, examples), examples, judged)
+    names, labels = [name for _, _, name, _ in found], [label for *_, label in found]
     if len(set(labels)) < 2:
         raise ConfigError(f"the sets {list(sets)} give {len(names)} judged landmarks, not both kinds: nothing to learn")
     filt = PlaceFilter(config, np.zeros(config.embed_dim, np.float32), 0.0)

@@ -168,6 +168,7 @@ _NUMBER_WORDS = {"two", "three", "four", "five", "six", "several", "many"}
 # what a subject that is no landmark does ('the bus leaves at five', 'after the rain stops'): it names no place
 _EVENT_VERBS = {"leaves", "arrives", "departs", "opens", "closes", "starts", "begins", "finishes", "stops", "ends"}
 _COUNTED = {"first", "second", "third", "fourth", "fifth", "last", "final", "next"}  # 'the third tree after the gate'
+_COUNTED_FROM = {"before", "after", "past", "beyond"}  # 'the third tree past the gate': counted from another
 _ROUTE_POINTS = {"checkpoint", "waypoint", "waypoints", "origin"}  # 'proceed to checkpoint kiosk'
 _COUNTS = {"both", "all", "several", "many", "some"}  # a number is kept: 'the two benches'
 
@@ -431,7 +432,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if i + n > len(words):
                     continue
                 rel = " ".join(words[i:i + n])
-                if (rel in _RELATIONS and rel != "of") or rel in ("before", "after", "past", "beyond"):
+                if (rel in _RELATIONS and rel != "of") or rel in _COUNTED_FROM:
                     if any(" ".join(words[j:k]) in self._names for j in range(i) for k in range(i + 1, len(words) + 1)):
                         continue
                     return words[:i], words[i:]
@@ -1422,7 +1423,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 new_clause(after_comma=True)
                 st.det = True
             elif kind == "det":
-                if np and np[-1] not in _RELATIONS | _SURFACE_RELATIONS | {"before", "after", "past", "beyond", "and"}:
+                if np and np[-1] not in _RELATIONS | _SURFACE_RELATIONS | _COUNTED_FROM | {"and"}:
                     close_np(before_word=True)
                 if np:
                     np.append("the" if text == "teh" else text)

@@ -5,7 +5,6 @@ features, a FiLM-conditioned 1-D temporal U-Net noise predictor, a temporal-dist
 from __future__ import annotations
 
 import functools
-
 import math
 from dataclasses import dataclass
 from pathlib import Path

@@ -235,6 +235,7 @@ class RouteFollower:
         self.plans = 0
         self.blocked: set[tuple[int, int]] = set()
         self.adjacency = graph.adjacency() if adjacency is None else sparse.csr_matrix(adjacency)
+        self._free_components: np.ndarray | None = None  # connected component of each node, without blocks
 
     # --- planning ------------------------------------------------------------------------------------------
 
@@ -297,11 +298,14 @@ class RouteFollower:
             return []
         from scipy.sparse.csgraph import connected_components
 
-        reach = []
-        for adj in (self.adjacency, without_edges(self.adjacency, sorted(self.blocked))):
-            labels = connected_components(sparse.csr_matrix(adj), directed=False)[1]
-            reach.append(self.similarity[labels == labels[start]][:, columns].max(axis=0))
-        return [j for j, free, blocked in zip(columns, *reach) if blocked < free - tolerance]
+        if self._free_components is None:  # the graph's own components never change
+            self._free_components = connected_components(self.adjacency, directed=False)[1]
+        blocked_components = connected_components(sparse.csr_matrix(without_edges(self.adjacency,
+                                                                                   sorted(self.blocked))),
+                                                   directed=False)[1]
+        free, blocked = (self.similarity[labels == labels[start]][:, columns].max(axis=0)
+                         for labels in (self._free_components, blocked_components))
+        return [j for j, f, b in zip(columns, free, blocked) if b < f - tolerance]
 
     def _approached(self, path: list[int], marks: list[int], columns: list[int]) -> tuple[list[int], list[int]]:
         """The route and its landmark nodes with each landmark's approach (see FollowerConfig.approach_radius_m):
