@@ -122,6 +122,37 @@ def test_local_planner_candidates_can_be_joined_by_the_arc_lattice(env_and_task)
         make_policy("kiterunner-lattice", lattice_waypoints=5, **FAST)
 
 
+def test_the_camera_gate_drives_what_the_camera_rates_free_and_falls_back_to_the_lattice(env_and_task, monkeypatch):
+    """kiterunner-clearance: with the camera rating only arc 10 free, the driven candidate is one nearest to arc 10
+    (a Local Planner sample, else the lattice's arc 10); when the map rates everything undrivable the camera's
+    gate alone decides; when nothing passes, the best-scoring sample is driven as without the gate."""
+    from kiterunner.clearance import candidate_blocked
+
+    env, obs, task = env_and_task
+    o = Observation.from_env(obs)
+    policy = make_policy("kiterunner-clearance", seed=4, **FAST)
+    policy.reset(task)
+    net = policy.clearance
+    only_10 = np.where(np.arange(len(net.arcs)) == 10, 0.1, 0.9)
+
+    def act(arc_p, map_p):
+        monkeypatch.setattr(net, "blocked_probability", lambda frames: arc_p[None])
+        monkeypatch.setattr(policy.map, "min_probability", lambda c, pose: np.full(len(c), map_p))
+        policy._last_plan_t = -math.inf  # plan now
+        return policy.act(o)
+
+    for map_p, gate in ((0.9, "camera and map"), (0.05, "camera")):
+        a = act(only_10, map_p)
+        assert a.info["gated_by"] in (f"samples: {gate}", f"lattice: {gate}")
+        assert candidate_blocked(only_10, net.arcs, net.config.arc_step_m, a.trajectory[None])[0] == 0.1
+        if a.info["gated_by"].startswith("lattice"):
+            assert np.allclose(a.trajectory, policy.lattice[10])
+    a = act(np.full(len(net.arcs), 0.9), 0.9)
+    assert a.info["gated_by"] == "none passed" and len(a.info["candidates"]) == policy.config.num_candidates
+    with pytest.raises(ConfigError, match="camera gate"):
+        KiteRunnerConfig(camera_gate=True, scoring="goal_only")
+
+
 @pytest.mark.parametrize("name", [n for n in policy_names() if n != "gp-only" and n not in BASELINES])
 def test_checkpoints_round_trip_to_identical_actions(name, env_and_task, tmp_path):
     """The policy built from re-saved copies of its checkpoints acts exactly as the one from the shipped ones
@@ -600,7 +631,7 @@ def test_policies_and_planners_never_import_the_simulator():
     code = (
         "import importlib, pkgutil, sys\n"
         "import kiterunner\n"
-        "for pkg in ('navigation', 'baselines', 'global_planner', 'local_planner', 'language', 'graph'):\n"
+        "for pkg in ('navigation', 'baselines', 'global_planner', 'local_planner', 'language', 'graph', 'clearance'):\n"
         "    mod = importlib.import_module('kiterunner.' + pkg)\n"
         "    for info in pkgutil.walk_packages(mod.__path__, mod.__name__ + '.'):\n"
         "        if not info.name.endswith('.cli'):\n"
@@ -622,7 +653,7 @@ def test_policy_side_commands_never_import_the_evaluation():
 
     root = Path(kiterunner.__file__).parent
     offenders = []
-    for pkg in ("navigation", "baselines", "global_planner", "local_planner", "language", "graph"):
+    for pkg in ("navigation", "baselines", "global_planner", "local_planner", "language", "graph", "clearance"):
         for path in sorted((root / pkg).rglob("*.py")):
             for node in ast.walk(ast.parse(path.read_text())):
                 names = ([node.module or ""] if isinstance(node, ast.ImportFrom)

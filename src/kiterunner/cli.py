@@ -167,6 +167,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     # Each part of the policy registers its own subcommands (gp, lp, landmarks, graph, route, ...).
     from kiterunner.baselines.cli import register as register_baseline
+    from kiterunner.clearance.cli import register as register_clearance
     from kiterunner.evaluation.cli import register as register_eval
     from kiterunner.global_planner.cli import register as register_gp
     from kiterunner.graph.cli import register as register_graph
@@ -176,7 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
     from kiterunner.evaluation.cli import register_planner_evals
 
     gp_commands, lp_commands = register_gp(sub), register_lp(sub)
-    for register in (register_language, register_graph, register_eval, register_baseline):
+    for register in (register_language, register_graph, register_eval, register_baseline, register_clearance):
         register(sub)
     register_planner_evals(gp_commands, lp_commands)
     return p

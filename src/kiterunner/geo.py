@@ -450,3 +450,15 @@ def to_world_frame(points: np.ndarray, origin: np.ndarray, yaw: float) -> np.nda
     p = np.asarray(points, float)
     c, s = math.cos(yaw), math.sin(yaw)
     return np.stack([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]], axis=-1) + np.asarray(origin, float)
+
+
+def arc_lattice(curvatures: int, max_curvature: float, step_m: float, waypoints: int) -> np.ndarray:
+    """[K, N, 2] robot-frame arcs of evenly spread curvatures in [-max, max], N waypoints `step_m` apart."""
+    s = step_m * np.arange(1, waypoints + 1)
+    out = []
+    for k in np.linspace(-max_curvature, max_curvature, curvatures):
+        if abs(k) < 1e-9:
+            out.append(np.stack([s, np.zeros_like(s)], axis=1))
+        else:
+            out.append(np.stack([np.sin(k * s) / k, (1 - np.cos(k * s)) / k], axis=1))
+    return np.asarray(out)

@@ -58,7 +58,7 @@ class _PixelMapper:
         return np.stack([col * self.sc, row * self.sr], axis=-1)
 
 
-def _utm_positions(record: TrajectoryRecord, crs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def utm_positions(record: TrajectoryRecord, crs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(easting, northing, usable) of every frame: from the side file's geo_frame (local metres are exact), else
     from its GPS fixes through the raster's CRS (a real robot)."""
     extras = record.extras or {}
@@ -137,7 +137,7 @@ def build_map_sample(map_path: Path, records: list[TrajectoryRecord], config: Gl
     seg_px, seg_robot, seg_label = [], [], []
     n, stride = config.num_waypoints, config.waypoint_stride
     for rec in records:
-        e, nn_, ok = _utm_positions(rec, info.crs)
+        e, nn_, ok = utm_positions(rec, info.crs)
         pts = mapper.from_utm(e, nn_)
         positives.append(_densify(pts, ok, 0.5, MAX_STEP_M * px_per_m))
         centres.append(pts[ok])

@@ -29,12 +29,14 @@ from typing import Sequence
 import numpy as np
 import torch
 
+from kiterunner.clearance.model import candidate_blocked
 from kiterunner.errors import ConfigError, KiterunnerError
+from kiterunner.geo import arc_lattice
 from kiterunner.global_planner.config import ScoreConfig
 from kiterunner.global_planner.runtime import goal_weight_scores
 from kiterunner.graph.graph import TopologicalGraph
 from kiterunner.local_planner.model import localisation_tensor
-from kiterunner.navigation.base import FollowingConfig, RouteFollowingPolicy, check_sampler, sampler_steps
+from kiterunner.navigation.base import FollowingConfig, RouteFollowingPolicy, camera_blind, check_sampler, sampler_steps
 from kiterunner.navigation.policy import Action, NavigationTask
 
 CANDIDATES = ("local_planner", "arc_lattice", "local_planner+arc_lattice")
@@ -56,6 +58,13 @@ class KiteRunnerConfig(FollowingConfig):
     # Safety gate of the map score: candidates passing a waypoint whose P_m is below this are dropped while any
     # candidate stays above it everywhere (0 turns the gate off: the paper's plain sum).
     min_traversability: float = 0.3
+    # The camera clearance gate (`kiterunner.clearance`): candidates whose nearest clearance arc the camera rates
+    # blocked with probability above `max_blocked` are dropped too; when every Local Planner sample is dropped, the
+    # arc lattice is tried under the same gates, then the samples (and then the arcs) under the camera's alone (the
+    # map's gate, at a GPS fix metres off, is the less reliable of the two), before the plain best score.
+    camera_gate: bool = False
+    clearance: str | None = None  # checkpoint folder (None: the shipped weights)
+    max_blocked: float = 0.5
     # Graph edges the map adds: node pairs closer than this whose straight segment the Global Planner's map rates
     # drivable (P_m >= map_edge_probability all along) are joined, so routes need not follow the exploration's
     # lanes in a staircase (0: route on the exploration's edges only, as the paper does).
@@ -81,6 +90,10 @@ class KiteRunnerConfig(FollowingConfig):
                 raise ConfigError(f"KiteRunnerConfig.{name} must be a positive integer, got {v!r}")
         if not (isinstance(self.min_traversability, (int, float)) and 0.0 <= self.min_traversability < 1.0):
             raise ConfigError(f"KiteRunnerConfig.min_traversability must be within [0, 1), got {self.min_traversability!r}")
+        if not (isinstance(self.max_blocked, (int, float)) and 0.0 < self.max_blocked < 1.0):
+            raise ConfigError(f"KiteRunnerConfig.max_blocked must be within (0, 1), got {self.max_blocked!r}")
+        if self.camera_gate and self.scoring == "goal_only":
+            raise ConfigError("the camera gate works with the map's scores; give it scoring='map'")
         if not (isinstance(self.map_edge_radius_m, (int, float)) and 0.0 <= self.map_edge_radius_m <= 50.0):
             raise ConfigError(f"KiteRunnerConfig.map_edge_radius_m must be within 0-50 m, got {self.map_edge_radius_m!r}")
         if not (isinstance(self.map_edge_probability, (int, float)) and 0.0 < self.map_edge_probability < 1.0):
@@ -116,6 +129,13 @@ def _global_planner(path: str | None):
     from kiterunner.global_planner import load_planner
 
     return load_planner(path)
+
+
+@functools.lru_cache(maxsize=2)
+def _clearance(path: str | None):
+    from kiterunner.clearance import load_clearance
+
+    return load_clearance(path)
 
 
 @functools.lru_cache(maxsize=4)
@@ -154,18 +174,6 @@ def _map_adjacency(folder: str, mtime_ns: int, graph: TopologicalGraph, nodes: n
         _MAP_ADJACENCY.clear()  # one park at a time is plenty
         _MAP_ADJACENCY[key] = adj
     return _MAP_ADJACENCY[key]
-
-
-def arc_lattice(curvatures: int, max_curvature: float, step_m: float, waypoints: int) -> np.ndarray:
-    """[K, N, 2] robot-frame arcs of evenly spread curvatures in [-max, max], N waypoints `step_m` apart."""
-    s = step_m * np.arange(1, waypoints + 1)
-    out = []
-    for k in np.linspace(-max_curvature, max_curvature, curvatures):
-        if abs(k) < 1e-9:
-            out.append(np.stack([s, np.zeros_like(s)], axis=1))
-        else:
-            out.append(np.stack([np.sin(k * s) / k, (1 - np.cos(k * s)) / k], axis=1))
-    return np.asarray(out)
 
 
 class LocalPlannerCandidates:
@@ -222,6 +230,12 @@ class KiteRunnerPolicy(RouteFollowingPolicy):
             planner = LocalPlannerCandidates(_local_planner(cfg.local_planner), cfg.num_candidates, cfg.sampler,
                                              cfg.steps, extra)
         super().__init__(cfg, planner)
+        self.clearance = _clearance(cfg.clearance) if cfg.camera_gate else None
+        self._rgb: np.ndarray | None = None
+
+    def _begin(self, o):
+        self._rgb = None if camera_blind(o.rgb) else o.rgb  # the frame the camera gate judges this cycle by
+        return super()._begin(o)
 
     def _load_map(self, task: NavigationTask):
         if not self.uses_map:
@@ -248,16 +262,43 @@ class KiteRunnerPolicy(RouteFollowingPolicy):
         cfg, f = self.config, self.follower
         pose = self.pose.pose
         goal = f.point_ahead(cfg.follower.goal_ahead_m)
-        if self.uses_map:
-            scores = self.map.score(candidates, pose, goal, cfg.score,
-                                    use_path_head=cfg.scoring == "map+path_head")
+        gated_by = None
+        if not self.uses_map:
+            scores = goal_weight_scores(candidates, pose, goal, cfg.score)
+        elif self.clearance is None or self._rgb is None:
+            scores = self._map_scores(candidates, pose, goal)
             if cfg.min_traversability > 0:
                 safe = self.map.min_probability(candidates, pose) >= cfg.min_traversability
                 if safe.any():
                     scores = np.where(safe, scores, -np.inf)
         else:
-            scores = goal_weight_scores(candidates, pose, goal, cfg.score)
+            candidates, scores, gated_by = self._camera_gated(candidates, pose, goal)
         best = int(np.argmax(scores))
         self._track(candidates[best])
         self._info.update(candidates=np.asarray(candidates), scores=np.asarray(scores), chosen=best,
-                          goal_xy=goal.tolist())
+                          goal_xy=goal.tolist(), gated_by=gated_by)
+
+    def _map_scores(self, candidates: np.ndarray, pose, goal: np.ndarray) -> np.ndarray:
+        cfg = self.config
+        return self.map.score(candidates, pose, goal, cfg.score, use_path_head=cfg.scoring == "map+path_head")
+
+    def _camera_gated(self, samples: np.ndarray, pose, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray, str]:
+        """(candidates, scores with the dropped ones at -inf, which gates they passed) under the camera gate (see
+        KiteRunnerConfig.camera_gate): the first of these sets with a member passing its gates is driven."""
+        cfg, net = self.config, self.clearance
+        arc_p = net.blocked_probability([self._rgb])[0]
+        sets = [("samples", samples), ("lattice", self.lattice)] if "arc_lattice" not in cfg.candidates else \
+            [("samples", samples)]
+        judged = []
+        for name, cands in sets:
+            free = candidate_blocked(arc_p, net.arcs, net.config.arc_step_m, cands) <= cfg.max_blocked
+            drivable = (self.map.min_probability(cands, pose) >= cfg.min_traversability if cfg.min_traversability > 0
+                        else np.ones(len(cands), bool))
+            judged.append((name, cands, free, drivable))
+        for want_map in (True, False):
+            for name, cands, free, drivable in judged:
+                ok = free & drivable if want_map else free
+                if ok.any():
+                    scores = np.where(ok, self._map_scores(cands, pose, goal), -np.inf)
+                    return cands, scores, f"{name}: camera" + (" and map" if want_map else "")
+        return samples, self._map_scores(samples, pose, goal), "none passed"

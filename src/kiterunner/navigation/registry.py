@@ -49,6 +49,8 @@ POLICIES: dict[str, tuple[Callable[..., NavigationPolicy], str]] = {
                              "Ours(LP+GP) with the map score times the trained path head"),
     "kiterunner-lattice": (_variant(candidates="local_planner+arc_lattice", scoring="map"),
                            "Ours(LP+GP) with the arc lattice beside the Local Planner's candidates, all on the map"),
+    "kiterunner-clearance": (_variant(candidates="local_planner", scoring="map", camera_gate=True),
+                             "Ours(LP+GP) with the camera clearance gate and the arc lattice behind it"),
     "lp-only": (_variant(candidates="local_planner", scoring="goal_only"),
                 "Ours(LP): Local Planner candidates, the one heading best for the route (no map)"),
     "gp-only": (_variant(candidates="arc_lattice", scoring="map"),

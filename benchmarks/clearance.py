@@ -1,0 +1,132 @@
+"""Which arcs ahead are blocked: the camera clearance model against the Global Planner's map, on held-out parks.
+
+    python benchmarks/clearance.py [--seeds 1000-1001] [--per-park 4] [--every 8] [--workers 1]
+
+Collects its own held-out expert drives (`--per-park` in each park of `--seeds`, >= 1000, never trained on, both
+kinds; the collection of benchmarks/local_planner.py, cached under runs/benchmarks/ and resumed), then at every
+`--every`-th frame rates the 13 arcs of the clearance lattice (the next ~2.7 m) three ways against the ground
+truth (an arc is blocked where the park's ground-truth traversability raster, objects inflated by the robot's
+radius, is not free anywhere along it at the frame's true pose):
+- camera: the shipped `ClearanceNet` on the frame (what the robot sees);
+- map at GPS: the shipped Global Planner's map of the drive's orthophoto at the frame's GPS fix and compass heading
+  (what the robot knows while it drives);
+- map at the true pose (what the map could tell a perfectly localised robot).
+Prints the mean per-arc ROC AUC of each, and recall / precision of 'blocked' at the policy's gates (camera p > 0.5,
+map P_m < 0.3), then a JSON line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from kiterunner.errors import KiterunnerError
+
+RUNS = Path(__file__).resolve().parent.parent / "runs" / "benchmarks"
+
+
+def dense_arcs(arcs: np.ndarray, step_m: float = 0.05) -> np.ndarray:
+    """[A, P, 2] points every ~step_m along each arc, from the robot on."""
+    pts = np.concatenate([np.zeros((len(arcs), 1, 2)), arcs], axis=1)
+    k = max(1, int(np.ceil(np.linalg.norm(arcs[0, 0]) / step_m)))
+    t = np.arange(k) / k
+    seg = pts[:, :-1, None] + t[None, None, :, None] * (pts[:, 1:, None] - pts[:, :-1, None])
+    return np.concatenate([seg.reshape(len(arcs), -1, 2), pts[:, -1:]], axis=1)
+
+
+def rate_folder(folder: Path, every: int, net, gp) -> dict[str, np.ndarray]:
+    """truth, camera, map_gps, map_true [F, A] over the folder's drives."""
+    from pyproj import Transformer
+
+    from kiterunner.data.visualnav import VisualNavDataset
+    from kiterunner.geo import GeoFrame, to_world_frame
+    from kiterunner.global_planner.runtime import GlobalMap
+    from kiterunner.world import ParkConfig, generate_park, traversability_map
+
+    arcs = net.arcs
+    dense = dense_arcs(arcs)
+    out = {k: [] for k in ("truth", "camera", "map_gps", "map_true")}
+    maps, parks = {}, {}
+    for rec in VisualNavDataset(folder, on_error="raise"):
+        ex = rec.extras
+        park_key = (ex["park"]["kind"], int(ex["park"]["seed"]))
+        if park_key not in parks:
+            parks[park_key] = traversability_map(generate_park(ParkConfig(kind=park_key[0], seed=park_key[1])))
+        tmap = parks[park_key]
+        if ex["map"] not in maps:
+            maps[ex["map"]] = GlobalMap(*gp, folder / ex["map"])
+        gmap = maps[ex["map"]]
+        frame = GeoFrame.from_dict(ex["geo_frame"])
+        to_map = Transformer.from_crs("EPSG:4326", gmap.crs.to_wkt(), always_xy=True)
+        idx = [t for t in range(0, rec.num_frames, every) if ex["gps"][t][2]]
+        for t, image in zip(idx, rec.load_images(idx)):
+            x, y = rec.positions[t]
+            yaw = float(rec.yaws[t])
+            world = to_world_frame(dense, np.array([x, y]), yaw)
+            out["truth"].append(~tmap.is_free(world[..., 0], world[..., 1]).all(axis=1))
+            out["camera"].append(net.blocked_probability([image])[0])
+            e, n = frame.local_to_utm(np.array([x]), np.array([y]))
+            out["map_true"].append(gmap.min_probability(arcs, (float(e[0]), float(n[0]), yaw)))
+            lat, lon = ex["gps"][t][:2]
+            ge, gn = to_map.transform(lon, lat)
+            out["map_gps"].append(gmap.min_probability(arcs, (ge, gn, float(ex["heading"][t]))))
+    return {k: np.asarray(v, dtype=np.float64) for k, v in out.items()}
+
+
+def main() -> None:
+    from local_planner import held_out_collection, held_out_seeds
+
+    from kiterunner.clearance import load_clearance
+    from kiterunner.clearance.train import roc_auc
+    from kiterunner.global_planner import load_planner
+
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--seeds", default="1000-1001", help="held-out park seeds of each kind")
+    p.add_argument("--per-park", type=int, default=4)
+    p.add_argument("--every", type=int, default=8, help="rate every n-th frame")
+    p.add_argument("--workers", type=int, default=1, help="collection worker processes")
+    p.add_argument("--data-dir", default=None, help="cache folder of the collection (default runs/benchmarks/"
+                   "local_planner_heldout_<seeds>_x<per-park>, shared with benchmarks/local_planner.py)")
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    try:
+        seeds = held_out_seeds(args.seeds)
+        out = Path(args.data_dir or RUNS / f"local_planner_heldout_{args.seeds}_x{args.per_park}")
+        t0 = time.perf_counter()
+        folders = held_out_collection(out, seeds, args.per_park, args.workers)
+        collect_min = (time.perf_counter() - t0) / 60
+        net, gp = load_clearance(), load_planner()
+        t0 = time.perf_counter()
+        rated = [rate_folder(f, args.every, net, gp) for f in folders]
+    except KiterunnerError as exc:
+        p.error(str(exc))
+    r = {k: np.concatenate([x[k] for x in rated]) for k in rated[0]}
+    truth = r["truth"].astype(bool)
+    result = {"seeds": list(seeds), "per_park": args.per_park, "every": args.every, "frames": int(len(truth)),
+              "blocked_rate": round(float(truth.mean()), 4), "collect_minutes": round(collect_min, 1),
+              "rate_minutes": round((time.perf_counter() - t0) / 60, 1)}
+    rows = []
+    for name, score, blocked in (("camera (ClearanceNet)", r["camera"], r["camera"] > 0.5),
+                                 ("map at the GPS fix", -r["map_gps"], r["map_gps"] < 0.3),
+                                 ("map at the true pose", -r["map_true"], r["map_true"] < 0.3)):
+        auc = float(np.nanmean([roc_auc(truth[:, a], score[:, a]) for a in range(truth.shape[1])]))
+        tp = int((blocked & truth).sum())
+        recall, precision = tp / max(int(truth.sum()), 1), tp / max(int(blocked.sum()), 1)
+        key = name.split(" (")[0].replace(" ", "_")
+        result[key] = {"mean_arc_auc": round(auc, 4), "recall": round(recall, 4), "precision": round(precision, 4)}
+        rows.append((name, auc, recall, precision))
+    print(f"{result['frames']} frames of held-out parks {args.seeds} (both kinds), {100 * truth.mean():.1f} % of "
+          "arcs blocked in truth")
+    print(f"{'predictor':<24} {'mean arc AUC':>12} {'recall':>8} {'precision':>10}")
+    for name, auc, recall, precision in rows:
+        print(f"{name:<24} {auc:>12.3f} {recall:>8.3f} {precision:>10.3f}")
+    print(json.dumps(result, allow_nan=False))
+
+
+if __name__ == "__main__":
+    main()
