@@ -12,7 +12,8 @@ radius, is not free anywhere along it at the frame's true pose):
   (what the robot knows while it drives);
 - map at the true pose (what the map could tell a perfectly localised robot).
 Prints the mean per-arc ROC AUC of each, and recall / precision of 'blocked' at the policy's gates (camera p > 0.5,
-map P_m < 0.3), then a JSON line.
+map P_m < 0.3), then a JSON line; `--png` (default runs/benchmarks/clearance_examples.png) shows frames with some
+blocked arcs beside the arcs as the camera rates them (colour) and as they are (solid: blocked in truth).
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ def rate_folder(folder: Path, every: int, net, gp) -> dict[str, np.ndarray]:
     arcs = net.arcs
     dense = dense_arcs(arcs)
     out = {k: [] for k in ("truth", "camera", "map_gps", "map_true")}
+    images = []
     maps, parks = {}, {}
     for rec in VisualNavDataset(folder, on_error="raise"):
         ex = rec.extras
@@ -70,12 +72,47 @@ def rate_folder(folder: Path, every: int, net, gp) -> dict[str, np.ndarray]:
             world = to_world_frame(dense, np.array([x, y]), yaw)
             out["truth"].append(~tmap.is_free(world[..., 0], world[..., 1]).all(axis=1))
             out["camera"].append(net.blocked_probability([image])[0])
+            images.append(image)
             e, n = frame.local_to_utm(np.array([x]), np.array([y]))
             out["map_true"].append(gmap.min_probability(arcs, (float(e[0]), float(n[0]), yaw)))
             lat, lon = ex["gps"][t][:2]
             ge, gn = to_map.transform(lon, lat)
             out["map_gps"].append(gmap.min_probability(arcs, (ge, gn, float(ex["heading"][t]))))
-    return {k: np.asarray(v, dtype=np.float64) for k, v in out.items()}
+    rated = {k: np.asarray(v, dtype=np.float64) for k, v in out.items()}
+    rated["images"] = np.asarray(images)
+    return rated
+
+
+def examples_png(path: Path, images: np.ndarray, truth: np.ndarray, camera: np.ndarray, arcs: np.ndarray,
+                 count: int = 8) -> Path:
+    """A grid of frames with some arcs blocked in truth (evenly spread over them), each beside its arcs."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    some = np.flatnonzero(truth.any(axis=1) & ~truth.all(axis=1))
+    pick = some[np.linspace(0, len(some) - 1, min(count, len(some))).astype(int)] if len(some) else []
+    ncols = max(len(pick), 1)
+    fig, axes = plt.subplots(2, ncols, figsize=(2.2 * ncols, 4.6), squeeze=False)
+    cmap = plt.get_cmap("RdYlGn_r")
+    for col, i in enumerate(pick):
+        axes[0, col].imshow(images[i])
+        axes[0, col].set_axis_off()
+        ax = axes[1, col]
+        for a in range(len(arcs)):
+            xy = np.vstack([[0.0, 0.0], arcs[a]])
+            ax.plot(-xy[:, 1], xy[:, 0], color=cmap(camera[i, a]), lw=2.2, ls="-" if truth[i, a] else ":")
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    axes[0, 0].set_title("camera frame", fontsize=8, loc="left")
+    axes[1, 0].set_title("arcs: colour = camera's p(blocked)\nsolid = blocked in truth", fontsize=7, loc="left")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
 
 
 def main() -> None:
@@ -92,6 +129,7 @@ def main() -> None:
     p.add_argument("--workers", type=int, default=1, help="collection worker processes")
     p.add_argument("--data-dir", default=None, help="cache folder of the collection (default runs/benchmarks/"
                    "local_planner_heldout_<seeds>_x<per-park>, shared with benchmarks/local_planner.py)")
+    p.add_argument("--png", default=str(RUNS / "clearance_examples.png"), help="the examples picture")
     args = p.parse_args()
     torch.set_num_threads(1)
     try:
@@ -125,6 +163,7 @@ def main() -> None:
     print(f"{'predictor':<24} {'mean arc AUC':>12} {'recall':>8} {'precision':>10}")
     for name, auc, recall, precision in rows:
         print(f"{name:<24} {auc:>12.3f} {recall:>8.3f} {precision:>10.3f}")
+    result["png"] = str(examples_png(Path(args.png), r["images"], truth, r["camera"], net.arcs))
     print(json.dumps(result, allow_nan=False))
 
 

@@ -11,7 +11,9 @@ Each planning cycle (every `plan_period_s`):
 3. scoring: the Global Planner's Score = sum_i P_m P_w on its probability map of the UAV orthophoto, with P_w
    weighting towards the route point `goal_ahead_m` ahead (`scoring="map"`), optionally times the trained path
    head's probability (`scoring="map+path_head"`), or P_w alone without any map (`scoring="goal_only"`: Ours(LP),
-   which therefore drives the candidate that best heads for the route);
+   which therefore drives the candidate that best heads for the route); with `camera_gate` the camera clearance
+   model (`kiterunner.clearance`) also drops candidates it sees running into something, the arc lattice standing
+   in when it drops them all (`kiterunner-clearance`);
 4. the best candidate is tracked until the next plan: the action is its point `track_m` of arc length ahead.
 It stops when it believes it is at the last landmark's node. A black camera frame makes a map-scoring method plan
 on the lattice alone for that cycle (and a method without a map stop); GPS dropouts are carried by the pose filter;
@@ -37,7 +39,7 @@ from kiterunner.global_planner.runtime import goal_weight_scores
 from kiterunner.graph.graph import TopologicalGraph
 from kiterunner.local_planner.model import localisation_tensor
 from kiterunner.navigation.base import FollowingConfig, RouteFollowingPolicy, camera_blind, check_sampler, sampler_steps
-from kiterunner.navigation.policy import Action, NavigationTask
+from kiterunner.navigation.policy import Action, NavigationTask, Observation
 
 CANDIDATES = ("local_planner", "arc_lattice", "local_planner+arc_lattice")
 SCORINGS = ("map", "map+path_head", "goal_only")
@@ -233,7 +235,7 @@ class KiteRunnerPolicy(RouteFollowingPolicy):
         self.clearance = _clearance(cfg.clearance) if cfg.camera_gate else None
         self._rgb: np.ndarray | None = None
 
-    def _begin(self, o):
+    def _begin(self, o: Observation) -> tuple[Action | None, object]:
         self._rgb = None if camera_blind(o.rgb) else o.rgb  # the frame the camera gate judges this cycle by
         return super()._begin(o)
 
