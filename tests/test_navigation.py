@@ -563,6 +563,23 @@ def test_evaluation_resumes_without_repeating_a_trial(small_park):
     assert json.loads((out / "summary.json").read_text())
 
 
+def test_a_trial_whose_start_time_puts_an_agent_on_the_start_waits_for_it_to_pass(env_and_task):
+    """A vehicle or pedestrian standing on the start at the trial's random start time made the reset refuse the
+    start (the trial was recorded as crashed, for every method alike); the start now waits until it has passed."""
+    from kiterunner.evaluation.navigation import free_start_time
+
+    env, _, _ = env_and_task
+    sim = env.sim
+    assert sim.agent_kinds, "the test park has moving agents"
+    x, y, _ = sim.agent_poses(5.0)[0]
+    assert sim.collides(x, y, 5.0) is not None
+    t = free_start_time(sim, x, y, 5.0)
+    assert 5.0 < t <= 5.0 + 120.0 and sim.collides(x, y, t) is None
+    free = next((px, py) for px, py in ((10.0, 10.0), (20.0, 30.0), (35.0, 35.0), (50.0, 15.0))
+                if sim.collides(px, py, 5.0) is None)
+    assert free_start_time(sim, *free, 5.0) == 5.0
+
+
 def test_record_writer_survives_a_torn_line(tmp_path):
     path = tmp_path / "trials.jsonl"
     path.write_text('{"a": 1}\n{"b"')

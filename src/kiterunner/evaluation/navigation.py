@@ -205,6 +205,20 @@ def trial_seed(kind: str, park_seed: int, trial: int) -> int:
     return int(np.random.SeedSequence([park_seed, trial, KINDS.index(kind)]).generate_state(1)[0])
 
 
+START_WAIT_STEP_S = 1.0
+START_WAIT_MAX_S = 120.0
+
+
+def free_start_time(sim, x: float, y: float, t0: float) -> float:
+    """The first time from t0 on (in steps of START_WAIT_STEP_S, at most START_WAIT_MAX_S later) at which a robot at
+    (x, y) touches nothing: a trial's random start time can put a vehicle or a pedestrian on the start, and the
+    trial then starts once it has passed (a start still blocked after the wait is reported by the reset)."""
+    t = t0
+    while sim.collides(x, y, t) is not None and t - t0 < START_WAIT_MAX_S:
+        t += START_WAIT_STEP_S
+    return t
+
+
 def run_trials(cfg: HarnessConfig, assets: ParkAssets, method: str, trials: Sequence[int], *,
                writer: RecordWriter | None = None, record_frames: bool = False, progress: bool = True) -> list[dict]:
     """Run `trials` (indices) of one method in lockstep; returns their records (also written as they finish). With
@@ -226,7 +240,7 @@ def run_trials(cfg: HarnessConfig, assets: ParkAssets, method: str, trials: Sequ
         env = ParkEnv(park=park, traversability=tmap, action_mode="waypoint", camera_hz=cfg.camera_hz,
                       max_steps=10 ** 9)
         rng = np.random.default_rng(seed)
-        t0 = float(rng.uniform(0.0, 600.0))
+        t0 = free_start_time(env.sim, spec.start[0], spec.start[1], float(rng.uniform(0.0, 600.0)))
         limit = cfg.time_factor * spec.optimal.length_m / REFERENCE_SPEED_M_S + cfg.time_margin_s
         trial = _Trial(method, i, spec, env, None, None, t0, limit, frames=[] if record_frames else None)
         cost = CostToGo(tmap, spec, cfg.reach_m)
