@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from kiterunner.classification import auroc
 from kiterunner.errors import KiterunnerError
 
 RUNS = Path(__file__).resolve().parent.parent / "runs" / "benchmarks"
@@ -119,7 +120,6 @@ def main() -> None:
     from local_planner import held_out_collection, held_out_seeds
 
     from kiterunner.clearance import load_clearance
-    from kiterunner.clearance.train import roc_auc
     from kiterunner.global_planner import load_planner
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -152,7 +152,7 @@ def main() -> None:
     for name, score, blocked in (("camera (ClearanceNet)", r["camera"], r["camera"] > 0.5),
                                  ("map at the GPS fix", -r["map_gps"], r["map_gps"] < 0.3),
                                  ("map at the true pose", -r["map_true"], r["map_true"] < 0.3)):
-        auc = float(np.nanmean([roc_auc(truth[:, a], score[:, a]) for a in range(truth.shape[1])]))
+        auc = float(np.nanmean([auroc(score[:, a], truth[:, a]) for a in range(truth.shape[1])]))
         tp = int((blocked & truth).sum())
         recall, precision = tp / max(int(truth.sum()), 1), tp / max(int(blocked.sum()), 1)
         key = name.split(" (")[0].replace(" ", "_")

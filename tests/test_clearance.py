@@ -12,7 +12,7 @@ from test_global_planner import TINY, write_synthetic_dataset
 
 from kiterunner.clearance import ClearanceConfig, ClearanceNet, ClearanceTrainConfig, candidate_blocked
 from kiterunner.clearance.labels import frame_labels, load_clearance_data, map_headings
-from kiterunner.clearance.train import fit, roc_auc, split_maps, train_clearance
+from kiterunner.clearance.train import fit, split_maps
 from kiterunner.data.visualnav import VisualNavDataset
 from kiterunner.errors import CheckpointError, ConfigError, DatasetError
 
@@ -52,11 +52,7 @@ def test_each_candidate_takes_the_rating_of_its_nearest_arc():
                        [p[6], p[-1]])
 
 
-def test_roc_auc_and_the_map_split():
-    assert roc_auc([0, 0, 1, 1], [0.1, 0.2, 0.3, 0.4]) == 1.0
-    assert roc_auc([0, 1, 0, 1], [0.5, 0.5, 0.5, 0.5]) == 0.5
-    assert roc_auc([1, 0, 1, 0], [0.9, 0.8, 0.1, 0.2]) == 0.5
-    assert np.isnan(roc_auc([1, 1], [0.1, 0.2]))
+def test_validation_maps_are_whole_parks_chosen_by_the_seed():
     held = split_maps(10, 0.2, 0)
     assert held.sum() == 2 and (held == split_maps(10, 0.2, 0)).all()
     assert not split_maps(1, 0.5, 0).any() and not split_maps(5, 0.0, 0).any()

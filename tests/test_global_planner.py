@@ -16,7 +16,8 @@ from affine import Affine
 
 from kiterunner.data.visualnav import Trajectory, write_trajectory
 from kiterunner.errors import ConfigError, GeoTiffError
-from kiterunner.evaluation.global_planner import auroc, iou_f1
+from kiterunner.classification import auroc
+from kiterunner.evaluation.global_planner import iou_f1
 from kiterunner.geo import GeoFrame, read_geotiff, write_geotiff
 from kiterunner.global_planner import (
     CheckpointError,

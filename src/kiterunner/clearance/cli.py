@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from kiterunner.errors import ConfigError, parse_overrides
 
@@ -18,7 +19,8 @@ def _cmd_train(args: argparse.Namespace) -> None:
     torch.set_num_threads(args.threads)
     config = ClearanceConfig(**parse_overrides(args.set, ClearanceConfig, "--set"))
     train_cfg = ClearanceTrainConfig(**parse_overrides(args.train_set, ClearanceTrainConfig, "--train-set"))
-    report = train_clearance(args.data, args.out, config, train_cfg, global_planner=args.global_planner)
+    report = train_clearance(args.data, args.out, config, train_cfg, global_planner=args.global_planner,
+                             command="kiterunner " + " ".join(sys.argv[1:]))
     held = report["held_out"]
     print(f"checkpoint in {args.out}: {report['frames']} frames of {len(report['train_maps'])} + "
           f"{len(report['held_out_maps'])} maps, blocked {100 * report['blocked_rate']:.1f} % of arcs")

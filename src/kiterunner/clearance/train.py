@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
-import sys
 import time
 from pathlib import Path
 
@@ -14,25 +12,10 @@ from torch import nn
 
 from kiterunner.clearance.config import ClearanceConfig, ClearanceTrainConfig
 from kiterunner.clearance.labels import ClearanceData, load_clearance_data
+from kiterunner.classification import auroc
 from kiterunner.clearance.model import ClearanceNet
 from kiterunner.errors import DatasetError
-
-
-def roc_auc(labels: np.ndarray, scores: np.ndarray) -> float:
-    """Area under the ROC curve (ties counted half); nan without both classes."""
-    y = np.asarray(labels).astype(bool)
-    s = np.asarray(scores, dtype=np.float64)
-    pos, neg = int(y.sum()), int((~y).sum())
-    if pos == 0 or neg == 0:
-        return math.nan
-    order = np.argsort(s, kind="mergesort")
-    ranks = np.empty(len(s))
-    sorted_s = s[order]
-    # average ranks over ties
-    _, first, counts = np.unique(sorted_s, return_index=True, return_counts=True)
-    avg = first + (counts - 1) / 2.0 + 1.0
-    ranks[order] = np.repeat(avg, counts)
-    return float((ranks[y].sum() - pos * (pos + 1) / 2.0) / (pos * neg))
+from kiterunner.local_planner.train import save_loss_curve
 
 
 def split_maps(n_maps: int, val_fraction: float, seed: int) -> np.ndarray:
@@ -50,7 +33,7 @@ def evaluate(model: ClearanceNet, frames: np.ndarray, blocked: np.ndarray, batch
     with torch.no_grad():
         p = np.concatenate([torch.sigmoid(model(_batch(frames[i:i + batch]))).numpy()
                             for i in range(0, len(frames), batch)])
-    aucs = [roc_auc(blocked[:, a], p[:, a]) for a in range(blocked.shape[1])]
+    aucs = [auroc(p[:, a], blocked[:, a]) for a in range(blocked.shape[1])]
     pred, y = p > 0.5, blocked.astype(bool)
     tp = int((pred & y).sum())
     return {"frames": int(len(frames)), "blocked_rate": round(float(y.mean()), 4),
@@ -81,7 +64,7 @@ def fit(data: ClearanceData, config: ClearanceConfig, train_cfg: ClearanceTrainC
     labels = torch.from_numpy(data.blocked.astype(np.float32))
     history = []
     bar = tqdm(total=train_cfg.epochs * per_epoch, desc="clearance", unit="step", disable=not progress)
-    for epoch in range(train_cfg.epochs):
+    for _ in range(train_cfg.epochs):
         model.train()
         order = rng.permutation(train_idx)
         for b in range(per_epoch):
@@ -96,7 +79,7 @@ def fit(data: ClearanceData, config: ClearanceConfig, train_cfg: ClearanceTrainC
             opt.step()
             sched.step()
             value = float(loss.detach())
-            history.append({"step": len(history), "epoch": epoch, "loss": value})
+            history.append({"step": len(history), "loss": value})
             bar.update(1)
             bar.set_postfix(loss=f"{value:.3f}")
     bar.close()
@@ -106,7 +89,7 @@ def fit(data: ClearanceData, config: ClearanceConfig, train_cfg: ClearanceTrainC
 
 def train_clearance(data_dir: str | Path, out_dir: str | Path, config: ClearanceConfig | None = None,
                     train_cfg: ClearanceTrainConfig | None = None, *, global_planner: str | None = None,
-                    progress: bool = True) -> dict:
+                    command: str | None = None, progress: bool = True) -> dict:
     """Label the dataset, train, and write the checkpoint (fp16), training.json and loss_curve.png to out_dir."""
     from kiterunner.outputs import atomic_write_bytes, prepare_output_dir
 
@@ -118,7 +101,7 @@ def train_clearance(data_dir: str | Path, out_dir: str | Path, config: Clearance
     model, history, metrics, held = fit(data, config, train_cfg, progress=progress)
     model.save_pretrained(out)
     report = {
-        "command": "kiterunner " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "kiterunner" else None,
+        "command": command,
         "data": str(Path(data_dir).resolve()),
         "global_planner": global_planner or "shipped",
         "train": train_cfg.__dict__,
@@ -131,23 +114,5 @@ def train_clearance(data_dir: str | Path, out_dir: str | Path, config: Clearance
         "wall_s": round(time.perf_counter() - t0, 1),
     }
     atomic_write_bytes(out / "training.json", json.dumps(report, indent=2).encode())
-    _loss_curve(history, out / "loss_curve.png")
+    save_loss_curve(out / "loss_curve.png", history)
     return report
-
-
-def _loss_curve(history: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    vals = np.array([h["loss"] for h in history])
-    k = max(1, len(vals) // 50)
-    fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(np.arange(k - 1, len(vals)), np.convolve(vals, np.ones(k) / k, mode="valid"))
-    ax.set_xlabel("step")
-    ax.set_ylabel("binary cross-entropy")
-    ax.set_title("clearance model training")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)

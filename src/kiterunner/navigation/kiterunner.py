@@ -236,7 +236,7 @@ class KiteRunnerPolicy(RouteFollowingPolicy):
         self._rgb: np.ndarray | None = None
 
     def _begin(self, o: Observation) -> tuple[Action | None, object]:
-        self._rgb = None if camera_blind(o.rgb) else o.rgb  # the frame the camera gate judges this cycle by
+        self._rgb = o.rgb  # the frame the camera gate judges a plan by
         return super()._begin(o)
 
     def _load_map(self, task: NavigationTask):
@@ -267,12 +267,11 @@ class KiteRunnerPolicy(RouteFollowingPolicy):
         gated_by = None
         if not self.uses_map:
             scores = goal_weight_scores(candidates, pose, goal, cfg.score)
-        elif self.clearance is None or self._rgb is None:
+        elif self.clearance is None or camera_blind(self._rgb):
             scores = self._map_scores(candidates, pose, goal)
-            if cfg.min_traversability > 0:
-                safe = self.map.min_probability(candidates, pose) >= cfg.min_traversability
-                if safe.any():
-                    scores = np.where(safe, scores, -np.inf)
+            safe = self._map_safe(candidates, pose)
+            if safe.any():
+                scores = np.where(safe, scores, -np.inf)
         else:
             candidates, scores, gated_by = self._camera_gated(candidates, pose, goal)
         best = int(np.argmax(scores))
@@ -284,6 +283,12 @@ class KiteRunnerPolicy(RouteFollowingPolicy):
         cfg = self.config
         return self.map.score(candidates, pose, goal, cfg.score, use_path_head=cfg.scoring == "map+path_head")
 
+    def _map_safe(self, candidates: np.ndarray, pose) -> np.ndarray:
+        """bool [K]: the candidates the map's safety gate passes (all of them with the gate off)."""
+        if self.config.min_traversability <= 0:
+            return np.ones(len(candidates), dtype=bool)
+        return self.map.min_probability(candidates, pose) >= self.config.min_traversability
+
     def _camera_gated(self, samples: np.ndarray, pose, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray, str]:
         """(candidates, scores with the dropped ones at -inf, which gates they passed) under the camera gate (see
         KiteRunnerConfig.camera_gate): the first of these sets with a member passing its gates is driven."""
@@ -294,9 +299,7 @@ class KiteRunnerPolicy(RouteFollowingPolicy):
         judged = []
         for name, cands in sets:
             free = candidate_blocked(arc_p, net.arcs, net.config.arc_step_m, cands) <= cfg.max_blocked
-            drivable = (self.map.min_probability(cands, pose) >= cfg.min_traversability if cfg.min_traversability > 0
-                        else np.ones(len(cands), bool))
-            judged.append((name, cands, free, drivable))
+            judged.append((name, cands, free, self._map_safe(cands, pose)))
         for want_map in (True, False):
             for name, cands, free, drivable in judged:
                 ok = free & drivable if want_map else free
