@@ -1810,3 +1810,52 @@ def test_eleventh_and_twelfth_round_constructions(parser, instruction, landmarks
     written blind to the parser), tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # ticked boxes are done, open ones are stops; Markdown emphasis; a label's bulleted list under it
+    ("Jobs:\n[x] red bench\n[ ] kiosk\n[ ] white gate", ["kiosk", "white gate"], []),
+    ("**Goal:** the statue\n**Avoid:** the slide", ["statue"], ["slide"]),
+    ("stops:\n  - hut\n  - water tower\nexcluded:\n  - bus shelter", ["hut", "water tower"], ["bus shelter"]),
+    # CSV lines as a table; a table row's letter code labels it
+    ("step,where\n3,gate\n1,fountain\n2,kiosk", ["fountain", "kiosk", "gate"], []),
+    ("name,what\nslide,skip\nshed,visit\ncabin,stop", ["shed", "cabin"], ["slide"]),
+    ("| leg | place |\n|---|---|\n| A | statue |\n| B | bus shelter |", ["statue", "bus shelter"], []),
+    # codes for the stops, read as their stops
+    ("A = green slide, B = grey monument, C = bus shelter. Go B, then C, then A.",
+     ["grey monument", "bus shelter", "green slide"], []),
+    ("Key: A water tank, B shed, C gate. Order C-A-B.", ["gate", "water tank", "shed"], []),
+    ("CP1 kiosk, CP2 blue slide, CP3 back to CP1.", ["kiosk", "blue slide", "kiosk"], []),
+    ("WP2 -> fountain, WP1 -> gate, WP3 -> statue.", ["gate", "fountain", "statue"], []),
+    ("Waypoint one: hut. Waypoint two: shed. End at waypoint one.", ["hut", "shed", "hut"], []),
+    # a timetable in time order
+    ("At 10:15 the kiosk. At 09:50 the fountain. At 11:00 the gate.", ["fountain", "kiosk", "gate"], []),
+    # a demonstrative before another name of the object just named
+    ("Go to the grey sculpture and circle that monument twice, then the bus shelter.",
+     ["grey sculpture", "bus shelter"], []),
+    # texting without vowels
+    ("drv 2 th grn kiosk thn th wtr twr", ["green kiosk", "water tower"], []),
+    # a question offering a choice, and its answer
+    ("Q: the big slide or the small one?\nA: the small one, then the gate.", ["small slide", "gate"], []),
+    # avoidance said as a preference; 'X excluded'; 'no stopping at X'; "don't go to X before it"
+    ("I'd rather you stayed away from the bus shelter. Go to the kiosk.", ["kiosk"], ["bus shelter"]),
+    ("Round: kiosk, gate. Fountain excluded.", ["kiosk", "gate"], ["fountain"]),
+    ("No stopping at the kiosk; drive past it to the gate.", ["kiosk", "gate"], []),
+    ("The gate first. Don't visit the shed before it.", ["gate", "shed"], []),
+    # 'change that:', the return leg, ranks in other words, "that's blue", a state word before a colour
+    ("The hut, then the tank. No, change that: the shed.", ["shed"], []),
+    ("Start at the gate, go to the barn, and on the return leg to the gate stop at the well.",
+     ["gate", "barn", "well", "gate"], []),
+    ("Stops: the well at the front of the list, the shed after it, the gate bringing up the rear.",
+     ["well", "shed", "gate"], []),
+    ("Finish at the kiosk. The slide just before that. The gate at the very start.", ["gate", "slide", "kiosk"], []),
+    ("Go to the slide that's blue.", ["blue slide"], []),
+    ("Keep away from the crowded red kiosk and go to the gate.", ["gate"], ["crowded red kiosk"]),
+    # a person waited for by name is no place
+    ("Go to the fountain and wait for Omar there.", ["fountain"], []),
+])
+def test_thirteenth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the thirteenth round's batches (instructions_tuning.json, ids 5399-5798, each written
+    blind to the parser), tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

@@ -457,7 +457,7 @@ _CONTRACTED_IS = re.compile(r"(?<=[a-z])'s(?=\s+(?:the|a|an|your|my|our|on|in|at
 # time' (a landmark named first, then what to do about it).
 _AVOID_AFTER = re.compile(r"(^|[.;!?]\s+|,\s+)((?:the\s+)?(?:[a-z]+\s+){0,3}[a-z]+)(?:\s*:\s*avoid(?:\s+it)?"
                           r"|\s+can be (?:skipped|left out|missed)|\s+(?:is not|isn't) (?:the|your) (?:goal|target|"
-                          r"destination)(?: this time| today)?)(?=\s*[.;!?,]|\s*$)")
+                          r"destination)(?: this time| today)?|\s+(?:is |are )?excluded)(?=\s*[.;!?,]|\s*$)")
 # 'the first cabin you see after the gate' is 'the first cabin after the gate': counted from a landmark.
 _COUNTED_SEEN = re.compile(r"\b((?:first|second|third|fourth|fifth|next|last) [a-z]+(?: [a-z]+)?) (?:that )?"
                            r"you(?:'ll)? (?:see|come to|reach|find|pass|get to|meet|come across)"
@@ -484,7 +484,10 @@ _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "throu
               "después": "then", "puis": "then", "ensuite": "then", "apres": "then", "après": "then",
               "vamos": "go", "allez": "go", "al": "to the", "finalmente": "finally", "enfin": "finally",
               "dann": "then", "und": "and", "zum": "to the", "zur": "to the", "la": "the", "ve": "go",
-              "danach": "then", "zuerst": "first"}
+              "danach": "then", "zuerst": "first",
+              # texting without vowels ('gt 2 th fntn'); French 'va d'abord au', 'à la'
+              "th": "the", "gt": "get", "t": "to", "avd": "avoid", "chk": "check", "cn": "can", "ty": "",
+              "va": "go", "d'abord": "first", "au": "to the", "aux": "to the", "à": "to"}
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
 # a chat edit: '... the kiosk\n*fountain', 'EDIT: the black gate', 'nvm, the cabin' correct what came before
 _EDIT_LABEL = re.compile(r"(?i)\bedit(?: \d)?:\s*(?=(?:no,? )?(?:the|a)\b)|\b(?:actually )?nvm,?\s*(?=the\b)")
@@ -575,6 +578,10 @@ class Speller:
         self._joined = {n.replace(" ", ""): n for n in names if " " in n}
         self._single = {n for n in names if " " not in n and len(n) >= 6}
         self._single_names = {n for n in names if " " not in n and len(n) >= 4}
+        # texting without vowels ('fntn', 'blck gte'): a word's consonants, in order, are those of the word meant
+        self._skeletons: dict[str, list[str]] = {}
+        for w in sorted(set(self._words) | SIZE_WORDS | {s for s in SURFACES if not s.endswith("s")}):
+            self._skeletons.setdefault(_skeleton(w), []).append(w)
         self._cache: dict[str, str] = {}
 
     def _word(self, word: str) -> str:
@@ -600,8 +607,15 @@ class Speller:
                     near = [w for w in self._cue_words if _within_one_edit(word, w)]
                 if len({w for w in near}) == 1:
                     fixed = near[0]
+            if fixed == word and sum(c in _VOWELS for c in word) <= 1:
+                meant = self._unvowelled(word)
+                fixed = meant[0] if len(meant) == 1 else fixed
         self._cache[asked] = fixed
         return fixed
+
+    def _unvowelled(self, word: str) -> list[str]:
+        """The catalogue, colour, size and surface words that `word` is, written without (most of) its vowels."""
+        return [w for w in self._skeletons.get(_skeleton(word), []) if w[0] == word[0] and _subsequence(word, w)]
 
     def correct(self, words: list[str]) -> list[str]:
         out = " ".join(self._word(w) for w in words).split()
@@ -616,6 +630,24 @@ class Speller:
                 near = {n for n in self._single_names if _within_one_edit(out[i], n)}
                 if len(near) == 1:
                     out[i] = near.pop()
+        for i, w in enumerate(out):  # 'th rd pst', 'hy bl': a colour before a noun, else the name the two make
+            nxt = out[i + 1] if i + 1 < len(out) else ""
+            prev = out[i - 1] if i else ""
+            # ('rd', 'blu', 'cbn' are in the vocabulary: read so only beside an article or a name)
+            if w in self._parser_words or sum(c in _VOWELS for c in w) > 1 or not (
+                    w not in self._known or prev in {"the", "a", *SIZE_WORDS, *self._words} or nxt in self._words):
+                continue
+            meant = self._unvowelled(w)
+            if w in self._known and any(c in _VOWELS for c in w):
+                meant = [m for m in meant if m in COLOUR_WORDS]  # 'blu' is blue, but 'slid' stays English
+            colours = [m for m in meant if m in COLOUR_WORDS]
+            paired = [m for m in meant if i and (prev, m) in self._pairs]
+            if len(meant) == 1:
+                out[i] = meant[0]
+            elif len(colours) == 1 and (nxt in self._words or len(self._unvowelled(nxt)) == 1):
+                out[i] = colours[0]
+            elif len(paired) == 1:
+                out[i] = paired[0]
         for i in range(len(out) - 1):
             a, b = out[i], out[i + 1]
             if (a, b) in self._pairs:
@@ -630,6 +662,19 @@ class Speller:
                         and _within_one_edit(a, x):
                     out[i] = x
         return out
+
+
+_VOWELS = set("aeiou")
+
+
+def _skeleton(word: str) -> str:
+    """A word's consonants, a doubled one once ('fountain' and 'fntn': 'fntn')."""
+    return re.sub(r"(.)\1+", r"\1", "".join(c for c in word if c not in _VOWELS))
+
+
+def _subsequence(short: str, long_: str) -> bool:
+    letters = iter(long_)
+    return all(c in letters for c in short)
 
 
 def _aside(match: re.Match) -> str:
@@ -731,7 +776,10 @@ _THING_AT = re.compile(r"\b(?:the|your) ((?:[a-z]+ )?[a-z]+) (?:is|are|lies|lie|
 _PAREN = re.compile(r"\(([^()]*)\)")
 # 'meet Anna at the kiosk', 'to Mr. Patel at the shelter': a person named where they are
 _NAMED_PERSON = re.compile(r"(?:\b(?P<title>Mr|Mrs|Ms|Dr|Prof)\.?\s+)?\b(?P<name>[A-Z][a-z]+)"
-                           r"(?=\s+(?:at|by|near|beside|next to)\s+(?:the|a|an)\b)")
+                           r"(?=\s+(?:at|by|near|beside|next to)\s+(?:the|a|an)\b)"
+                           # 'wait for Lisa there': someone met, no place
+                           r"|(?:(?<=\bfor )|(?<=\bmeet )|(?<=\bfind ))(?P<met>[A-Z][a-z]+)"
+                           r"(?=\s+(?:there|here)\b|\s*[.,;!?]|$)")
 # 'Plan was X, then Y. Change of plan: Z.': what came before the new plan is dropped
 _NEW_PLAN = re.compile(r"^.*(?:^|[.;!?]\s*)(?:(?:a |but )?change of plans?|(?:the |a |my |our )?new plan|plan change|"
                        r"(?:the |a )?different plan|plan b)\b\s*(?:is\b)?\s*[:,-]?\s*", re.DOTALL)
@@ -956,6 +1004,7 @@ _TABLE_ROLES = {"goal": "finish at", "end": "finish at", "destination": "finish 
                 "target": "finish at", "stop": "stop at", "start": "start at", "from": "start at", "origin": "start at",
                 "via": "pass", "pass": "pass", "waypoint": "pass", "checkpoint": "pass", "avoid": "avoid",
                 "excluded": "avoid", "exclude": "avoid", "keep-out": "avoid", "keep out": "avoid", "no-go": "avoid",
+                "skip": "avoid",
                 "surface": "stay on", "stay on": "stay on", "way": "stay on", "path": "stay on"}
 
 
@@ -973,7 +1022,9 @@ def _tables(text: str) -> str:
         cells = [c for c in cells if c]
         number = next((c for c in cells if c.isdigit()), None)
         role = next((_TABLE_ROLES[c.lower()] for c in cells if c.lower() in _TABLE_ROLES), None)
-        names = [c for c in cells if not c.isdigit() and c.lower() not in _TABLE_ROLES]
+        # a row's code ('A', 'CP2') labels it, it names nothing
+        names = [c for c in cells if not c.isdigit() and c.lower() not in _TABLE_ROLES
+                 and not re.fullmatch(r"[A-Za-z]|[A-Za-z]{1,3}-?\d{1,2}", c)]
         if not names:
             continue
         said.append(f"({number}) {names[0]}" if number is not None and role is None
@@ -999,19 +1050,183 @@ def _named_person(match: re.Match) -> str:
     before = match.string[:match.start()].rstrip()
     sentence_start = not before or before[-1] in ".!?:;\n"
     words = _catalogue_words() | {w for n in PARK_NOUNS for w in n.split()}
-    if match.group("name").lower() in words | COLOUR_WORDS | SIZE_WORDS or (
+    name = match.group("name") or match.group("met")
+    if name.lower() in words | COLOUR_WORDS | SIZE_WORDS or (
             sentence_start and not match.group("title")):
         return match.group(0)  # 'Stop at the kiosk', 'the Kiosk at the gate': no one's name
     return "the person"
 
 
+# Round 13 (two more batches written blind to the parser): the formats of apps, chats and forms.
+# '[x] statue' is done already, '[ ] kiosk' still to do; '**Avoid:**', '## Route' are emphasis and headings.
+_TICKED = re.compile(r"^[ \t]*(?:[-*][ \t]*)?\[[xX\u2713\u2714]\][^\n]*\n?", re.MULTILINE)
+_UNTICKED = re.compile(r"^([ \t]*)(?:[-*][ \t]*)?\[ ?\][ \t]*", re.MULTILINE)
+_EMPHASIS = re.compile(r"\*\*|__|^[ \t]*#+[ \t]*", re.MULTILINE)
+# 'avoid:' on its own line, then its items as bullets ('  - parked cars'): the label's list
+_LABEL_LIST = re.compile(r"^([ \t]*[A-Za-z][\w ]*:)[ \t]*\n((?:[ \t]*[-*\u2022][ \t]*[^\n]+(?:\n|$))+)", re.MULTILINE)
+# 'Q: the red kiosk or the yellow one?\nA: the yellow one': the answer picks, as a correction of the question
+_ANSWERED_CHOICE = re.compile(r"(?im)^[ \t]*Q:[ \t]*(?P<q>[^\n]*\bor\b[^\n]*?)\?[ \t]*\n[ \t]*A:[ \t]*")
+_CSV_LINE = re.compile(r"^[ \t]*[^,|\n]+(?:,[^,|\n]+)+[ \t]*$")
+# 'A = fountain, B = post', 'CP1 red post', 'WP2 -> gate', 'checkpoint two: bale': codes naming the stops
+_NUMBER_NAMES = {"one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "six": 6}
+_CODE = r"(?:(?i:cp|wp)[- ]?(?:\d{1,2}|[a-hA-H])|(?i:checkpoint|waypoint) (?:\d{1,2}|one|two|three|four|five|six))"
+_CODED = re.compile(rf"(?:^|(?<=[\s.,;:]))(?P<code>{_CODE}|[A-H](?= *(?:=|->)))(?: *(?:=|->|:|-(?!\d)) *| +)"
+                    r"(?P<item>[^,;.\n]*[a-z][^,;.\n]*?)(?= *(?:[,;.\n]|$|/))")
+_LEGEND = re.compile(r"(?:(?i:legend|key) *: *)?(?P<items>\bA (?:[a-z]+ ){0,3}?[a-z]+, B (?:[a-z]+ ){0,3}?[a-z]+"
+                     r"(?:, [C-H] (?:[a-z]+ ){0,3}?[a-z]+)*)(?=[.;])")
+_CODE_LIST = r"(?:{c})(?:(?: *(?:,|-|>|->|then|, then| and then| and)+ *)(?:{c}))+"
+# '09:00 the gate. 09:20 the kiosk', 'at 14:30 be at the statue': the stops of a timetable
+_TIMED = re.compile(r"(?:^|(?<=[.;,:] ))(?:(?i:at) )?(?P<h>\d{1,2})[:.](?P<m>\d{2})\b")
+# avoidance said as a preference ("I'd prefer it if you stayed clear of X"), 'no stopping at', 'change that:', ways
+# of leaving, of coming back and of ranking said with other words; a colour said in "that's bronze"
+_READ_AS = [(re.compile(r"\bi'?d (?:prefer|rather|be happier|like it)(?: it)?(?: if)? you "
+                        r"(?:stayed|kept|steered)\b"), "keep"),
+            (re.compile(r"\bno stopping at\b"), "don't stop at"),
+            (re.compile(r"\b(?:hmm,? )?(?:no,? )?change that\s*:"), "change of plan :"),
+            (re.compile(r"\bleave (?=(?:through|via|by) )"), "go "),
+            (re.compile(r"\bon the (?:return leg|return trip|journey back|trip back) to\b"), "on the way back to"),
+            # ranks said with other words: 'at the front of the list', 'bringing up the rear', 'at the very start'
+            (re.compile(r"\b(?:at|to) the (?:front|top|head) of the (?:list|queue|line)\b"), "first"),
+            (re.compile(r"\b(?:bringing|brings) up the rear\b|\b(?:at|to) the (?:back|bottom|end|tail) of the "
+                        r"(?:list|queue|line)\b"), "last"),
+            (re.compile(r"\bat the very (?:start|beginning)\b"), "before all of them"),
+            (re.compile(rf"\b(that|which)'s (?=(?:{'|'.join(sorted(COLOUR_WORDS))})\b)"), r"\1 is "),
+            # "don't go to the cabin before it": only an order, the cabin after what 'it' names
+            (re.compile(r"\b(?:don't|do not|dont|never) ((?:go|drive|head) to|visit) "
+                        r"((?:the |a )?[a-z]+(?: [a-z]+)?) before (it|that|this|them|those)\b"), r"\1 \2 after \3")]
+
+
+def _csv(text: str) -> str:
+    """Comma-separated lines under a header line ('order,place' / '2,signpost') as the Markdown table they are."""
+    lines = text.split("\n")
+    if len(lines) < 3 or not all(_CSV_LINE.match(line) and len(line.split()) <= 3 * (line.count(",") + 1)
+                                 for line in lines if line.strip()) \
+            or len({line.count(",") for line in lines if line.strip()}) != 1 or ", " in lines[0]:
+        return text
+    return "\n".join("| " + " | ".join(c.strip() for c in line.split(",")) + " |" for line in lines if line.strip())
+
+
+def _code_key(code: str) -> str:
+    return code.lower().replace("-", "").replace(" ", "")
+
+
+def _code_rank(code: str) -> int:
+    """A code's place in the order: its number ('cp3', 'checkpoint three') or letter ('b')."""
+    tail = re.search(r"\d+$|one$|two$|three$|four$|five$|six$|[a-h]$", _code_key(code)).group(0)
+    return int(tail) if tail.isdigit() else _NUMBER_NAMES.get(tail) or ord(tail) - ord("a") + 1
+
+
+def _legends(text: str) -> str:
+    """Codes for the stops ('A = X, B = Y ... Drive C, then A, then B', 'Legend: A X, B Y. Sequence B-C-A', 'CP1
+    X, CP2 Y, CP3 back to CP1', 'park up at CP3', 'finish at checkpoint one'): each code read as its stop, the
+    stops in the codes' order."""
+    text = _LEGEND.sub(lambda m: ", ".join(f"{it[0]} = {it[2:]}" for it in m.group("items").split(", ")), text)
+    named: dict[str, re.Match] = {}
+    for m in _CODED.finditer(text):
+        named.setdefault(_code_key(m.group("code")), m)
+    if len(named) < 2:
+        return text
+    defs = list(named.values())
+    start, end = defs[0].start(), defs[-1].end()
+    # a single letter is a code only in capitals (never the article 'a')
+    key = "|".join(sorted((c if len(c) == 1 else re.escape(c).replace(r"\ ", "[- ]?").replace(r"\-", "[- ]?")
+                           for c in (m.group("code") for m in defs)), key=len, reverse=True))
+    code = re.compile(rf"(?<![\w=])(?:(?i:{'|'.join(k for k in key.split('|') if len(k) > 1)})"
+                      rf"|{'|'.join(k for k in key.split('|') if len(k) == 1) or '(?!)'})(?![\w=])")
+    words = {_code_key(m.group("code")): m.group("item") for m in defs}
+
+    def item(match: re.Match) -> str:
+        return words.get(_code_key(match.group(0)), match.group(0))
+
+    listed = re.compile(_CODE_LIST.format(c=code.pattern)).search(text, end)
+    if listed:  # the route is the list of codes; the legend only says what they stand for
+        said = ", then ".join(item(c) for c in code.finditer(listed.group(0)))
+        before = text[end:listed.start()]
+        label = re.search(r"(?i)\b(?:sequence|order|route)\s*$", before)  # 'Sequence B-C-A': a label of the list
+        return text[:start] + before + (": " if label else "") + said + text[listed.end():]
+    ranks = [_code_rank(m.group("code")) for m in defs]
+    if ranks == sorted(ranks):
+        out, last = [], 0
+        for m in defs:
+            out += [text[last:m.start()], code.sub(item, m.group("item"))]
+            last = m.end()
+        body = "".join(out[1:])
+    else:
+        body = ", ".join(code.sub(item, m.group("item")) for _, m in sorted(zip(ranks, defs), key=lambda rm: rm[0]))
+    # a stop named by its code again later is visited again ('finish at checkpoint one': back to it)
+    rest = re.sub(rf"(?i)\b(?:finish|end|stop|park(?: up)?) at (?=(?:{code.pattern}))", "then back to ", text[end:])
+    return text[:start] + body + code.sub(item, rest)
+
+
+def _timetable(text: str) -> str:
+    """A timetable's stops in the order of their times ('At 14:30 the statue. At 14:00 the bollard.'), the times
+    then dropped."""
+    found = list(_TIMED.finditer(text))
+    if len(found) < 2:
+        return text
+    times = [int(m.group("h")) * 60 + int(m.group("m")) for m in found]
+    parts = [text[m.end():(found[k + 1].start() if k + 1 < len(found) else len(text))]
+             for k, m in enumerate(found)]
+    parts[-1] = parts[-1].rstrip()
+    items = [p.strip(" ,;.") for _, p in sorted(zip(times, parts), key=lambda tp: tp[0])]
+    return text[:found[0].start()] + " . ".join(items) + " ."
+
+
+@functools.cache
+def _synonyms() -> dict[str, str]:
+    """Each catalogue name and synonym -> its landmark type."""
+    return {" ".join(n.lower().split()): key for key, t in landmark_types().items() for n in (t.name, *t.synonyms)}
+
+
+_DEMONSTRATIVE = re.compile(r"\b(?:that|this|the same) (?P<name>(?:[a-z]+ ){0,2}[a-z]+)")
+
+
+def _same_object(text: str) -> str:
+    """'the small fountain ... circle that water feature': a demonstrative before another name of an object just
+    named is that object, in the words it was named with."""
+    names = _synonyms()
+
+    def named(match: re.Match) -> str:
+        words = match.group("name").split()
+        for k in range(len(words), 0, -1):
+            kind = names.get(" ".join(words[:k]))
+            if kind is None:
+                continue
+            earlier = [(m.end(), n, m.group(0).split()) for n, t in names.items() if t == kind
+                       for m in re.finditer(rf"\b(?:[a-z]+ ){{0,2}}{re.escape(n)}\b", text[:match.start()])]
+            if not earlier or max(earlier)[1] == " ".join(words[:k]):
+                return match.group(0)  # named in these words already (or never named)
+            _, name, phrase = max(earlier)
+            adjectives = phrase[:len(phrase) - len(name.split())]
+            while adjectives and adjectives[0] not in COLOUR_WORDS | SIZE_WORDS:
+                adjectives.pop(0)
+            return match.group(0).split()[0] + " " + " ".join([*adjectives, name, *words[k:]])
+        return match.group(0)
+
+    return _DEMONSTRATIVE.sub(named, text)
+
+
+def _formats(text: str) -> str:
+    """Round 13's readings of the raw text: ticked boxes done, emphasis and headings gone, a label's bulleted list as
+    its list, CSV lines as a table, codes as the stops they stand for, a timetable in time order."""
+    text = _EMPHASIS.sub("", _UNTICKED.sub(r"\1- ", _TICKED.sub("", text)))
+    text = _ANSWERED_CHOICE.sub(r"\g<q> no wait, ", text)
+    text = _LABEL_LIST.sub(lambda m: m.group(1) + " " + ", ".join(
+        re.sub(r"^[ \t]*[-*\u2022][ \t]*", "", line) for line in m.group(2).strip("\n").split("\n")) + " .\n", text)
+    return _timetable(_legends(_csv(text)))
+
+
 def clean_text(instruction: str) -> str:
     """The instruction lower-cased, with tables, list markers, bullets, line breaks and arrows as sentence steps,
     dashes as commas, and chat shorthand spelt out."""
-    text = _chat_edits(_symbols(_json_like(_tables(instruction.replace("\u2019", "'").replace("\u2018", "'")))))
+    text = _formats(instruction.replace("\u2019", "'").replace("\u2018", "'"))
+    text = _chat_edits(_symbols(_json_like(_tables(text))))
     text = _NAMED_PERSON.sub(_named_person, text)
     text = _by_numbers(_unnickname(text))
-    text = _CUT_OFF.sub("", _NEW_PLAN.sub("", _IN_CASE.sub("if ", text.lower().replace("\u201c", '"'))))
+    text = text.lower().replace("\u201c", '"')
+    for pattern, repl in _READ_AS:
+        text = pattern.sub(repl, text)
+    text = _CUT_OFF.sub("", _NEW_PLAN.sub("", _IN_CASE.sub("if ", _same_object(text))))
     text = _PAREN.sub(_paren, re.sub(r"\s*\((?:waypoint|goal|final|end|stop|start|pass|via|finish|ordered)\)", "",
                                      text))
     text = _ASIDE.sub(_aside, _BULLET.sub(" . ", text)).replace("and/or", "and")

@@ -124,6 +124,23 @@
    second bench past the fountain' and 'the first kiosk you come to after the gate' are one landmark counted from
    another; a noun right after 'and' / 'then' / a comma and before 'them' / 'it' is a verb ('bin them'); a
    negation ends at '..., the last stop is X' as at other clauses with their own subject.
+14. Also (the thirteenth round, two more blind batches; lexicon._formats and lexicon._READ_AS read these from the
+   text's form before its words): a ticked box ('[x] statue') is done, an open one ('[ ] kiosk') a stop; Markdown
+   emphasis and headings go; a label on its own line takes the bulleted list under it ('avoid:\n - cars'); CSV
+   lines are the table they stand for, and a table's row code ('| A | red post |') labels its row; codes for the
+   stops ('A = X, B = Y', 'Legend: A X, B Y', 'CP1 X', 'WP2 -> Y', 'checkpoint one: Z') are read as their stops, in
+   the codes' order or in the order of a later list of codes ('Drive C, then A', 'Sequence B-C-A'), and a later
+   'finish at CP1' goes back to it; a timetable ('At 14:30 X. At 14:00 Y.') is in time order; a demonstrative
+   before another catalogue name of the object just named ('the small fountain ... circle that water feature') is
+   that object; words texted without vowels ('th blck gte', 'hy bl') are the catalogue, colour, size or surface
+   words whose consonants they keep (beside an article or a name, a colour before a noun or the name the two make
+   when several fit); a question offering a choice and its answer ('Q: X or the yellow one?\nA: The yellow one')
+   is a correction; avoidance said as a preference ("I'd prefer it if you stayed clear of X", "I'd be happier if
+   you kept your distance from them"), 'X excluded' and 'no stopping at X' (with 'roll past it' a visit) avoid;
+   "don't go to X before it" only orders; 'change that:' replaces the plan; 'on the return leg to X' is 'on the
+   way back to X'; 'at the front of the list', 'bringing up the rear', 'at the very start' rank; 'that's bronze'
+   is a colour; a state word before a colour stays in the name ('the busy yellow kiosk'); a person waited for or
+   met by name ('wait for Lisa there') is no place.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
 """
@@ -367,8 +384,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                     out.append((key[0], self._word_kind(key[0]), VERB_ROLES.get(key[0])))
             i += n
         for k in range(1, len(out) - 1):
-            if out[k][0] in _STATE_WORDS and out[k - 1][1] == "det" and out[k + 1][1] == "noun":
-                out[k] = (out[k][0], "word", None)  # 'the busy kiosk': part of its name
+            if out[k][0] in _STATE_WORDS and out[k - 1][1] == "det" and (described := next(
+                    (j for j in range(k + 1, len(out)) if out[j][0] not in COLOUR_WORDS | SIZE_WORDS), k)) < len(out) \
+                    and out[described][1] == "noun":
+                out[k] = (out[k][0], "word", None)  # 'the busy (yellow) kiosk': part of its name
             elif out[k][1] == "word" and out[k - 1][0] in PERSONS and (out[k][0].endswith(("s", "ed"))
                                                                       or out[k][0] in _GROUP_VERBS) \
                     and out[k][0] not in self._lexicon_words:
