@@ -136,6 +136,34 @@ def test_render(env):
     assert max(img.shape[:2]) <= 800 and img.std() > 5
 
 
+def test_with_yielding_agents_the_camera_sees_them_where_they_waited():
+    """A pedestrian that waits in front of a standing robot (agents_yield) is rendered where the simulation has
+    it, not where its loop alone would have walked it."""
+    e = ParkEnv(park_config=SMALL, agents_yield=True)
+    try:
+        a = e.park.agents[0]
+        t0 = 5.0
+        x, y, h = a.pose_at(t0 + 3.0 / a.speed)  # 3 m along its walk from where it is at t0
+        start = (x, y, h + math.pi)  # facing it
+        if e.sim.collides(x, y, t0) is not None:
+            pytest.skip("the pedestrian's walk runs through an object here")
+        obs, _ = e.reset(options={"start": start, "time": t0})
+        for _ in range(80):
+            obs, *_ = e.step(np.zeros(2))
+        waited = e.sim.agent_poses()[0]
+        assert math.hypot(*(waited[:2] - a.pose_at(e.sim.time)[:2])) > 1.0  # it waited
+        s = e.sim.state
+        r = e._renderer
+        seen = r.fpv(s.x, s.y, s.yaw, e.sim.time, camera_height=e.robot.camera_height_m,
+                     pitch_deg=e.robot.camera_pitch_deg, agent_poses=e.sim.agent_poses())
+        assert np.array_equal(obs["rgb"], seen)
+        loop = r.fpv(s.x, s.y, s.yaw, e.sim.time, camera_height=e.robot.camera_height_m,
+                     pitch_deg=e.robot.camera_pitch_deg)
+        assert not np.array_equal(obs["rgb"], loop)
+    finally:
+        e.close()
+
+
 def test_pursue_waypoint():
     cfg = RobotConfig()
     v, w = pursue_waypoint(4.0, 0.0, cfg)

@@ -227,6 +227,45 @@ def test_moving_pedestrian_collision_at_the_right_time(park):
     assert sim.collides(15.0, 40.0, 9.3) is None
 
 
+def test_yielding_agents_wait_for_a_standing_robot_and_go_on_once_it_has_left(park):
+    """With agents_yield the pedestrian stops short of the robot standing in its way (no collision, however long it
+    stands), stays late on its loop by the time it waited, and walks on once the robot drives off; a reset puts it
+    back on its loop's schedule. The vehicle stops short too."""
+    sim = ParkSim(park, agents_yield=True)
+    sim.reset(15.0, 40.0, math.pi)
+    for _ in range(300):
+        assert not sim.step(0.0, 0.0).collision
+    ped = sim.agent_poses()[0]
+    gap = 15.0 - ped[0] - 0.3 - sim.robot.radius_m  # between the pedestrian's and the robot's discs
+    assert 0.0 < gap <= 1.0 + 0.2 and ped[1] == pytest.approx(40.0)
+    sim.state = RobotState(15.0, 45.0, math.pi)  # the robot has gone: the walk goes on, late
+    for _ in range(20):
+        sim.step(0.0, 0.0)
+    x_late = sim.agent_poses()[0][0]
+    assert ped[0] < x_late < 5.0 + sim.time  # moved on, behind where the loop alone puts it
+    assert x_late == pytest.approx(ped[0] + 2.0, abs=1e-6)  # 20 steps of 0.1 s at 1 m/s
+    sim.reset(15.0, 40.0, math.pi, t=3.0)
+    np.testing.assert_allclose(sim.agent_poses()[0], [8.0, 40.0, 0.0])
+    # The vehicle (north along x = 45 at 2 m/s, half length 2.1) meets a robot standing on its road.
+    sim.reset(45.0, 20.0, 0.0)
+    for _ in range(200):
+        assert not sim.step(0.0, 0.0).collision
+    car = sim.agent_poses()[1]
+    assert 0.0 < 20.0 - car[1] - 2.1 - sim.robot.radius_m <= 2.5 + 0.2
+    blind = ParkSim(park)
+    blind.reset(15.0, 40.0, math.pi)
+    assert any(blind.step(0.0, 0.0).collision for _ in range(200))  # the default world's agents walk on
+
+
+def test_a_robot_driving_into_a_waiting_agent_still_collides(park):
+    sim = ParkSim(park, agents_yield=True)
+    sim.reset(15.0, 40.0, math.pi)
+    for _ in range(150):
+        sim.step(0.0, 0.0)  # the pedestrian now waits in front of it
+    hits = [sim.step(1.0, 0.0) for _ in range(30)]
+    assert any(r.collision and r.collided_with == "pedestrian" for r in hits)
+
+
 def test_vehicle_box_collision(park):
     sim = ParkSim(park)
     # Vehicle centre at (45, 5 + 2t), heading north; half length 2.1 along y, half width 0.9 along x.

@@ -134,6 +134,41 @@ def test_pedestrians_are_seen(small_park, renderer):
     assert not np.array_equal(with_agent, renderer.fpv(cam[0], cam[1], yaw, t=other_t))
 
 
+def test_the_camera_sees_the_objects_placed_after_the_satellite_image(small_park, renderer):
+    """Recent objects (not on the stale satellite map) stand in the world and collide: the robot's camera sees them
+    like any other object."""
+    recent = [(k, o) for k, o in enumerate(small_park.objects) if o.recent and o.type != "fence"]
+    assert recent
+    seen = 0
+    for k, o in recent:
+        for yaw in np.linspace(-math.pi, math.pi, 8, endpoint=False):
+            x, y = o.x - 6.0 * math.cos(yaw), o.y - 6.0 * math.sin(yaw)
+            ids = renderer.fpv_object_ids(x, y, yaw)
+            if (ids == k).mean() > 0.002:
+                seen += 1
+                break
+    assert seen >= len(recent) - 1  # (one may be hidden behind others from every side)
+
+
+def test_agents_are_rendered_where_given_poses_put_them(small_park, renderer):
+    """fpv(agent_poses=...) places the agents there (a simulation whose agents waited for the robot): the loops'
+    own poses at t render as the default does, an agent moved out of the park leaves the view, and the next default
+    render is back on the loops."""
+    changed = []
+    for t in (10.0, 40.0, 70.0):
+        on_loops = np.array([a.pose_at(t) for a in small_park.agents])
+        for k, (x, y, h) in enumerate(on_loops):
+            cam = (x - 4 * math.cos(h + 0.5), y - 4 * math.sin(h + 0.5))
+            yaw = math.atan2(y - cam[1], x - cam[0])
+            default = renderer.fpv(cam[0], cam[1], yaw, t=t)
+            assert np.array_equal(renderer.fpv(cam[0], cam[1], yaw, t=t, agent_poses=on_loops), default)
+            moved = on_loops.copy()
+            moved[k, :2] = (-50.0, -50.0)
+            changed.append(not np.array_equal(renderer.fpv(cam[0], cam[1], yaw, t=t, agent_poses=moved), default))
+            assert np.array_equal(renderer.fpv(cam[0], cam[1], yaw, t=t), default)
+    assert sum(changed) >= len(changed) // 2  # (an agent may stand behind a tree or a wall from there)
+
+
 def test_orthophoto_georeferenced_and_shows_paths(tmp_path):
     park = generate_park(ParkConfig(kind="structured", seed=1, size_m=80))
     written = export_world(park, tmp_path, ortho_resolution_m=0.2, satellite_resolution_m=0.8, fpv_size=(48, 48))

@@ -60,7 +60,8 @@ class ParkEnv(gymnasium.Env):
                  action_mode: str = "velocity", max_steps: int = 3000, goal_radius_m: float = 1.5,
                  render_mode: str | None = None, robot: RobotConfig = RobotConfig(), gps: GpsConfig = GpsConfig(),
                  compass: CompassConfig = CompassConfig(), camera_hz: float | None = None,
-                 park: Park | None = None, traversability: TraversabilityMap | None = None) -> None:
+                 park: Park | None = None, traversability: TraversabilityMap | None = None,
+                 agents_yield: bool = False) -> None:
         from kiterunner.world.generate import generate_park
         from kiterunner.world.traversability import TraversabilityConfig, traversability_map
 
@@ -103,7 +104,8 @@ class ParkEnv(gymnasium.Env):
         self._frame: np.ndarray | None = None
         self._frame_t = -math.inf
         self._labels, _ = ndimage.label(self.traversability.traversable)
-        self.sim = ParkSim(self.park, robot=robot, gps=gps, compass=compass, seed=int(seed))
+        # agents_yield: pedestrians and vehicles wait while the robot is in their way (see world.sim).
+        self.sim = ParkSim(self.park, robot=robot, gps=gps, compass=compass, seed=int(seed), agents_yield=agents_yield)
 
         self.observation_space = spaces.Dict({
             "rgb": spaces.Box(0, 255, (h, w, 3), np.uint8),
@@ -267,7 +269,8 @@ class ParkEnv(gymnasium.Env):
             self._renderer = ParkRenderer(self.park, width=w, height=h, fovy_deg=self.robot.camera_fovy_deg)
         s = self.sim.state
         img = self._renderer.fpv(s.x, s.y, s.yaw, self.sim.time, camera_height=self.robot.camera_height_m,
-                                 pitch_deg=self.robot.camera_pitch_deg)
+                                 pitch_deg=self.robot.camera_pitch_deg,
+                                 agent_poses=self.sim.agent_poses() if self.sim.agents_yield else None)
         return np.ascontiguousarray(img, dtype=np.uint8)
 
     def _info(self, res: StepResult | None) -> dict:

@@ -37,6 +37,9 @@ class ParkRenderer:
         self.scene = build_scene(park, fpv_fovy_deg=fovy_deg, offscreen=max(TILE_PX, width, height))
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         self._fpv_option = mujoco.MjvOption()
+        # The camera sees what stands there now: the objects placed after the satellite image too (their geom group
+        # is off in MuJoCo's default options, which hid them from every first-person view before this line).
+        self._fpv_option.geomgroup[RECENT_GROUP] = 1
         self._placed_t: float | None = None
 
     def _renderer(self, height: int, width: int) -> mujoco.Renderer:
@@ -50,24 +53,29 @@ class ParkRenderer:
                     "libgl1-mesa-dri (EGL) or libosmesa6 and set MUJOCO_GL=osmesa") from exc
         return self._renderers[key]
 
-    def _place(self, t: float) -> None:
-        if self._placed_t != t:
+    def _place(self, t: float, agent_poses: np.ndarray | None = None) -> None:
+        if agent_poses is not None:
+            place_agents(self.scene, self.park, t, agent_poses)
+            self._placed_t = None  # not where the loops alone put them at t
+        elif self._placed_t != t:
             place_agents(self.scene, self.park, t)
             self._placed_t = t
 
     def fpv(self, x: float, y: float, yaw: float, t: float = 0.0, camera_height: float = 0.55,
-            pitch_deg: float = -6.0) -> np.ndarray:
-        """The robot camera's RGB view (height x width x 3, uint8) at pose (x, y, yaw) and time t."""
-        r = self._pose_camera(x, y, yaw, t, camera_height, pitch_deg)
+            pitch_deg: float = -6.0, agent_poses: np.ndarray | None = None) -> np.ndarray:
+        """The robot camera's RGB view (height x width x 3, uint8) at pose (x, y, yaw) and time t; `agent_poses`
+        [n_agents, 3] places the pedestrians and vehicles (default: on their loops at t)."""
+        r = self._pose_camera(x, y, yaw, t, camera_height, pitch_deg, agent_poses)
         r.update_scene(self.scene.data, camera=self.scene.fpv_camera, scene_option=self._fpv_option)
         r.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 1
         return r.render().copy()
 
     def _pose_camera(self, x: float, y: float, yaw: float, t: float, camera_height: float,
-                     pitch_deg: float) -> mujoco.Renderer:
-        """Move agents to time t and the robot camera to the pose; returns the first-person renderer."""
+                     pitch_deg: float, agent_poses: np.ndarray | None = None) -> mujoco.Renderer:
+        """Move agents to time t (or to agent_poses) and the robot camera to the pose; returns the first-person
+        renderer."""
         sc = self.scene
-        self._place(t)
+        self._place(t, agent_poses)
         z = self.park.height_at(x, y) + camera_height
         sc.data.mocap_pos[sc.robot_mocap] = (x, y, z)
         sc.data.mocap_quat[sc.robot_mocap] = _quat_yaw_pitch(yaw, -math.radians(pitch_deg))

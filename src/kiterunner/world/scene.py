@@ -165,10 +165,11 @@ def build_scene(park: Park, fpv_fovy_deg: float = 70.0, offscreen: int = 2048) -
     return SceneModel(model, data, agent_mocap, robot, fpv, model.camera("top").id)
 
 
-def place_agents(scene: SceneModel, park: Park, t: float) -> None:
-    """Move every pedestrian and vehicle mocap body to its pose at time t."""
+def place_agents(scene: SceneModel, park: Park, t: float, poses: np.ndarray | None = None) -> None:
+    """Move every pedestrian and vehicle mocap body to its pose at time t on its loop, or to `poses` [n, 3]
+    (x, y, heading: where a simulation whose agents wait for the robot has them)."""
     for k, a in enumerate(park.agents):
-        x, y, h = a.pose_at(t)
+        x, y, h = a.pose_at(t) if poses is None else (float(v) for v in poses[k])
         m = scene.agent_mocap[k]
         scene.data.mocap_pos[m] = (x, y, park.height_at(x, y))
         scene.data.mocap_quat[m] = (math.cos(h / 2), 0.0, 0.0, math.sin(h / 2))

@@ -9,6 +9,11 @@ The robot is a disc of `RobotConfig.radius_m`; it collides with
 - ground it cannot enter (`terrain_blocked`, tested under the robot centre);
 - the edge of the park square (the disc must stay inside).
 A colliding step leaves the robot where it was, stopped. An agent walking into a standing robot also counts.
+
+Agents walk and drive their loops blind by default (what the training drives were recorded with). With
+`agents_yield` they stop, as people and drivers in a park do, while the robot stands in their way: within
+`YIELD_GAP_M` ahead of their front and across their width plus the robot's; they go on once it is clear (their loop
+runs late by the time they waited). A robot driving into a waiting agent still collides.
 """
 
 from __future__ import annotations
@@ -25,6 +30,10 @@ from kiterunner.world.sensors import Compass, CompassConfig, GpsConfig, GpsFix, 
 from kiterunner.world.traversability import terrain_blocked as terrain_map
 
 CELL_M = 4.0  # hash-grid cell size
+# How far ahead of its front an agent stops for the robot: a pedestrian a step, a vehicle its braking distance at
+# the park's speeds.
+YIELD_GAP_M = {"pedestrian": 1.0, "vehicle": 2.5}
+YIELD_SIDE_M = 0.2  # the lateral margin beyond the agent's and the robot's half widths
 
 
 @dataclass(frozen=True)
@@ -37,7 +46,7 @@ class _Agent:
     """A flattened AgentRoute for fast pose queries (same result as AgentRoute.pose_at)."""
 
     __slots__ = ("kind", "vehicle", "xs", "ys", "dxs", "dys", "heads", "cum", "seglen", "total", "speed",
-                 "phase", "radius", "half_length", "bbox", "n_seg")
+                 "phase", "start_phase", "radius", "half_length", "bbox", "n_seg")
 
     def __init__(self, route, robot_r: float) -> None:
         closed = np.vstack([route.points, route.points[:1]]).astype(float)
@@ -56,7 +65,7 @@ class _Agent:
         self.total = float(cum[-1])
         self.n_seg = len(seg)
         self.speed = float(route.speed)
-        self.phase = float(route.phase_m)
+        self.phase = self.start_phase = float(route.phase_m)  # phase falls behind while the agent waits
         self.radius = float(route.radius)
         self.half_length = float(route.half_length) if self.vehicle else 0.0
         # Anything further than this from the route's bounding box cannot touch the robot.
@@ -77,8 +86,9 @@ class _Agent:
 class ParkSim:
     def __init__(self, park: Park, *, robot: RobotConfig = RobotConfig(), gps: GpsConfig = GpsConfig(),
                  compass: CompassConfig = CompassConfig(), seed: int = 0,
-                 terrain_blocked: np.ndarray | None = None) -> None:
+                 terrain_blocked: np.ndarray | None = None, agents_yield: bool = False) -> None:
         self.park = park
+        self.agents_yield = bool(agents_yield)
         self.robot = robot
         self.gps_config = gps
         self.compass_config = compass
@@ -227,6 +237,8 @@ class ParkSim:
         else:
             self._gps.reset()
             self._compass.reset()
+        for a in self._agents:
+            a.phase = a.start_phase
         self.state = RobotState(x, y, math.pi - ((math.pi - yaw) % (2 * math.pi)))
         self.time = t
         self.collisions = 0
@@ -239,6 +251,8 @@ class ParkSim:
         s = self.state
         new = step_unicycle(s, v_cmd, w_cmd, self.robot, dt)
         t1 = self.time + dt
+        if self.agents_yield:
+            self._yield_to(s.x, s.y, t1, dt)
         hit = self.collides(new.x, new.y, t1)
         self.time = t1
         self.steps += 1
@@ -249,6 +263,21 @@ class ParkSim:
         self.state = new
         self.odometer_m += abs(new.v) * dt  # arc length of this step
         return StepResult(False, None)
+
+    def _yield_to(self, x: float, y: float, t1: float, dt: float) -> None:
+        """Every agent that would have the robot (at x, y) in its way at t1 waits this step instead."""
+        r = self._r
+        for a in self._agents:
+            gap = YIELD_GAP_M[a.kind] + a.half_length + r
+            b = a.bbox
+            if x < b[0] - gap or x > b[2] + gap or y < b[1] - gap or y > b[3] + gap:
+                continue
+            ax, ay, h = a.pose(t1)
+            dx, dy = x - ax, y - ay
+            c, s = math.cos(h), math.sin(h)
+            along, across = c * dx + s * dy, abs(c * dy - s * dx)
+            if 0.0 < along <= gap and across < a.radius + r + YIELD_SIDE_M:
+                a.phase -= a.speed * dt  # stands where it was at the start of the step
 
     # --- sensors ---
 
