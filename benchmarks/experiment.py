@@ -78,11 +78,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--methods", default=",".join(PAPER_ROWS))
     ap.add_argument("--sampler", choices=("ddpm", "ddim"), default="ddpm")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--blind-agents", action="store_true", help="agents do not wait for the robot (older runs)")
     ap.add_argument("--out", default="runs/bench_experiment")
     args = ap.parse_args(argv)
 
     harness = HarnessConfig(park_seed=args.park_seed, methods=names(args.methods), trials=args.trials,
-                            tasks=args.tasks, workers=args.workers, policy={"sampler": args.sampler})
+                            tasks=args.tasks, workers=args.workers, policy={"sampler": args.sampler},
+                            agents_yield=not args.blind_agents)
     cfg = ExperimentConfig(kinds=names(args.kinds), harness=harness)
     t0 = time.time()
     summary = run_experiment(cfg, args.out)

@@ -63,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--methods", default="kiterunner,lp-only,gp-only")
     ap.add_argument("--sampler", choices=("ddpm", "ddim"), default="ddpm")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--blind-agents", action="store_true", help="agents do not wait for the robot (older runs)")
     ap.add_argument("--out", default="runs/bench_navigation")
     ap.add_argument("--speed-only", action="store_true", help="only the planning-cycle timings")
     args = ap.parse_args(argv)
@@ -78,7 +79,8 @@ def main(argv: list[str] | None = None) -> int:
     for kind in kinds:
         out = prepare_output_dir(Path(args.out) / kind, "navigation eval")
         cfg = HarnessConfig(kind=kind, park_seed=args.park_seed, methods=methods, trials=args.trials,
-                            tasks=args.tasks, workers=args.workers, policy={"sampler": args.sampler})
+                            tasks=args.tasks, workers=args.workers, policy={"sampler": args.sampler},
+                            agents_yield=not args.blind_agents)
         assets = prepare_park(cfg, out)
         if kind == kinds[0]:
             result["cycle_ms"] = {

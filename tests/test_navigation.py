@@ -304,13 +304,37 @@ def test_relocalised_onto_ground_the_route_passes_twice_it_takes_the_first_pass(
     back = r.positions[0] + np.array([[8.0 * k, 0.0] for k in idx])  # nodes 8 m apart, as on the parks' lanes
     back[6:] += 1.5 * side  # the way back runs 1.5 m beside the way out
     f.route = RouteState([r.nodes[i] for i in idx], back, [r.headings[i] for i in idx], r.images[idx],
-                         [5, len(idx) - 1])
+                         [5, len(idx) - 1], [None, None])
     f.current, f.passed = 1, 0
     f.relocate(back[2] + 1.4 * side, 10.0, came_from=back[1])  # a little nearer the way back's node
     assert f.current == 2 and f.passed == 0 and f.route.landmark_index == [5, len(idx) - 1]
     f.current = 1
     f.localise(None, (*(back[3] + 1.4 * side), 0.0), True, 11.0)  # by GPS, far from the localised node
     assert f.current == 3 and f.passed == 0
+
+
+def test_a_short_carry_relocalises_no_further_along_the_route_than_it_was_carried(env_and_task):
+    """On a route out to a landmark and back whose way back runs nearer the spot a robot is carried to than the way
+    out does, a 2 m carry stays on the way out (before the landmark); a carry as long as the way to the landmark
+    may put it there."""
+    from kiterunner.navigation.follower import RouteState
+
+    policy, _ = _started(env_and_task)
+    f, r = policy.follower, policy.follower.route
+    origin = r.positions[0]
+    out = [origin + np.array([8.0 * k, 0.0]) for k in range(6)]  # the landmark is route node 5
+    back = [origin + np.array([8.0 * k + 4.0, 0.5]) for k in range(4, -1, -1)]  # between the way out's nodes
+    pos = np.array(out + back)
+    idx = list(range(6)) + list(range(4, -1, -1))
+    f.route = RouteState([r.nodes[i] for i in idx], pos, [r.headings[i] for i in idx], r.images[idx],
+                         [5, len(pos) - 1], [None, None])
+    f.current, f.passed = 1, 0
+    to = origin + np.array([12.0, 0.5])  # on the way back's node 9, 4 m from the way out's nodes
+    assert np.argmin(np.hypot(*(pos - to).T)) == 9
+    f.relocate(to, 10.0, came_from=origin + np.array([10.0, 0.0]))
+    assert f.current in (1, 2) and f.passed == 0
+    f.relocate(out[5], 20.0, came_from=out[2] - np.array([4.0, 0.0]))  # carried 20 m on, to the landmark
+    assert f.current == 5 and f.passed == 1
 
 
 def test_blocked_edges_that_cut_the_robot_off_from_a_landmark_are_lifted(env_and_task):
@@ -370,14 +394,19 @@ def test_a_landmark_is_approached_where_the_views_around_its_node_locate_it(env_
     d = np.hypot(*(f.node_positions - f.node_positions[v]).T)
     far = int(np.flatnonzero((d > cfg.approach_beyond_m + 2.0) & (d < cfg.approach_radius_m - 2.0))[0])
     f.view_similarity = _views_seeing(f, f.node_positions[far], j, float(f.similarity[v, j]) + 0.1)
-    u = f._approach_node(v, j)
+    u, place = f._approach_node(v, j)
     gap = np.hypot(*(f.node_positions[u] - f.node_positions[far]))
     assert u != v and gap <= 0.5 * d[far]  # (4 views a node: the located place is a few metres off)
+    assert np.hypot(*(place - f.node_positions[far])) <= 0.5 * d[far]
     f.plan(f.route.positions[0], 5.0)
     assert f.route.nodes[-1] == u and f.route.nodes[f.route.landmark_index[-1]] == u
+    assert np.array_equal(f.route.landmark_places[-1], place)
     near = int(np.flatnonzero((d > 1.5) & (d < cfg.approach_beyond_m - 2.0))[0])
     f.view_similarity = _views_seeing(f, f.node_positions[near], j, float(f.similarity[v, j]) + 0.1)
-    assert f._approach_node(v, j) == v
+    u, place = f._approach_node(v, j)
+    assert u == v and np.hypot(*(place - f.node_positions[near])) < cfg.approach_beyond_m
+    f.view_similarity = _views_seeing(f, f.node_positions[near], j, -1.0)  # no view matches it
+    assert f._approach_node(v, j) == (v, None)
 
 
 def _facing(xy: np.ndarray, heading: float, metres: float) -> tuple[float, float, float]:
@@ -428,6 +457,36 @@ def test_a_landmark_is_passed_at_its_node_by_gps_not_when_the_localiser_reaches_
     assert f.arrived(_facing(last, h, 100.0), False)
 
 
+def test_a_landmark_is_reached_near_where_its_views_place_it_before_its_node(env_and_task):
+    """A landmark whose views place it beside its node counts as passed once GPS puts the robot within
+    landmark_place_m of that place (the last as arrived at within arrive_place_m), though the node is still ahead
+    beyond its reach; landmark_place_m 0 turns this off."""
+    policy, _ = _started(env_and_task, approach_radius_m=0.0)
+    f, r = policy.follower, policy.follower.route
+    cfg = f.config
+    first, h = r.landmark_index[0], 0.3
+    ahead = np.array([math.cos(h), math.sin(h)])
+    r.landmark_places = [r.positions[k] - 2.0 * ahead for k in r.landmark_index]  # each 2 m short of its node
+    f.current = first - 1
+    before = _facing(r.positions[first], h, cfg.landmark_place_m + 2.0 - 0.5)  # node ahead, 0.5 m inside the place's
+    assert np.hypot(*(r.positions[first] - before[:2])) > cfg.landmark_pass_m
+    far = _facing(r.positions[first], h, cfg.landmark_place_m + 2.0 + 0.5)
+    f.localise(None, far, True, 0.0)
+    assert f.passed == 0
+    f.localise(None, before, True, 1.0)
+    assert f.passed == 1 and f.current >= first
+    f.route.landmark_index, f.route.landmark_places = r.landmark_index[-1:], r.landmark_places[-1:]
+    last = r.positions[r.landmark_index[0]]
+    assert not f.arrived(_facing(last, h, cfg.arrive_place_m + 2.0 + 0.5), True)  # the stop: arrive_place_m
+    assert f.arrived(_facing(last, h, cfg.arrive_place_m + 2.0 - 0.5), True)
+    off = _started(env_and_task, approach_radius_m=0.0, landmark_place_m=0.0)[0].follower
+    off.route.landmark_places = [off.route.positions[k] - 2.0 * ahead for k in off.route.landmark_index]
+    off.current = off.route.landmark_index[0] - 1
+    off.localise(None, _facing(off.route.positions[off.route.landmark_index[0]], h, cfg.landmark_place_m + 1.5),
+                 True, 0.0)
+    assert off.passed == 0
+
+
 def test_without_a_fix_the_localiser_passes_a_landmark(env_and_task):
     import torch
 
@@ -451,7 +510,7 @@ def test_the_last_landmark_seen_as_well_as_its_node_sees_it_ends_the_drive(env_a
     landmark passed, camera views matching the landmark's words view_ratio times as well as the node's own views on
     view_cycles planning cycles in a row are arrival; before such a carry, fewer cycles, a poorer match in between,
     leaving the reach, or an earlier landmark still to pass are not."""
-    policy, _ = _started(env_and_task)
+    policy, _ = _started(env_and_task, landmark_place_m=0.0, arrive_place_m=0.0)  # (4 m off may be at its place)
     f, r = policy.follower, policy.follower.route
     last = (*(r.positions[-1] + np.array([0.5 * f.config.view_m, 0.0])), 0.0)
     assert len(r.landmark_index) > 1 and f.last_landmark_in_reach(last, True) is None  # earlier landmarks first
@@ -561,6 +620,14 @@ def test_evaluation_resumes_without_repeating_a_trial(small_park):
     assert records[0] == first[0]
     assert (out / "table1.md").is_file() and (out / "table2.md").is_file() and (out / "box_plots.png").is_file()
     assert json.loads((out / "summary.json").read_text())
+    # The trials ran in the world whose agents wait for the robot, and say so; a resume in the other world (its
+    # trials could not be paired with these) is refused before anything runs.
+    assert all(r["agents_yield"] is True for r in records)
+    with pytest.raises(ConfigError, match="agents_yield=True"):
+        run_evaluation(small_config(trials=3, agents_yield=False), out, progress=False)
+    assert len(read_records(out)) == 2
+    with pytest.raises(ConfigError, match="agents_yield"):
+        small_config(agents_yield="yes")
 
 
 def test_a_trial_whose_start_time_puts_an_agent_on_the_start_waits_for_it_to_pass(env_and_task):

@@ -25,7 +25,7 @@ def _harness(args: argparse.Namespace, kind: str):
         policy["plan_period_s"] = args.plan_period
     return HarnessConfig(kind=kind, park_seed=args.park_seed, size_m=args.size, methods=_names(args.methods),
                          trials=args.trials, tasks=args.tasks, task_length_m=args.task_length, workers=args.workers,
-                         policy=policy)
+                         agents_yield=not args.blind_agents, policy=policy)
 
 
 def _cmd_eval(args: argparse.Namespace) -> None:
@@ -71,6 +71,8 @@ def _add_harness_arguments(p: argparse.ArgumentParser, methods: str) -> None:
                    "cluster, else the cluster's address (needs pip install 'kiterunner[ray]')")
     p.add_argument("--sampler", choices=("ddpm", "ddim"), help="diffusion sampler (default DDPM 50 steps)")
     p.add_argument("--plan-period", type=float, help="seconds between planning cycles (default 0.4)")
+    p.add_argument("--blind-agents", action="store_true", help="pedestrians and vehicles do not wait for the robot "
+                   "(the world of the runs before they yielded)")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -57,6 +57,10 @@ class HarnessConfig:
     # about 1.5 m per axis, and the VLP's own retrieval counts a node within 10 m of a landmark as a match.
     reach_m: float = 8.0
     camera_hz: float = 5.0
+    # Pedestrians and vehicles wait while the robot is in their way (world.sim), as people and drivers do; False:
+    # they walk and drive their loops blind, into a standing robot too (what the runs before commit 'agents
+    # yield' measured).
+    agents_yield: bool = True
     time_factor: float = 3.0
     time_margin_s: float = 120.0
     interventions: InterventionConfig = field(default_factory=InterventionConfig)
@@ -88,6 +92,8 @@ class HarnessConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ConfigError(f"{name} must be a positive number, got {v!r}")
+        if not isinstance(self.agents_yield, bool):
+            raise ConfigError(f"agents_yield must be true or false, got {self.agents_yield!r}")
         if isinstance(self.interventions, dict):
             object.__setattr__(self, "interventions", InterventionConfig(**self.interventions))
 
@@ -238,7 +244,7 @@ def run_trials(cfg: HarnessConfig, assets: ParkAssets, method: str, trials: Sequ
         spec = assets.tasks[i % len(assets.tasks)]
         seed = trial_seed(cfg.kind, cfg.park_seed, i)
         env = ParkEnv(park=park, traversability=tmap, action_mode="waypoint", camera_hz=cfg.camera_hz,
-                      max_steps=10 ** 9)
+                      max_steps=10 ** 9, agents_yield=cfg.agents_yield)
         rng = np.random.default_rng(seed)
         t0 = free_start_time(env.sim, spec.start[0], spec.start[1], float(rng.uniform(0.0, 600.0)))
         limit = cfg.time_factor * spec.optimal.length_m / REFERENCE_SPEED_M_S + cfg.time_margin_s
@@ -366,7 +372,7 @@ def _finish(cfg: HarnessConfig, t: _Trial, writer: RecordWriter | None, crashed:
     compute = getattr(policy, "compute_ms", None) or []
     record = {
         "method": t.method, "kind": cfg.kind, "park_seed": cfg.park_seed, "task": int(spec.index), "trial": t.index,
-        "status": "ok" if crashed is None else "crashed",
+        "agents_yield": bool(sim.agents_yield), "status": "ok" if crashed is None else "crashed",
         "reason": None if crashed is None else f"{type(crashed).__name__}: {crashed}",
         "success": bool(success), "interventions": int(t.monitor.count), "collisions": int(sim.collisions),
         "path_length_m": round(driven, 3), "carried_m": round(t.carried_m, 2), "optimal_length_m": round(optimal, 3),
@@ -475,7 +481,12 @@ def run_evaluation(cfg: HarnessConfig, out: str | Path, *, ray_address: str | No
 
     out = prepare_output_dir(out, "navigation eval")
     assets = prepare_park(cfg, out, progress=progress)
-    todo = pending_trials(cfg, read_records(out))
+    done = read_records(out)
+    other = sorted({bool(r.get("agents_yield", False)) for r in done} - {cfg.agents_yield})
+    if other:  # trials in another world cannot be paired with these
+        raise ConfigError(f"{out} holds trials run with agents_yield={other[0]} (this run: {cfg.agents_yield}); "
+                          "resume it with the same setting or choose another folder")
+    todo = pending_trials(cfg, done)
     # Each method's trials split into `workers` lockstep groups (every k-th trial), one process or Ray task each.
     jobs = [(cfg, out, m, trials[k::cfg.workers], f"{m}.{k}") for m, trials in todo.items()
             for k in range(cfg.workers) if trials[k::cfg.workers]]

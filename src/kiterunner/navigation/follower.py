@@ -51,6 +51,11 @@ class FollowerConfig:
     # A route out to a landmark and back passes the same ground twice; taking the nearest node could put the robot
     # on the way back, past a landmark it never reached (held-out park 1005: carried 2 m, it skipped two landmarks).
     relocalise_tie_m: float = 3.0
+    # An operator carries a robot about as far along its route as it moves it: a GPS jump relocalises on the nearest
+    # route node up to the jump's length plus this far along the route past the current one, if one lies within
+    # `relocalise_m` (else on the nearest of `relocalise_ahead`). A 2 m carry past a landmark on a route out to it and
+    # back was put 9 nodes on, on the way back, past the landmark (training park 902).
+    relocalise_slack_m: float = 10.0
     # Carried by an operator to a place further than this from every route node ahead: the route's way was wrong
     # there; the graph edges within this of where the robot was are blocked and the route planned anew (0: off).
     detour_block_m: float = 5.0
@@ -87,6 +92,14 @@ class FollowerConfig:
     # landmarks' nodes nearer (median 3.2 -> 2.8 m, more than 5 m off 20 % -> 7 %), where 6 m left held-out park
     # 1005's structured task 2 stopping 8.2-8.8 m from its last landmark in 3 trials of 7.
     approach_beyond_last_m: float = 3.0
+    # A landmark is also reached within `landmark_place_m` by GPS of where those views place it: the matched node can
+    # lie against the landmark (training parks 900-902: node 3.2 m from its landmark, median; 5.6 m at the 90th
+    # percentile; the voted place 1.5 m and 3.7 m), and steering on to within `landmark_reach_m` of such a node drove
+    # into the landmark (held-out park 1007: 12 of kiterunner-clearance's 33 structured collisions within 4 m of a
+    # task landmark). The last one, where the robot stops and must end within 8 m of it, within `arrive_place_m`.
+    # 0 turns them off.
+    landmark_place_m: float = 4.5
+    arrive_place_m: float = 3.0
     arrive_m: float = 3.0
     arrive_frames: float = 2.0
     # ... or, once the robot has been carried back from the last stretch (a GPS jump: it hit something there, the
@@ -109,8 +122,8 @@ class FollowerConfig:
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ConfigError(f"FollowerConfig.{name} must be a positive integer, got {v!r}")
         for name in ("margin_frames", "margin_m", "gps_timeout_s", "gps_jump_m", "relocalise_m",
-                     "replan_m", "relocalise_tie_m", "goal_ahead_m", "arrive_m", "landmark_reach_m",
-                     "landmark_pass_m", "arrive_frames",
+                     "replan_m", "relocalise_tie_m", "relocalise_slack_m", "goal_ahead_m", "arrive_m", "landmark_reach_m",
+                     "landmark_pass_m", "landmark_place_m", "arrive_place_m", "arrive_frames",
                      "detour_block_m", "approach_radius_m", "approach_range_m", "approach_cone_deg",
                      "approach_tolerance", "approach_beyond_m", "approach_beyond_last_m", "turn_in_place_deg",
                      "view_m"):
@@ -181,6 +194,7 @@ class RouteState:
     headings: list[float]  # compass heading of the chosen image of each node
     images: torch.Tensor  # [M, 3, S, S] the chosen image of each node, prepared for the network
     landmark_index: list[int]  # route index of each remaining landmark's node
+    landmark_places: list[np.ndarray | None]  # where the views place each remaining landmark (None: no view does)
     cumulative: np.ndarray = field(init=False)  # arc length along the route at each node
 
     def __post_init__(self) -> None:
@@ -261,7 +275,7 @@ class RouteFollower:
                                f"{len(self.blocked)} blocks")
             self.blocked.clear()
             ir = self._route(start, todo)
-        path, marks = self._approached(list(ir.plan.path), list(ir.plan.landmark_nodes), todo)
+        path, marks, places = self._approached(list(ir.plan.path), list(ir.plan.landmark_nodes), todo)
         pos = self.node_positions[path]
         headings, images = [], []
         for k, node in enumerate(path):
@@ -278,7 +292,7 @@ class RouteFollower:
         for v in marks:
             k = path.index(v, k)
             index.append(k)
-        self.route = RouteState(list(path), pos, headings, self.prepare(images), index)
+        self.route = RouteState(list(path), pos, headings, self.prepare(images), index, places)
         self.current = 0
         self.plans += 1
         if self.plans > 1:
@@ -307,16 +321,19 @@ class RouteFollower:
                          for labels in (self._free_components, blocked_components))
         return [j for j, f, b in zip(columns, free, blocked) if b < f - tolerance]
 
-    def _approached(self, path: list[int], marks: list[int], columns: list[int]) -> tuple[list[int], list[int]]:
-        """The route and its landmark nodes with each landmark's approach (see FollowerConfig.approach_radius_m):
-        `marks` are the matched nodes of the landmarks in `columns` of the similarity, in route order."""
+    def _approached(self, path: list[int], marks: list[int], columns: list[int]
+                    ) -> tuple[list[int], list[int], list[np.ndarray | None]]:
+        """The route, its landmark nodes with each landmark's approach (see FollowerConfig.approach_radius_m) and
+        where the views place each landmark: `marks` are the matched nodes of the landmarks in `columns` of the
+        similarity, in route order."""
         if self.config.approach_radius_m <= 0 or self.view_similarity is None:
-            return path, marks
-        out_path, out_marks, k = list(path), [], 0
+            return path, marks, [None] * len(marks)
+        out_path, out_marks, places, k = list(path), [], [], 0
         for n, (v, j) in enumerate(zip(marks, columns)):
             k = out_path.index(v, k)
             last = n == len(marks) - 1
-            u = self._approach_node(v, j, self.config.approach_beyond_last_m if last else None)
+            u, place = self._approach_node(v, j, self.config.approach_beyond_last_m if last else None)
+            places.append(place)
             way = self._way(v, u) if u != v else None
             if way is None:
                 out_marks.append(v)
@@ -324,11 +341,11 @@ class RouteFollower:
             out_path[k + 1:k + 1] = way[1:] + ([] if last else way[::-1][1:])
             out_marks.append(u)
             k += len(way) - 1
-        return out_path, out_marks
+        return out_path, out_marks, places
 
-    def _approach_node(self, v: int, j: int, beyond_m: float | None = None) -> int:
-        """The graph node nearest where the views around node v locate landmark j (v itself if no view does, or
-        the place is within `beyond_m`, default `approach_beyond_m`, of v)."""
+    def _approach_node(self, v: int, j: int, beyond_m: float | None = None) -> tuple[int, np.ndarray | None]:
+        """(the graph node nearest where the views around node v locate landmark j, that place): v itself if the
+        place is within `beyond_m` (default `approach_beyond_m`) of v; (v, None) if no view locates it."""
         cfg = self.config
         node_of, sims = self.view_similarity
         here = self.node_positions[v]
@@ -337,7 +354,7 @@ class RouteFollower:
         weight = sims[views, j] - (float(self.similarity[v, j]) - cfg.approach_tolerance)
         views, weight = views[weight > 0], weight[weight > 0]
         if not len(views):
-            return v
+            return v, None
         headings = {u: self.graph.image_headings(int(u)) for u in np.unique(node_of[views])}
         first = {u: int(np.flatnonzero(node_of == u)[0]) for u in headings}
         span = cfg.approach_radius_m + cfg.approach_range_m
@@ -355,8 +372,8 @@ class RouteFollower:
         peak = np.unravel_index(int(np.argmax(votes)), votes.shape)
         place = np.array([gx[peak], gy[peak]])
         if np.hypot(*(place - here)) <= (cfg.approach_beyond_m if beyond_m is None else beyond_m):
-            return v  # near enough to count as there
-        return int(np.argmin(np.hypot(*(self.node_positions - place).T)))
+            return v, place  # near enough to count as there
+        return int(np.argmin(np.hypot(*(self.node_positions - place).T))), place
 
     def _way(self, v: int, u: int) -> list[int] | None:
         """The graph's shortest way from node v to node u (nodes, v first), avoiding blocked edges; None if none
@@ -389,9 +406,11 @@ class RouteFollower:
 
     def relocate(self, xy: np.ndarray, t: float, came_from: np.ndarray | None = None) -> None:
         """The robot was moved (a GPS jump) from `came_from` (where it believed it was, if known) to `xy`: localise by
-        position on the nearest of the route nodes from the current one to `relocalise_ahead` past it (an operator
-        carries a robot on, never back to where its route has been: on a route out to a landmark and back, the way
-        out is behind it), and count the landmarks before it as passed; nothing near: plan anew from here. Carried
+        position on the nearest of the route nodes from the current one to `relocalise_ahead` past it, or of those no
+        further along the route than the jump's length plus `relocalise_slack_m` where one lies within
+        `relocalise_m` (an operator carries a robot on,
+        never back to where its route has been: on a route out to a landmark and back, the way out is behind it),
+        and count the landmarks before it as passed; nothing near: plan anew from here. Carried
         from within `view_m` of the last landmark's node, the view may end the drive from now on."""
         r, cfg = self.route, self.config
         self._view_matches = 0  # what the camera saw was of the old place
@@ -405,6 +424,12 @@ class RouteFollower:
         if nearest > cfg.replan_m:
             self.plan(xy, t)
             return
+        if came_from is not None:
+            reach = r.cumulative[lo] + float(np.hypot(*(np.asarray(xy) - came_from))) + cfg.relocalise_slack_m
+            near_k, near_d = self._nearest_in_order(xy, lo, min(hi, max(lo + 1, int(np.searchsorted(
+                r.cumulative, reach, side="right")))))
+            if near_d <= cfg.relocalise_m:  # else carried further on than the route's way suggests
+                k = near_k
         self.events.append(f"t={t:.0f}s: moved by GPS; relocalised from route node {self.current} to {k}")
         self.current = k
         self._pass_landmarks()
@@ -479,10 +504,9 @@ class RouteFollower:
         if not fix_ok:
             self._pass_landmarks()
             return self.current
-        while len(r.landmark_index) > 1 and self.at_node(r.landmark_index[0], pose, cfg.landmark_pass_m):
+        while len(r.landmark_index) > 1 and self.at_landmark(pose, cfg.landmark_pass_m, cfg.landmark_place_m):
             self.current = max(self.current, r.landmark_index[0])
-            r.landmark_index.pop(0)
-            self.passed += 1
+            self._pass_landmark()
         if len(r.landmark_index) > 1:
             self.current = min(self.current, max(r.landmark_index[0] - 1, 0))
         return self.current
@@ -492,6 +516,20 @@ class RouteFollower:
         distance to xy, and the nearest's distance."""
         d = np.hypot(*(self.route.positions[lo:hi] - xy).T)
         return lo + int(np.flatnonzero(d <= d.min() + self.config.relocalise_tie_m)[0]), float(d.min())
+
+    def at_landmark(self, pose: tuple[float, float, float], radius: float, place_radius: float) -> bool:
+        """The next landmark reached by GPS: its node reached (`at_node` with `radius`), or within `place_radius` of
+        where its views place it."""
+        r = self.route
+        place = r.landmark_places[0]
+        if place is not None and place_radius > 0 and float(np.hypot(*(place - np.array(pose[:2])))) <= place_radius:
+            return True
+        return self.at_node(r.landmark_index[0], pose, radius)
+
+    def _pass_landmark(self) -> None:
+        self.route.landmark_index.pop(0)
+        self.route.landmark_places.pop(0)
+        self.passed += 1
 
     def at_node(self, k: int, pose: tuple[float, float, float], radius: float) -> bool:
         """Route node k reached by GPS: within `landmark_reach_m`, or within `radius` and abeam or behind."""
@@ -506,8 +544,7 @@ class RouteFollower:
         or localised without GPS)."""
         r = self.route
         while len(r.landmark_index) > 1 and self.current >= r.landmark_index[0]:
-            r.landmark_index.pop(0)
-            self.passed += 1
+            self._pass_landmark()
 
     def last_landmark_in_reach(self, pose: tuple[float, float, float], fix_ok: bool) -> tuple[str, float] | None:
         """(words, the node's similarity) of the last landmark when every earlier one is passed, the robot has been
@@ -554,14 +591,14 @@ class RouteFollower:
 
     def arrived(self, pose: tuple[float, float, float], fix_ok: bool) -> bool:
         """Every earlier landmark passed, and the camera has seen the last one (see_last_landmark), or the last
-        route node is reached by GPS (`at_node`), or without a fix, the robot is localised on it and the distance
+        landmark is reached by GPS (`at_landmark` with `arrive_m` and `arrive_place_m`), or without a fix, the robot is localised on it and the distance
         head puts it `arrive_frames` away at most."""
         if len(self.route.landmark_index) > 1:
             return False
         if self.view_arrived:
             return True
         if fix_ok:
-            return self.at_node(self.last_index, pose, self.config.arrive_m)
+            return self.at_landmark(pose, self.config.arrive_m, self.config.arrive_place_m)
         frames = self.last_distances.get(self.last_index, math.inf)
         return bool(self.current == self.last_index and self.distance_fn is not None
                     and frames <= self.config.arrive_frames)
