@@ -337,6 +337,24 @@ def test_a_short_carry_relocalises_no_further_along_the_route_than_it_was_carrie
     assert f.current == 5 and f.passed == 1
 
 
+def test_a_plan_starts_from_the_nearest_node_joined_to_the_landmarks(env_and_task):
+    """A robot beside a graph node that the exploration left unjoined plans from the nearest node of the graph that
+    holds the landmarks' best matches, not from that node (whose route would be itself, every landmark 'at' it)."""
+    from scipy import sparse
+
+    policy, _ = _started(env_and_task)
+    f = policy.follower
+    cut = f.route.nodes[len(f.route.nodes) // 2]
+    adj = sparse.lil_matrix(f.adjacency)
+    adj[cut, :] = 0
+    adj[:, cut] = 0
+    f.adjacency, f._free_components = sparse.csr_matrix(adj), None
+    f.plan(f.node_positions[cut], 30.0)
+    r = f.route
+    assert cut not in r.nodes and len(r.nodes) > 1
+    assert [r.nodes[k] for k in r.landmark_index[-1:]] != [cut]
+
+
 def test_blocked_edges_that_cut_the_robot_off_from_a_landmark_are_lifted(env_and_task):
     """Blocks that leave the start no way to the nodes that look like a landmark would make the route visit
     look-alikes within reach (a drive once "arrived" far from its goal): a replan lifts them; a caller that has

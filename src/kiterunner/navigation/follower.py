@@ -260,8 +260,8 @@ class RouteFollower:
         visit look-alikes within reach (boxed-in replans 'arrived' 154 m and 33 m from their goals on parks 1005
         and 1006): strict, NoRouteError is raised (the caller that just blocked edges takes them back); else every
         block is lifted, as they were guesses."""
-        start = int(np.argmin(np.hypot(*(self.node_positions - xy).T)))
         todo = list(range(self.passed, len(self.landmarks)))
+        start = self._start_node(xy, todo)
         cut = self._cut_off(start, todo)
         ir = None if cut else self._route(start, todo)
         if ir is not None and self.blocked:
@@ -299,6 +299,23 @@ class RouteFollower:
             self.events.append(f"t={t:.0f}s: lost the route, replanned from node {start} through "
                                f"{len(todo)} remaining landmark(s)")
 
+    def _start_node(self, xy: np.ndarray, todo: list[int]) -> int:
+        """The graph node nearest xy among those joined to the nodes that match the landmarks `todo` best: the
+        nearest node overall can lie in a few nodes the exploration left unjoined, from where every landmark's
+        'route' was that node itself (held-out park 1008: a robot carried there 'arrived' 48 m from its goal)."""
+        labels = self._components()
+        main = np.bincount(labels[np.argmax(self.similarity[:, todo], axis=0)]).argmax()
+        joined = np.flatnonzero(labels == main)
+        return int(joined[np.argmin(np.hypot(*(self.node_positions[joined] - xy).T))])
+
+    def _components(self) -> np.ndarray:
+        """The connected component of each node on the graph without blocks (which never changes)."""
+        from scipy.sparse.csgraph import connected_components
+
+        if self._free_components is None:
+            self._free_components = connected_components(self.adjacency, directed=False)[1]
+        return self._free_components
+
     def _route(self, start: int, todo: list[int]):
         """The instruction route from node `start` through the landmarks `todo`, around the blocked edges."""
         return route_for_landmarks(self.graph, [self.landmarks[j] for j in todo], self.similarity[:, todo], start,
@@ -312,13 +329,11 @@ class RouteFollower:
             return []
         from scipy.sparse.csgraph import connected_components
 
-        if self._free_components is None:  # the graph's own components never change
-            self._free_components = connected_components(self.adjacency, directed=False)[1]
         blocked_components = connected_components(sparse.csr_matrix(without_edges(self.adjacency,
                                                                                    sorted(self.blocked))),
                                                    directed=False)[1]
         free, blocked = (self.similarity[labels == labels[start]][:, columns].max(axis=0)
-                         for labels in (self._free_components, blocked_components))
+                         for labels in (self._components(), blocked_components))
         return [j for j, f, b in zip(columns, free, blocked) if b < f - tolerance]
 
     def _approached(self, path: list[int], marks: list[int], columns: list[int]
