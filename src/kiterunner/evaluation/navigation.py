@@ -58,8 +58,8 @@ class HarnessConfig:
     reach_m: float = 8.0
     camera_hz: float = 5.0
     # Pedestrians and vehicles wait while the robot is in their way (world.sim), as people and drivers do; False:
-    # they walk and drive their loops blind, into a standing robot too (what the runs before commit 'agents
-    # yield' measured).
+    # they walk and drive their loops blind, into a standing robot too (what the runs before commit 3cf6a86
+    # measured).
     agents_yield: bool = True
     time_factor: float = 3.0
     time_margin_s: float = 120.0

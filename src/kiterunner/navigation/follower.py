@@ -122,8 +122,8 @@ class FollowerConfig:
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ConfigError(f"FollowerConfig.{name} must be a positive integer, got {v!r}")
         for name in ("margin_frames", "margin_m", "gps_timeout_s", "gps_jump_m", "relocalise_m",
-                     "replan_m", "relocalise_tie_m", "relocalise_slack_m", "goal_ahead_m", "arrive_m", "landmark_reach_m",
-                     "landmark_pass_m", "landmark_place_m", "arrive_place_m", "arrive_frames",
+                     "replan_m", "relocalise_tie_m", "relocalise_slack_m", "goal_ahead_m", "arrive_m",
+                     "landmark_reach_m", "landmark_pass_m", "landmark_place_m", "arrive_place_m", "arrive_frames",
                      "detour_block_m", "approach_radius_m", "approach_range_m", "approach_cone_deg",
                      "approach_tolerance", "approach_beyond_m", "approach_beyond_last_m", "turn_in_place_deg",
                      "view_m"):
@@ -423,9 +423,9 @@ class RouteFollower:
         """The robot was moved (a GPS jump) from `came_from` (where it believed it was, if known) to `xy`: localise by
         position on the nearest of the route nodes from the current one to `relocalise_ahead` past it, or of those no
         further along the route than the jump's length plus `relocalise_slack_m` where one lies within
-        `relocalise_m` (an operator carries a robot on,
-        never back to where its route has been: on a route out to a landmark and back, the way out is behind it),
-        and count the landmarks before it as passed; nothing near: plan anew from here. Carried
+        `relocalise_m` (an operator carries a robot on, about as far as it moves it, never back to where its route
+        has been: on a route out to a landmark and back, the way out is behind it), and count the landmarks before it
+        as passed; nothing near: plan anew from here. Carried
         from within `view_m` of the last landmark's node, the view may end the drive from now on."""
         r, cfg = self.route, self.config
         self._view_matches = 0  # what the camera saw was of the old place
@@ -441,8 +441,8 @@ class RouteFollower:
             return
         if came_from is not None:
             reach = r.cumulative[lo] + float(np.hypot(*(np.asarray(xy) - came_from))) + cfg.relocalise_slack_m
-            near_k, near_d = self._nearest_in_order(xy, lo, min(hi, max(lo + 1, int(np.searchsorted(
-                r.cumulative, reach, side="right")))))
+            carried_hi = min(hi, max(lo + 1, int(np.searchsorted(r.cumulative, reach, side="right"))))
+            near_k, near_d = self._nearest_in_order(xy, lo, carried_hi)
             if near_d <= cfg.relocalise_m:  # else carried further on than the route's way suggests
                 k = near_k
         self.events.append(f"t={t:.0f}s: moved by GPS; relocalised from route node {self.current} to {k}")
@@ -606,8 +606,8 @@ class RouteFollower:
 
     def arrived(self, pose: tuple[float, float, float], fix_ok: bool) -> bool:
         """Every earlier landmark passed, and the camera has seen the last one (see_last_landmark), or the last
-        landmark is reached by GPS (`at_landmark` with `arrive_m` and `arrive_place_m`), or without a fix, the robot is localised on it and the distance
-        head puts it `arrive_frames` away at most."""
+        landmark is reached by GPS (`at_landmark` with `arrive_m` and `arrive_place_m`), or without a fix, the robot
+        is localised on it and the distance head puts it `arrive_frames` away at most."""
         if len(self.route.landmark_index) > 1:
             return False
         if self.view_arrived:
