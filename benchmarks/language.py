@@ -3,13 +3,13 @@ its dev half and its held-out half have been seen while tuning the parser rules)
 133-instruction set, on the tuning set (instructions_tuning.json: styles unlike the others, written for the second
 to tenth rounds of parser work, the sixth to tenth rounds' batches by writers blind to the parser, and tuned on as a
 whole)
-and, when they exist, on the seven fresh sets
+and, when they exist, on the eight fresh sets
 (src/kiterunner/language/instructions_fresh.json, written after the second round's tuning, instructions_fresh2.json,
 written and frozen before the third round's, instructions_fresh3.json, written and frozen before the fourth round's by
 its tuner, instructions_fresh4.json, written blind to the parser and frozen before the eighth round's,
 instructions_fresh5.json, written the same way and frozen before the tenth round's, instructions_fresh6.json, frozen
-before the eleventh round's, and instructions_fresh7.json, frozen before the twelfth round's; none seen while
-tuning: the honest tests, scored by aggregate figures only);
+before the eleventh round's, instructions_fresh7.json, frozen before the twelfth round's, and
+instructions_fresh8.json, frozen before the fourteenth round's; none seen while tuning: the honest tests, scored by aggregate figures only);
 avoided-landmark recall on the instructions that name landmarks to avoid; the time per instruction.
 
 Targets (issue 13): >= 95% exact on the held-out sets never seen while tuning (every fresh set present; without
@@ -43,7 +43,8 @@ FRESH_KEYS = {"fresh held-out set (never seen while tuning)": "fresh",
               "fourth fresh held-out set (frozen before round 8)": "fresh4",
               "fifth fresh held-out set (frozen before round 10)": "fresh5",
               "sixth fresh held-out set (frozen before round 11)": "fresh6",
-              "seventh fresh held-out set (frozen before round 12)": "fresh7"}
+              "seventh fresh held-out set (frozen before round 12)": "fresh7",
+              "eighth fresh held-out set (frozen before round 14)": "fresh8"}
 
 
 def _parse(extractor, instruction: str) -> InstructionParse | str:

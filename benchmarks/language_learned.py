@@ -36,7 +36,7 @@ from kiterunner.language.place_filter import (
 )
 from kiterunner.language.rules import RuleBasedExtractor
 
-FRESH = ("fresh", "fresh2", "fresh3", "fresh4", "fresh5", "fresh6", "fresh7")
+FRESH = ("fresh", "fresh2", "fresh3", "fresh4", "fresh5", "fresh6", "fresh7", "fresh8")
 
 
 def exact(readings, examples) -> int:

@@ -1138,7 +1138,7 @@ def _language_benchmark():
 
 
 @pytest.mark.parametrize("name, size", [("fresh2", 300), ("fresh3", 300), ("fresh4", 300), ("fresh5", 294),
-                                        ("fresh6", 300), ("fresh7", 295)])
+                                        ("fresh6", 300), ("fresh7", 295), ("fresh8", 299)])
 def test_later_fresh_sets_are_big_held_out_and_new(name, size):
     """Only their size, split and labels' coverage are checked here: the parser is never run on them in the tests."""
     examples = load_instruction_set(name=name)
@@ -1222,7 +1222,7 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
         {"id": 2, "instruction": "Pass the statue, then the slide.", "landmarks": ["slide", "statue"]}],  # mislabelled
         all_heldout=True)
     # the packaged later fresh sets are not scored here
-    no_later = [arg for n in (2, 3, 4, 5, 6, 7) for arg in (f"--fresh{n}-set", str(tmp_path / f"absent{n}.json"))]
+    no_later = [arg for n in (2, 3, 4, 5, 6, 7, 8) for arg in (f"--fresh{n}-set", str(tmp_path / f"absent{n}.json"))]
     benchmark.main(["--fresh-set", str(fresh), "--repeats", "1", *no_later])
     out = capsys.readouterr().out
     row = next(line for line in out.splitlines() if line.startswith("fresh held-out set (never seen while tuning)"))
@@ -1234,7 +1234,7 @@ def test_benchmark_scores_a_fresh_set_without_showing_its_failures(tmp_path, cap
     assert result["n_tuning"] == len(load_instruction_set(name="tuning")) and 0 < result["exact_tuning"] <= 1
     assert result["targets_checked_on"] == ["fresh held-out set (never seen while tuning)"]
     assert result["targets_checked_on_unseen_set"] is True
-    assert all(result[f"exact_fresh{n}"] is None for n in (2, 3, 4, 5, 6, 7))
+    assert all(result[f"exact_fresh{n}"] is None for n in (2, 3, 4, 5, 6, 7, 8))
     assert result["meets_targets"] is False
     benchmark.main(["--fresh-set", str(fresh), "--repeats", "1", "--show-heldout-failures", *no_later])
     assert "fresh held-out set (never seen while tuning) #2: Pass the statue" in capsys.readouterr().out
@@ -1256,7 +1256,8 @@ def test_benchmark_checks_the_targets_on_every_fresh_set_and_hides_their_failure
                all_heldout=True)  # mislabelled too
     sets = ["--fresh-set", str(fresh), "--fresh2-set", str(fresh2), "--fresh3-set", str(fresh3),
             "--fresh4-set", str(tmp_path / "absent4.json"), "--fresh5-set", str(tmp_path / "absent5.json"),
-            "--fresh6-set", str(tmp_path / "absent6.json"), "--fresh7-set", str(tmp_path / "absent7.json")]
+            "--fresh6-set", str(tmp_path / "absent6.json"), "--fresh7-set", str(tmp_path / "absent7.json"),
+            "--fresh8-set", str(tmp_path / "absent8.json")]
     benchmark.main([*sets, "--repeats", "1"])
     out = capsys.readouterr().out
     assert "Pass the statue" not in out and "1 fresh2-set failures not shown" in out

@@ -19,7 +19,8 @@ and fresh held-out sets may be added:
   * "fresh4" (instructions_fresh4.json): written by a writer blind to the parser and frozen before its eighth round;
   * "fresh5" (instructions_fresh5.json): written the same way and frozen before its tenth round;
   * "fresh6" (instructions_fresh6.json): written the same way and frozen before its eleventh round;
-  * "fresh7" (instructions_fresh7.json): written the same way and frozen before its twelfth round.
+  * "fresh7" (instructions_fresh7.json): written the same way and frozen before its twelfth round;
+  * "fresh8" (instructions_fresh8.json): written the same way and frozen before its fourteenth round.
 """
 
 from __future__ import annotations
@@ -37,7 +38,8 @@ WHOLE_SET_SPLITS = {"all_heldout": "heldout", "all_dev": "dev"}  # a set's decla
 SETS = {"project": "instructions.json", "people": "instructions_people.json", "tuning": "instructions_tuning.json",
         "fresh": "instructions_fresh.json", "fresh2": "instructions_fresh2.json", "fresh3": "instructions_fresh3.json",
         "fresh4": "instructions_fresh4.json", "fresh5": "instructions_fresh5.json",
-        "fresh6": "instructions_fresh6.json", "fresh7": "instructions_fresh7.json"}
+        "fresh6": "instructions_fresh6.json", "fresh7": "instructions_fresh7.json",
+        "fresh8": "instructions_fresh8.json"}
 
 
 @dataclass(frozen=True)
@@ -77,7 +79,7 @@ def packaged_set_path(name: str) -> Path:
 
 def load_instruction_set(path: str | Path | None = None, name: str = "project") -> list[InstructionExample]:
     """Read an instruction set: `path`, else the packaged set `name` ('project', 'people', 'tuning', 'fresh',
-    'fresh2', ..., 'fresh7'); checks every entry and the split (the project set's id rule, the
+    'fresh2', ..., 'fresh8'); checks every entry and the split (the project set's id rule, the
     people set's seeded draw, or, for a set declaring "all_heldout": true or "all_dev": true, every entry held out or
     every entry tuned on)."""
     source = packaged_set_path(name) if path is None else Path(path)
