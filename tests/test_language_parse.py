@@ -1860,3 +1860,75 @@ def test_thirteenth_round_constructions(parser, instruction, landmarks, avoid):
     blind to the parser), tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # a nickname glossed anywhere stands for its object wherever it is used
+    ("The Beehive, which is what the kids call the yellow kiosk, is your goal; pass the gate first.",
+     ["gate", "yellow kiosk"], []),
+    ("Our name for the grey statue is the Colonel. Go to the Colonel, then the fountain.",
+     ["grey statue", "fountain"], []),
+    ("Meet me at the Wigwam, our word for the red hut, after the water tower.", ["water tower", "red hut"], []),
+    # what someone does or did sets the scene; 'go there' takes its place; a habit asked for is the route
+    ("The keeper feeds the ducks at the pond. Go there, then to the gate.", ["pond", "gate"], []),
+    ("Anna sold lemonade by the kiosk. Today just go to the fountain.", ["fountain"], []),
+    ("My nephew always cycles from the gate to the shed and then to the water tank. Follow his route.",
+     ["gate", "shed", "water tank"], []),
+    # when something happens is no place and no qualifier
+    ("The baker parks his van by the gate on Fridays. Go there, then the kiosk.", ["gate", "kiosk"], []),
+    # scene-setting the other way round presents the object where it is
+    ("Behind the shed stands a red post. Drive to it.", ["red post behind the shed"], []),
+    ("Thirty metres beyond the gate sits a grey cistern. Stop at that cistern.", ["grey cistern beyond the gate"], []),
+    # 'the one with X REL it' keeps its pronoun; 'then the Y beside it' is beside the stop just named
+    ("Go to the hut, the one with the water tank beside it.", ["hut with the water tank beside it"], []),
+    ("Go to the kiosk, then to the van parked behind it.", ["kiosk", "van"], []),
+    # stops ranked out of their order in the text
+    ("Put the fountain last and the kiosk first; the statue goes in the middle.", ["kiosk", "statue", "fountain"], []),
+    ("The shed comes third, the gate first and the tank second.", ["gate", "tank", "shed"], []),
+    ("Make the bench your final stop and the slide your first.", ["slide", "bench"], []),
+    ("Number two: the hut. Number one: the gate.", ["gate", "hut"], []),
+    ("The kiosk ends the route and the gate opens it.", ["gate", "kiosk"], []),
+    ("The well is one, the barn two, the silo three.", ["well", "barn", "silo"], []),
+    # ... but not a list already in order, a rank said before a sequence, or 'the bigger one'
+    ("The fountain comes last; first the kiosk, then the gate.", ["kiosk", "gate", "fountain"], []),
+    # a return said as one is its own visit, even to the goal
+    ("Go to the statue, the bench and the slide, then come back to the statue at the end.",
+     ["statue", "bench", "slide", "statue"], []),
+    ("The hut first, then the well, and finish back at the hut.", ["hut", "well", "hut"], []),
+    # a sentence-long correction of a list replaces the list before it
+    ("Go to the kiosk, the gate and the slide. Actually, make that the fountain and the bench.",
+     ["fountain", "bench"], []),
+    ("We said the shed and the hut, but change of plan: the well and the barn.", ["well", "barn"], []),
+    ("Go to the gate, the kiosk, the fountain. Now do them backwards.", ["fountain", "kiosk", "gate"], []),
+    # a negation ends where the goal is said of its own subject
+    ("Don't stop at the red kiosk, the blue one is where you finish.", ["blue kiosk"], ["red kiosk"]),
+    # fallbacks: 'should X be ..., Y will do', 'unless ..., in which case Y', '..., but if it's shut, Y'
+    ("Go to the kiosk. Should the kiosk be shut, the booth will do.", ["kiosk"], []),
+    ("Go to the kiosk unless it's closed, in which case the booth.", ["kiosk"], []),
+    ("Go to the hut, but if it's locked go to the shed.", ["hut"], []),
+    # the place just reached, said in other words
+    ("Head for the green gate; from the gateway, follow the track to the hut.", ["green gate", "hut"], []),
+    ("The shed that is brown is your goal; pass the well first.", ["well", "brown shed"], []),
+    # a vague thing described by what it does, then named
+    ("Go to the big grey thing that stores the rain water, the water tank.", ["big grey water tank"], []),
+    ("Head to the yellow post thing, the yellow bollard.", ["yellow bollard"], []),
+    # the robot named between the verb and its way; 'leave X alone'; 'nowhere near'; 'send it to'
+    ("Keep the robot away from the slide and send it to the bench.", ["bench"], ["slide"]),
+    ("Make sure it doesn't go near the fountain on the way to the statue.", ["statue"], ["fountain"]),
+    ("Leave the kiosk alone and drive to the gate.", ["gate"], ["kiosk"]),
+    ("Go to the hut but nowhere near the well.", ["hut"], ["well"]),
+    # what a person waiting there wears is no place; trades and roles are people
+    ("Meet me at the statue, I'll be the one with the blue umbrella.", ["statue"], []),
+    ("Go to the shed and wait for the electrician.", ["shed"], []),
+    # an order said as a rule; 'X. The X is the green one.'; a rank already met; compared sizes
+    ("The gate and the hut, but the hut must not come before the gate.", ["gate", "hut"], []),
+    ("Go to the bench. The bench is the green one.", ["green bench"], []),
+    ("Go to the shed, then the gate, then the hut. Shed first, please.", ["shed", "gate", "hut"], []),
+    ("Visit the bigger of the two tanks, then the smaller one.", ["bigger tank", "smaller tank"], []),
+    ("Go to the blue slide, um, the orange one.", ["orange slide"], []),
+])
+def test_fourteenth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the fourteenth round's batches (instructions_tuning.json, ids 5799-6198, each written
+    blind to the parser), tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

@@ -153,7 +153,10 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      # round 7: 'keeping wide of', 'kept well away from', 'should not be allowed near'
      "keeping wide of", "keep wide of", "stay wide of", "keeping well wide of", "kept away from", "kept well away from",
      "kept clear of", "kept well clear of", "not be allowed near", "not allowed near", "not be taken near",
-     "not be taken past")
+     "not be taken past",
+     # round 14
+     "nowhere near", "keep a good distance from", "keeping a good distance from", "keep a fair distance from",
+     "keep a good distance away from", "stay a good distance from")
 # 'keep / keeping / stay / steer ... (well) clear of / away from', 'don't / do not / never go near / past / by'
 _cue("neg", None, *(f"{verb} {well}{what}" for verb in ("keep", "keeping", "stay", "staying", "steer", "steering",
                                                         "keeps", "stays", "get", "move")
@@ -330,7 +333,8 @@ SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track"
             "woods", "forest", "line", "lane", "street", "driveway", "boardwalk", "towpath", "footway", "gravel",
             "tarmac", "asphalt", "turf", "route", "bank", "riverbank", "bridleway", "cycleway", "verge", "slope",
             "square", "plaza", "courtyard", "stream", "creek", "river", "cobbles", "cobblestones", "crop", "crops",
-            "headland", "tramlines", "mud", "sand", "ground", "promenade", "strip", "strips", "rut", "ruts", "edge"}
+            "headland", "tramlines", "mud", "sand", "ground", "promenade", "strip", "strips", "rut", "ruts", "edge",
+            "avenue", "avenues"}
 # Everyday names of park objects beside the catalogue's: read as nouns even without an article ('bin, then lamp post').
 # (the parser's nouns only: the speller corrects towards the catalogue's words alone)
 PARK_NOUNS = frozenset({"lamp post", "lamp", "street light", "bin", "trash bin", "litter bin", "rubbish bin", "dustbin",
@@ -354,7 +358,13 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "crews", "unit", "groom", "bride", "marshal", "marshals", "guests", "planner", "organiser",
            "organizer", "volunteers", "photographer", "runners", "party", "dispatcher", "surveyor", "judge",
            "judges", "hiker", "hikers", "mate", "mates", "customer", "customers", "twins", "pigeons", "ducks",
-           "birds"}
+           "birds",
+           # round 14: trades and roles in everyday messages
+           "technician", "technicians", "engineer", "engineers", "electrician", "plumber", "mechanic", "inspector",
+           "contractor", "contractors", "caterer", "caterers", "painter", "painters", "cleaner", "cleaners",
+           "postman", "postie", "paramedic", "paramedics", "officer", "officers", "lifeguard", "coach", "instructor",
+           "doctor", "nurse", "shepherd", "band", "musicians", "performers", "referee", "players", "parents",
+           "grandparents", "toddler", "toddlers", "jogger", "joggers", "walker", "walkers", "lamb", "lambs", "pony"}
 # Things carried, eaten or done, which name no place ('a photo at the statue', 'see the fish': where they are does).
 THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
@@ -366,7 +376,11 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           "stroller", "battery", "charge", "signal", "spin", "hat", "gloves", "glasses", "pizza", "sacks", "feed",
           "papers", "wiring", "leaf blower", "cool box", "cooler", "wrong", "permit", "poster",
           "series", "western", "errand", "drone", "batteries", "jugs", "water", "session", "sky", "clipboard",
-          "toolbox", "bus", "10k", "box", "boxes", "sunglasses", "jacket", "scarf", "receiver", "meter"}
+          "toolbox", "bus", "10k", "box", "boxes", "sunglasses", "jacket", "scarf", "receiver", "meter",
+          # round 14: what people leave behind and send for, and what a visit checks
+          "binoculars", "thermos", "flask", "lunchbox", "ball", "frisbee", "book", "notebook", "camera",
+          "charger", "headphones", "backpack", "purse", "glove", "coins", "firewood", "crate", "wristbands",
+          "banner", "flyers", "kit", "clues", "prize", "sprinklers", "ladder", "level"}
 # Parts of an object: 'the roof of the cabin', 'the door of the shed' name the object.
 PARTS = {"roof", "roofs", "door", "doors", "wall", "walls", "window", "windows", "base", "foot", "porch", "steps",
          "corner", "front", "back", "top", "bottom"}
@@ -710,7 +724,185 @@ def _nickname(match: re.Match) -> str:
     return " "
 
 
+# Round 14: a nickname glossed anywhere ('the Lighthouse, which is what the kids call the white statue,', 'the Big
+# Tap, our name for the green water tank,', 'Our name for the blue phone booth is the Tardis.') stands for its
+# object wherever the text uses it ('Drive to the Tardis'); the gloss itself names nothing more.
+_CALLERS = r"(?:we|they|the kids|kids|people|everyone|everybody|the locals|locals)(?: all)?"
+_NICK_OBJECT = r"(?:the|a|an) [^,;.!?()]+?"
+_NICK_INLINE = re.compile(r"(?:\b[Tt]he )?(?P<name>" + _NICK_NAME + r"),?\s*\(?\s*(?:(?:which|that)(?: is|'s) what "
+                          + _CALLERS + r" calls? |as " + _CALLERS + r" calls? |(?:(?:which|that)(?: is|'s) )?(?:our|"
+                          r"their|my|the kids'|the locals') (?:name|word|nickname|term) for )(?P<obj>" + _NICK_OBJECT
+                          + r")\s*(?:,|\))")
+_NICK_SENTENCE = re.compile(r"(?:^|(?<=[.!?;] ))(?:(?:Our|Their|My|The kids') (?:name|word|nickname|term) for "
+                            r"(?P<obj>" + _NICK_OBJECT + r") is (?:the )?(?P<name>" + _NICK_NAME + r")|(?i:"
+                            + _CALLERS + r") call (?:it|that|this) (?:the )?(?P<name2>" + _NICK_NAME + r"),? (?:it's|"
+                            r"that's|which is|it is) (?P<obj2>" + _NICK_OBJECT + r"))\s*(?:[.;!?]\s*|$)")
+
+
+# Round 14: when something happens or happened ('on Saturdays', 'most afternoons', 'every evening', 'back in 1970',
+# 'this year') is no place and no qualifier.
+_DAYS = r"(?:mon|tues|wednes|thurs|fri|satur|sun)days?"
+_PARTS_OF_DAY = r"(?:mornings?|afternoons?|evenings?|nights?|days?|weekends?|summers?|winters?|springs?|autumns?)"
+_WHEN_SAID = re.compile(r"\b(?:(?:on|every|each) " + _DAYS + r"(?: " + _PARTS_OF_DAY + r")?|(?:most|some|many) "
+                        + _PARTS_OF_DAY + r"|(?:every|each) (?:single )?" + _PARTS_OF_DAY + r"|these days|nowadays|"
+                        r"(?:all )?(?:this|last|next) (?:year|summer|winter|spring|autumn)|(?:back )?in (?:19|20)\d\d|"
+                        r"years ago|back then)\b")
+
+
+# Round 14: a route someone takes by habit, then asked for ('My grandmother always walks from X to Y. Do her walk.',
+# 'The kids race from X to Y and back. Race their route.'): the story is the request.
+_COPY_ROUTE = re.compile(r"(?:^|(?<=[.;!?] ))(?:now |so |please |can you |could you )*(?:do|follow|take|race|walk|"
+                         r"ride|drive|repeat|copy|trace|retrace|run|cycle) (?:her|his|their|the same|that|this) "
+                         r"(?:usual )?(?:walk|route|round|rounds|path|way|loop|run|lap|ride|circuit|trip)\b[^.;!?]*"
+                         r"(?:[.;!?]|$)")
+_HABIT_ROUTE = re.compile(r"(?:^|(?<=[.;!?] ))(?:(?:the|my|our|his|her|their) )?(?:[a-z']+ ){1,2}?(?:always |usually |"
+                          r"often |normally )?(?=(?:walks|cycles|runs|drives|races|rides|jogs|goes|walk|race|run|ride|"
+                          r"cycle|go|went|walked|ran|rode|cycled|raced|used to \w+) (?:from|past|to|round|around|along|"
+                          r"by|via|through)\b)(?:used to )?\w+")
+
+
+# Round 14: scene-setting said the other way round ('Twenty metres past the fountain stands the bronze statue.',
+# 'Beside the cabin sits a blue sign.') presents the object where it is: 'there is the bronze statue past the ...'.
+_INVERTED_SCENE = re.compile(r"(?:^|(?<=[.;!?] ))(?P<lead>(?:[a-z0-9-]+ ){0,3}?)(?P<rel>(?:just |right )?(?:"
+                             r"behind|beside|next to|across from|opposite|in front of|past|beyond|near|close to|"
+                             r"to the (?:left|right) of) (?:the|a) [^,;.!?]+?) (?:stands|sits|lies|stand|sit|lie|"
+                             r"is standing|is sitting|you'll find|you will find|there is|there's|is) "
+                             r"(?P<obj>(?:a|an|the) [^,;.!?]+?)(?=\s*[,;.!?]|$)")
+
+
+_MEASURE_WORDS = {"a", "few", "about", "roughly", "some", "just", "around", "ten", "twenty", "thirty", "forty", "fifty",
+                  "hundred", "metres", "meters", "m", "yards", "feet", "paces", "steps", "further", "more",
+                  *(str(n) for n in range(1, 1000))}
+
+
+def _inverted_scene(match: re.Match) -> str:
+    if not set(match.group("lead").split()) <= _MEASURE_WORDS:
+        return match.group(0)  # ('go past the fountain is ...' is no scene)
+    if match.group("obj").split()[0] == "the" and re.search(r"\bis$", match.group(0)[:match.start("obj")].strip()):
+        return match.group(0)  # 'behind the statue is the goal'
+    return f"there is {match.group('obj')} {match.group('rel')}"
+
+
+# Round 14: a sentence asking for the list just given in reverse ('Do them backwards.', 'Now visit those in reverse
+# order.') reverses it, as 'the other way round' does.
+_DO_REVERSED = re.compile(r"(?:^|(?<=[.;!?] ))((?:now |so |please |and |but )*(?:do|visit|take|go to|run|drive) "
+                          r"(?:them|those|these|it|that|the list|that list|the lot)(?: all)?) (?:backwards?|in reverse"
+                          r"(?: order)?|in the opposite order|in reversed? order)(?:,? please)?(?=\s*[.!?]|\s*$)")
+
+
+def _copied_route(text: str) -> str:
+    """The habit told before 'do her walk' as the route."""
+    if not _COPY_ROUTE.search(text):
+        return text
+    routed = _HABIT_ROUTE.sub("go", text, count=1)
+    return _COPY_ROUTE.sub("", routed) if routed != text else text
+
+
+# Round 14: stops ranked out of their order in the text ('Put X last and Y first; Z goes in the middle', 'X comes
+# second, Y fourth, Z first', 'Make X your final stop and Y your first', 'first X, fourth Y, second Z', 'Number
+# three: X. Number one: Y.') are said again in their ranks' order.
+_RANK_VALUE = {"first": 1, "opening": 1, "one": 1, "1": 1, "second": 2, "two": 2, "2": 2, "third": 3, "three": 3,
+               "3": 3, "fourth": 4, "four": 4, "4": 4, "fifth": 5, "five": 5, "5": 5, "last": 99, "final": 99}
+_RANK_END = re.compile(r"\s+(?:(?:is|comes|goes|sits|should be|must be|will be|as)\s+)?(?:(?:your|the|my|our)\s+)?"
+                       r"(?:(?:stop|number|stop number)\s+(?P<num>one|two|three|four|five|[1-5])|\(?(?P<rank>first|"
+                       r"second|third|fourth|fifth|last|final|opening|one|two|three|four|five)\)?)"
+                       r"(?:\s+(?:stop|one|place|destination|point))?$")
+_RANK_MIDDLE = re.compile(r"(?:\s+(?:is|comes|goes|sits|should be|must be|will be))?\s+(?:(?:somewhere\s+)?in between"
+                          r"(?: (?:them|the two|those))?|in the middle(?: of (?:the|your) (?:route|list|trip))?)$|"
+                          r"^(?:with\s+|and\s+)?(?:somewhere\s+)?in between(?: them| the two| those)?\s*,?\s+")
+_RANK_START = re.compile(r"^(?:(?:the|your)\s+)?(?:(?:stop\s+)?number\s+(?P<n>one|two|three|four|five|[1-5])\s*:?|"
+                         r"(?P<o>first|second|third|fourth|fifth|last|final)(?:\s+(?:stop|one|place))?"
+                         r"(?:\s+(?:is|should be|will be|must be))?\s*:?)\s+(?=(?:the|a|an)\s)")
+_RANK_ENDS_ROUTE = re.compile(r"\s+(?P<which>closes|ends|finishes|opens|starts|begins) (?:the route|the list|it|them)$")
+_RANK_VERBS = re.compile(r"^(?:(?:and|but|so|then|with)\s+)*(?:(?:put|make|have|place|set|visit)\s+)?")
+_CARDINAL_RANKS = {"one", "two", "three", "four", "five"}
+_RANK_SPLIT = re.compile(r"(\s*[,;:]\s*|\s*[.!?](?:\s+|$)|\s+and\s+(?!white\b))")
+_RANK_LABEL = re.compile(r"(?:stop\s+)?number\s+(?:one|two|three|four|five|[1-5])|"
+                         r"stop\s+(?:one|two|three|four|five|[1-5])")
+
+
+def _ranked(segment: str) -> tuple[int | None, str, bool]:
+    """The rank a segment gives its stop (50 for 'in the middle'), the segment without its rank words, and whether
+    the rank is a bare number ('the white gate two')."""
+    body = _RANK_VERBS.sub("", segment.strip())
+    for pattern in (_RANK_END, _RANK_START):
+        if (m := pattern.search(body)) and re.sub(r"\b(?:the|a|an|your|my|our)\b", "", body[:m.start()]
+                                                  + body[m.end():]).strip():
+            word = m.groupdict().get("rank") or m.groupdict().get("num") or m.groupdict().get("n") or m.group("o")
+            bare = word in _CARDINAL_RANKS and not re.search(r"\b(?:the|your|number|stop|opening)\b", m.group(0))
+            if bare and word == "one" and not re.match(r"\s+is\s", m.group(0)):
+                break  # 'take the bigger one'
+            return _RANK_VALUE[word], (body[:m.start()] + " " + body[m.end():]).strip(), bare
+    if (m := _RANK_MIDDLE.search(body)) and (rest := (body[:m.start()] + " " + body[m.end():]).strip()):
+        return 50, rest, False
+    if m := _RANK_ENDS_ROUTE.search(body):
+        return (99 if m.group("which") in ("closes", "ends", "finishes") else 1), body[:m.start()].strip(), False
+    return None, segment, False
+
+
+def _by_ranks(text: str) -> str:
+    """The runs of ranked stops put in their ranks' order, when they are not so already."""
+    parts = _RANK_SPLIT.split(text)
+    segments, seps = parts[0::2], parts[1::2] + [""]
+    for k in range(len(segments) - 2, -1, -1):
+        if seps[k].strip() == ":" and _RANK_LABEL.fullmatch(segments[k].strip()):
+            segments[k:k + 2] = [f"{segments[k]} : {segments[k + 1]}"]  # 'number three: the gate'
+            del seps[k]
+    ranks = [_ranked(seg) for seg in segments]
+    out, k = [], 0
+    while k < len(segments):
+        run = k
+        while run < len(segments) and ranks[run][0] is not None:
+            run += 1
+        items = ranks[k:run]
+        values = [r for r, _, _ in items]
+        bare = sum(b for _, _, b in items)  # bare numbers rank only as a whole list: 'X is one, Y two, Z three'
+        goes_on = run < len(segments) and re.match(r"(?:and )?(?:then|after that|next)\b", segments[run].strip())
+        if len(items) >= 2 and len(set(values)) == len(values) and any(v != 50 for v in values) and not goes_on \
+                and (values != sorted(values) or bare) and bare in (0, len(items)):
+            order = sorted(items, key=lambda item: item[0])
+            out.append(" , then ".join(body for _, body, _ in order) + (seps[run - 1] if seps[run - 1].strip(" ,")
+                                                                         else " , "))
+            k = run
+            continue
+        out.append(segments[k] + seps[k])
+        k += 1
+    return "".join(out)
+
+
+# Round 14: a remark on the state of something that is no park object ('avoid the lawn, the sprinklers are on',
+# '..., some of the glass is cracked') names no place.
+_STATE_REMARK = re.compile(r"(?<=[,;.!?] )(?:some of )?(?:the|a|an|their|his|her|its) (?P<what>[a-z]+(?: [a-z]+)?) "
+                           r"(?:is|are|was|were) (?:still )?(?:on|broken|cracked|wet|slippery|flooded|running|working|"
+                           r"loose|everywhere)(?=\s*[,;.!?]|\s*$)")
+
+
+def _state_remark(match: re.Match) -> str:
+    words = set(match.group("what").split())
+    said = _catalogue_words() | set(PARK_NOUNS) | SURFACES | COLOUR_WORDS | SIZE_WORDS | {"one", "ones"}
+    return match.group(0) if words & said else ""
+
+
+def _glossed_nicknames(text: str) -> str:
+    """Each glossed nickname replaced by its object, its gloss dropped."""
+    aliases: dict[str, str] = {}
+
+    def inline(match: re.Match) -> str:
+        aliases[match.group("name")] = match.group("obj")
+        return match.group("obj") + (" " if re.match(r"\s*(?:is|are|was)\b", match.string[match.end():]) else " , ")
+
+    def sentence(match: re.Match) -> str:
+        aliases[match.group("name") or match.group("name2")] = match.group("obj") or match.group("obj2")
+        return ""
+
+    text = _NICK_INLINE.sub(inline, _NICK_SENTENCE.sub(sentence, text))
+    for name, obj in aliases.items():
+        text = re.sub(r"(?:\b[Tt]he )?\b" + re.escape(name) + r"\b", obj, text)
+    return text
+
+
 def _unnickname(text: str) -> str:
+    text = _glossed_nicknames(text)
     out = _NICKNAME.sub(_nickname, _CALLS_IT.sub("", _CALLED.sub("", text)))
     # a dash that closed the gloss ('the Dog House - the small red hut - and then') is a comma, or nothing before 'is'
     return re.sub(r"\s+[\u2014\u2013]+\s+(?=(?:is|are)\b)", " ", out) if out != text else text
@@ -730,20 +922,24 @@ _PURPOSE = re.compile(r"(?<=[a-z]) to (?:check|see if|see whether|see how|look a
                       r"head out|go home|leave|get your|have a|take a)\b.*?" + _ENDS_REASON)
 # 'the big blue thing, the solar array', 'the white one, the water tower': the vague noun is the named one, with
 # its colour, size and material.
-_VAGUE = re.compile(r"\b(?:the|that|this|those|these) ((?:[a-z]+ ){0,3}?)(thing|things|one|ones) ?[,?] (?:the|a|an) "
+# (round 14: with what the thing does or is for between: 'the big blue thing that makes power, the solar panels')
+_VAGUE = re.compile(r"\b(?:the|that|this|those|these) ((?:[a-z]+ ){0,3}?)(thing|things|one|ones)(?: (?:that|which|the|"
+                    r"you|they|people|kids|cows|animals|we|for|with|on|up)\b[^,;.!?]{0,60}?)? ?[,?] (?:the|a|an) "
                     r"(?!(?:[a-z]+ )?ones?\b)")
 _MATERIALS = {"wooden", "metal", "stone", "brick", "glass", "concrete", "plastic", "iron", "steel"}
 _RESTATED = re.compile(r"\b(?:i mean|i meant)(?=\s*(?:[,;.!?]|$))")  # 'the solar panels i mean, and then'
 # What the robot takes somewhere is no place: 'take the crate to the signpost', 'collect crate at bus shelter'.
 _CARRY = re.compile(r"\b(?:take|bring|carry|deliver|leave|drop|collect|taking|bringing|carrying|delivering|leaving|"
                     r"dropping|collecting)(?: off)? (?:(?:the|this|these|that|those|a|an|some|my|his|her|their|our) )?"
-                    r"((?:[a-z]+ ){0,2}?[a-z]+) (to|at) (?=(?:the|a|an|my|his|her|our|their) |[a-z]+ [a-z]+)")
+                    r"((?:[a-z]+ ){0,2}?[a-z]+)(?: off| over)? (to|at) (?=(?:the|a|an|my|his|her|our|their) |"
+                    r"[a-z]+ [a-z]+)")
 _NOT_CARRIED = {"left", "right", "turn", "look", "break", "rest", "seat", "walk", "ride", "step", "photo", "picture",
                 "me", "us", "him", "her", "them", "you", "it", "way", "route", "shortcut", "short", "long"}
 # ', where the bus comes' after a landmark only describes it (', where you ...' may say where to go)
 _WHERE = re.compile(r",? where (?!you\b|i\b|we\b|you'll\b|i'll\b|we'll\b)[^,;.!?]*")
 # 'for juice', 'for repairs' after a landmark: what it is for is no place
-_FOR = re.compile(r" for (?:a |an |some |the )?(?:cup of |glass of |bit of )?([a-z]+)(?= ?[,;.!?]|$| then\b| and\b)")
+_FOR = re.compile(r" for (?:a |an |some |the )?(?:cup of |glass of |bit of )?([a-z]+(?: [a-z]+)?)"
+                  r"(?= ?[,;.!?]|$| then\b| and\b)")
 _NOT_PLACES = [(re.compile(r"\buntil further notice\b|,? and (?:nothing|nowhere) else\b|\bitself(?: only)?\b|"
                            r"\bmy bad\b|\bgive (?:it|them) a (?:wide|good|big) berth\b"), lambda m: (
                                "avoid it" if "berth" in m.group(0) else "")),
@@ -781,8 +977,11 @@ _NAMED_PERSON = re.compile(r"(?:\b(?P<title>Mr|Mrs|Ms|Dr|Prof)\.?\s+)?\b(?P<name
                            r"|(?:(?<=\bfor )|(?<=\bmeet )|(?<=\bfind ))(?P<met>[A-Z][a-z]+)"
                            r"(?=\s+(?:there|here)\b|\s*[.,;!?]|$)")
 # 'Plan was X, then Y. Change of plan: Z.': what came before the new plan is dropped
-_NEW_PLAN = re.compile(r"^.*(?:^|[.;!?]\s*)(?:(?:a |but )?change of plans?|(?:the |a |my |our )?new plan|plan change|"
-                       r"(?:the |a )?different plan|plan b)\b\s*(?:is\b)?\s*[:,-]?\s*", re.DOTALL)
+_NEW_PLAN = re.compile(r"^.*(?:^|[.;!?]\s*|,\s*but\s+)(?:(?:a |but )?change of plans?|(?:the |a |my |our )?new plan|"
+                       r"plan change|(?:the |a )?different plan|plan b)\b\s*(?:is\b)?\s*[:,-]?\s*", re.DOTALL)
+# 'Should the gate be locked, the black gate will do.': a fallback, as 'if the gate is locked, the black gate instead'
+_SHOULD_IF = re.compile(r"(?:^|(?<=[.;!?] ))should (?=(?:the|it|they|there|that|this)\b)([^,.;!?]*?)\bbe\b")
+_WILL_DO = re.compile(r"(?<=, )((?:the|a|an|any) [^,.;!?]+?) will (?:do|be fine|work)\b")
 _IN_CASE = re.compile(r"\bin (?:the )?case (?:that )?(?=it\b|the\b|you\b|they\b|there\b|this\b|that\b)")  # 'if'
 # 'go to the yellow kiosk, or no, the blue kiosk': a correction
 _OR_NO = re.compile(r"\bor no\b(?! (?:one|need|other|more|longer)\b)")
@@ -854,11 +1053,13 @@ def _paren(match: re.Match) -> str:
 
 
 def _for(match: re.Match) -> str:
-    return match.group(0) if match.group(1) in _catalogue_words() | SURFACES else ""
+    return match.group(0) if set(match.group(1).split()) & (_catalogue_words() | SURFACES) else ""
 
 
 def _vague(match: re.Match) -> str:
-    kept = [w for w in match.group(1).split() if w in COLOUR_WORDS or w in SIZE_WORDS or w in _MATERIALS]
+    named = match.string[match.end():].split()[:3]  # ('the red post thing, the red road post': red once)
+    kept = [w for w in match.group(1).split() if (w in COLOUR_WORDS or w in SIZE_WORDS or w in _MATERIALS)
+            and w not in named]
     if match.group(2).startswith("one") and not kept:
         return match.group(0)  # 'the first one, the bench': left to the parser
     return "the " + "".join(w + " " for w in kept)
@@ -1082,6 +1283,29 @@ _TIMED = re.compile(r"(?:^|(?<=[.;,:] ))(?:(?i:at) )?(?P<h>\d{1,2})[:.](?P<m>\d{
 _READ_AS = [(re.compile(r"\bi'?d (?:prefer|rather|be happier|like it)(?: it)?(?: if)? you "
                         r"(?:stayed|kept|steered)\b"), "keep"),
             (re.compile(r"\bno stopping at\b"), "don't stop at"),
+            # round 14: the robot named between the verb and its way ('keep the robot away from X', 'make sure it
+            # doesn't go near X'), and 'leave X alone', avoid as the plain phrasings do
+            (re.compile(r"\b(keep|keeping) (?:the robot|the bot|the rover|yourself) ((?:well |far )?(?:away from|"
+                        r"clear of))"), r"\1 \2"),
+            (re.compile(r"\b(?:make sure|ensure|be sure|see to it)(?: that)? (?:it|you|the robot|the bot) "
+                        r"(?:doesn't|does not|don't|do not|never|won't|will not) "), "don't "),
+            (re.compile(r"\bleave (it|them|that|the [a-z ]+?) (?:alone|be)\b"), r"stay away from \1"),
+            # how a person waiting there looks ("I'll be the one in the red coat") is no place
+            (re.compile(r"[,;]?\s*\b(?:i'll be|i will be|i'm|i am|he's|he is|she's|she is|they're|they are|we're|"
+                        r"we'll be) (?:the (?:one|ones|guy|girl|man|woman|lady|person) (?:in|with|wearing|holding)|"
+                        r"wearing|dressed in)\b[^,;.!?]*"), ""),
+            # 'the solar panel must not come before the hay bale': an order, as "don't go to X before Y"
+            (re.compile(r"\b(the [a-z ]+?) (?:must|should|can|may)(?: not|n't) (?:come|be visited|be done|go) "
+                        r"(before|after) "), r"don't go to \1 \2 "),
+            # 'Go to the shed. The shed is the brown one.': the one just named, said more exactly
+            (re.compile(r"(?:^|(?<=[.;!?] ))the [a-z]+(?: [a-z]+)? is the (" + "|".join(sorted(COLOUR_WORDS))
+                        + r") one(?=\s*[.;!?]|\s*$)"), r"it's the \1 one"),
+            # a hesitation before another one of the kind just named corrects it ('the red kiosk, er, the yellow one')
+            (re.compile(r"(?<=[a-z]), (?:er|erm|um|uh|uhm|ah),? (?=the [a-z]+ one\b)"), ", no wait, "),
+            # 'X unless it's closed, in which case Y': Y is the fallback
+            (re.compile(r"\bunless ([^,;.!?]+), in which case\b"), r", if \1, instead"),
+            (re.compile(r"\b(?:send|get|have) (?:it|the robot|the bot|the rover)\s+(?=(?:to|over to|back to|round to|"
+                        r"down to|up to)\b)"), "go "),
             (re.compile(r"\b(?:hmm,? )?(?:no,? )?change that\s*:"), "change of plan :"),
             (re.compile(r"\bleave (?=(?:through|via|by) )"), "go "),
             (re.compile(r"\bon the (?:return leg|return trip|journey back|trip back) to\b"), "on the way back to"),
@@ -1178,7 +1402,9 @@ def _synonyms() -> dict[str, str]:
     return {" ".join(n.lower().split()): key for key, t in landmark_types().items() for n in (t.name, *t.synonyms)}
 
 
-_DEMONSTRATIVE = re.compile(r"\b(?:that|this|the same) (?P<name>(?:[a-z]+ ){0,2}[a-z]+)")
+# (and, round 14, 'go to the green gate; from the gateway, ...': the place just reached, said in other words)
+_DEMONSTRATIVE = re.compile(r"(?:\b(?:that|this|the same)|(?:(?<=[.;,!?] from )|(?<=^from ))the) "
+                            r"(?P<name>(?:[a-z]+ ){0,2}[a-z]+)")
 
 
 def _same_object(text: str) -> str:
@@ -1223,9 +1449,12 @@ def clean_text(instruction: str) -> str:
     text = _chat_edits(_symbols(_json_like(_tables(text))))
     text = _NAMED_PERSON.sub(_named_person, text)
     text = _by_numbers(_unnickname(text))
-    text = text.lower().replace("\u201c", '"')
+    text = _by_ranks(_copied_route(_WHEN_SAID.sub(" ", text.lower().replace("\u201c", '"'))))
+    text = _DO_REVERSED.sub(r"\1 , the other way round", _INVERTED_SCENE.sub(_inverted_scene, text))
+    text = _STATE_REMARK.sub(_state_remark, text)
     for pattern, repl in _READ_AS:
         text = pattern.sub(repl, text)
+    text = _WILL_DO.sub(r"\1 instead", _SHOULD_IF.sub(r"if \1is", text))
     text = _CUT_OFF.sub("", _NEW_PLAN.sub("", _IN_CASE.sub("if ", _same_object(text))))
     text = _PAREN.sub(_paren, re.sub(r"\s*\((?:waypoint|goal|final|end|stop|start|pass|via|finish|ordered)\)", "",
                                      text))

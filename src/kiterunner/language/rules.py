@@ -141,6 +141,24 @@
    way back to X'; 'at the front of the list', 'bringing up the rear', 'at the very start' rank; 'that's bronze'
    is a colour; a state word before a colour stays in the name ('the busy yellow kiosk'); a person waited for or
    met by name ('wait for Lisa there') is no place.
+15. Also (the fourteenth round, 2026-12-21, two more blind batches; general readings of sentence structure rather
+   than phrases): a glossed nickname stands for its object wherever the text uses it ('Our name for the blue booth
+   is the Tardis. Drive to the Tardis'); a sentence telling what someone does or did, its subject naming no park
+   object ('the shepherd sleeps in the hut', 'Tom sold ice cream at X'), sets the scene, and a habit asked for ('My
+   gran always walks from X to Y. Do her walk.') is the route; when something happens ('on Saturdays', 'most
+   afternoons') is no place; scene-setting said the other way round ('Behind the cabin sits a blue sign') presents
+   its object, and a bare or demonstrative mention with the same last noun is it; stops ranked out of their order
+   in the text ('X last and Y first; Z in the middle', 'X comes second, Y first', 'Number three: X', 'X closes the
+   route') are put in their ranks' order, unless a sequence goes on after them; a return said as one ('finish back
+   at X', 'come back to X at the end', 'X again') is a visit of its own, even of a pinned goal; 'with the tank
+   behind it' keeps its pronoun, while 'then the car parked beside it' is beside the stop just named; a
+   sentence-long 'actually, make that X and Y' replaces the whole list before it, as does 'but change of plan:'
+   mid-sentence; 'do them backwards' reverses; '..., the green one is where you finish' ends a negation; fallbacks
+   'should X be shut, Y will do', 'unless ..., in which case Y' and ', but if it's shut ...'; 'from the gateway'
+   right after 'the green gate' is that gate; a vague thing described by what it does, then named, is the named
+   object; the robot named between a verb and its way ('keep the robot away from X', "make sure it doesn't go near
+   X", 'send it to X'), 'leave X alone' and 'nowhere near X'; a person's looks ("I'll be the one in the red coat"),
+   trades and roles name no place; 'X must not come before Y' orders; 'the larger cabin' has the head 'cabin'.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
 """
@@ -203,7 +221,9 @@ _SUBJECTS = {"i", "we", "he", "she", "they"}
 # between a landmark and its restatement ('the slide, yeah the orange one')
 _AFFIRMATIONS = {"yeah", "yes", "yep", "yup", "right", "i mean", "that is", "namely"}
 _PAST = {"left", "got", "lost", "saw", "went", "came", "forgot", "found", "took", "put", "had", "was", "were", "met",
-         "sat", "ran", "drove", "dropped", "parked", "passed", "visited", "walked"}
+         "sat", "ran", "drove", "dropped", "parked", "passed", "visited", "walked", "sold", "slept", "stood", "kept",
+         "bought", "told", "caught", "spent", "sent", "fed", "led", "hid", "rode", "wrote", "tied", "dug", "won",
+         "lay", "sang", "swam", "flew", "camped", "played"}
 # 'the fountain is off today, so skip it', 'no need to visit them': the one just named is left out
 _LEAVE_OUT = {"skip", "scratch", "no need to visit", "no need to go to", "bypass", "miss out", "leave out"}
 _TELLING = {"tell", "ask", "remind", "warn", "show", "give", "call", "text", "let"}  # 'tell them': said, not visited
@@ -215,12 +235,21 @@ _STORY_VERBS = {"blew", "broke", "fell", "drove", "gave", "knocked", "took", "ca
                 "got", "built", "grew", "threw", "burnt", "burned", "collapsed", "crashed", "toppled", "flooded",
                 "stopped", "started", "happened", "used"}
 # Between 'it' and where it is: 'it should be near the fountain', "it's just past the gate"
+# what someone does as a habit ('the shepherd always sleeps in the hut'); verbs that are a request, not a story
+_HABITS = {"always", "usually", "often", "sometimes", "normally", "still", "never", "regularly", "also"}
+_REQUESTING = {"needs", "wants", "asks", "says", "expects", "requires", "would", "hopes", "likes", "is", "was"}
+# compared sizes and distances, which no object's name keeps for its noun ('the larger cabin' is a cabin)
+_COMPARED = {"larger", "smaller", "bigger", "taller", "shorter", "nearer", "closer", "farther", "further", "largest",
+             "smallest", "biggest", "tallest", "shortest"}
+_RETURN_WORDS = {"back", "back to", "come back", "go back", "head back", "return", "returns", "returning", "again",
+                 "once more"}  # around a revisit
 _HEDGES = {"just", "right", "directly", "immediately", "should", "will", "must", "might", "may", "could", "be",
            "probably", "usually", "always"}
 _HAVE = {"you've", "i've", "we've", "have", "has", "had", "having", "been"}  # 'after you've tidied the bench'
 _GO_AND = {"go", "come", "try", "run", "pop", "nip"}  # 'go and sit on the bench': a verb follows
 # ways one drives along: 'the kiosk on the pavement' names the way there ('the bench on the lawn' stays whole)
-_LINEAR_WAYS = {"path", "footpath", "pavement", "sidewalk", "road", "trail", "track", "lane", "street", "walkway"}
+_LINEAR_WAYS = {"path", "footpath", "pavement", "sidewalk", "road", "trail", "track", "lane", "street", "walkway",
+                "avenue", "boulevard", "promenade"}
 _INSTEAD_FOCUS = {"just", "only", "simply", "merely"}  # ', just X' after a negation: X instead
 _PLACE_HEDGES = {"over", "just", "right", "located", "situated", "somewhere", "probably", "directly"}
 _BECOMING = {"getting", "becoming", "growing", "gets", "becomes", "grows"}
@@ -273,6 +302,7 @@ class _Mention:
     sentence: int = 0  # the sentence it was named in
     bidden: bool = False  # its sentence opens with a request to go ('Then the windmill.', 'Drive to the barn.')
     cued: bool = False  # a preposition, verb or word of the way placed it on the route
+    again: bool = False  # said as a return ('back at X', 'return to X', 'X again'): a visit of its own
 
     @property
     def phrase(self) -> str:
@@ -460,7 +490,7 @@ class RuleBasedExtractor(LandmarkExtractor):
     def _head(self, name_words: list[str]) -> list[str]:
         """The object's noun without its adjectives and ordinals ('water tank' of 'white water tank')."""
         k = 0
-        while k < len(name_words) - 1 and (name_words[k] in self._adjectives or name_words[k] in ORDINALS
+        while k < len(name_words) - 1 and (name_words[k] in self._adjectives | _COMPARED or name_words[k] in ORDINALS
                                            or name_words[k].isdigit() or name_words[k] in _NUMBER_WORDS):
             k += 1
         return name_words[k:]
@@ -542,7 +572,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 tokens[j][0] in _POSITION_NOUNS and j > i and tokens[j - 1][0] in counted)):
             j += 1
         return i < j < len(tokens) and (tokens[j - 1][1] in ("word", "noun") or tokens[j - 1][0] in _POSITION_NOUNS) \
-            and tokens[j][0] in ("is", "are")
+            and (tokens[j][0] in ("is", "are") or (tokens[j][1] == "pin" and tokens[j][0].startswith(("is ", "are "))))
 
     @staticmethod
     def _bids(tokens: list[tuple[str, str, int | None]], i: int) -> bool:
@@ -571,7 +601,8 @@ class RuleBasedExtractor(LandmarkExtractor):
         if mention.qualifier:
             return mention
         words = set(mention.name.split())
-        return next((m for m in scene if m.presented and m.head == mention.head and words <= set(m.name.split())
+        head = mention.head.split()[-1]  # ('that sign' for 'a blue direction sign')
+        return next((m for m in scene if m.presented and m.head.split()[-1] == head and words <= set(m.name.split())
                      and (m.qualifier or m.name != mention.name)), mention)
 
     @staticmethod
@@ -778,6 +809,11 @@ class RuleBasedExtractor(LandmarkExtractor):
             if role is None:
                 role = st.verb_role if st.verb_role is not None else st.weak
             mention.sentence, mention.bidden = sentences["read"], sentences["bidden"]
+            opened = i - 1
+            while opened > 0 and tokens[opened - 1][1] in ("det", "word", "noun"):
+                opened -= 1
+            said = [t[0] for t in tokens[max(opened - 3, 0):opened]] + [t[0] for t in tokens[i:i + 2]]
+            mention.again = bool(set(said) & _RETURN_WORDS)
             # a way's word placed it ('to', 'past', 'visit'), or it goes on a list of places ('the kiosk, then the
             # slide')
             before, listed_after = memory["added"], all(
@@ -881,6 +917,32 @@ class RuleBasedExtractor(LandmarkExtractor):
                     return True
             return False
 
+        def habitual(j: int) -> bool:
+            """Whether a sentence at token j tells what someone does or did ('the shepherd sleeps in the hut', "the
+            farmer's wife sells eggs at the shed", 'Tom sold ice cream at X', 'my uncle always parks by the gate'):
+            a subject of words naming no park object, then (after 'always', 'usually', ...) a verb in the third
+            person or the past that is no request ('needs', 'wants')."""
+            start = j + (j < len(tokens) and tokens[j][1] == "det")
+            for k in range(start + 1, min(start + 4, len(tokens))):
+                subject = tokens[start:k]
+                if any(t[1] != "word" or t[0] in self._lexicon_words | GENERIC | GOAL_WORDS | NO_PLACES | _HABITS
+                       | {"robot", "route", "plan", "you", "it"} for t in subject):
+                    return False
+                if start == j and len(subject) > 1:
+                    return False  # a bare subject is one name: 'Tom sold', 'Granny walks'
+                v = k
+                while v < len(tokens) and tokens[v][0] in _HABITS:
+                    v += 1
+                if v + 1 >= len(tokens) or tokens[v][0] in _COPULAS | _REQUESTING or tokens[v][1] not in (
+                        "word", "verb", "noun") or tokens[v + 1][1] not in ("det", "weak", "prep", "word", "drop"):
+                    continue
+                verb = tokens[v][0]
+                if verb in _PAST | _STORY_VERBS or (verb.endswith("s") and not verb.endswith("ss") and len(verb) > 3
+                                                    and verb not in self._nouns) \
+                        or (verb.endswith("ed") and len(verb) > 4) or (verb == "parks" and tokens[v][1] == "noun"):
+                    return True
+            return False
+
         def story_ahead(i: int) -> bool:
             """Whether the sentence opened at token i tells of the past or of other people, not what to do: 'I
             parked my car near the kiosk', 'We got lost', 'My friend runs the news stand', 'The kids are at ...'."""
@@ -896,6 +958,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             if j + 1 < len(tokens) and tokens[j][0] in _SUBJECTS | {"you"} | PERSONS:
                 verb = tokens[j + 1][0]  # 'you' tells a story in the past only ('last time you went past ...')
                 return verb in _PAST or (verb.endswith("ed") and len(verb) > 4)  # ('somebody left a bag by ...')
+            if habitual(j):
+                return True
             if j + 2 < len(tokens) and tokens[j][1] == "det" and tokens[j + 1][0] in PERSONS:
                 return tokens[j + 2][1] in ("verb", "word") or tokens[j + 2][0] in _COPULAS | _PAST
             if j < len(tokens) and tokens[j][1] == "det":
@@ -941,8 +1005,9 @@ class RuleBasedExtractor(LandmarkExtractor):
 
         def fallback_ahead(i: int) -> bool:
             """Whether the sentence opened at token i gives a fallback for a route already named: 'Otherwise, ...',
-            'If the statue is busy, go to the fountain instead', "If you can't find it, stop at the kiosk"; after a comma
-            or 'but' when the sentence says 'instead' ('go to the kiosk, but if the queue is long, the booth instead')."""
+            'If the statue is busy, go to the fountain instead', "If you can't find it, stop at the kiosk"; after a
+            comma or 'but' when the sentence says 'instead' ('go to the kiosk, but if the queue is long, the booth
+            instead'), and after 'but' when it says why ("..., but if it's shut go to the booth")."""
             mid_sentence = bool(i) and tokens[i - 1][0] not in ".;!?"
             if not any(c.phrases for segment in segments for c in segment) or (
                     mid_sentence and tokens[i - 1][1] not in ("comma", "but", "and")):
@@ -952,8 +1017,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             for tok in tokens[i + 1:]:
                 if tok[0] in ".;!?":
                     return False
-                if tok[0] == "instead" or (not mid_sentence and (tok[1] in ("neg", "negshort", "negafter")
-                                                                  or tok[0] in _FALLBACK_WORDS)):
+                if tok[0] == "instead" or ((not mid_sentence or tokens[i - 1][1] == "but") and (
+                        tok[1] in ("neg", "negshort", "negafter") or tok[0] in _FALLBACK_WORDS)):  # (', but if shut')
                     return True
             return False
 
@@ -1016,7 +1081,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 while j < len(tokens) and tokens[j][0] in _BEING:
                     j += 1
                 if j < len(tokens) and tokens[j][0] in self._adjectives and j > i + 1 and (
-                        j + 1 == len(tokens) or tokens[j + 1][1] in ("comma", "hard", "and")):
+                        j + 1 == len(tokens) or tokens[j + 1][1] in ("comma", "hard", "and", "pin")
+                        or tokens[j + 1][0] in _COPULAS):  # ('the hut that is red is your goal')
                     np.insert(len(np) - 1, tokens[j][0])  # 'the booth that is red': the red booth
                     i = j
                     continue
@@ -1046,6 +1112,15 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if start is not None:  # 'from the bench to the fountain and back again': to the bench
                     add_landmark(_Mention(start.name, start.qualifier, start.head))
                     continue
+            if text == "it" and len(np) > 1 and np[-1] in _RELATIONS:
+                if "with" in np:
+                    np.append(text)  # 'the cabin, the one with the tank behind it': 'it' is the cabin
+                    continue
+                np.pop()  # 'then to the car parked beside it': beside the stop just named, no qualifier
+                while np and np[-1].endswith("ed") and np[-1] not in self._nouns:
+                    np.pop()
+                close_np()
+                continue
             if text in ("there", "it"):
                 clause().refers = True
             if text in ("it", "there", "them") and i and tokens[i - 1][0] == "back to" and not (st.neg or np) \
@@ -1226,6 +1301,18 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif kind == "correct":
                 close_np()
                 wrong = memory["positive"]
+                j = i - 1
+                while j >= 0 and (tokens[j][1] in ("drop", "comma") or tokens[j][0] == "actually"):
+                    j -= 1
+                ahead = next((k for k in range(i + 1, len(tokens)) if tokens[k][0] in ".;!?"), len(tokens))
+                if wrong is not None and (j < 0 or tokens[j][0] in ".;!?") and wrong.sentence < sentences["read"] \
+                        and sum(t[1] == "noun" for t in tokens[i + 1:ahead]) > 1:
+                    # 'Go to A, B and C. Actually, make that D and E.': a list for the whole sentence before
+                    for m in [m for seg in segments for c in seg for _, m in c.phrases if m.sentence == wrong.sentence]:
+                        unsay(m)
+                    correcting["earlier"], correcting["added"] = [], 0
+                    memory["positive"] = None
+                    continue
                 step = next((seg for seg in segments if any(m is wrong for c in seg for _, m in c.phrases)), [])
                 read = [m for c in step for _, m in c.phrases]
                 correcting["earlier"] = read[:next((k for k, m in enumerate(read) if m is wrong), 0)][::-1]
@@ -1770,6 +1857,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     placed[:0] = landmarks  # 'but before both of those, the gate'
                 elif c.rel == "sentence":
                     placed[sentence_start:sentence_start] = landmarks
+                elif c.rel == "first" and previous and [m.phrase for m in placed[:len(landmarks)]] == [
+                        m.phrase for m in landmarks]:
+                    continue  # 'Visit the cistern, then the shed. Cistern first, remember!': first already
                 elif c.rel == "first" and previous:
                     names = {m.phrase for m in landmarks}
                     at = self._index(placed, previous[0])  # len(placed) when previous is the pinned goal
@@ -1785,7 +1875,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                     placed.extend(landmarks)
         goal_names = {m.phrase for m in pinned} | {m.head for m in pinned}
         # A start named again as the goal ('begin at the bus stop, ..., finish at the bus stop') is a round trip.
-        route = [m for m in placed if not (pinned and m.phrase in goal_names and m.role != START)] + pinned
+        # ('..., and finish back at the kiosk' goes back to it)
+        returns = {m.phrase for m in pinned if m.again}
+        route = [m for m in placed if not (pinned and m.phrase in goal_names and m.role != START
+                                           and m.phrase not in returns)] + pinned
         out: list[_Mention] = []
         for m in route:
             # 'The shed is near the gate. Go to the shed.', 'a big tree ... go to the tree': a bare mention right
