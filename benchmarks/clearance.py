@@ -6,13 +6,15 @@ Collects its own held-out expert drives (`--per-park` in each park of `--seeds`,
 kinds; the collection of benchmarks/local_planner.py, cached under runs/benchmarks/ and resumed), then at every
 `--every`-th frame rates the 13 arcs of the clearance lattice (the next ~2.7 m) three ways against the ground
 truth (an arc is blocked where the park's ground-truth traversability raster, objects inflated by the robot's
-radius, is not free anywhere along it at the frame's true pose):
+radius, is not free anywhere along it at the frame's true pose, or where it passes within the robot's radius of a
+pedestrian or vehicle there at that time, as the drive recorded them):
 - camera: the shipped `ClearanceNet` on the frame (what the robot sees);
 - map at GPS: the shipped Global Planner's map of the drive's orthophoto at the frame's GPS fix and compass heading
   (what the robot knows while it drives);
 - map at the true pose (what the map could tell a perfectly localised robot).
 Prints the mean per-arc ROC AUC of each, and recall / precision of 'blocked' at the policy's gates (camera p > 0.5,
-map P_m < 0.3), then a JSON line; `--png` (default runs/benchmarks/clearance_examples.png) shows frames with some
+map P_m < 0.3), the recall of the arcs that only a pedestrian or vehicle blocks, then a JSON line; `--png`
+(default runs/benchmarks/clearance_examples.png) shows frames with some
 blocked arcs beside the arcs as the camera rates them (colour) and as they are (solid: blocked in truth).
 """
 
@@ -45,14 +47,18 @@ def rate_folder(folder: Path, every: int, net, gp) -> dict[str, np.ndarray]:
     """truth, camera, map_gps, map_true [F, A] over the folder's drives."""
     from pyproj import Transformer
 
+    from kiterunner.clearance.labels import blocked_by_moving
+    from kiterunner.data.moving import moving_obstacles
     from kiterunner.data.visualnav import VisualNavDataset
     from kiterunner.geo import GeoFrame, to_world_frame
+    from kiterunner.world.robot import RobotConfig
     from kiterunner.global_planner.runtime import GlobalMap
     from kiterunner.world import ParkConfig, generate_park, traversability_map
 
     arcs = net.arcs
     dense = dense_arcs(arcs)
-    out = {k: [] for k in ("truth", "camera", "map_gps", "map_true")}
+    out = {k: [] for k in ("truth", "moving", "camera", "map_gps", "map_true")}
+    radius = RobotConfig().radius_m
     images = []
     maps, parks = {}, {}
     for rec in VisualNavDataset(folder, on_error="raise"):
@@ -67,11 +73,15 @@ def rate_folder(folder: Path, every: int, net, gp) -> dict[str, np.ndarray]:
         frame = GeoFrame.from_dict(ex["geo_frame"])
         to_map = Transformer.from_crs("EPSG:4326", gmap.crs.to_wkt(), always_xy=True)
         idx = [t for t in range(0, rec.num_frames, every) if ex["gps"][t][2]]
+        moving = moving_obstacles(rec) or [np.zeros((0, 5))] * rec.num_frames  # (a collection older than them)
         for t, image in zip(idx, rec.load_images(idx)):
             x, y = rec.positions[t]
             yaw = float(rec.yaws[t])
             world = to_world_frame(dense, np.array([x, y]), yaw)
-            out["truth"].append(~tmap.is_free(world[..., 0], world[..., 1]).all(axis=1))
+            static = ~tmap.is_free(world[..., 0], world[..., 1]).all(axis=1)
+            agents = blocked_by_moving(arcs, (float(x), float(y), yaw), moving[t], radius)
+            out["truth"].append(static | agents)
+            out["moving"].append(agents & ~static)
             out["camera"].append(net.blocked_probability([image])[0])
             images.append(image)
             e, n = frame.local_to_utm(np.array([x]), np.array([y]))
@@ -144,9 +154,10 @@ def main() -> None:
     except KiterunnerError as exc:
         p.error(str(exc))
     r = {k: np.concatenate([x[k] for x in rated]) for k in rated[0]}
-    truth = r["truth"].astype(bool)
+    truth, moving = r["truth"].astype(bool), r["moving"].astype(bool)
     result = {"seeds": list(seeds), "per_park": args.per_park, "every": args.every, "frames": int(len(truth)),
-              "blocked_rate": round(float(truth.mean()), 4), "collect_minutes": round(collect_min, 1),
+              "blocked_rate": round(float(truth.mean()), 4), "blocked_by_moving_rate": round(float(moving.mean()), 5),
+              "collect_minutes": round(collect_min, 1),
               "rate_minutes": round((time.perf_counter() - t0) / 60, 1)}
     rows = []
     for name, score, blocked in (("camera (ClearanceNet)", r["camera"], r["camera"] > 0.5),
@@ -156,13 +167,15 @@ def main() -> None:
         tp = int((blocked & truth).sum())
         recall, precision = tp / max(int(truth.sum()), 1), tp / max(int(blocked.sum()), 1)
         key = name.split(" (")[0].replace(" ", "_")
-        result[key] = {"mean_arc_auc": round(auc, 4), "recall": round(recall, 4), "precision": round(precision, 4)}
-        rows.append((name, auc, recall, precision))
+        moving_recall = int((blocked & moving).sum()) / max(int(moving.sum()), 1)
+        result[key] = {"mean_arc_auc": round(auc, 4), "recall": round(recall, 4), "precision": round(precision, 4),
+                       "recall_moving_only": round(moving_recall, 4)}
+        rows.append((name, auc, recall, precision, moving_recall))
     print(f"{result['frames']} frames of held-out parks {args.seeds} (both kinds), {100 * truth.mean():.1f} % of "
-          "arcs blocked in truth")
-    print(f"{'predictor':<24} {'mean arc AUC':>12} {'recall':>8} {'precision':>10}")
-    for name, auc, recall, precision in rows:
-        print(f"{name:<24} {auc:>12.3f} {recall:>8.3f} {precision:>10.3f}")
+          f"arcs blocked in truth, {100 * moving.mean():.2f} % by a pedestrian or vehicle alone")
+    print(f"{'predictor':<24} {'mean arc AUC':>12} {'recall':>8} {'precision':>10} {'recall, agents only':>20}")
+    for name, auc, recall, precision, moving_recall in rows:
+        print(f"{name:<24} {auc:>12.3f} {recall:>8.3f} {precision:>10.3f} {moving_recall:>20.3f}")
     result["png"] = str(examples_png(Path(args.png), r["images"], truth, r["camera"], net.arcs))
     print(json.dumps(result, allow_nan=False))
 

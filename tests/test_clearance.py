@@ -11,7 +11,7 @@ import torch
 from test_global_planner import TINY, write_synthetic_dataset
 
 from kiterunner.clearance import ClearanceConfig, ClearanceNet, ClearanceTrainConfig, candidate_blocked
-from kiterunner.clearance.labels import frame_labels, load_clearance_data, map_headings
+from kiterunner.clearance.labels import blocked_by_moving, frame_labels, load_clearance_data, map_headings
 from kiterunner.clearance.train import fit, split_maps
 from kiterunner.data.visualnav import VisualNavDataset
 from kiterunner.errors import CheckpointError, ConfigError, DatasetError
@@ -80,11 +80,55 @@ def test_labels_mark_the_arcs_the_map_rates_undrivable_at_the_recorded_pose(tmp_
 
     gmap = PathMap()
     gmap.crs = GeoFrame.from_dict(rec.extras["geo_frame"]).crs
-    idx, lab = frame_labels(gmap, rec, ClearanceConfig(), frame_every=10)
+    idx, lab, _ = frame_labels(gmap, rec, ClearanceConfig(), frame_every=10)
     assert idx == list(range(0, rec.num_frames, 10)) and lab.shape == (len(idx), 13)
     middle = lab[2:-2]  # away from the drive's ends
     assert (middle[:, 6] == 0).all() and (middle[:, 0] == 1).all() and (middle[:, -1] == 1).all()
     assert np.allclose(map_headings(rec), rec.yaws)
+
+
+def test_arcs_through_a_recorded_pedestrian_or_vehicle_are_blocked(tmp_path):
+    """A pedestrian 1.5 m straight ahead blocks the middle arcs and not the hardest turns; a car's box beside the
+    robot blocks the arcs that turn into it; nothing behind the robot blocks anything. In frame_labels they join the
+    map's blocked arcs at the frames that record them, and bad records are refused by name."""
+    arcs = ClearanceConfig().arcs()
+    pose = (10.0, 5.0, np.pi / 2)  # facing +y
+    ahead = blocked_by_moving(arcs, pose, np.array([[10.0, 6.5, 0.0, 0.3, 0.0]]), 0.3)
+    assert ahead[6] and not ahead[0] and not ahead[-1]
+    car_left = blocked_by_moving(arcs, pose, np.array([[8.0, 6.5, np.pi / 2, 0.9, 2.2]]), 0.3)  # box to the left
+    assert car_left[-1] and not car_left[0] and not car_left[6]
+    assert not blocked_by_moving(arcs, pose, np.array([[10.0, 3.0, 0.0, 0.3, 0.0]]), 0.3).any()
+    assert not blocked_by_moving(arcs, pose, np.zeros((0, 5)), 0.3).any()
+
+    write_synthetic_dataset(tmp_path)
+    rec = next(r for r in VisualNavDataset(tmp_path) if r.name == "drive0")
+
+    class FreeMap:
+        crs = None
+
+        def covers(self, pts):
+            return np.ones(len(pts), bool)
+
+        def min_probability(self, arcs, pose):
+            return np.ones(len(arcs))
+
+    from kiterunner.geo import GeoFrame
+
+    gmap = FreeMap()
+    gmap.crs = GeoFrame.from_dict(rec.extras["geo_frame"]).crs
+    assert not frame_labels(gmap, rec, ClearanceConfig(), frame_every=10)[1].any()
+    x, y = rec.positions[10]
+    c, s = np.cos(rec.yaws[10]), np.sin(rec.yaws[10])
+    rec.extras["moving_obstacles"] = [[] for _ in range(rec.num_frames)]
+    rec.extras["moving_obstacles"][10] = [[x + 1.5 * c, y + 1.5 * s, 0.0, 0.3, 0.0]]  # someone just ahead
+    idx, lab, by_moving = frame_labels(gmap, rec, ClearanceConfig(), frame_every=10)
+    assert (lab == by_moving).all() and lab[1, 6] and lab[1].sum() < 13 and not np.delete(lab, 1, axis=0).any()
+    rec.extras["moving_obstacles"][20] = [[1.0, 2.0, 0.0]]
+    with pytest.raises(DatasetError, match=r"moving_obstacles\[20\]"):
+        frame_labels(gmap, rec, ClearanceConfig(), frame_every=10)
+    rec.extras["moving_obstacles"][20] = [[1.0, 2.0, 0.0, -0.3, 0.0]]
+    with pytest.raises(DatasetError, match="negative size"):
+        frame_labels(gmap, rec, ClearanceConfig(), frame_every=10)
 
 
 def test_a_gps_placed_log_needs_compass_headings(tmp_path):

@@ -179,3 +179,39 @@ def test_an_expert_without_bumps_or_close_passes_drives_none(tmp_path):
     assert manoeuvres(dataclasses.replace(cfg, expert={k: v for k, v in cfg.expert.items() if "distance" in k}),
                       tmp_path / "default")  # the default expert bumps into things deliberately
     assert not manoeuvres(cfg, tmp_path / "clear")
+
+
+def test_drives_record_the_moving_obstacles_near_the_robot_and_an_older_collection_gets_them_back(tmp_path, capsys):
+    """Each frame's side-file entry lists the agents within range at that frame's time, as the simulator has them;
+    `data add-moving-obstacles` rebuilds exactly the same lists for a collection that lacks them."""
+    from kiterunner.data.collect import CollectConfig, collect
+    from kiterunner.data.moving import MOVING_OBSTACLES, MOVING_RANGE_M, moving_obstacles
+    from kiterunner.world import ParkConfig, generate_park
+    from kiterunner.world.sim import ParkSim
+
+    out = tmp_path / "ds"
+    collect(CollectConfig(kind="structured", seeds=(1,), per_park=2, image_size=16, size_m=80.0), out, progress=False)
+    sim = ParkSim(generate_park(ParkConfig(kind="structured", seed=1, size_m=80.0)))
+    recorded, seen = {}, 0
+    for rec in VisualNavDataset(out):  # both splits
+        frames = moving_obstacles(rec)
+        assert len(frames) == rec.num_frames
+        for t in range(rec.num_frames):
+            now = rec.extras["start_time_s"] + rec.extras["timestamps"][t]
+            poses = sim.agent_poses(now)
+            near = np.hypot(*(poses[:, :2] - rec.positions[t]).T) <= MOVING_RANGE_M
+            assert len(frames[t]) == near.sum()
+            np.testing.assert_allclose(frames[t][:, :3], poses[near], atol=2e-3)
+            seen += len(frames[t])
+        recorded[rec.name] = rec.extras[MOVING_OBSTACLES]
+        side = out / rec.name / "kiterunner.json"
+        extras = json.loads(side.read_text())
+        del extras[MOVING_OBSTACLES]
+        side.write_text(json.dumps(extras))
+    assert seen > 0  # the park's pedestrians and vehicles come near the drives
+    assert main(["data", "add-moving-obstacles", str(out)]) == 0
+    assert f"written for {len(recorded)} trajectories (0 had them already)" in capsys.readouterr().out
+    for rec in VisualNavDataset(out):
+        assert rec.extras[MOVING_OBSTACLES] == recorded[rec.name]
+    assert main(["data", "add-moving-obstacles", str(out)]) == 0
+    assert f"written for 0 trajectories ({len(recorded)} had them already)" in capsys.readouterr().out

@@ -55,6 +55,13 @@ def _cmd_data_collect(args: argparse.Namespace) -> None:
           f"every frame, export it: kiterunner data export --for visualnav {args.out} --out DIR")
 
 
+def _cmd_data_add_moving(args: argparse.Namespace) -> None:
+    from kiterunner.data.moving import add_moving_obstacles
+
+    updated, had = add_moving_obstacles(args.dir)
+    print(f"{args.dir}: moving obstacles written for {updated} trajectories ({had} had them already)")
+
+
 def _print_written(what: str, out: str, dataset_name: str, files) -> None:
     print(f"{what} {dataset_name} in {out}: {len(files.train)} train and {len(files.test)} test trajectories")
     print(files.peer_entry(dataset_name), end="")
@@ -138,6 +145,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="change a field of the scripted expert's ExpertConfig (JSON value; repeatable), e.g. "
                         "close_passes_per_drive=0 bumps_per_drive=0 for drives that keep their clearance")
     c.set_defaults(func=_cmd_data_collect)
+    m = data.add_parser("add-moving-obstacles", help="record the pedestrians and vehicles near the robot at each frame "
+                                                     "in a collection made before drives recorded them")
+    m.add_argument("dir", help="kiterunner collection folder")
+    m.set_defaults(func=_cmd_data_add_moving)
     i = data.add_parser("info", help="summarise a visualnav dataset folder")
     i.add_argument("dir")
     i.set_defaults(func=_cmd_data_info)

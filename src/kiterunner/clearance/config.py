@@ -26,7 +26,8 @@ class ClearanceConfig:
     """The model: one camera frame (`image_size` px a side) -> for each arc of a fixed lattice (`arc_curvatures`
     curvatures in [-max, max], `arc_waypoints` waypoints `arc_step_m` apart, i.e. the next ~2.7 m) the probability
     that driving it runs into something. An arc is labelled blocked where the Global Planner's map, at the frame's
-    recorded pose, falls below `blocked_below` anywhere along it."""
+    recorded pose, falls below `blocked_below` anywhere along it, or where it passes within `moving_margin_m` of a
+    pedestrian or vehicle that the drive's side file records at that frame (kiterunner.data.moving)."""
 
     image_size: int = 64
     arc_curvatures: int = 13
@@ -34,13 +35,14 @@ class ClearanceConfig:
     arc_step_m: float = 0.34
     arc_waypoints: int = 8
     blocked_below: float = 0.3
+    moving_margin_m: float = 0.3  # the robot's radius: an arc point nearer than this to an agent's footprint hits it
     channels: tuple[int, ...] = (16, 32, 64, 128)
 
     def __post_init__(self) -> None:
         owner = "ClearanceConfig"
         for name in ("arc_curvatures", "arc_waypoints"):
             _positive_int(owner, name, getattr(self, name))
-        for name in ("arc_max_curvature", "arc_step_m"):
+        for name in ("arc_max_curvature", "arc_step_m", "moving_margin_m"):
             _positive(owner, name, getattr(self, name))
         if not isinstance(self.image_size, int) or not 16 <= self.image_size <= 256:
             raise ConfigError(f"{owner}.image_size must be an integer within 16-256, got {self.image_size!r}")

@@ -109,6 +109,7 @@ def train_clearance(data_dir: str | Path, out_dir: str | Path, config: Clearance
         "train_maps": [m for m, h in zip(data.maps, held) if not h],
         "held_out_maps": [m for m, h in zip(data.maps, held) if h],
         "blocked_rate": round(float(data.blocked.mean()), 4),
+        "blocked_by_moving_rate": round(float(data.by_moving.mean()), 4),  # pedestrians and vehicles recorded
         "held_out": metrics,
         "final_loss": round(float(np.mean([h["loss"] for h in history[-50:]])), 4),
         "wall_s": round(time.perf_counter() - t0, 1),

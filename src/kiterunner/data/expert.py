@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kiterunner.data.moving import MOVING_OBSTACLES, nearby_moving_obstacles
 from kiterunner.data.visualnav import Trajectory
 from kiterunner.errors import ConfigError
 from kiterunner.world.park import Park
@@ -143,7 +144,7 @@ class ScriptedExpert:
         speed = cfg.cruise_speed * float(np.clip(1 + rng.normal(0, cfg.speed_jitter), 0.6, 1.3))
         # Fractions of the planned path at which a deliberate bump starts.
         bumps_at = sorted(rng.uniform(0.05, 0.95, rng.poisson(cfg.bumps_per_drive)).tolist())
-        rec: dict[str, list] = {"pos": [], "yaw": [], "img": [], "t": [], "gps": [], "heading": []}
+        rec: dict[str, list] = {"pos": [], "yaw": [], "img": [], "t": [], "gps": [], "heading": [], "moving": []}
         events: list[dict] = []
         manoeuvres: list[list] = []  # [start, end] seconds of each bump and its recovery (end None while on)
         steer_dist, progress, bump_target, backing, last_progress_t = 0.0, 0, None, 0, sim.time
@@ -162,6 +163,7 @@ class ScriptedExpert:
                 rec["t"].append(sim.time - t0)
                 rec["gps"].append([fix.lat, fix.lon, int(fix.valid)])
                 rec["heading"].append(sim.heading())
+                rec["moving"].append(nearby_moving_obstacles(sim, s.x, s.y, sim.time))
             step += 1
             if np.linalg.norm(goal - pos) < cfg.goal_radius_m:
                 break
@@ -231,6 +233,7 @@ class ScriptedExpert:
             if m[1] is None:  # cut off by the end of the drive
                 m[1] = rec["t"][-1]
         extras = {"timestamps": rec["t"], "gps": rec["gps"], "heading": rec["heading"],
+                  MOVING_OBSTACLES: rec["moving"],
                   "park": {"kind": self.park.config.kind, "seed": self.park.config.seed}, "record_hz": cfg.record_hz,
                   "events": events, "manoeuvres": manoeuvres, "goal": goal.tolist(), "start_time_s": t0,
                   "reached_goal": bool(np.linalg.norm(goal - rec["pos"][-1]) < cfg.goal_radius_m + 0.6)}

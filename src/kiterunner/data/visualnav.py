@@ -64,7 +64,7 @@ DATA_CONFIG = "data_config.yaml"
 PARTIAL_PREFIX = ".partial-"
 SPLITS = ("train", "test")
 # Per-frame keys of the side file: when present they must have one entry per frame.
-PER_FRAME_EXTRAS = ("timestamps", "gps", "heading")
+PER_FRAME_EXTRAS = ("timestamps", "gps", "heading", "moving_obstacles")
 
 
 # ----------------------------------------------------------------------------- safe pickle reading

@@ -223,6 +223,11 @@ class ParkSim:
     def agent_kinds(self) -> list[str]:
         return [a.kind for a in self._agents]
 
+    def agent_footprints(self) -> np.ndarray:
+        """[n_agents, 2] (half width, half length along the heading) of each agent: a pedestrian is a disc of radius
+        half width (half length 0), a vehicle a box."""
+        return np.array([(a.radius, a.half_length) for a in self._agents], dtype=float).reshape(-1, 2)
+
     # --- episode ---
 
     def reset(self, x: float, y: float, yaw: float, t: float = 0.0, *, seed: int | None = None) -> None:
