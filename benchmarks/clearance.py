@@ -1,6 +1,6 @@
 """Which arcs ahead are blocked: the camera clearance model against the Global Planner's map, on held-out parks.
 
-    python benchmarks/clearance.py [--seeds 1000-1001] [--per-park 4] [--every 8] [--workers 1]
+    python benchmarks/clearance.py [--seeds 1000-1001] [--per-park 4] [--every 8] [--workers 1] [--checkpoint DIR]
 
 Collects its own held-out expert drives (`--per-park` in each park of `--seeds`, >= 1000, never trained on, both
 kinds; the collection of benchmarks/local_planner.py, cached under runs/benchmarks/ and resumed), then at every
@@ -140,6 +140,7 @@ def main() -> None:
     p.add_argument("--data-dir", default=None, help="cache folder of the collection (default runs/benchmarks/"
                    "local_planner_heldout_<seeds>_x<per-park>, shared with benchmarks/local_planner.py)")
     p.add_argument("--png", default=str(RUNS / "clearance_examples.png"), help="the examples picture")
+    p.add_argument("--checkpoint", default=None, help="clearance checkpoint folder (default: the shipped one)")
     args = p.parse_args()
     torch.set_num_threads(1)
     try:
@@ -148,14 +149,15 @@ def main() -> None:
         t0 = time.perf_counter()
         folders = held_out_collection(out, seeds, args.per_park, args.workers)
         collect_min = (time.perf_counter() - t0) / 60
-        net, gp = load_clearance(), load_planner()
+        net, gp = load_clearance(args.checkpoint), load_planner()
         t0 = time.perf_counter()
         rated = [rate_folder(f, args.every, net, gp) for f in folders]
     except KiterunnerError as exc:
         p.error(str(exc))
     r = {k: np.concatenate([x[k] for x in rated]) for k in rated[0]}
     truth, moving = r["truth"].astype(bool), r["moving"].astype(bool)
-    result = {"seeds": list(seeds), "per_park": args.per_park, "every": args.every, "frames": int(len(truth)),
+    result = {"checkpoint": args.checkpoint or "shipped", "seeds": list(seeds), "per_park": args.per_park,
+              "every": args.every, "frames": int(len(truth)),
               "blocked_rate": round(float(truth.mean()), 4), "blocked_by_moving_rate": round(float(moving.mean()), 5),
               "collect_minutes": round(collect_min, 1),
               "rate_minutes": round((time.perf_counter() - t0) / 60, 1)}
