@@ -51,9 +51,9 @@ def rate_folder(folder: Path, every: int, net, gp) -> dict[str, np.ndarray]:
     from kiterunner.data.moving import moving_obstacles
     from kiterunner.data.visualnav import VisualNavDataset
     from kiterunner.geo import GeoFrame, to_world_frame
-    from kiterunner.world.robot import RobotConfig
     from kiterunner.global_planner.runtime import GlobalMap
     from kiterunner.world import ParkConfig, generate_park, traversability_map
+    from kiterunner.world.robot import RobotConfig
 
     arcs = net.arcs
     dense = dense_arcs(arcs)

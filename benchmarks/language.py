@@ -9,7 +9,8 @@ written and frozen before the third round's, instructions_fresh3.json, written a
 its tuner, instructions_fresh4.json, written blind to the parser and frozen before the eighth round's,
 instructions_fresh5.json, written the same way and frozen before the tenth round's, instructions_fresh6.json, frozen
 before the eleventh round's, instructions_fresh7.json, frozen before the twelfth round's, and
-instructions_fresh8.json, frozen before the fourteenth round's; none seen while tuning: the honest tests, scored by aggregate figures only);
+instructions_fresh8.json, frozen before the fourteenth round's; none seen while tuning: the honest tests, scored by
+aggregate figures only);
 avoided-landmark recall on the instructions that name landmarks to avoid; the time per instruction.
 
 Targets (issue 13): >= 95% exact on the held-out sets never seen while tuning (every fresh set present; without

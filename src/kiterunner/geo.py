@@ -452,6 +452,14 @@ def to_world_frame(points: np.ndarray, origin: np.ndarray, yaw: float) -> np.nda
     return np.stack([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]], axis=-1) + np.asarray(origin, float)
 
 
+def path_check_points(paths: np.ndarray) -> np.ndarray:
+    """[K, 2N, 2] the points where robot-frame paths [K, N, 2] are checked against obstacles: their waypoints and
+    the midpoints between them, from the robot (the origin) on."""
+    p = np.asarray(paths, dtype=np.float64)
+    pts = np.concatenate([np.zeros((len(p), 1, 2)), p], axis=1)
+    return np.concatenate([pts[:, 1:], 0.5 * (pts[:, 1:] + pts[:, :-1])], axis=1)
+
+
 def arc_lattice(curvatures: int, max_curvature: float, step_m: float, waypoints: int) -> np.ndarray:
     """[K, N, 2] robot-frame arcs of evenly spread curvatures in [-max, max], N waypoints `step_m` apart."""
     s = step_m * np.arange(1, waypoints + 1)

@@ -21,6 +21,7 @@ from kiterunner.clearance.config import ClearanceConfig
 from kiterunner.data.moving import moving_obstacles
 from kiterunner.data.visualnav import TrajectoryRecord
 from kiterunner.errors import DatasetError
+from kiterunner.geo import path_check_points, to_world_frame
 from kiterunner.local_planner.model import prepare_images
 
 
@@ -54,11 +55,8 @@ def blocked_by_moving(arcs: np.ndarray, pose: tuple[float, float, float], obstac
     length is 0, else a box), all in the frame of `pose` (x, y, yaw)."""
     if not len(obstacles):
         return np.zeros(len(arcs), dtype=bool)
-    pts = np.concatenate([np.zeros((len(arcs), 1, 2)), np.asarray(arcs, dtype=np.float64)], axis=1)
-    dense = np.concatenate([pts[:, 1:], 0.5 * (pts[:, 1:] + pts[:, :-1])], axis=1)
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    wx = pose[0] + c * dense[..., 0] - s * dense[..., 1]
-    wy = pose[1] + s * dense[..., 0] + c * dense[..., 1]
+    world = to_world_frame(path_check_points(arcs), np.array(pose[:2]), pose[2])
+    wx, wy = world[..., 0], world[..., 1]
     hit = np.zeros(len(arcs), dtype=bool)
     for ox, oy, heading, half_width, half_length in obstacles:
         dx, dy = wx - ox, wy - oy

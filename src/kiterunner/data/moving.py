@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from kiterunner.data.visualnav import SIDE_FILE, TrajectoryRecord, VisualNavDataset
+from kiterunner.data.visualnav import MOVING_OBSTACLES, SIDE_FILE, TrajectoryRecord, VisualNavDataset
 from kiterunner.errors import DatasetError
+from kiterunner.outputs import atomic_write_bytes
 
-MOVING_OBSTACLES = "moving_obstacles"
 MOVING_RANGE_M = 12.0  # a tracker's reach; the clearance arcs look 2.7 m ahead
 
 
@@ -91,9 +91,6 @@ def add_moving_obstacles(data_dir: str | Path, *, progress: bool = True) -> tupl
             t0 = float(rec.extras["start_time_s"])
             rec.extras[MOVING_OBSTACLES] = [nearby_moving_obstacles(sim, float(x), float(y), t0 + float(t))
                                             for (x, y), t in zip(rec.positions, rec.extras["timestamps"])]
-            path = rec.path / SIDE_FILE
-            tmp = path.with_name(f".{path.name}.tmp")
-            tmp.write_text(json.dumps(rec.extras, allow_nan=False), encoding="utf-8")
-            tmp.replace(path)
+            atomic_write_bytes(rec.path / SIDE_FILE, json.dumps(rec.extras, allow_nan=False).encode("utf-8"))
             updated += 1
     return updated, had

@@ -63,8 +63,9 @@ RESERVED_DIRNAMES = (SPLITS_DIRNAME, MAPS_DIRNAME)
 DATA_CONFIG = "data_config.yaml"
 PARTIAL_PREFIX = ".partial-"
 SPLITS = ("train", "test")
+MOVING_OBSTACLES = "moving_obstacles"  # the agents near each frame (kiterunner.data.moving)
 # Per-frame keys of the side file: when present they must have one entry per frame.
-PER_FRAME_EXTRAS = ("timestamps", "gps", "heading", "moving_obstacles")
+PER_FRAME_EXTRAS = ("timestamps", "gps", "heading", MOVING_OBSTACLES)
 
 
 # ----------------------------------------------------------------------------- safe pickle reading

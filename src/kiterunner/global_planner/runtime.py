@@ -17,7 +17,7 @@ import torch
 from affine import Affine
 
 from kiterunner.errors import ConfigError, GeoTiffError
-from kiterunner.geo import to_world_frame
+from kiterunner.geo import path_check_points, to_world_frame
 from kiterunner.global_planner.config import ScoreConfig
 from kiterunner.global_planner.inference import predict_array
 from kiterunner.global_planner.model import TraversabilityUNet
@@ -76,9 +76,7 @@ class GlobalMap:
     def min_probability(self, candidates: np.ndarray, pose) -> np.ndarray:
         """[K] the lowest P_m along each robot-frame candidate [K,N,2] (its waypoints and the midpoints between them,
         from the robot on), for a robot at pose (x, y, yaw) in the raster CRS."""
-        cand = np.asarray(candidates, dtype=np.float64)
-        pts = np.concatenate([np.zeros((len(cand), 1, 2)), cand], axis=1)
-        dense = np.concatenate([pts[:, 1:], 0.5 * (pts[:, 1:] + pts[:, :-1])], axis=1)
+        dense = path_check_points(candidates)
         world = _world(dense, pose)
         return self.probability_at(world.reshape(-1, 2)).reshape(dense.shape[:2]).min(axis=1)
 
