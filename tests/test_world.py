@@ -169,6 +169,29 @@ def test_agents_are_rendered_where_given_poses_put_them(small_park, renderer):
     assert sum(changed) >= len(changed) // 2  # (an agent may stand behind a tree or a wall from there)
 
 
+@pytest.mark.parametrize("size", [(64, 64), (96, 48)])
+def test_culling_the_geoms_outside_the_view_leaves_every_pixel_as_it_was(small_park, size, monkeypatch):
+    """The first-person view draws only the geoms whose bounding spheres reach into its frustum (most of a park is
+    behind or beside the robot): the colour and object-id images are the same with and without the culling, the
+    scene holds fewer geoms, and the model's geom groups are back as they were afterwards."""
+    rng = np.random.default_rng(0)
+    W = small_park.size_m
+    poses = [(rng.uniform(2, W - 2), rng.uniform(2, W - 2), rng.uniform(-math.pi, math.pi)) for _ in range(12)]
+    poses += [(o.x + rng.uniform(-2, 2), o.y + rng.uniform(-2, 2), rng.uniform(-math.pi, math.pi))
+              for o in small_park.objects[:12]]  # close to an object, which may straddle the frustum's edge
+    with ParkRenderer(small_park, *size) as r:
+        groups = r.scene.model.geom_group.copy()
+        culled = [(r.fpv(x, y, a, t=5.0), r.fpv_object_ids(x, y, a, t=5.0)) for x, y, a in poses]
+        drawn_culled = r._renderer(r.height, r.width).scene.ngeom
+        assert np.array_equal(r.scene.model.geom_group, groups)
+        monkeypatch.setattr(r, "_cull_outside_view", lambda: None)
+        whole = [(r.fpv(x, y, a, t=5.0), r.fpv_object_ids(x, y, a, t=5.0)) for x, y, a in poses]
+        drawn_whole = r._renderer(r.height, r.width).scene.ngeom
+    for (img_c, ids_c), (img_w, ids_w) in zip(culled, whole):
+        assert np.array_equal(img_c, img_w) and np.array_equal(ids_c, ids_w)
+    assert drawn_culled < drawn_whole
+
+
 def test_orthophoto_georeferenced_and_shows_paths(tmp_path):
     park = generate_park(ParkConfig(kind="structured", seed=1, size_m=80))
     written = export_world(park, tmp_path, ortho_resolution_m=0.2, satellite_resolution_m=0.8, fpv_size=(48, 48))

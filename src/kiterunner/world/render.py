@@ -15,6 +15,9 @@ from kiterunner.world.park import Park
 from kiterunner.world.scene import AGENT_GROUP, RECENT_GROUP, build_scene, place_agents
 
 TILE_PX = 2048
+# A first-person view leaves the geoms wholly outside its view frustum in this group, which no option shows, for
+# the one render: llvmpipe pays for every geom drawn, seen or not, and most of a park is behind or beside the robot.
+CULLED_GROUP = 5
 
 
 def _quat_yaw_pitch(yaw: float, pitch: float) -> tuple[float, float, float, float]:
@@ -40,6 +43,11 @@ class ParkRenderer:
         # The camera sees what stands there now: the objects placed after the satellite image too (their geom group
         # is off in MuJoCo's default options, which hid them from every first-person view before this line).
         self._fpv_option.geomgroup[RECENT_GROUP] = 1
+        assert not self._fpv_option.geomgroup[CULLED_GROUP]
+        m = self.scene.model
+        self._groups = m.geom_group.copy()
+        # Planes and height fields are unbounded (rbound 0): never culled.
+        self._cullable = ~np.isin(m.geom_type, (int(mujoco.mjtGeom.mjGEOM_PLANE), int(mujoco.mjtGeom.mjGEOM_HFIELD)))
         self._placed_t: float | None = None
 
     def _renderer(self, height: int, width: int) -> mujoco.Renderer:
@@ -66,9 +74,30 @@ class ParkRenderer:
         """The robot camera's RGB view (height x width x 3, uint8) at pose (x, y, yaw) and time t; `agent_poses`
         [n_agents, 3] places the pedestrians and vehicles (default: on their loops at t)."""
         r = self._pose_camera(x, y, yaw, t, camera_height, pitch_deg, agent_poses)
-        r.update_scene(self.scene.data, camera=self.scene.fpv_camera, scene_option=self._fpv_option)
+        self._cull_outside_view()
+        try:
+            r.update_scene(self.scene.data, camera=self.scene.fpv_camera, scene_option=self._fpv_option)
+        finally:
+            self.scene.model.geom_group[:] = self._groups
         r.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 1
         return r.render().copy()
+
+    def _cull_outside_view(self) -> None:
+        """Put the geoms whose bounding spheres lie wholly outside the robot camera's frustum in CULLED_GROUP
+        (the caller restores the groups once the scene is built). The test is conservative, so the image is the
+        same pixel for pixel; it needs the camera pose of the last mj_camlight."""
+        sc, m = self.scene, self.scene.model
+        cam = sc.fpv_camera
+        rot = sc.data.cam_xmat[cam].reshape(3, 3)  # columns: the camera's x (right), y (up), z (backwards) axes
+        local = (sc.data.geom_xpos - sc.data.cam_xpos[cam]) @ rot  # geom centres in the camera frame
+        half_v = math.radians(float(m.cam_fovy[cam])) / 2
+        half_h = math.atan(math.tan(half_v) * self.width / self.height)
+        radius = m.geom_rbound * 1.01 + 1e-3
+        x, y, z = local[:, 0], local[:, 1], local[:, 2]
+        outside = ((z > radius)  # wholly behind the camera
+                   | (np.abs(x) * math.cos(half_h) + z * math.sin(half_h) > radius)
+                   | (np.abs(y) * math.cos(half_v) + z * math.sin(half_v) > radius))
+        m.geom_group[outside & self._cullable] = CULLED_GROUP
 
     def _pose_camera(self, x: float, y: float, yaw: float, t: float, camera_height: float,
                      pitch_deg: float, agent_poses: np.ndarray | None = None) -> mujoco.Renderer:
@@ -90,10 +119,13 @@ class ParkRenderer:
         sc = self.scene
         r = self._pose_camera(x, y, yaw, t, camera_height, pitch_deg)
         r.enable_segmentation_rendering()
+        self._cull_outside_view()
         try:
             r.update_scene(sc.data, camera=sc.fpv_camera, scene_option=self._fpv_option)
+            sc.model.geom_group[:] = self._groups
             seg = r.render()
         finally:
+            sc.model.geom_group[:] = self._groups
             r.disable_segmentation_rendering()
         geom_ids, obj_types = seg[..., 0], seg[..., 1]
         is_geom = (obj_types == int(mujoco.mjtObj.mjOBJ_GEOM)) & (geom_ids >= 0)
