@@ -1932,3 +1932,36 @@ def test_fourteenth_round_constructions(parser, instruction, landmarks, avoid):
     blind to the parser), tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # a clause opened by an unknown verb before an article is an activity: its object is a thing, its place the
+    # qualifier's ('fill the X at the Y'), also after a title's colon; a third-person verb opens no activity
+    ("Fill the flasks at the cistern, then go to the hut.", ["cistern", "hut"], []),
+    ("Morning round: polish the plaque on the statue and wait at the kiosk.", ["statue", "kiosk"], []),
+    ("Try the big hut first. If nobody answers the door, try the small one.", ["big hut"], []),
+    # ... a park object it acts on stays a landmark, and a verb of visiting opens no activity
+    ("Sweep the bench by the fountain, then go to the gate.", ["bench by the fountain", "gate"], []),
+    ("Visit the gazebo, then the bench.", ["gazebo", "bench"], []),
+    # 'return' and 'drop' before an article take a thing; a catalogue object stays a place
+    ("Return the spanner to the shed.", ["shed"], []),
+    ("Drop the leaflets at the kiosk and go to the gate.", ["kiosk", "gate"], []),
+    # the thing a story left somewhere is fetched by 'fetch it', whatever the story said after it
+    ("I left my scarf at the bench last week - tartan, a bit frayed. Fetch it and bring it to the gate.",
+     ["scarf at the bench", "gate"], []),
+    ("We had lunch by the kiosk and I think I left my scarf at the statue. Could you get it?",
+     ["scarf at the statue"], []),
+    # ... but a story with nothing left sends the robot nowhere it names
+    ("My uncle painted the shed last spring. Go to the gate.", ["gate"], []),
+    # a slash between words texted without spaces lists them; ranks said as numbers after an item; '#N' items
+    ("kiosk/bench/gate", ["kiosk", "bench", "gate"], []),
+    ("Wait at the kiosk/booth.", ["kiosk"], []),
+    ("SHED 2ND, GATE 1ST", ["gate", "shed"], []),
+    ("Go to the 2nd bench.", ["2nd bench"], []),
+    ("#2 shed, #1 tank", ["tank", "shed"], []),
+])
+def test_fifteenth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the fifteenth round's batches (instructions_tuning.json, ids 6199-6793, each written
+    blind to the parser), tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

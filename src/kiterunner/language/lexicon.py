@@ -389,8 +389,10 @@ GIVE_VERBS = {"take", "bring", "give", "hand", "fetch", "get", "buy", "pass"}
 # Verbs whose object is a thing carried or bought, not a place ('grab a coffee at the kiosk': the kiosk).
 THING_VERBS = {"grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bring",
                "bringing", "carry", "carrying", "buy", "buying", "pick", "picking", "pick up", "picking up", "get",
-               "getting",
-               "have", "having"}
+               "getting", "have", "having",
+               # 'return' and 'drop' with an article after them take a thing too ('return the gauge to the shed',
+               # 'drop the box at the stall'); a catalogue object stays a place
+               "return", "returning", "drop", "dropping"}
 # Words naming a phrase as the robot's goal ('your destination', 'the final stop').
 GOAL_WORDS = {"destination", "goal", "target", "finish", "endpoint", "end", "objective", "job", "task", "mission",
               "aim"}
@@ -484,6 +486,14 @@ _DASH = re.compile(r"\s+[-\u2013\u2014]+\s+|\s*[\u2013\u2014]\s*")
 _TWO_AS_TO = re.compile(r"(?<![\d.])\b2\s+(?=the\b|a\b|an\b)")
 _FOUR_AS_FOR = re.compile(r"(?<![\d.])\b4\s+(?=a\s+(?:bit|while|moment|minute|sec|second)\b)")  # '4 a bit'
 _SEPARATOR = re.compile(r"\s+/\s+|\s*\|\s*|\s+\+\s+")  # 'fountain / kiosk / gate', 'fountain | kiosk', 'kiosk + gate'
+# three or more names joined by slashes texted without spaces list them too ('red car/white car/gate'); two are
+# alternatives ('the kiosk/booth'), and 'w/' and '24/7' are no list
+_SLASHED_LIST = re.compile(r"[a-z][a-z' ]*[a-z](?:/[a-z][a-z' ]*[a-z]){2,}", re.IGNORECASE)
+# ranks written as numbers after an item ('RED CABIN 1ST, GREEN TANK 2ND'; not 'the 2nd bench') and items
+# numbered '#3' at a list's start or after a comma ('(3)'; not 'stop #2 = ...')
+_ORDINAL_NUMBER = re.compile(r"(?<=[a-z] )([1-5])(?:st|nd|rd|th)(?=\s*(?:[,;.!]|$))", re.IGNORECASE)
+_ORDINAL_WORDS = {"1": "first", "2": "second", "3": "third", "4": "fourth", "5": "fifth"}
+_HASH_NUMBER = re.compile(r"(?:^|(?<=[,;\n])|(?<=[,;] ))#([1-9])(?=\s)")
 
 _QUANTITY = re.compile(r"\b(?:a couple of|a pair of|a few|a bunch of|lots of|a lot of|a number of|"
                        r"several)\s+")
@@ -531,7 +541,7 @@ def catalogue_lexicon() -> tuple[frozenset[str], frozenset[str]]:
     return frozenset(names), frozenset(adjectives)
 
 
-def _within_one_edit(a: str, b: str) -> bool:
+def within_one_edit(a: str, b: str) -> bool:
     """Whether b is a, or a with one letter inserted, deleted, replaced, or two neighbours swapped."""
     if a == b:
         return True
@@ -551,9 +561,9 @@ def _within_one_edit(a: str, b: str) -> bool:
 def _within_two_edits(a: str, b: str) -> bool:
     if abs(len(a) - len(b)) > 2:
         return False
-    return any(_within_one_edit(a[:i] + a[i + 1:], b) or _within_one_edit(a, b[:i] + b[i + 1:])
+    return any(within_one_edit(a[:i] + a[i + 1:], b) or within_one_edit(a, b[:i] + b[i + 1:])
                for i in range(max(len(a), len(b)))) or any(
-        _within_one_edit(a[:i] + c + a[i + 1:], b) for i in range(len(a)) for c in set(b))
+        within_one_edit(a[:i] + c + a[i + 1:], b) for i in range(len(a)) for c in set(b))
 
 
 @functools.cache
@@ -614,11 +624,11 @@ class Speller:
             if word in self._joined:
                 fixed = self._joined[word]
             elif len(word) >= 5:
-                near = [w for w in self._words if _within_one_edit(word, w)]
+                near = [w for w in self._words if within_one_edit(word, w)]
                 if not near and len(word) >= 8:
                     near = [w for w in self._words if _within_two_edits(word, w)]
                 if not near:  # 'opposit', 'throught': a cue word, when no catalogue word is that near
-                    near = [w for w in self._cue_words if _within_one_edit(word, w)]
+                    near = [w for w in self._cue_words if within_one_edit(word, w)]
                 if len({w for w in near}) == 1:
                     fixed = near[0]
             if fixed == word and sum(c in _VOWELS for c in word) <= 1:
@@ -641,7 +651,7 @@ class Speller:
             plural = out[i].endswith("s") and (out[i][:-1] in self._parser_words or out[i][:-2] in self._parser_words)
             if out[i - 1] in ("the", "a") and ends and len(out[i]) >= 4 and not plural \
                     and out[i] not in self._parser_words:
-                near = {n for n in self._single_names if _within_one_edit(out[i], n)}
+                near = {n for n in self._single_names if within_one_edit(out[i], n)}
                 if len(near) == 1:
                     out[i] = near.pop()
         for i, w in enumerate(out):  # 'th rd pst', 'hy bl': a colour before a noun, else the name the two make
@@ -667,13 +677,13 @@ class Speller:
             if (a, b) in self._pairs:
                 continue
             for x, y in self._pairs:
-                if x == a and b not in (y, y + "s") and len(b) >= 3 and _within_one_edit(b, y):
+                if x == a and b not in (y, y + "s") and len(b) >= 3 and within_one_edit(b, y):
                     out[i + 1] = y
                 elif x == a and b.endswith("s") and b not in (y + "s", y + "es") and len(b) >= 4 \
-                        and _within_one_edit(b[:-1], y):
+                        and within_one_edit(b[:-1], y):
                     out[i + 1] = y + "s"  # 'solar pannels'
                 elif y == b and a != x and (len(a) >= 4 or a not in self._parser_words) and len(a) >= 3 \
-                        and _within_one_edit(a, x):
+                        and within_one_edit(a, x):
                     out[i] = x
         return out
 
@@ -1445,7 +1455,8 @@ def _formats(text: str) -> str:
 def clean_text(instruction: str) -> str:
     """The instruction lower-cased, with tables, list markers, bullets, line breaks and arrows as sentence steps,
     dashes as commas, and chat shorthand spelt out."""
-    text = _formats(instruction.replace("\u2019", "'").replace("\u2018", "'"))
+    text = _HASH_NUMBER.sub(r"(\1)", instruction.replace("\u2019", "'").replace("\u2018", "'"))
+    text = _ORDINAL_NUMBER.sub(lambda m: _ORDINAL_WORDS[m.group(1)], _formats(text))
     text = _chat_edits(_symbols(_json_like(_tables(text))))
     text = _NAMED_PERSON.sub(_named_person, text)
     text = _by_numbers(_unnickname(text))
@@ -1463,7 +1474,7 @@ def clean_text(instruction: str) -> str:
     text = _COUNTED_SEEN.sub(r"\1", _AVOID_AFTER.sub(r"\1avoid \2", text))
     text = _LIST_MARK.sub(" . ", text)
     text = _FOUR_AS_FOR.sub("for ", _TWO_AS_TO.sub("to ", text))
-    text = _SEPARATOR.sub(" , ", text)
+    text = _SEPARATOR.sub(" , ", _SLASHED_LIST.sub(lambda m: m.group(0).replace("/", " / "), text))
     text = _PORT_OF_CALL.sub("stop", _ALTERNATIVE.sub(r"\1", text))
     text = _QUANTITY.sub(" ", text)
     text = _ARROW.sub(" then ", text)

@@ -23,7 +23,7 @@ import torch
 
 from kiterunner.errors import CheckpointError, ConfigError
 from kiterunner.language.extractor import InstructionParse, LandmarkExtractor
-from kiterunner.language.lexicon import PARK_NOUNS, catalogue_lexicon, english_words
+from kiterunner.language.lexicon import PARK_NOUNS, catalogue_lexicon, english_words, within_one_edit
 from kiterunner.outputs import CONFIG_FILE, WEIGHTS_FILE, read_model_checkpoint, shipped_weights, write_checkpoint
 
 WEIGHTS_KIND = "place-filter"
@@ -55,21 +55,28 @@ class PlaceFilterConfig:
 
 class UnknownWords:
     """Whether the filter judges a landmark name: no word the parser knows as a park object (plurals included),
-    every word English or a catalogue word (or not a word: 'number 9')."""
+    every word English, a catalogue word, not a word ('number 9'), or a word outside the tokenizer's vocabulary
+    that is spelt like no catalogue word ('croissants', 'squeegee'; not 'kiosque', which the speller owns)."""
 
     def __init__(self) -> None:
         names, _ = catalogue_lexicon()
         names = names | PARK_NOUNS
         self._nouns = {n.split()[-1] for n in names}
         self._words = {w for n in names for w in n.split()}
+        self._long_words = sorted(w for w in self._words if len(w) >= 4)
         self._english = english_words()
+
+    def _unlike_catalogue(self, word: str) -> bool:
+        """A word of 5 letters or more that opens with no catalogue word's first four letters and is more than one
+        edit from each: a word the speller would not correct, so no misspelt name."""
+        return len(word) >= 5 and not any(w[:4] == word[:4] or within_one_edit(word, w) for w in self._long_words)
 
     def __call__(self, name: str) -> bool:
         ws = name.split()
         if not ws or any(w in self._nouns or w[:-1] in self._nouns or w[:-2] in self._nouns for w in ws):
             return False
         return all(w in self._english or w.rstrip("s") in self._english or w in self._words or not w.isalpha()
-                   for w in ws)
+                   or self._unlike_catalogue(w) for w in ws)
 
 
 def fit_logistic(features: torch.Tensor, labels: torch.Tensor, l2: float) -> tuple[torch.Tensor, torch.Tensor]:

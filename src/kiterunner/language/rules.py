@@ -159,6 +159,19 @@
    object; the robot named between a verb and its way ('keep the robot away from X', "make sure it doesn't go near
    X", 'send it to X'), 'leave X alone' and 'nowhere near X'; a person's looks ("I'll be the one in the red coat"),
    trades and roles name no place; 'X must not come before Y' orders; 'the larger cabin' has the head 'cabin'.
+16. Also (the fifteenth round, 2026-12-21, three more blind batches: errands mixing places with the things of the
+   errand, terse texting): an unknown verb opening a clause before an article, also after a title's colon, is an
+   activity ('fill the jerrycans at the tank', 'Final job: lock the padlock on the gate'): an object of it that
+   names no park object and is placed by a relation is a thing, the place the relation's ('pay the barn a visit'
+   keeps the barn; a third-person verb, 'nobody answers the door', opens no activity); 'return' and 'drop' before
+   an article take a thing as 'bring' does ('return the gauge to the shed'), a catalogue object staying a place;
+   the first thing a story leaves somewhere ('I think I left my thermos at the hut - silver, with a dent', the
+   leaving verb anywhere in the story's sentence) is what a later 'fetch it' / 'get them' fetches, with its place,
+   whatever the story said after it; in lexicon.clean_text, three or more names joined by slashes without spaces
+   list them ('red car/white car/gate'; two, 'the kiosk/booth', are alternatives), a rank written as a number
+   after an item is the rank ('RED CABIN 1ST, GREEN TANK 2ND'; not 'the 2nd bench'), and '#3' opening a list item
+   numbers it as '(3)' does. The place filter (place_filter.UnknownWords) now also judges words outside its
+   tokenizer's vocabulary that are spelt like no catalogue word ('croissants', 'squeegee'), not misspelt names.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
 """
@@ -357,12 +370,14 @@ class _State:
     listing: bool = False  # after a colon: its bare words are items ('do the rounds: barn, silo, mill')
     becoming: bool = False  # after 'getting', 'becoming': a bare adjective says how things are ("it's getting dark")
     heading: bool = False  # after 'towards': the next landmark gives a heading
+    activity: bool = False  # after an activity verb ('fill', 'lock'): its object placed by a relation is a thing
 
     def reset(self) -> None:
         self.role = self.weak = self.verb_role = None
         self.neg = None
         self.offneg = self.expect_verb = self.copula = self.keep_away = self.relative = self.soft_neg = False
         self.alternative = self.existential = self.thing = self.listing = self.becoming = self.heading = False
+        self.activity = False
 
 
 class RuleBasedExtractor(LandmarkExtractor):
@@ -638,6 +653,9 @@ class RuleBasedExtractor(LandmarkExtractor):
         # where the people a story sentence is about are ('the kids are at the slide ... meet them there')
         # 'left': the story tells where something was left ('I dropped my gloves by the bin'), kept whole to fetch
         story: dict[str, bool | _Mention | None] = {"on": False, "people_at": None, "left": False}
+        # the first thing a story left somewhere ('I left my thermos at the hut - silver, with a dent'): a later
+        # 'fetch it' / 'get them' fetches it, whatever the story said after it
+        left_thing: dict[str, _Mention | None] = {"thing": None}
 
         def clause() -> _Clause:
             return segments[-1][-1]
@@ -727,7 +745,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     head = [*head[:-1], head[-1][:-1]]  # 'the hay bales ... the one closest to the cabin'
                 name = modifiers + head
             elif (all(w in GENERIC or w[:-1] in GENERIC or w in ARTICLES or w.isdigit() or w == "of" for w in name)
-                  or self._not_a_place(name, st.thing and st.role is None and st.weak is None)) \
+                  or self._not_a_place(name, (st.thing or (st.activity and bool(qualifier)))
+                                       and st.role is None and st.weak is None)) \
                     and not (story["on"] and story["left"] and qualifier and _is_thing(name[-1])):
                 if not qualifier:
                     return
@@ -768,8 +787,12 @@ class RuleBasedExtractor(LandmarkExtractor):
                 return
             if st.existential or story["on"]:
                 if story["on"]:  # what was left there is fetched whole ('... my gloves by the bin. Fetch them')
-                    left = story["left"] and _is_thing(name[-1])
+                    left = story["left"] and (_is_thing(name[-1]) or (
+                        bool(qualifier) and not self._names_object(name)))  # ('my teddy at the slide')
                     story["people_at"] = mention if left else self._place_of(mention) or mention
+                    if left and left_thing["thing"] is None and any(
+                            t[0] in _LEFT_VERBS for t in tokens[sentences["start"]:i]):  # (not 'we had lunch by X')
+                        left_thing["thing"] = mention
                 mention.presented = not story["on"]
                 scene.append(mention)  # 'there's a kiosk and a fountain': named, not yet visited
                 scene_sentence[id(mention)] = sentences["read"]
@@ -1051,7 +1074,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif (i == 0 or tokens[i - 1][0] in ".;!?") and story_ahead(i):
                 st.existential = True  # 'Yesterday I parked my car near the kiosk.': the scene, not the route
                 story["on"] = True
-                story["left"] = any(t[0] in _LEFT_VERBS for t in tokens[i:i + 4])
+                # ('We had a picnic there and I think I left my sunglasses at the signpost')
+                ends = next((k for k in range(i, len(tokens)) if tokens[k][0] in ".;!?"), len(tokens))
+                story["left"] = any(t[0] in _LEFT_VERBS for t in tokens[i:ends])
             elif story["on"] and kind in ("verb", "way") and imperative_at(i):
                 close_np()
                 story["on"] = st.existential = False  # '..., so go there first': the request begins
@@ -1154,6 +1179,13 @@ class RuleBasedExtractor(LandmarkExtractor):
             introduced_only = referent is not None and (referent.soft_avoid or any(referent is m for m in scene))
             # ('... my gloves by the bin. Fetch them': the gloves, not the bin)
             fetched = referent is not None and text == "them" and _is_thing(referent.head.split()[-1])
+            thing = left_thing["thing"]
+            if text in ("it", "them") and i and tokens[i - 1][0] in THING_VERBS and thing is not None \
+                    and not (st.neg or np) and not any(thing is m for c in segments[-1] for _, m in c.phrases):
+                add_landmark(thing)  # 'I left my thermos at the hut - silver, with a dent. Fetch it'
+                memory["last"] = memory["positive"] = thing
+                left_thing["thing"] = None
+                continue
             if refers_back and text != "it" and not fetched and introduced_only \
                     and self._place_of(referent) is not None:
                 referent = self._place_of(referent)  # 'She left her scarf at the picnic table. Go there.'
@@ -1509,6 +1541,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.copula = text in _COPULAS
                 st.becoming = text in _BECOMING
                 # not 'have seen'; 'take him these nails': what is given to a person is no place
+                st.activity = False
                 st.thing = (text in THING_VERBS and i + 1 < len(tokens) and tokens[i + 1][1] == "det") or (
                     text in GIVE_VERBS and i + 2 < len(tokens) and tokens[i + 1][0] in _OBJECT_PRONOUNS - {"it", "you"}
                     and tokens[i + 2][1] == "det")
@@ -1556,17 +1589,23 @@ class RuleBasedExtractor(LandmarkExtractor):
                     st.thing = st.introduced = True
                     clause().started = True
                     continue
+                opens = not clause().started or (i > 0 and tokens[i - 1][0] in (":", ";"))  # ('Job: lock the gate')
                 if kind == "word" and not np and not st.det and (
                         st.expect_verb or (not clause().started and nxt in ("det", "prep", "weak", "drop", "lead"))
+                        or (opens and then_det)
                         or (text.endswith("ing") and nxt in ("det", "prep", "weak", "lead"))
                         or (i + 1 < len(tokens) and tokens[i + 1][0] in _OBJECT_PRONOUNS)
                         or (i and tokens[i - 1][0] in _SUBJECTS | {"it", "you"})
                         or (i > 1 and tokens[i - 1][1] == "and" and tokens[i - 2][0] in _GO_AND)
                         or (text.endswith("ed") and i and tokens[i - 1][0] in _HAVE)):
                     # An unknown word opening a clause before an article or preposition is an imperative verb, and
-                    # so is one before an object pronoun ('sorry to bother you').
+                    # so is one before an object pronoun ('sorry to bother you'). One opening a clause before an
+                    # article is an activity ('fill the jerrycans at the tank', 'lock the padlock on the gate'):
+                    # an object it places by a relation is a thing, the place the relation's ('pay the barn a
+                    # visit' keeps the barn).
                     st.role = st.weak = st.verb_role = None
                     st.expect_verb = st.thing = False
+                    st.activity = then_det and opens and not text.endswith(("ing", "ed", "s"))
                     st.introduced = True
                     clause().started = True
                     continue
