@@ -74,18 +74,23 @@ class ParkRenderer:
         """The robot camera's RGB view (height x width x 3, uint8) at pose (x, y, yaw) and time t; `agent_poses`
         [n_agents, 3] places the pedestrians and vehicles (default: on their loops at t)."""
         r = self._pose_camera(x, y, yaw, t, camera_height, pitch_deg, agent_poses)
+        self._update_fpv_scene(r)
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 1
+        return r.render().copy()
+
+    def _update_fpv_scene(self, r: mujoco.Renderer) -> None:
+        """Build the first-person scene of the posed camera without the geoms outside its view, then give the
+        model its geom groups back (the orthophoto and later views draw from the same model)."""
         self._cull_outside_view()
         try:
             r.update_scene(self.scene.data, camera=self.scene.fpv_camera, scene_option=self._fpv_option)
         finally:
             self.scene.model.geom_group[:] = self._groups
-        r.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 1
-        return r.render().copy()
 
     def _cull_outside_view(self) -> None:
-        """Put the geoms whose bounding spheres lie wholly outside the robot camera's frustum in CULLED_GROUP
-        (the caller restores the groups once the scene is built). The test is conservative, so the image is the
-        same pixel for pixel; it needs the camera pose of the last mj_camlight."""
+        """Put the geoms whose bounding spheres lie wholly outside the robot camera's frustum in CULLED_GROUP.
+        The test is conservative, so the image is the same pixel for pixel; it needs the camera pose of the last
+        mj_camlight."""
         sc, m = self.scene, self.scene.model
         cam = sc.fpv_camera
         rot = sc.data.cam_xmat[cam].reshape(3, 3)  # columns: the camera's x (right), y (up), z (backwards) axes
@@ -119,13 +124,10 @@ class ParkRenderer:
         sc = self.scene
         r = self._pose_camera(x, y, yaw, t, camera_height, pitch_deg)
         r.enable_segmentation_rendering()
-        self._cull_outside_view()
         try:
-            r.update_scene(sc.data, camera=sc.fpv_camera, scene_option=self._fpv_option)
-            sc.model.geom_group[:] = self._groups
+            self._update_fpv_scene(r)
             seg = r.render()
         finally:
-            sc.model.geom_group[:] = self._groups
             r.disable_segmentation_rendering()
         geom_ids, obj_types = seg[..., 0], seg[..., 1]
         is_geom = (obj_types == int(mujoco.mjtObj.mjOBJ_GEOM)) & (geom_ids >= 0)
