@@ -255,8 +255,13 @@ def test_policy_moved_along_its_route_relocalises_and_counts_the_landmarks_passe
     f = policy.follower
     r = f.route
     assert len(r.landmark_index) >= 2 and f.passed == 0
-    first = r.landmark_index[0]
-    k = min(first + 2, len(r.nodes) - 1)  # just past the first landmark's node
+    first, cfg = r.landmark_index[0], f.config
+    # Carried past the first landmark's node to a route node away from the way there (a route out to a landmark and
+    # back passes its ground twice: carried onto it, the robot is on the way out, tested below) and far enough to
+    # read as a jump.
+    k = next(k for k in range(first + 1, min(len(r.nodes), cfg.relocalise_ahead + 1))
+             if np.hypot(*(r.positions[:first] - r.positions[k]).T).min() > cfg.relocalise_m
+             and np.hypot(*(r.positions[k] - r.positions[0])) > cfg.gps_jump_m)
     policy.act(_observation_at(policy, o, r.positions[k], 0.2))
     assert f.current >= first and f.passed == 1
     assert any("moved by GPS" in m for m in policy.status())
@@ -276,9 +281,12 @@ def test_carried_off_the_routes_way_it_plans_around_where_it_was(env_and_task):
         side = sign * np.array([-ahead[1], ahead[0]]) / max(np.hypot(*ahead), 1e-9)
         return r.positions[k + 2] + side * 0.5 * (cfg.detour_block_m + cfg.replan_m)
 
+    # Where the route does not double back on itself: nothing ahead lies beside the place carried to, and the
+    # route never comes back to where the robot was (a route out to a landmark and back needs that ground).
     k, sign = next((k, sign) for k in range(len(r.nodes) - 3) for sign in (1.0, -1.0)
                    if np.hypot(*(r.positions[k:k + cfg.relocalise_ahead + 1] - aside_of(k, sign)).T).min()
-                   > cfg.detour_block_m)  # where the route does not double back on itself
+                   > cfg.detour_block_m
+                   and np.hypot(*(r.positions[k + 3:] - r.positions[k]).T).min() > 2 * cfg.detour_block_m)
     f.current = k
     f.relocate(r.positions[k + 2], 10.0, came_from=r.positions[k])  # carried on along the route
     assert not f.blocked and f.plans == 1
@@ -410,7 +418,10 @@ def test_a_landmark_is_approached_where_the_views_around_its_node_locate_it(env_
     j = len(f.landmarks) - 1
     v = f.route.nodes[-1]
     d = np.hypot(*(f.node_positions - f.node_positions[v]).T)
-    far = int(np.flatnonzero((d > cfg.approach_beyond_m + 2.0) & (d < cfg.approach_radius_m - 2.0))[0])
+    # As far out as the voters around v still see it from every side (the cones of 4 views a node place it a few
+    # metres off, towards v when it is near the edge of approach_beyond_m).
+    window = np.flatnonzero((d > cfg.approach_beyond_m + 2.0) & (d < cfg.approach_radius_m - 2.0))
+    far = int(window[np.argmax(d[window])])
     f.view_similarity = _views_seeing(f, f.node_positions[far], j, float(f.similarity[v, j]) + 0.1)
     u, place = f._approach_node(v, j)
     gap = np.hypot(*(f.node_positions[u] - f.node_positions[far]))
@@ -419,6 +430,12 @@ def test_a_landmark_is_approached_where_the_views_around_its_node_locate_it(env_
     f.plan(f.route.positions[0], 5.0)
     assert f.route.nodes[-1] == u and f.route.nodes[f.route.landmark_index[-1]] == u
     assert np.array_equal(f.route.landmark_places[-1], place)
+    from scipy.sparse.csgraph import dijkstra
+
+    marks = f.route.landmark_index
+    leg = f.route.nodes[marks[-2]:marks[-1] + 1]  # from the landmark before: straight there, not out and back from v
+    driven = sum(f.adjacency[a, b] for a, b in zip(leg[:-1], leg[1:]))
+    assert driven == pytest.approx(dijkstra(f.adjacency, indices=leg[0])[u])
     near = int(np.flatnonzero((d > 1.5) & (d < cfg.approach_beyond_m - 2.0))[0])
     f.view_similarity = _views_seeing(f, f.node_positions[near], j, float(f.similarity[v, j]) + 0.1)
     u, place = f._approach_node(v, j)

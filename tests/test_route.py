@@ -67,7 +67,7 @@ def test_matching_scores():
     rng = np.random.default_rng(0)
     S = rng.uniform(-0.1, 0.5, (40, 3))
     S[7, :] = -np.inf  # a node without images
-    np.testing.assert_array_equal(matching_scores(S, RouteConfig(neighbourhood_hops=0)), S)
+    np.testing.assert_array_equal(matching_scores(S, RouteConfig(scores="cosine", neighbourhood_hops=0)), S)
     ok = np.isfinite(S[:, 0])
     z = matching_scores(S, RouteConfig(scores="zscore", neighbourhood_hops=0))
     np.testing.assert_allclose(z[ok].mean(axis=0), 0, atol=1e-9)
@@ -116,8 +116,9 @@ def test_neighbourhood_prefers_the_landmarks_surroundings_to_a_lone_far_view():
     S[3:8, 0] = [0.3, 0.35, 0.36, 0.35, 0.3]
     S[15, 0] = 0.4
     adj = _chain(21)
-    assert plan_route(adj, S, 10, RouteConfig(beta=1e-4, neighbourhood_hops=0)).landmark_nodes == [15]
-    assert plan_route(adj, S, 10, RouteConfig(beta=1e-4, neighbourhood_hops=2)).landmark_nodes == [5]
+    raw, near = (RouteConfig(scores="cosine", beta=1e-4, neighbourhood_hops=h) for h in (0, 2))
+    assert plan_route(adj, S, 10, raw).landmark_nodes == [15]
+    assert plan_route(adj, S, 10, near).landmark_nodes == [5]
 
 
 def test_zscore_lets_distinctive_evidence_win_over_a_high_baseline():
@@ -125,7 +126,7 @@ def test_zscore_lets_distinctive_evidence_win_over_a_high_baseline():
     # cosine score stays at the start, while in z-scores (std 0.045 here) the 0.1 is worth 2.2 and wins.
     adj = sparse.csr_matrix((np.ones(4), (np.array([0, 1, 1, 2]), np.array([1, 0, 2, 1]))), shape=(3, 3))
     S = np.array([[0.30], [0.31], [0.40]])
-    assert plan_route(adj, S, 0, RouteConfig(beta=0.2, neighbourhood_hops=0)).landmark_nodes == [0]
+    assert plan_route(adj, S, 0, RouteConfig(scores="cosine", beta=0.2, neighbourhood_hops=0)).landmark_nodes == [0]
     assert plan_route(adj, S, 0, RouteConfig(beta=0.2, scores="zscore", neighbourhood_hops=0)).landmark_nodes == [2]
 
 
@@ -137,19 +138,19 @@ def test_order_is_honoured_against_a_greedy_shortcut():
     adj = sparse.csr_matrix((np.r_[w, w], (np.r_[u, v], np.r_[v, u])), shape=(n, n))
     S = np.zeros((n, 2))
     S[4, 0], S[1, 1] = 1.0, 1.0
-    plan = plan_route(adj, S, 0, RouteConfig(beta=0.01, neighbourhood_hops=0))
+    plan = plan_route(adj, S, 0, RouteConfig(scores="cosine", beta=0.01, neighbourhood_hops=0))
     assert plan.landmark_nodes == [4, 1]
     assert plan.path == [0, 1, 2, 3, 4, 3, 2, 1]
     assert plan.length_m == pytest.approx(7.0)
     # A large beta makes detours not worth it: the best score within reach wins instead.
-    far = plan_route(adj, S, 0, RouteConfig(beta=10.0, neighbourhood_hops=0))
+    far = plan_route(adj, S, 0, RouteConfig(scores="cosine", beta=10.0, neighbourhood_hops=0))
     assert far.length_m < 7.0
 
 
 def test_unreachable_nodes_are_never_matched():
     adj = sparse.csr_matrix((np.array([1.0, 1.0]), (np.array([0, 1]), np.array([1, 0]))), shape=(3, 3))
     S = np.array([[0.0], [0.1], [5.0]])  # node 2 scores best but is not connected
-    plan = plan_route(adj, S, 0, RouteConfig(neighbourhood_hops=0))
+    plan = plan_route(adj, S, 0, RouteConfig(scores="cosine", neighbourhood_hops=0))
     assert plan.landmark_nodes == [1]
 
 
@@ -235,11 +236,12 @@ def test_route_scoring_and_sweep():
     case = _chain_case(S)
     retrieval, misses = score_retrieval(case, radius_m=1.0)
     assert retrieval == {"description": [True, True]} and misses == []
-    raw = RouteConfig(beta=1e-4, neighbourhood_hops=0)
+    raw = RouteConfig(scores="cosine", beta=1e-4, neighbourhood_hops=0)
     ordered, matched, ms = score_routes(case, raw, radius_m=1.0)
     assert ordered == [True, True] and matched == [True, True] and len(ms) == 2
     # A beta that makes 23 m worth more than 0.05 of cosine takes the decoy: the sweep shows it.
-    rows = sweep_route_configs([case], [raw, RouteConfig(beta=0.01, neighbourhood_hops=0)], radius_m=1.0)
+    steep = RouteConfig(scores="cosine", beta=0.01, neighbourhood_hops=0)
+    rows = sweep_route_configs([case], [raw, steep], radius_m=1.0)
     assert [r["route_order_success"] for r in rows] == [1.0, 0.0]
     assert rows[0]["by_kind"] == {"structured": 1.0} and rows[0]["routes"] == 2
 
@@ -269,7 +271,7 @@ def test_route_goes_around_the_node_of_an_avoided_landmark_and_stops_at_the_last
     adj = _ring()
     S = np.full((6, 1), 0.0)
     S[4, 0] = 0.9  # the one landmark, the stop: node 4; the short way from 0 is 0-5-4, the long one 0-1-2-3-4
-    cfg = RouteConfig(beta=1e-3, neighbourhood_hops=0)
+    cfg = RouteConfig(scores="cosine", beta=1e-3, neighbourhood_hops=0)
     plain = plan_route(adj, S, 0, cfg)
     assert plain.path == [0, 5, 4] and plain.length_m == pytest.approx(20)
     A = np.zeros((6, 1))
@@ -294,7 +296,7 @@ def test_planner_with_penalties_matches_exhaustive_search(seed):
     adj = _random_graph(rng, n)
     raw = rng.uniform(-0.2, 0.9, (n, k))
     penalty = rng.uniform(0, 40, n) * (rng.random(n) < 0.5)
-    cfg = RouteConfig(beta=0.01, neighbourhood_hops=0)
+    cfg = RouteConfig(scores="cosine", beta=0.01, neighbourhood_hops=0)
     plan = plan_route(adj, raw, 0, cfg, penalty)
     penalised = adj.tocsr(copy=True)
     penalised.data = penalised.data + penalty[penalised.indices]
@@ -314,7 +316,7 @@ def test_instruction_seam_penalises_avoided_landmarks_and_still_refuses_unmatche
     S[4, 0] = 0.9
     A = np.full((6, 1), 0.1)
     A[5, 0] = 0.8
-    cfg = RouteConfig(beta=1e-3, neighbourhood_hops=0)
+    cfg = RouteConfig(scores="cosine", beta=1e-3, neighbourhood_hops=0)
     plain = route_for_landmarks(None, ["bench"], S, 0, cfg, adjacency=adj)
     assert plain.path == [0, 5, 4] and plain.avoid == [] and plain.avoid_penalty_m is None
     route = route_for_landmarks(None, ["bench"], S, 0, cfg, adjacency=adj, avoid=["fountain"], avoid_similarity=A)

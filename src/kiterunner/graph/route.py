@@ -50,15 +50,17 @@ SCORES = ("cosine", "zscore", "softmax")
 
 @dataclass(frozen=True)
 class RouteConfig:
-    # Score given up per metre of route, in the units of `scores` (1e-4: 0.01 of cosine per 100 m). The defaults
-    # were chosen on training parks (seeds 900-903, `python benchmarks/vlp.py --tune`, with the shipped matcher):
-    # beta up to 1e-4 and the paper's cosine (z-scores and softmax did not do better) with a 2-hop neighbourhood.
+    # Score given up per metre of route, in the units of `scores` (1e-4 of a z-score per metre: 0.01 per 100 m).
+    # The defaults were chosen on training parks (seeds 900-903, `python benchmarks/vlp.py --tune`, with the shipped
+    # matcher): z-scores over a 3-hop neighbourhood with beta 1e-4 ordered 92.5 % of the 320 routes right, the
+    # paper's cosine 89.1 % (2 hops), softmax no better. The matcher trained before the camera showed every object
+    # did best with cosine, 2 hops (85.9 %).
     beta: float = 1e-4
-    scores: str = "cosine"
+    scores: str = "zscore"
     # Softmax temperature over the nodes (a cosine difference of tau is a factor e in probability).
     temperature: float = 0.01
     # Edges around a node whose S is averaged into its score (0: the node's own S, the paper's).
-    neighbourhood_hops: int = 2
+    neighbourhood_hops: int = 3
     # Extra metres charged for entering the node that best matches a landmark to avoid (others: see
     # avoidance_penalty). 300 m outweighs any detour in the parks (300-600 m routes) without forbidding the node.
     avoid_penalty_m: float = 300.0

@@ -275,7 +275,7 @@ class RouteFollower:
                                f"{len(self.blocked)} blocks")
             self.blocked.clear()
             ir = self._route(start, todo)
-        path, marks, places = self._approached(list(ir.plan.path), list(ir.plan.landmark_nodes), todo)
+        path, marks, places = self._approached(ir, todo)
         pos = self.node_positions[path]
         headings, images = [], []
         for k, node in enumerate(path):
@@ -336,26 +336,37 @@ class RouteFollower:
                          for labels in (self._components(), blocked_components))
         return [j for j, f, b in zip(columns, free, blocked) if b < f - tolerance]
 
-    def _approached(self, path: list[int], marks: list[int], columns: list[int]
-                    ) -> tuple[list[int], list[int], list[np.ndarray | None]]:
-        """The route, its landmark nodes with each landmark's approach (see FollowerConfig.approach_radius_m) and
-        where the views place each landmark: `marks` are the matched nodes of the landmarks in `columns` of the
-        similarity, in route order."""
+    def _approached(self, ir, columns: list[int]) -> tuple[list[int], list[int], list[np.ndarray | None]]:
+        """The route of `ir` (an InstructionRoute through the landmarks in `columns` of the similarity) with each
+        landmark's approach (see FollowerConfig.approach_radius_m): its nodes, its landmark nodes and where the
+        views place each landmark. A landmark moved to the node nearest its place is driven to on the shortest way
+        from the one before (around the blocked edges, the avoided places' charges included) rather than out and
+        back from its matched node, which folded the route onto itself (X, Y, X, L, X, Y about a landmark L)."""
+        path, marks = list(ir.plan.path), list(ir.plan.landmark_nodes)
         if self.config.approach_radius_m <= 0 or self.view_similarity is None:
             return path, marks, [None] * len(marks)
-        out_path, out_marks, places, k = list(path), [], [], 0
+        out_marks, places = [], []
         for n, (v, j) in enumerate(zip(marks, columns)):
-            k = out_path.index(v, k)
             last = n == len(marks) - 1
             u, place = self._approach_node(v, j, self.config.approach_beyond_last_m if last else None)
             places.append(place)
-            way = self._way(v, u) if u != v else None
-            if way is None:
-                out_marks.append(v)
-                continue
-            out_path[k + 1:k + 1] = way[1:] + ([] if last else way[::-1][1:])
-            out_marks.append(u)
-            k += len(way) - 1
+            out_marks.append(u if u != v and self._way(v, u) is not None else v)
+        if out_marks == marks:
+            return path, marks, places
+        from scipy.sparse.csgraph import dijkstra
+
+        adj = sparse.csr_matrix(without_edges(self.adjacency, sorted(self.blocked)), dtype=np.float64)
+        if ir.avoid_penalty_m is not None:
+            adj.data = adj.data + np.asarray(ir.avoid_penalty_m)[adj.indices]
+        out_path = [path[0]]
+        for u in out_marks:
+            dist, pred = dijkstra(adj, indices=out_path[-1], return_predecessors=True)
+            if not np.isfinite(dist[u]):  # (the plan reached every matched node, and u lies near one)
+                raise NoRouteError(f"no way from node {out_path[-1]} to landmark node {u}")
+            leg = [u]
+            while leg[-1] != out_path[-1]:
+                leg.append(int(pred[leg[-1]]))
+            out_path += leg[::-1][1:]
         return out_path, out_marks, places
 
     def _approach_node(self, v: int, j: int, beyond_m: float | None = None) -> tuple[int, np.ndarray | None]:
@@ -384,8 +395,10 @@ class RouteFollower:
             dist = np.hypot(dx, dy)
             off = np.abs((np.arctan2(dy, dx) - h + math.pi) % (2 * math.pi) - math.pi)
             votes += w * ((off <= cone) & (dist >= 1.0) & (dist <= cfg.approach_range_m))
-        peak = np.unravel_index(int(np.argmax(votes)), votes.shape)
-        place = np.array([gx[peak], gy[peak]])
+        # The middle of the most voted ground, not its first cell in the grid's order: the views' cones overlap on
+        # an area metres wide, and its corner put the place up to 5 m off the landmark.
+        peak = votes >= votes.max() - 1e-9
+        place = np.array([gx[peak].mean(), gy[peak].mean()])
         if np.hypot(*(place - here)) <= (cfg.approach_beyond_m if beyond_m is None else beyond_m):
             return v, place  # near enough to count as there
         return int(np.argmin(np.hypot(*(self.node_positions - place).T))), place
