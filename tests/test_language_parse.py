@@ -1965,3 +1965,48 @@ def test_fifteenth_round_constructions(parser, instruction, landmarks, avoid):
     blind to the parser), tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # a thing left somewhere, told in the perfect or by a named person, or in a relative clause, keeps its place
+    ("We've dropped my hat at the bench. Could you get it and bring it to the gate?", ["hat at the bench", "gate"],
+     []),
+    ("Sam left the spade at the well. Please fetch it and take it to the barn.", ["spade at the well", "barn"], []),
+    ("Could you collect the rake Anna left by the fountain and take it to the shed?",
+     ["rake by the fountain", "shed"], []),
+    ("Jo left the mallet at the cabin. Fetch it. Then go to the gate.", ["mallet at the cabin", "gate"], []),
+    # ... and a doing that tells when is no place
+    ("Tom left the bucket at the well after washing the windows. Fetch it.", ["bucket at the well"], []),
+    # ... also when it is asked for first and said to be left somewhere next
+    ("Can you fetch my flask? I left it on the bench.", ["flask on the bench"], []),
+    # a return to the start, with a sentence after it
+    ("Start at the kiosk, drive across the grass to the fountain, and come back to where you started. The tyres are "
+     "new.", ["kiosk", "fountain", "kiosk"], []),
+    # who or what is waited for, a person met, an errand's things at a place: no place
+    ("Go to the bench and wait there for the courier's van.", ["bench"], []),
+    ("Go to the gate and hold it open for the lorry, then go to the shed.", ["gate", "shed"], []),
+    ("Pick up the tin from the cashier at the kiosk, then go to the gate.", ["kiosk", "gate"], []),
+    ("Hang the bunting at the slide, then the streamers on the bench.", ["slide", "bench"], []),
+    ("Go to the gate, then join the hut inspection at the bench.", ["gate", "bench"], []),
+    ("The keys are under the doormat. Go to the gate.", ["gate"], []),
+    ("Be at the statue by ten with the chairs.", ["statue"], []),
+    ("Meet me at the kiosk at half past, then go to the gate.", ["kiosk", "gate"], []),
+    # what someone does at a landmark, said after its noun, is no part of its name
+    ("I'm sitting at the fountain knitting. Bring me a tea there.", ["fountain"], []),
+    # ... but a way's preposition keeps an opening in a park object
+    ("Go through the gap in the hedge to the bench.", ["gap in the hedge", "bench"], []),
+    # a remark with its own subject ends 'keep off'
+    ("Go to the kiosk. Keep off the lawn, the tulips are flowering.", ["kiosk"], []),
+    # a colour in a relative clause before 'please'; one of a plural group named by its colour is singular
+    ("Go to the kiosk that is yellow please.", ["yellow kiosk"], []),
+    ("Check the three huts - red, green, blue.", ["three huts", "red hut", "green hut", "blue hut"], []),
+    # 'are both off limits'; a day said at a clause's end changes no role
+    ("Go to the bench. The kiosk and the fountain are both off limits.", ["bench"], ["kiosk", "fountain"]),
+    ("The kiosk is not the goal today, go to the gate.", ["gate"], ["kiosk"]),
+    ("Keep-out today: the fountain. Go to the gate.", ["gate"], ["fountain"]),
+])
+def test_sixteenth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the sixteenth round's look at the tuning set's errands (batch 69, ids 6395-6594) and
+    its other failures, tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

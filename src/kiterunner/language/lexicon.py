@@ -182,9 +182,9 @@ _cue("negafter", None, *(f"{modal} {be} {verb}" for modal in ("must not", "mustn
                          for be in ("be",) for verb in ("passed", "visited", "touched", "approached", "entered",
                                                         "used", "disturbed", "gone near", "driven past")))
 # Said after what is to be avoided: 'the fountain is off limits', 'the hay bales should be avoided'.
-_cue("negafter", None, *(f"{be}{what}" for be in ("", "is ", "are ", "should be ", "must be ", "is to be ",
-                                                   "are to be ", "needs to be ", "need to be ", "will be ",
-                                                   "shall be ")
+_cue("negafter", None, *(f"{be}{what}" for be in ("", "is ", "are ", "are both ", "are all ", "should be ",
+                                                   "must be ", "is to be ", "are to be ", "needs to be ",
+                                                   "need to be ", "will be ", "shall be ")
                          for what in ("off limits", "avoided", "skipped", "closed", "blocked", "out of bounds",
                                       "a no-go", "no-go", "not allowed", "forbidden", "off-limits",
                                       "at a distance", "at a safe distance", "at arm's length", "a wide berth",
@@ -327,6 +327,10 @@ NO_PLACES = {"day", "time", "while", "moment", "minute", "trip", "journey", "wal
              "winter", "town", "priority", "priorities", "patrol", "usual", "favourite", "favorite", "favrit",
              "scavenger", "sounds", "traverse", "bearing", "sequence", "rehearsal", "wedding", "point", "station",
              "stations", "base", "control"}
+# Errands and events named by what is done: a phrase headed by one is the event, whatever object it names ('cabin
+# inspection', 'hay delivery', 'evening bin run'); where it happens is its qualifier's ('the check at the gate')
+EVENTS = {"inspection", "inspections", "delivery", "deliveries", "check", "checks", "run", "dance", "rush", "sleep",
+          "schedule", "set-up", "setup", "clean-up", "cleanup"}
 # Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
@@ -334,7 +338,7 @@ SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track"
             "tarmac", "asphalt", "turf", "route", "bank", "riverbank", "bridleway", "cycleway", "verge", "slope",
             "square", "plaza", "courtyard", "stream", "creek", "river", "cobbles", "cobblestones", "crop", "crops",
             "headland", "tramlines", "mud", "sand", "ground", "promenade", "strip", "strips", "rut", "ruts", "edge",
-            "avenue", "avenues"}
+            "avenue", "avenues", "cornfield", "cornfields"}
 # Everyday names of park objects beside the catalogue's: read as nouns even without an article ('bin, then lamp post').
 # (the parser's nouns only: the speller corrects towards the catalogue's words alone)
 PARK_NOUNS = frozenset({"lamp post", "lamp", "street light", "bin", "trash bin", "litter bin", "rubbish bin", "dustbin",
@@ -364,7 +368,10 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "contractor", "contractors", "caterer", "caterers", "painter", "painters", "cleaner", "cleaners",
            "postman", "postie", "paramedic", "paramedics", "officer", "officers", "lifeguard", "coach", "instructor",
            "doctor", "nurse", "shepherd", "band", "musicians", "performers", "referee", "players", "parents",
-           "grandparents", "toddler", "toddlers", "jogger", "joggers", "walker", "walkers", "lamb", "lambs", "pony"}
+           "grandparents", "toddler", "toddlers", "jogger", "joggers", "walker", "walkers", "lamb", "lambs", "pony",
+           # round 16: the people an errand meets
+           "cashier", "groundskeeper", "gentleman", "lecturer", "volunteer", "assessor", "host", "receptionist",
+           "porter"}
 # Things carried, eaten or done, which name no place ('a photo at the statue', 'see the fish': where they are does).
 THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
@@ -380,7 +387,13 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           # round 14: what people leave behind and send for, and what a visit checks
           "binoculars", "thermos", "flask", "lunchbox", "ball", "frisbee", "book", "notebook", "camera",
           "charger", "headphones", "backpack", "purse", "glove", "coins", "firewood", "crate", "wristbands",
-          "banner", "flyers", "kit", "clues", "prize", "sprinklers", "ladder", "level"}
+          "banner", "flyers", "kit", "clues", "prize", "sprinklers", "ladder", "level",
+          # round 16: the ordinary things of an errand, carried, set up, checked or fetched
+          "leaflets", "croissants", "bonnet", "mat", "balloons", "tape", "sensors", "pressure", "teddy", "kite",
+          "axe", "basket", "blanket",
+          "chairs", "seed", "tarp", "telescope", "tablecloths", "cutlery", "cake", "speaker", "juice", "trays",
+          "apron", "aprons", "cups", "letters", "sandwiches", "plaster", "gauge", "padlock", "key", "valve",
+          "mattresses", "pumpkins", "flowers", "sleeping bags", "parcels", "sticker", "stickers", "float"}
 # Parts of an object: 'the roof of the cabin', 'the door of the shed' name the object.
 PARTS = {"roof", "roofs", "door", "doors", "wall", "walls", "window", "windows", "base", "foot", "porch", "steps",
          "corner", "front", "back", "top", "bottom"}
@@ -419,9 +432,12 @@ DISTANCE = re.compile(rf"\b(?:for\s+)?(?:another\s+|about\s+|at\s+least\s+|at\s+
 # a speed or a pace: 'at 2 km/h', 'at full speed', 'at a slow pace'
 SPEED = re.compile(r"\b(?:at\s+)?(?:\d+(?:[.,]\d+)?\s*(?:km/h|kmh|kph|mph|m/s)\b|(?:a\s+)?(?:slow|steady|gentle|"
                    r"walking|brisk|low|high|full|top|normal|reduced|safe|crawling)\s+(?:pace|speed)\b|a\s+crawl\b)")
+_HOUR = r"(?:one|two|three|four|five|six|seven|eight|nine|ten|eleven|twelve)"
 CLOCK_TIME = re.compile(r"\b(?:by|at|before|after|until|till|around|for)\s+(?:\d{1,2}(?:[:.]\d{2})?\s*(?:am|pm|"
-                        r"o'clock)?|(?:one|two|three|four|five|six|seven|eight|nine|ten|eleven|twelve)\s+o'clock|"
-                        r"(?:one|two|three|four|five|six|seven|eight|nine|ten|eleven|twelve)(?=[\s]*[,.;!?]|$)|"
+                        r"o'clock)?|" + _HOUR + r"\s+o'clock|" + _HOUR + r"(?=[\s]*[,.;!?]|$|\s+(?:with|then|so)\b)|"
+                        # 'at half past', 'by a quarter to five', 'by half nine'
+                        r"(?:a\s+)?(?:half|quarter)\s+(?:past|to)(?:\s+(?:" + _HOUR + r"|\d{1,2}))?|"
+                        r"half\s+" + _HOUR + r"|"
                         r"noon|midday|midnight|lunchtime|lunch|dinner|sunset|dark)(?=[\s,.;!?]|$)")
 SIDE = re.compile(r"\b(?:on|to|at|from)\s+(?:your|the|my|its|our)\s+(?:left|right)(?:[- ]hand)?(?:\s+side)?\b"
                   r"(?!\s+of\b)"
@@ -756,7 +772,10 @@ _PARTS_OF_DAY = r"(?:mornings?|afternoons?|evenings?|nights?|days?|weekends?|sum
 _WHEN_SAID = re.compile(r"\b(?:(?:on|every|each) " + _DAYS + r"(?: " + _PARTS_OF_DAY + r")?|(?:most|some|many) "
                         + _PARTS_OF_DAY + r"|(?:every|each) (?:single )?" + _PARTS_OF_DAY + r"|these days|nowadays|"
                         r"(?:all )?(?:this|last|next) (?:year|summer|winter|spring|autumn)|(?:back )?in (?:19|20)\d\d|"
-                        r"years ago|back then)\b")
+                        r"years ago|back then)\b"
+                        # 'Keep-out today:', 'is not the goal today, ...': a day said at a clause's end
+                        r"|\b(?:today|tonight|this (?:morning|afternoon|evening|week))"
+                        r"(?=\s*[:,;.!?()\u2013\u2014-]|\s*$)")
 
 
 # Round 14: a route someone takes by habit, then asked for ('My grandmother always walks from X to Y. Do her walk.',
@@ -971,7 +990,22 @@ _NOT_PLACES = [(re.compile(r"\buntil further notice\b|,? and (?:nothing|nowhere)
                            r"\buntil (?:the |a )?(?!(?:you|we|i|they|it|he|she)\b)(?P<who>[a-z]+) "
                            r"(?:finish|finishes|are done|is done|leave|leaves|go|goes|have gone|has gone|pass|passes|"
                            r"stop|stops|arrive|arrives)\b(?: [a-z]+ing\b)?"),
-                lambda m: m.group(0) if m.group("who") and m.group("who") in _catalogue_words() else "")]
+                lambda m: m.group(0) if m.group("who") and m.group("who") in _catalogue_words() else ""),
+               # 'Jo left the ladder at the gate after fixing the hinge': in a story, a time told by a doing, of no
+               # park object and no way (not 'after passing the bridge'; 'stop at X after inspecting Y' orders Y)
+               (re.compile(r"\b(?:after|before|while|when) (?!(?:passing|crossing|reaching|visiting|leaving|going|"
+                           r"getting|entering|exiting|rounding|circling|clearing|following)\b)[a-z]+ing "
+                           r"(?:the|a|an|his|her|their|my|our|your) (?P<what>(?:[a-z'-]+ ){0,2}?[a-z'-]+)"
+                           r"(?=\s*[,.;!?]|$)"),
+                lambda m: "" if _told_before(m) and not set(m.group("what").split()) & (_park_words() | SURFACES)
+                else m.group(0)),
+               # 'wait there for the vet's truck', 'hold it open for the tractor': who or what is waited for is no
+               # place (one headed by a catalogue noun stays; 'wait for me by the kiosk' keeps the kiosk)
+               (re.compile(r"\b(?P<verb>wait|waits|waiting|hold (?:it|them|the [a-z]+) open)(?P<where> there| here)? "
+                           r"for (?:the |a |an |my |his |her |our |their |your )?(?P<what>(?:[a-z'-]+ ){0,2}?[a-z'-]+)"
+                           r"(?= ?[,;.!?]|$| (?:then|and|so|while|until|before|when|as|there|here)\b)"),
+                lambda m: m.group(0) if m.group("what").split()[-1] in _heads() else m.group("verb") + (
+                    m.group("where") or ""))]
 # a trailing role in a list ('red post - avoid', 'gate - pass'): the role, not a landmark
 _ROLE_AVOID = re.compile(r"(?:^|(?<=[.;]))\s*([a-z][a-z ]*?)\s+,\s+(?:avoid|skip|exclude|excluded)(?=\s*[.;]|\s*$)")
 _ROLE_PASS = re.compile(r"\s+,\s+(?:pass|stop|visit|waypoint|goal|via|end|start|finish)(?=\s*[.;]|\s*$)")
@@ -979,6 +1013,27 @@ _ROLE_PASS = re.compile(r"\s+,\s+(?:pass|stop|visit|waypoint|goal|via|end|start|
 _THING_AT = re.compile(r"\b(?:the|your) ((?:[a-z]+ )?[a-z]+) (?:is|are|lies|lie|waits|wait|sits|hides|was left)"
                        r"(?: hidden| buried| hid)? (?:at|by|near|under|behind|beside|in|on|next to|inside|underneath)"
                        r"(?: the (?:foot|base|bottom) of)? (?=(?:the|a) )")
+# 'fetch the axe Tom left at the bale': a thing fetched from where someone left it is told as that story first
+# ('tom left the axe at the bale . fetch it'), which keeps its place as the parser reads a left thing
+_FETCHING = (r"(?P<lead>^|(?<=[.;!?)])\s+)(?P<pre>{pre})(?P<verb>fetch|get|grab|collect|bring|retrieve|pick up)"
+             r"(?P<back> back)? (?P<det>the|my|our|his|her|their|your) (?P<thing>(?:[a-z-]+ ){{0,2}}?[a-z-]+)")
+_LEFT_AT = r"(?P<rel>at|on|by|near|under|beside|next to|in|behind|inside) "
+_FETCH_LEFT = re.compile(_FETCHING.format(pre=r"(?:(?:can|could|would|will) you |please |now |so |and )*")
+                         + r" (?:that |which )?(?P<who>[a-z]+) (?P<left>left|dropped|forgot|lost) " + _LEFT_AT
+                         + r"(?P<place>(?:the|a) (?:[a-z-]+ ){0,3}?[a-z-]+)(?=\s*[,.;!?]|\s+(?:and|then)\b|$)")
+# ... and so is one asked for first and said to be left somewhere next ('fetch my glasses? I left them on the
+# bench': 'i left my glasses on the bench . fetch them')
+_FETCH_THEN_LEFT = re.compile(_FETCHING.format(pre=r"(?:[a-z']+ ){0,8}?") + r"\s*[.?!]\s+(?P<who>i|we|he|she|they)"
+                              r"(?: (?:think|believe|guess) (?:i|we|he|she|they))? (?P<left>left|dropped|forgot) "
+                              r"(?P<pron>it|them) " + _LEFT_AT + r"(?P<place>[^,.;!?]+)")
+_TOLD_LEFT = r"\g<lead>\g<who> \g<left> \g<det> \g<thing> \g<rel> \g<place> . \g<pre>\g<verb>\g<back> "
+# 'sitting on the steps of the monument reading', 'at the sign board fixing the lettering': a participle after a
+# landmark's noun says what someone does there, no part of its name
+_DOING_THERE = re.compile(r"\b([a-z]+) ([a-z]{3,}ing)\b(?=\s+(?:the|a|an|his|her|their|my|our|some)\b|\s*[,.;!?]|$)")
+_NOT_DOING = {"during", "including", "facing", "following", "regarding", "concerning", "overlooking", "adjoining",
+              "bordering", "neighbouring", "surrounding", "preceding", "according", "nothing", "something",
+              "anything", "everything", "morning", "evening", "building", "parking", "crossing", "opening", "clearing",
+              "spring", "string", "railing", "ceiling", "awning", "landing", "swing", "thing", "things"}
 _PAREN = re.compile(r"\(([^()]*)\)")
 # 'meet Anna at the kiosk', 'to Mr. Patel at the shelter': a person named where they are
 _NAMED_PERSON = re.compile(r"(?:\b(?P<title>Mr|Mrs|Ms|Dr|Prof)\.?\s+)?\b(?P<name>[A-Z][a-z]+)"
@@ -1038,6 +1093,13 @@ def _by_numbers(text: str) -> str:
             + text[found[-1].end():])
 
 
+def _told_before(match: re.Match) -> bool:
+    """Whether the match's sentence tells of the past before it ('jo left the ladder at the gate ...')."""
+    said = re.split(r"[.;!?]", match.string[:match.start()])[-1].split()
+    return any(w in ("left", "dropped", "forgot", "lost", "was", "were", "had") or (w.endswith("ed") and len(w) > 4)
+               for w in said)
+
+
 def _thing_at(match: re.Match) -> str:
     nouns = _catalogue_words()
     words = set(match.group(1).split())
@@ -1045,6 +1107,9 @@ def _thing_at(match: re.Match) -> str:
     if words & (nouns | PERSONS | {"kids", "children", "family", "friends", "dog", "dogs"}) \
             or match.group(1).split()[-1] in later:
         return match.group(0)  # 'the toilets are behind the cabin. take me to the toilets': the thing is the place
+    place = set(re.split(r"[,;.!?]", match.string[match.end():], maxsplit=1)[0].split())
+    if not place & _park_words():
+        return match.group(0)  # 'the keys are under the mat': where a thing is, in no park object, is no stop
     return "go to "
 
 
@@ -1117,6 +1182,12 @@ def _catalogue_words() -> frozenset[str]:
     return frozenset(w for n in catalogue_lexicon()[0] for w in n.split())
 
 
+@functools.cache
+def _park_words() -> frozenset[str]:
+    """The words of the catalogue's names and of the everyday park objects: a phrase with none names no object."""
+    return _catalogue_words() | frozenset(w for n in PARK_NOUNS for w in n.split())
+
+
 # 'and then come back to where you started', 'return to the starting point': back to the start, if one is named
 _BACK_TO_START = re.compile(r"(?:\s*\band\b)?(?:\s*\bthen\b)?(?:\s*\byou\b)?\s*(?:\b(?:come|go|head|get|drive|run|roll|"
                             r"return|make your way|finish|end|end up|arrive|loop)\s+(?:back\s+)?|\bback\s+)(?:to\s+)?"
@@ -1186,7 +1257,10 @@ def _restructure(text: str) -> str:
     for pattern, repl in _NOT_PLACES:
         text = pattern.sub(repl, text)
     text = _ROLE_PASS.sub("", _ROLE_AVOID.sub(r" avoid \1", text))
+    text = _FETCH_THEN_LEFT.sub(_TOLD_LEFT + r"\g<pron>", _FETCH_LEFT.sub(_TOLD_LEFT + "it", text))
     text = _THING_AT.sub(_thing_at, text)
+    text = _DOING_THERE.sub(lambda m: f"{m.group(1)} , {m.group(2)}" if m.group(1) in _heads()
+                            and m.group(2) not in _NOT_DOING and m.group(2) not in CUES else m.group(0), text)
     text = _RESTATED.sub("", _VAGUE.sub(_vague, text))
     text = _CARRY.sub(_carry, _OR_NO.sub("no wait", text))
     text = _BACK_TO_START.sub(" and back", _REVERSED_LIST.sub(_reverse_list, text))

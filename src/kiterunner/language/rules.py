@@ -172,20 +172,34 @@
    after an item is the rank ('RED CABIN 1ST, GREEN TANK 2ND'; not 'the 2nd bench'), and '#3' opening a list item
    numbers it as '(3)' does. The place filter (place_filter.UnknownWords) now also judges words outside its
    tokenizer's vocabulary that are spelt like no catalogue word ('croissants', 'squeegee'), not misspelt names.
+17. Also (the sixteenth round, 2026-12-21, on the errands of batch 69): a thing left somewhere keeps its place when
+   the story is told in the perfect ("I've left my glove at X"), by someone named ('Jo left the ladder at X'), in a
+   relative clause ('fetch the axe Tom left at X') or after the request ('fetch my glasses? I left them on X'), and
+   a sentence that only says 'Fetch it.' asks to go there; in such a story 'after fixing the hinge' is a time. A
+   phrase naming no park object at, on, in or between a catalogue object ('the balloons at the slide', 'the shelf in
+   the hut') is a thing there, unless a way's word leads to it ('through the gap in the hedge'); errands and events
+   ('cabin inspection', EVENTS), the people met (PERSONS) and the things carried (THINGS) name no place; who or what
+   is waited for ('wait there for the vet's truck') and 'the keys are under the mat' (no park object) name none;
+   what someone does after a landmark's noun ('at the sign board fixing the lettering') is no part of its name;
+   'come back to where you started' returns to the start with sentences after it; 'keep off X, the orchids are
+   flowering' ends the negation at the remark; 'the statue that is white please' is 'white statue'; 'the three
+   tanks - green, white, grey' are single tanks; 'X and Y are both off limits' avoids them; a day at a clause's end
+   ('Keep-out today:') and 'half past', 'by a quarter to five', 'by eleven with ...' are times.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
 """
 
 from __future__ import annotations
 
+import itertools
 import re
 from dataclasses import dataclass, field
 
 from kiterunner.language.extractor import InstructionParse, Landmark, LandmarkExtractor, normalise_phrase
 from kiterunner.language.lexicon import (ARTICLES, CLOCK_TIME, COLOUR_WORDS, CUES, DIRECTIONS, DISTANCE, END_WAYS,
-                                         FILLER, GENERIC, GIVE_VERBS, GOAL, GOAL_WORDS, NO_PLACES, ORDINALS, PARK_NOUNS,
-                                         PARTS, PATH, PERSONS, RELATION_CUES, SIDE, SIZE_WORDS, SPEED, START, SURFACES,
-                                         Speller, TASK_WORDS, THINGS, THING_VERBS, TOKEN, VERB_ROLES,
+                                         EVENTS, FILLER, GENERIC, GIVE_VERBS, GOAL, GOAL_WORDS, NO_PLACES, ORDINALS,
+                                         PARK_NOUNS, PARTS, PATH, PERSONS, RELATION_CUES, SIDE, SIZE_WORDS, SPEED,
+                                         START, SURFACES, Speller, TASK_WORDS, THINGS, THING_VERBS, TOKEN, VERB_ROLES,
                                          catalogue_lexicon, clean_text)
 
 # Relations inside a noun phrase ('statue on the pedestal'); as a phrase's first word they act as prepositions.
@@ -231,6 +245,7 @@ _NEVER_NOUNS = {"go", "goes", "proceed", "continue", "come", "get", "reach", "fi
 _FALLBACK_WORDS = {"instead", "busy", "closed", "blocked", "shut", "locked", "full", "crowded", "missing", "gone"}
 # A story told around the request: its subject and past-tense verbs ('I parked', 'we got lost').
 _SUBJECTS = {"i", "we", "he", "she", "they"}
+_PERFECT_SUBJECTS = {"i've", "we've", "they've"}  # a subject with its 'have': "I've left my keys by the gate"
 # between a landmark and its restatement ('the slide, yeah the orange one')
 _AFFIRMATIONS = {"yeah", "yes", "yep", "yup", "right", "i mean", "that is", "namely"}
 _PAST = {"left", "got", "lost", "saw", "went", "came", "forgot", "found", "took", "put", "had", "was", "were", "met",
@@ -728,6 +743,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 w in ORDINALS or w in self._adjectives for w in name))
             if not resolved and all(w in ORDINALS or w in self._adjectives for w in name) and not qualifier:
                 return
+            # 'the balloons at the slide', 'grab it from the shelf in the hut' (not 'go to the gap in the fence', nor
+            # what a story left there): a thing there, the place the qualifier's
+            placed_thing = (st.role is None or st.thing) and not (story["on"] and story["left"]) \
+                and self._placed_thing(name, qualifier)
             antecedent = memory["last"]
             if resolved:
                 if antecedent is None:
@@ -741,12 +760,14 @@ class RuleBasedExtractor(LandmarkExtractor):
                     return  # 'white gate, green gate, black gate, and stop at the last one': the black gate
                 head = antecedent.head.split()
                 plural = head[-1][:-1] in self._lexicon_words or not head[-1].endswith(("ss", "us", "is"))
-                if name[-1] == "one" and head[-1].endswith("s") and plural:
-                    head = [*head[:-1], head[-1][:-1]]  # 'the hay bales ... the one closest to the cabin'
+                if name[-1] != "ones" and head[-1].endswith("s") and plural:
+                    # 'the hay bales ... the one closest to the cabin', 'the three tanks: green, white, grey'
+                    head = [*head[:-1], head[-1][:-1]]
                 name = modifiers + head
             elif (all(w in GENERIC or w[:-1] in GENERIC or w in ARTICLES or w.isdigit() or w == "of" for w in name)
                   or self._not_a_place(name, (st.thing or (st.activity and bool(qualifier)))
-                                       and st.role is None and st.weak is None)) \
+                                       and st.role is None and st.weak is None)
+                  or placed_thing) \
                     and not (story["on"] and story["left"] and qualifier and _is_thing(name[-1])):
                 if not qualifier:
                     return
@@ -978,6 +999,12 @@ class RuleBasedExtractor(LandmarkExtractor):
                 return True  # 'she's wearing red': about someone else
             if any(t[0] in _REPORTING for t in tokens[j:j + 4]):
                 return False  # 'the ranger told us to avoid X', 'my boss said to go to X': the request, reported
+            if j + 2 < len(tokens) and tokens[j][1] == "word" and tokens[j + 1][0] in _LEFT_VERBS \
+                    and tokens[j + 2][1] == "det":
+                return True  # 'Jo left the ladder at the gate': someone named, who left a thing somewhere
+            if j + 1 < len(tokens) and tokens[j][0] in _PERFECT_SUBJECTS and tokens[j + 1][0] != "got":
+                verb = tokens[j + 1][0]  # "I've left my glove at the signpost" (not "we've got to go")
+                return verb in _PAST or (verb.endswith("ed") and len(verb) > 4)
             if j + 1 < len(tokens) and tokens[j][0] in _SUBJECTS | {"you"} | PERSONS:
                 verb = tokens[j + 1][0]  # 'you' tells a story in the past only ('last time you went past ...')
                 return verb in _PAST or (verb.endswith("ed") and len(verb) > 4)  # ('somebody left a bag by ...')
@@ -1106,8 +1133,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                 while j < len(tokens) and tokens[j][0] in _BEING:
                     j += 1
                 if j < len(tokens) and tokens[j][0] in self._adjectives and j > i + 1 and (
-                        j + 1 == len(tokens) or tokens[j + 1][1] in ("comma", "hard", "and", "pin")
-                        or tokens[j + 1][0] in _COPULAS):  # ('the hut that is red is your goal')
+                        j + 1 == len(tokens) or tokens[j + 1][1] in ("comma", "hard", "and", "pin", "drop", "after",
+                                                                     "before", "seq")
+                        or tokens[j + 1][0] in _COPULAS | _COURTESIES):  # ('the hut that is red is your goal')
                     np.insert(len(np) - 1, tokens[j][0])  # 'the booth that is red': the red booth
                     i = j
                     continue
@@ -1131,8 +1159,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.expect_verb = True
                 st.relative = about_landmark
                 continue
-            if text == "back" and i and tokens[i - 1][1] in ("and", "hard") and not np \
-                    and all(t[1] == "drop" or t[0] in ".!" for t in tokens[i + 1:]):
+            if text == "back" and i and tokens[i - 1][1] in ("and", "hard") and not np and all(
+                    t[1] == "drop" for t in itertools.takewhile(lambda t: t[0] not in ".;!?", tokens[i + 1:])):
+                # (the sentence ends there: '..., and back. We are testing the tyres.')
                 start = next((m for seg in segments for c in seg for r, m in c.phrases if r == START), None)
                 if start is not None:  # 'from the bench to the fountain and back again': to the bench
                     add_landmark(_Mention(start.name, start.qualifier, start.head))
@@ -1183,6 +1212,7 @@ class RuleBasedExtractor(LandmarkExtractor):
             if text in ("it", "them") and i and tokens[i - 1][0] in THING_VERBS and thing is not None \
                     and not (st.neg or np) and not any(thing is m for c in segments[-1] for _, m in c.phrases):
                 add_landmark(thing)  # 'I left my thermos at the hut - silver, with a dent. Fetch it'
+                thing.bidden = True  # ('Fetch it.' asks to go there, even as a sentence of its own)
                 memory["last"] = memory["positive"] = thing
                 left_thing["thing"] = None
                 continue
@@ -1311,6 +1341,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                         # 'everywhere except the fountain: the kiosk, ...'; ', avoiding X, to Y'; 'no need to visit
                         # the fountain, just the kiosk': what the focus word names is gone to
                         st.neg = None
+                    if st.offneg and text != ":" and self._subject_clause(tokens, i + 1):
+                        st.offneg = False  # 'keep off the meadow, the orchids are flowering': a remark of its own
             elif kind == "and":
                 nxt = next_significant(i)
                 if np and (all(w in self._adjectives for w in np) or ("between" in np and "and" not in np)):
@@ -1672,10 +1704,20 @@ class RuleBasedExtractor(LandmarkExtractor):
         """Whether a phrase naming no catalogue object names no place either: a person ('the man at the kiosk'), a
         thing ('a photo at the statue') or one a verb takes ('grab a coffee at the kiosk'), or a generic word however
         described ('a sunny day', 'a quick stop'); the place is then its qualifier's object, if any."""
-        if name[-1] in PERSONS and "of" not in name:
-            return True  # 'the kiosk man' (not 'the statue of the man')
+        if (name[-1] in PERSONS or name[-1] in EVENTS) and "of" not in name:
+            return True  # 'the kiosk man', 'the cabin inspection' (not 'the statue of the man')
         return not self._names_object(name) and (_is_thing(name[-1]) or thing_object or (
             name[-1] in NO_PLACES and not set(name) & self._lexicon_words))
+
+    def _placed_thing(self, name: list[str], qualifier: list[str]) -> bool:
+        """Whether a phrase naming no park object is at or on one the catalogue names ('the balloons at the slide',
+        'the tarp on the hay bale', 'the shelf in the hut'); a relation that places, 'the gazebo near the pond',
+        keeps the phrase."""
+        if qualifier[:1] not in (["at"], ["on"], ["in"], ["inside"], ["under"], ["between"]) \
+                or self._names_object(name) or set(name) & self._lexicon_words:
+            return False
+        related = self._related_object(qualifier)
+        return related is not None and self._names_object(related[0])
 
     def _names_object(self, words: list[str]) -> bool:
         """Whether a catalogue object's noun is among the words ('snack' alone names none)."""
