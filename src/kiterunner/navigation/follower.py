@@ -28,7 +28,8 @@ from kiterunner.geo import to_robot_frame
 from kiterunner.graph.graph import TopologicalGraph, read_node_image
 from kiterunner.graph.route import NoRouteError, RouteConfig
 from kiterunner.local_planner.data import wrap
-from kiterunner.navigation.route import DEFAULT_MIN_MATCH_SCORE, route_for_landmarks, without_edges
+from kiterunner.navigation.route import (DEFAULT_MIN_MATCH_SCORE, InstructionRoute, route_for_landmarks,
+                                         without_edges)
 
 
 @dataclass(frozen=True)
@@ -336,7 +337,8 @@ class RouteFollower:
                          for labels in (self._components(), blocked_components))
         return [j for j, f, b in zip(columns, free, blocked) if b < f - tolerance]
 
-    def _approached(self, ir, columns: list[int]) -> tuple[list[int], list[int], list[np.ndarray | None]]:
+    def _approached(self, ir: InstructionRoute, columns: list[int]
+                    ) -> tuple[list[int], list[int], list[np.ndarray | None]]:
         """The route of `ir` (an InstructionRoute through the landmarks in `columns` of the similarity) with each
         landmark's approach (see FollowerConfig.approach_radius_m): its nodes, its landmark nodes and where the
         views place each landmark. A landmark moved to the node nearest its place is driven to on the shortest way
@@ -345,28 +347,25 @@ class RouteFollower:
         path, marks = list(ir.plan.path), list(ir.plan.landmark_nodes)
         if self.config.approach_radius_m <= 0 or self.view_similarity is None:
             return path, marks, [None] * len(marks)
+        # The graph as the route drives it: without the blocked edges, each node's avoidance charge on its way in.
+        adj = sparse.csr_matrix(without_edges(self.adjacency, sorted(self.blocked)), dtype=np.float64)
+        if ir.avoid_penalty_m is not None:
+            adj.data = adj.data + np.asarray(ir.avoid_penalty_m)[adj.indices]
         out_marks, places = [], []
+        near = 4.0 * self.config.approach_radius_m  # an approach node further away by road is another place
         for n, (v, j) in enumerate(zip(marks, columns)):
             last = n == len(marks) - 1
             u, place = self._approach_node(v, j, self.config.approach_beyond_last_m if last else None)
             places.append(place)
-            out_marks.append(u if u != v and self._way(v, u) is not None else v)
+            out_marks.append(u if u != v and self._way(adj, v, u, near) is not None else v)
         if out_marks == marks:
             return path, marks, places
-        from scipy.sparse.csgraph import dijkstra
-
-        adj = sparse.csr_matrix(without_edges(self.adjacency, sorted(self.blocked)), dtype=np.float64)
-        if ir.avoid_penalty_m is not None:
-            adj.data = adj.data + np.asarray(ir.avoid_penalty_m)[adj.indices]
         out_path = [path[0]]
         for u in out_marks:
-            dist, pred = dijkstra(adj, indices=out_path[-1], return_predecessors=True)
-            if not np.isfinite(dist[u]):  # (the plan reached every matched node, and u lies near one)
+            leg = self._way(adj, out_path[-1], u)
+            if leg is None:  # (the plan reached every matched node, and u lies near one)
                 raise NoRouteError(f"no way from node {out_path[-1]} to landmark node {u}")
-            leg = [u]
-            while leg[-1] != out_path[-1]:
-                leg.append(int(pred[leg[-1]]))
-            out_path += leg[::-1][1:]
+            out_path += leg[1:]
         return out_path, out_marks, places
 
     def _approach_node(self, v: int, j: int, beyond_m: float | None = None) -> tuple[int, np.ndarray | None]:
@@ -403,14 +402,13 @@ class RouteFollower:
             return v, place  # near enough to count as there
         return int(np.argmin(np.hypot(*(self.node_positions - place).T))), place
 
-    def _way(self, v: int, u: int) -> list[int] | None:
-        """The graph's shortest way from node v to node u (nodes, v first), avoiding blocked edges; None if none
-        within four times the approach radius."""
+    @staticmethod
+    def _way(adjacency: sparse.csr_matrix, v: int, u: int, limit_m: float = np.inf) -> list[int] | None:
+        """The shortest way over `adjacency` from node v to node u (nodes, v first); None if none within
+        `limit_m`."""
         from scipy.sparse.csgraph import dijkstra
 
-        adj = without_edges(self.adjacency, sorted(self.blocked))
-        dist, pred = dijkstra(sparse.csr_matrix(adj), indices=v, return_predecessors=True,
-                              limit=4.0 * self.config.approach_radius_m)
+        dist, pred = dijkstra(adjacency, indices=v, return_predecessors=True, limit=limit_m)
         if not np.isfinite(dist[u]):
             return None
         way = [u]
