@@ -3,6 +3,7 @@ planning time on a 5,000-node graph; with --tune, the sweep that chooses the rou
 
     python benchmarks/vlp.py [--seeds 1000-1003] [--kinds structured unstructured] [--matcher DIR]
                              [--graphs DIR] [--routes 20] [--beta B] [--scores cosine|zscore|softmax]
+                             [--hops K] [--peak-weight W]
     python benchmarks/vlp.py --tune [--seeds 900-903] [--graphs DIR] [--routes 40]
     python benchmarks/vlp.py --calibrate [--seeds 900-901] [--graphs DIR]
 
@@ -32,18 +33,20 @@ TARGETS = {"retrieval_top1_10m": 0.90, "route_order_success": 0.90, "plan_5000_m
 BETAS = (1e-5, 1e-4, 3e-4, 1e-3)
 TEMPERATURES = (0.01,)
 HOPS = (0, 1, 2, 3, 4, 5)
+# Share of a node's own S kept beside its neighbourhood mean (RouteConfig.peak_weight), for hops > 0.
+PEAK_WEIGHTS = (0.0, 0.25, 0.5)
 
 
 def tuning_grid() -> list:
     from kiterunner.graph.route import RouteConfig
 
     grid = []
-    for h in HOPS:
-        grid += [RouteConfig(beta=b, scores="cosine", neighbourhood_hops=h) for b in BETAS]
+    for h, w in [(h, w) for h in HOPS for w in (PEAK_WEIGHTS if h else (0.0,))]:
+        grid += [RouteConfig(beta=b, scores="cosine", neighbourhood_hops=h, peak_weight=w) for b in BETAS]
         # z-scores are in standard deviations (about 10x a cosine difference): the same betas, scaled.
-        grid += [RouteConfig(beta=b * 10, scores="zscore", neighbourhood_hops=h) for b in BETAS]
+        grid += [RouteConfig(beta=b * 10, scores="zscore", neighbourhood_hops=h, peak_weight=w) for b in BETAS]
         # Probabilities sum to 1 over the nodes: a matched node holds about 0.01-0.5 of it.
-        grid += [RouteConfig(beta=b, scores="softmax", temperature=t, neighbourhood_hops=h)
+        grid += [RouteConfig(beta=b, scores="softmax", temperature=t, neighbourhood_hops=h, peak_weight=w)
                  for t in TEMPERATURES for b in BETAS]
     return grid
 
@@ -53,14 +56,18 @@ def tune(cases: list, routes_per_park: int) -> dict:
 
     rows = sweep_route_configs(cases, tuning_grid())
     kinds = sorted(rows[0]["by_kind"])
-    print(f"{'hops':>4s} {'scores':8s} {'beta':>8s} {'temp':>6s} {'pooled':>7s} " + " ".join(f"{k:>12s}" for k in kinds))
+    print(f"{'hops':>4s} {'peak':>4s} {'scores':8s} {'beta':>8s} {'temp':>6s} {'pooled':>7s} "
+          + " ".join(f"{k:>12s}" for k in kinds))
     for r in rows:
         t = "" if r["temperature"] is None else f"{r['temperature']:.2f}"
-        print(f"{r['hops']:4d} {r['scores']:8s} {r['beta']:8.0e} {t:>6s} {r['route_order_success']:7.3f} "
+        print(f"{r['hops']:4d} {r['peak_weight']:4.2f} {r['scores']:8s} {r['beta']:8.0e} {t:>6s} "
+              f"{r['route_order_success']:7.3f} "
               + " ".join(f"{r['by_kind'][k]:12.3f}" for k in kinds), flush=True)
-    # Ties go to fewer hops, then the paper's cosine score, then the larger beta (shorter routes, same success).
-    best = max(rows, key=lambda r: (r["route_order_success"], -r["hops"], r["scores"] == "cosine", r["beta"]))
-    print(f"best: hops {best['hops']} scores {best['scores']} beta {best['beta']:g}"
+    # Ties go to fewer hops, then the plain mean, then the paper's cosine score, then the larger beta (shorter
+    # routes, same success).
+    best = max(rows, key=lambda r: (r["route_order_success"], -r["hops"], -r["peak_weight"], r["scores"] == "cosine",
+                                    r["beta"]))
+    print(f"best: hops {best['hops']} peak weight {best['peak_weight']:g} scores {best['scores']} beta {best['beta']:g}"
           + ("" if best["temperature"] is None else f" temperature {best['temperature']:g}")
           + f" -> {best['route_order_success']:.3f} on {best['routes']} training routes")
     return {"mode": "tune", "parks": [c.park for c in cases], "routes_per_park": routes_per_park, "sweep": rows,
@@ -110,6 +117,8 @@ def main() -> None:
     p.add_argument("--scores", choices=SCORES, default=defaults.scores)
     p.add_argument("--temperature", type=float, default=defaults.temperature)
     p.add_argument("--hops", type=int, default=defaults.neighbourhood_hops, help="neighbourhood of the matching score")
+    p.add_argument("--peak-weight", type=float, default=defaults.peak_weight,
+                   help="share of a node's own similarity beside its neighbourhood mean")
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
@@ -135,7 +144,7 @@ def main() -> None:
         return
 
     route_config = RouteConfig(beta=args.beta, scores=args.scores, temperature=args.temperature,
-                               neighbourhood_hops=args.hops)
+                               neighbourhood_hops=args.hops, peak_weight=args.peak_weight)
     rows = []
     for case in cases:
         r = ParkResult(park=case.park, nodes=len(case.positions))
@@ -153,6 +162,7 @@ def main() -> None:
     result = {
         "parks": [r.park for r in rows], "matcher": matcher.matcher_id, "beta": args.beta, "scores": args.scores,
         "temperature": args.temperature if args.scores == "softmax" else None, "hops": args.hops,
+        "peak_weight": args.peak_weight,
         "retrieval_top1_10m": pooled(None, lambda r: r.retrieval["description"]),
         "retrieval_top1_10m_synonym": pooled(None, lambda r: r.retrieval["synonym"]),
         "retrieval_by_kind": {k: pooled(k, lambda r: r.retrieval["description"]) for k in args.kinds},

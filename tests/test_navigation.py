@@ -412,14 +412,21 @@ def test_a_landmark_is_approached_where_the_views_around_its_node_locate_it(env_
     """The views of the nodes around a landmark's matched node that match it vote for where it is: a place further
     than approach_beyond_m from the node makes the node nearest it the landmark's, and the route goes on there; a
     place near the node leaves it."""
+    from dataclasses import replace
+
     policy, o = _started(env_and_task)
     f = policy.follower
-    cfg = f.config
+    default = f.config
+    # The voters (nodes within approach_radius_m of v) all stand on v's side of a place near their edge, so their
+    # cones locate it a few metres short, towards v: a smaller approach_beyond_m keeps the located place beyond it
+    # whatever node the route matched.
+    cfg = f.config = replace(default, approach_beyond_m=3.0)
     j = len(f.landmarks) - 1
+    # The node the route matched to the last landmark, before any approach moved it (no views: no approach).
+    f.view_similarity = None
+    f.plan(f.route.positions[0], 4.0)
     v = f.route.nodes[-1]
     d = np.hypot(*(f.node_positions - f.node_positions[v]).T)
-    # As far out as the voters around v still see it from every side (the cones of 4 views a node place it a few
-    # metres off, towards v when it is near the edge of approach_beyond_m).
     window = np.flatnonzero((d > cfg.approach_beyond_m + 2.0) & (d < cfg.approach_radius_m - 2.0))
     far = int(window[np.argmax(d[window])])
     f.view_similarity = _views_seeing(f, f.node_positions[far], j, float(f.similarity[v, j]) + 0.1)
@@ -436,6 +443,7 @@ def test_a_landmark_is_approached_where_the_views_around_its_node_locate_it(env_
     leg = f.route.nodes[marks[-2]:marks[-1] + 1]  # from the landmark before: straight there, not out and back from v
     driven = sum(f.adjacency[a, b] for a, b in zip(leg[:-1], leg[1:]))
     assert driven == pytest.approx(dijkstra(f.adjacency, indices=leg[0])[u])
+    cfg = f.config = default
     near = int(np.flatnonzero((d > 1.5) & (d < cfg.approach_beyond_m - 2.0))[0])
     f.view_similarity = _views_seeing(f, f.node_positions[near], j, float(f.similarity[v, j]) + 0.1)
     u, place = f._approach_node(v, j)

@@ -121,6 +121,29 @@ def test_neighbourhood_prefers_the_landmarks_surroundings_to_a_lone_far_view():
     assert plan_route(adj, S, 10, near).landmark_nodes == [5]
 
 
+def test_peak_weight_keeps_a_lone_strong_match_the_mean_dilutes():
+    # Chain 0..20: node 15 alone sees a small landmark (0.6), on a sparse stretch whose neighbours see nothing;
+    # nodes 3-7 see something else half-alike (0.3) all around. The 2-hop mean puts the landmark at node 5; the
+    # node's own S blended back in keeps the lone peak.
+    S = np.full((21, 1), 0.1)
+    S[3:8, 0] = 0.3
+    S[15, 0] = 0.6
+    adj = _chain(21)
+    mean, blend = (RouteConfig(scores="cosine", beta=1e-4, neighbourhood_hops=2, peak_weight=w) for w in (0.0, 0.5))
+    assert plan_route(adj, S, 10, mean).landmark_nodes == [5]
+    assert plan_route(adj, S, 10, blend).landmark_nodes == [15]
+    # The blend is w S + (1 - w) mean; w = 1 is the node's own S; a node without images keeps its neighbours' mean.
+    S[4, 0] = -np.inf
+    m = neighbourhood_mean(adj, S, 2)
+    blended = matching_scores(S, RouteConfig(scores="cosine", neighbourhood_hops=2, peak_weight=0.25), adj)
+    np.testing.assert_allclose(blended[15], 0.25 * 0.6 + 0.75 * m[15])
+    np.testing.assert_allclose(blended[4], m[4])
+    own = matching_scores(S, RouteConfig(scores="cosine", neighbourhood_hops=2, peak_weight=1.0), adj)
+    np.testing.assert_allclose(np.delete(own, 4), np.delete(S, 4))
+    lonely = sparse.csr_matrix((2, 2))
+    assert matching_scores(np.array([[-np.inf], [0.3]]), RouteConfig(scores="cosine", peak_weight=1.0), lonely)[0] == -np.inf
+
+
 def test_zscore_lets_distinctive_evidence_win_over_a_high_baseline():
     # Chain 0-1-2 of 1 m edges; one landmark. Node 2 stands out by 0.1 of cosine, 2 m away: at 0.2 per metre the
     # cosine score stays at the start, while in z-scores (std 0.045 here) the 0.1 is worth 2.2 and wins.
@@ -164,6 +187,9 @@ def test_errors():
         RouteConfig(scores="softmax", temperature=0.0)
     with pytest.raises(ConfigError, match="neighbourhood_hops"):
         RouteConfig(neighbourhood_hops=-1)
+    for bad in (-0.1, 1.5, float("nan"), "half"):
+        with pytest.raises(ConfigError, match="peak_weight"):
+            RouteConfig(peak_weight=bad)
     with pytest.raises(ConfigError):
         plan_route(adj, np.zeros((2, 1)), 5)
     with pytest.raises(ConfigError):
@@ -208,6 +234,10 @@ def test_route_cli_end_to_end(tmp_path, capsys):
     assert Image.open(tmp_path / "route.png").size == (80, 80)
     assert main(args + ["--instruction", "go past the red road post and stop at the fountain"]) == 0
     assert "route from node 2" in capsys.readouterr().out
+    assert main(args + ["--landmarks", "a fountain", "--hops", "2", "--peak-weight", "0.25"]) == 0
+    assert "neighbourhood 2 hops, peak weight 0.25" in capsys.readouterr().out
+    assert main(args + ["--landmarks", "a fountain", "--peak-weight", "2"]) == 2
+    assert "peak_weight" in capsys.readouterr().err
     assert main(["route", "--graph", str(tmp_path / "missing"), "--landmarks", "x"]) == 2
 
 

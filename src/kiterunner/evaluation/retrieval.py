@@ -152,7 +152,8 @@ def sweep_route_configs(cases: list[ParkCase], configs: list[RouteConfig],
         for case in cases:
             by_kind.setdefault(case.kind, []).extend(score_routes(case, cfg, radius_m)[0])
         pooled = [x for v in by_kind.values() for x in v]
-        rows.append({"hops": cfg.neighbourhood_hops, "scores": cfg.scores, "beta": cfg.beta,
+        rows.append({"hops": cfg.neighbourhood_hops, "peak_weight": cfg.peak_weight, "scores": cfg.scores,
+                     "beta": cfg.beta,
                      "temperature": cfg.temperature if cfg.scores == "softmax" else None,
                      "route_order_success": float(np.mean(pooled)),
                      "by_kind": {k: float(np.mean(v)) for k, v in sorted(by_kind.items())}, "routes": len(pooled)})

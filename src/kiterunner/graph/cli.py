@@ -68,7 +68,8 @@ def _cmd_route(args: argparse.Namespace) -> None:
     matcher = load_matcher(args.matcher, args.matcher_path, model_name=args.model_name)
     start = args.start if args.start is not None else 0
     cfg = RouteConfig(**{k: v for k, v in (("beta", args.beta), ("scores", args.scores),
-                                           ("temperature", args.temperature), ("neighbourhood_hops", args.hops))
+                                           ("temperature", args.temperature), ("neighbourhood_hops", args.hops),
+                                           ("peak_weight", args.peak_weight))
                          if v is not None})
     threshold = DEFAULT_MIN_MATCH_SCORE if args.min_score is None else (None if args.min_score < 0 else args.min_score)
     t0 = time.perf_counter()
@@ -78,7 +79,7 @@ def _cmd_route(args: argparse.Namespace) -> None:
     ms = (time.perf_counter() - t0) * 1000
     plan = route.plan
     print(f"landmarks: {len(route.landmarks)} (matcher {matcher.matcher_id}, scores {cfg.scores}, "
-          f"neighbourhood {cfg.neighbourhood_hops} hops, beta {cfg.beta:g})")
+          f"neighbourhood {cfg.neighbourhood_hops} hops, peak weight {cfg.peak_weight:g}, beta {cfg.beta:g})")
     pos = graph.positions()
     for k, (text, v, s) in enumerate(zip(route.landmarks, plan.landmark_nodes, plan.landmark_scores)):
         print(f"  {k + 1}. {text!r:40s} -> node {v:5d} at UTM ({pos[v, 0]:.1f}, {pos[v, 1]:.1f})  score {s:.3f}")
@@ -155,6 +156,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="matching score made from the cosines S (default: RouteConfig's)")
     r.add_argument("--temperature", type=float, help="softmax temperature over the nodes (--scores softmax)")
     r.add_argument("--hops", type=int, help="average each node's S over the nodes this many edges around it "
+                   "(default: RouteConfig's)")
+    r.add_argument("--peak-weight", type=float, help="share of a node's own S blended with that neighbourhood mean "
                    "(default: RouteConfig's)")
     r.add_argument("--matcher", default="kite", choices=("kite", "hf-clip", "open-clip"))
     r.add_argument("--matcher-path", help="matcher weights (default: the shipped kite matcher)")

@@ -12,7 +12,9 @@ M is the semantic matching score of a node, made from the similarity matrix S (c
 1. neighbourhood (RouteConfig.neighbourhood_hops = k): S'_vj = mean of S_uj over the nodes u within k edges of v
    (v included; k = 0 keeps the paper's S). A landmark is seen, from every side, by the nodes around it, while a
    far node that sees a large landmark whole is surrounded by nodes that see less of it: the mean puts the peak
-   where the robot is at the landmark, not where it sees it best;
+   where the robot is at the landmark, not where it sees it best. The mean also dilutes a small landmark seen
+   from one or two nodes of a sparse stretch, so the node's own S is blended back in (RouteConfig.peak_weight = w):
+   S'_vj = w S_vj + (1 - w) mean_k(S)_vj;
 2. scale (RouteConfig.scores), per landmark over the graph's nodes:
    "cosine":  M = S';
    "zscore":  M_vj = (S'_vj - mean_u S'_uj) / std_u S'_uj, evidence measured against how that text scores
@@ -50,17 +52,19 @@ SCORES = ("cosine", "zscore", "softmax")
 
 @dataclass(frozen=True)
 class RouteConfig:
-    # Score given up per metre of route, in the units of `scores` (1e-4 of a z-score per metre: 0.01 per 100 m).
+    # Score given up per metre of route, in the units of `scores` (1e-5 of a cosine per metre: 0.001 per 100 m).
     # The defaults were chosen on training parks (seeds 900-903, `python benchmarks/vlp.py --tune`, with the shipped
-    # matcher): z-scores over a 3-hop neighbourhood with beta 1e-4 ordered 92.5 % of the 320 routes right, the
-    # paper's cosine 89.1 % (2 hops), softmax no better. The matcher trained before the camera showed every object
-    # did best with cosine, 2 hops (85.9 %).
-    beta: float = 1e-4
-    scores: str = "zscore"
+    # matcher): the cosine over a 4-hop neighbourhood mean with a quarter of the node's own S blended back in, beta
+    # 1e-5, ordered 99.7 % of the 320 routes right (z-scores the same); the plain mean did best at 3 hops in
+    # z-scores (92.5 %), the node's own S alone (0 hops) 72.5 %.
+    beta: float = 1e-5
+    scores: str = "cosine"
     # Softmax temperature over the nodes (a cosine difference of tau is a factor e in probability).
     temperature: float = 0.01
     # Edges around a node whose S is averaged into its score (0: the node's own S, the paper's).
-    neighbourhood_hops: int = 3
+    neighbourhood_hops: int = 4
+    # Share of the node's own S blended with the neighbourhood mean (0: the mean alone; 1: the node's own S).
+    peak_weight: float = 0.25
     # Extra metres charged for entering the node that best matches a landmark to avoid (others: see
     # avoidance_penalty). 300 m outweighs any detour in the parks (300-600 m routes) without forbidding the node.
     avoid_penalty_m: float = 300.0
@@ -74,6 +78,8 @@ class RouteConfig:
             raise ConfigError(f"route temperature must be a positive number, got {self.temperature!r}")
         if not (isinstance(self.neighbourhood_hops, int) and 0 <= self.neighbourhood_hops <= 10):
             raise ConfigError(f"route neighbourhood_hops must be an integer within 0-10, got {self.neighbourhood_hops!r}")
+        if not (isinstance(self.peak_weight, (int, float)) and 0.0 <= self.peak_weight <= 1.0):
+            raise ConfigError(f"route peak_weight must be a number within 0-1, got {self.peak_weight!r}")
         if not (isinstance(self.avoid_penalty_m, (int, float)) and np.isfinite(self.avoid_penalty_m)
                 and self.avoid_penalty_m >= 0):
             raise ConfigError(f"route avoid_penalty_m must be a number of metres >= 0, got {self.avoid_penalty_m!r}")
@@ -121,7 +127,12 @@ def matching_scores(similarity: np.ndarray, config: RouteConfig, adjacency: spar
     if config.neighbourhood_hops:
         if adjacency is None:
             raise ConfigError("a neighbourhood score needs the graph's adjacency")
-        S = neighbourhood_mean(adjacency, S, config.neighbourhood_hops)
+        mean = neighbourhood_mean(adjacency, S, config.neighbourhood_hops)
+        # A node without images has no S of its own: its neighbours' mean alone.
+        own = np.where(np.isfinite(S), S, mean)
+        with np.errstate(invalid="ignore"):
+            blend = config.peak_weight * own + (1 - config.peak_weight) * mean
+        S = np.where(np.isfinite(mean), blend, -np.inf)
     if config.scores == "cosine":
         return S
     finite = np.isfinite(S)
