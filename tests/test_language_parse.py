@@ -1999,7 +1999,8 @@ def test_fifteenth_round_constructions(parser, instruction, landmarks, avoid):
     ("Go to the kiosk. Keep off the lawn, the tulips are flowering.", ["kiosk"], []),
     # a colour in a relative clause before 'please'; one of a plural group named by its colour is singular
     ("Go to the kiosk that is yellow please.", ["yellow kiosk"], []),
-    ("Check the three huts - red, green, blue.", ["three huts", "red hut", "green hut", "blue hut"], []),
+    # (round 17: the group's members are its stops, the group itself is none, as the tuning labels have it)
+    ("Check the three huts - red, green, blue.", ["red hut", "green hut", "blue hut"], []),
     # 'are both off limits'; a day said at a clause's end changes no role
     ("Go to the bench. The kiosk and the fountain are both off limits.", ["bench"], ["kiosk", "fountain"]),
     ("The kiosk is not the goal today, go to the gate.", ["gate"], ["kiosk"]),
@@ -2008,5 +2009,55 @@ def test_fifteenth_round_constructions(parser, instruction, landmarks, avoid):
 def test_sixteenth_round_constructions(parser, instruction, landmarks, avoid):
     """Constructions found by the sixteenth round's look at the tuning set's errands (batch 69, ids 6395-6594) and
     its other failures, tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # a story of something left, opened by a speaker's name, a greeting, no subject, 'I think', 'I've gone and'
+    ("Kim: Max left his scarf on the bench. Kim: fetch it and come to the gate.",
+     ["scarf on the bench", "gate"], []),
+    ("Sorry, my son left his ball under the slide. Could you get it and bring it to the gate?",
+     ["ball under the slide", "gate"], []),
+    ("Forgot my gloves at the kiosk, could you grab them? Then go to the gate.", ["gloves at the kiosk", "gate"], []),
+    ("I guess I left my hat on the bench. Could you fetch it? Then go to the gate.", ["hat on the bench", "gate"], []),
+    # 'get them' fetches the thing left, not the people the story was about
+    ("I left my gloves by the statue. Can you get them? Then go to the gate.", ["gloves by the statue", "gate"], []),
+    ("Honestly, I've gone and left my scarf at the bench. Could you fetch it? Then the gate.",
+     ["scarf at the bench", "gate"], []),
+    ("My little brother left his cap at the fountain. Could you fetch it and bring it to the kiosk?",
+     ["cap at the fountain", "kiosk"], []),
+    # what a landmark is 'with' is brought there when it is an errand or a container's load
+    ("Go to the kiosk with the delivery, then the gate.", ["kiosk", "gate"], []),
+    ("Meet the driver at the gate with a bag of apples and go to the bench.", ["gate", "bench"], []),
+    # round 17's errand words: food and tools carried, the farm's animals and trades
+    ("Wait for the sheepdog at the gate, then take the bread to the bench.", ["gate", "bench"], []),
+    # a plural group's members named after it are the stops, the group none
+    ("Inspect the two fountains, the small one first and then the big one.", ["small fountain", "big fountain"], []),
+    # 'on your way back' is no 'on the way to': what it stops at comes after
+    ("Go to the statue, and on your way back, stop at the kiosk again.", ["statue", "kiosk"], []),
+    # the way back to a landmark named short is a return to it, not the earlier one moved
+    ("Start at the red gate, go to the fountain, and on the way back to the gate stop at the kiosk.",
+     ["red gate", "fountain", "kiosk", "gate"], []),
+    # fallbacks: ', and if it isn't, ...', ', and should it be busy, X will do', and an 'it' the fallback moves
+    ("Is the kiosk open? Go and see, and if it isn't, try the one by the gate.", ["kiosk"], []),
+    ("Head for the fountain, and should it be busy, the statue will do.", ["fountain"], []),
+    ("Leave the parcel at the kiosk; if it's shut, stack it by the bench instead.", ["kiosk"], []),
+    # 'stop N is X' ranks as 'stop number N'
+    ("Stop 3 is the red fountain, stop 1 the blue kiosk, stop 2 the green gate.",
+     ["blue kiosk", "green gate", "red fountain"], []),
+    ("Number three is the fountain; number one the kiosk; number two the gate.", ["kiosk", "gate", "fountain"], []),
+    # a remark between dashes, with a contracted 'is', names no place
+    ("Avoid the statue \u2014 the plinth's loose \u2014 and go to the kiosk.", ["kiosk"], ["statue"]),
+    # a box or crate carried (no catalogue word before it, no way's word to it) is a thing, not the phone box
+    ("Carry the cool box to the bench.", ["bench"], []),
+    ("Leave the box at the fountain, then go to the gate.", ["fountain", "gate"], []),
+    ("Take the box to the kiosk, then go to the phone box.", ["kiosk", "phone box"], []),
+    # praise says nothing of how a landmark looks
+    ("Show me the famous statue and then the lovely kiosk.", ["statue", "kiosk"], []),
+])
+def test_seventeenth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the seventeenth round's look at the tuning set's errands (batch 71, ids 6794-6993,
+    batch 72, ids 6994-7187) and its other failures, tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

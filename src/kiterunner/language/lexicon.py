@@ -199,7 +199,8 @@ _cue("reverse", None, "the other way round", "the other way around", "other way 
      "in opposite order", "swap those", "swap them", "swap them round", "swap them around", "swap the order",
      "switch those", "switch them", "switch the order", "switch them round", "other way about")
 _cue("but", None, "but", "however", "though", "although", "but then", "yet")
-_cue("drop", None, "which means", "that means", "meaning", "which is to say", "on the way back", "don't forget to",
+_cue("drop", None, "which means", "that means", "meaning", "which is to say", "on the way back", "on your way back",
+     "don't forget to",
      "do not forget to", "remember to", "be sure to",
      "make sure to", "make sure you", "right away", "all the way", "the whole way", "as well", "if you can",
      "for me", "make sure",
@@ -296,7 +297,9 @@ FILLER = {"please", "kindly", "together", "just", "now", "also", "again", "still
           "hmm", "er", "erm", "yeah", "yep", "k", "kk", "ty", "tysm", "btw", "yo", "bro", "dude", "lemme",
           "gimme", "tryna", "innit", "cheers", "bot", "robots", "quick", "brief", "fork", "bend", "crossroads",
           "roundabout", "clearing", "they're", "we're", "they've", "there're", "robot's", "free", "busy", "empty",
-          "crowded", "quiet", "halfway", "midway", "already", "anyway", "anyhow", "sharpish", "pronto", "asap"}
+          "crowded", "quiet", "halfway", "midway", "already", "anyway", "anyhow", "sharpish", "pronto", "asap",
+          # round 17: praise, which says how a landmark is liked, not how it looks ('the famous sculpture')
+          "famous", "lovely", "beautiful", "gorgeous", "wonderful"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "their", "his", "its", "another",
             "each", "teh", "whichever", "any"}
 # Words that name no landmark on their own ('the path', 'the second left', 'the far end').
@@ -371,7 +374,9 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "grandparents", "toddler", "toddlers", "jogger", "joggers", "walker", "walkers", "lamb", "lambs", "pony",
            # round 16: the people an errand meets
            "cashier", "groundskeeper", "gentleman", "lecturer", "volunteer", "assessor", "host", "receptionist",
-           "porter"}
+           "porter",
+           # round 17: the animals and trades of farm errands
+           "farrier", "sheepdog", "donkey", "donkeys", "goat", "ewes"}
 # Things carried, eaten or done, which name no place ('a photo at the statue', 'see the fish': where they are does).
 THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
@@ -393,7 +398,10 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           "axe", "basket", "blanket",
           "chairs", "seed", "tarp", "telescope", "tablecloths", "cutlery", "cake", "speaker", "juice", "trays",
           "apron", "aprons", "cups", "letters", "sandwiches", "plaster", "gauge", "padlock", "key", "valve",
-          "mattresses", "pumpkins", "flowers", "sleeping bags", "parcels", "sticker", "stickers", "float"}
+          "mattresses", "pumpkins", "flowers", "sleeping bags", "parcels", "sticker", "stickers", "float",
+          # round 17: food, supplies and tools of an errand, and the parts a job checks
+          "bread", "cupcakes", "milk", "chalk", "hopscotch", "horseshoes", "cushion", "fuel", "leftovers", "cutters",
+          "whiteboard", "filter", "feeder", "item"}
 # Parts of an object: 'the roof of the cabin', 'the door of the shed' name the object.
 PARTS = {"roof", "roofs", "door", "doors", "wall", "walls", "window", "windows", "base", "foot", "porch", "steps",
          "corner", "front", "back", "top", "bottom"}
@@ -839,7 +847,8 @@ _RANK_END = re.compile(r"\s+(?:(?:is|comes|goes|sits|should be|must be|will be|a
 _RANK_MIDDLE = re.compile(r"(?:\s+(?:is|comes|goes|sits|should be|must be|will be))?\s+(?:(?:somewhere\s+)?in between"
                           r"(?: (?:them|the two|those))?|in the middle(?: of (?:the|your) (?:route|list|trip))?)$|"
                           r"^(?:with\s+|and\s+)?(?:somewhere\s+)?in between(?: them| the two| those)?\s*,?\s+")
-_RANK_START = re.compile(r"^(?:(?:the|your)\s+)?(?:(?:stop\s+)?number\s+(?P<n>one|two|three|four|five|[1-5])\s*:?|"
+_RANK_START = re.compile(r"^(?:(?:the|your)\s+)?(?:(?:stop\s+(?:number\s+)?|number\s+)"
+                         r"(?P<n>one|two|three|four|five|[1-5])(?:\s+is)?\s*:?|"
                          r"(?P<o>first|second|third|fourth|fifth|last|final)(?:\s+(?:stop|one|place))?"
                          r"(?:\s+(?:is|should be|will be|must be))?\s*:?)\s+(?=(?:the|a|an)\s)")
 _RANK_ENDS_ROUTE = re.compile(r"\s+(?P<which>closes|ends|finishes|opens|starts|begins) (?:the route|the list|it|them)$")
@@ -901,9 +910,14 @@ def _by_ranks(text: str) -> str:
 
 # Round 14: a remark on the state of something that is no park object ('avoid the lawn, the sprinklers are on',
 # '..., some of the glass is cracked') names no place.
-_STATE_REMARK = re.compile(r"(?<=[,;.!?] )(?:some of )?(?:the|a|an|their|his|her|its) (?P<what>[a-z]+(?: [a-z]+)?) "
-                           r"(?:is|are|was|were) (?:still )?(?:on|broken|cracked|wet|slippery|flooded|running|working|"
-                           r"loose|everywhere)(?=\s*[,;.!?]|\s*$)")
+# Round 17: also "the ground's soft there", '— the ladder's loose —' (a contracted 'is', a dash, a place word
+# after).
+_STATE_REMARK = re.compile(r"(?:(?<=[,;.!?] )|(?<=[\u2013\u2014] )|(?<= - ))(?:some of )?"
+                           r"(?:the|a|an|their|his|her|its) (?P<what>[a-z]+(?: [a-z]+)?)(?:'s| is| are| was| were) "
+                           r"(?:still |very |too |quite )?"
+                           r"(?:on|broken|cracked|wet|slippery|flooded|running|working|loose|everywhere|soft|muddy|icy|"
+                           r"boggy|waterlogged|frozen|leaking|rotten|unstable|sticky)(?: there| today| now)?"
+                           r"(?=\s*[,;.!?\u2013\u2014]|\s+-\s|\s*$)")
 
 
 def _state_remark(match: re.Match) -> str:
@@ -1045,7 +1059,8 @@ _NAMED_PERSON = re.compile(r"(?:\b(?P<title>Mr|Mrs|Ms|Dr|Prof)\.?\s+)?\b(?P<name
 _NEW_PLAN = re.compile(r"^.*(?:^|[.;!?]\s*|,\s*but\s+)(?:(?:a |but )?change of plans?|(?:the |a |my |our )?new plan|"
                        r"plan change|(?:the |a )?different plan|plan b)\b\s*(?:is\b)?\s*[:,-]?\s*", re.DOTALL)
 # 'Should the gate be locked, the black gate will do.': a fallback, as 'if the gate is locked, the black gate instead'
-_SHOULD_IF = re.compile(r"(?:^|(?<=[.;!?] ))should (?=(?:the|it|they|there|that|this)\b)([^,.;!?]*?)\bbe\b")
+_SHOULD_IF = re.compile(r"(?:^|(?<=[.;!?] )|(?<=, )|(?<=, and )|(?<=, but ))should "
+                        r"(?=(?:the|it|they|there|that|this)\b)([^,.;!?]*?)\bbe\b")
 _WILL_DO = re.compile(r"(?<=, )((?:the|a|an|any) [^,.;!?]+?) will (?:do|be fine|work)\b")
 _IN_CASE = re.compile(r"\bin (?:the )?case (?:that )?(?=it\b|the\b|you\b|they\b|there\b|this\b|that\b)")  # 'if'
 # 'go to the yellow kiosk, or no, the blue kiosk': a correction

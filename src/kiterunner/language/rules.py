@@ -185,6 +185,20 @@
    flowering' ends the negation at the remark; 'the statue that is white please' is 'white statue'; 'the three
    tanks - green, white, grey' are single tanks; 'X and Y are both off limits' avoids them; a day at a clause's end
    ('Keep-out today:') and 'half past', 'by a quarter to five', 'by eleven with ...' are times.
+18. Also (the seventeenth round, on the errands of batches 71 and 72): a story of something left is told after a
+   speaker's name ('Sam: Jo left her umbrella in X'), after a greeting when its sentence has a leaving verb
+   ('Excuse me, my daughter left her hat on X'), without its subject ('forgot my sunglasses at X'), after 'I think',
+   in "I've gone and left", and by a described subject ('my little girl left her teddy at X'); the thing it left is
+   what 'get them' fetches, before the people of a story. What a landmark is 'with' is brought there when it is an
+   errand or a container's load ('the archway with the delivery', 'the stall with a box of cupcakes'). A thing's
+   word that the catalogue also has ('box', 'crate') with no catalogue word before it and no way's word leading to
+   it is carried ('bring the cool box', 'leave the box at the tower': the tower), not the phone box. A plural group's
+   members named after it in its clause are its stops, the group none ('the two cabins, the red one first').
+   'On your way back, stop at X' stops after the last place; 'on the way back to the gate' returns to the gate
+   named earlier as 'the green gate' without moving it. Fallbacks: ', and if it isn't, try X', ', and should it be
+   fenced off, X will do', and in a fallback 'stack it by X' describes nothing. 'Stop 3 is X' and 'number three is
+   X' rank; a remark between dashes or after a comma with a contracted 'is' ("the ladder's loose") names no place;
+   praise ('the famous sculpture', 'a lovely stall') is no part of a name.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
 """
@@ -257,6 +271,8 @@ _LEAVE_OUT = {"skip", "scratch", "no need to visit", "no need to go to", "bypass
 _TELLING = {"tell", "ask", "remind", "warn", "show", "give", "call", "text", "let"}  # 'tell them': said, not visited
 _REPORTING = {"told", "said", "says", "asked", "asks", "wants", "wanted"}  # 'she said to go to the kiosk'
 _GROUP_VERBS = {"gather", "meet", "wait", "eat", "sit", "stand", "play", "work"}  # 'the guests gather at the cabin'
+_POSSESSIVES = {"my", "our", "his", "her", "their"}
+_THINKING = {"think", "guess", "reckon", "believe", "suppose"}  # 'I think I left it by the gate': the story told
 _LEFT_VERBS = {"left", "dropped", "forgot", "lost", "misplaced", "blew"}  # 'I left my keys on the bench'
 # past tenses that tell what happened to a thing ('the signpost blew down'), never a name's words
 _STORY_VERBS = {"blew", "broke", "fell", "drove", "gave", "knocked", "took", "came", "went", "ran", "saw", "stood",
@@ -555,7 +571,8 @@ class RuleBasedExtractor(LandmarkExtractor):
         as what a 'before' / 'after' clause hangs on is the earlier one, which takes the anchor's place in the
         order (the anchor's step is where the relation put it)."""
         anchors = {id(c.phrases[0][1]) for segment in segments for c in segment
-                   if c.kind in ("after", "before") and c.marker and len(c.phrases) == 1}
+                   if c.kind in ("after", "before") and c.marker and len(c.phrases) == 1
+                   and " back " not in f" {c.marker} "}  # ('on the way back to the gate': a return to it)
         out = list(route)
         for m in route:
             if id(m) not in anchors or m.qualifier:
@@ -763,10 +780,14 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if name[-1] != "ones" and head[-1].endswith("s") and plural:
                     # 'the hay bales ... the one closest to the cabin', 'the three tanks: green, white, grey'
                     head = [*head[:-1], head[-1][:-1]]
+                    if antecedent.name.split()[-1] == antecedent.head.split()[-1] and any(
+                            m is antecedent for _, m in clause().phrases):
+                        unsay(antecedent)  # 'the two cabins, the red one first': its members are the stops
                 name = modifiers + head
             elif (all(w in GENERIC or w[:-1] in GENERIC or w in ARTICLES or w.isdigit() or w == "of" for w in name)
                   or self._not_a_place(name, (st.thing or (st.activity and bool(qualifier)))
                                        and st.role is None and st.weak is None)
+                  or (st.role is None and st.weak is None and self._carried(name))
                   or placed_thing) \
                     and not (story["on"] and story["left"] and qualifier and _is_thing(name[-1])):
                 if not qualifier:
@@ -987,6 +1008,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                     return True
             return False
 
+        def left_told(i: int) -> bool:
+            """Whether the sentence from token i on tells of something left ('..., my daughter left her hat at X')."""
+            return any(t[0] in _LEFT_VERBS for t in itertools.takewhile(lambda t: t[0] not in ".;!?", tokens[i:]))
+
         def story_ahead(i: int) -> bool:
             """Whether the sentence opened at token i tells of the past or of other people, not what to do: 'I
             parked my car near the kiosk', 'We got lost', 'My friend runs the news stand', 'The kids are at ...'."""
@@ -994,16 +1019,30 @@ class RuleBasedExtractor(LandmarkExtractor):
             while j < len(tokens) and (tokens[j][1] == "drop" or tokens[j][0] in ("when", "while", "as")) \
                     and tokens[j][0] not in _SUBJECTS | {"you"} | PERSONS:
                 j += 1  # 'yesterday', 'so', 'when I was here last week, I saw ...'
+            if j + 2 < len(tokens) and j == i and tokens[j][1] == "word" and tokens[j][0].isalpha() \
+                    and tokens[j + 1][0] == ":":
+                j += 2  # a speaker's name ('Sam: Jo left her umbrella in the booth')
+            elif j + 1 < len(tokens) and j > i and tokens[j][0] == "," and left_told(j):
+                j += 1  # a greeting or an address ('Excuse me, my daughter left her hat on the slide')
+            while j < len(tokens) and tokens[j][1] == "drop" and tokens[j][0] not in _SUBJECTS | {"you"} | PERSONS:
+                j += 1
+            if j + 1 < len(tokens) and tokens[j][0] in _LEFT_VERBS and tokens[j + 1][0] in _POSSESSIVES:
+                return True  # the subject left out: 'dropped my gloves by the bale', 'forgot my hat at the kiosk'
+            if j + 3 < len(tokens) and tokens[j][0] in _SUBJECTS | _PERFECT_SUBJECTS and tokens[j + 1][0] in _THINKING \
+                    and tokens[j + 2][0] in _SUBJECTS | _PERFECT_SUBJECTS:
+                j += 2  # 'I think I left my glasses at the table'
 
             if j < len(tokens) and tokens[j][0] in ("she's", "he's", "they're", "she'll", "he'll", "they'll"):
                 return True  # 'she's wearing red': about someone else
             if any(t[0] in _REPORTING for t in tokens[j:j + 4]):
                 return False  # 'the ranger told us to avoid X', 'my boss said to go to X': the request, reported
             if j + 2 < len(tokens) and tokens[j][1] == "word" and tokens[j + 1][0] in _LEFT_VERBS \
-                    and tokens[j + 2][1] == "det":
+                    and (tokens[j + 2][1] == "det" or (tokens[j + 2][0] in _POSSESSIVES)):
                 return True  # 'Jo left the ladder at the gate': someone named, who left a thing somewhere
             if j + 1 < len(tokens) and tokens[j][0] in _PERFECT_SUBJECTS and tokens[j + 1][0] != "got":
                 verb = tokens[j + 1][0]  # "I've left my glove at the signpost" (not "we've got to go")
+                if verb in ("gone", "went") and j + 3 < len(tokens) and tokens[j + 2][0] == "and":
+                    verb = tokens[j + 3][0]  # "I've gone and left my stick by the post"
                 return verb in _PAST or (verb.endswith("ed") and len(verb) > 4)
             if j + 1 < len(tokens) and tokens[j][0] in _SUBJECTS | {"you"} | PERSONS:
                 verb = tokens[j + 1][0]  # 'you' tells a story in the past only ('last time you went past ...')
@@ -1020,8 +1059,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     k += 1
                 if k > j + 1 and k < len(tokens):
                     verb = tokens[k][0]
-                    if verb in _STORY_VERBS:
-                        return True
+                    if verb in _STORY_VERBS or (verb in _LEFT_VERBS and k + 1 < len(tokens) and (
+                            tokens[k + 1][0] in _POSSESSIVES or tokens[k + 1][1] == "det")):
+                        return True  # ('my little girl left her teddy at the slide')
                     if verb in ("is", "has", "have") and k + 1 < len(tokens) and tokens[k + 1][0] == "been":
                         k += 1  # "the fountain's been drained", 'the bales have been moved'
                         verb = "was"
@@ -1064,11 +1104,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                 return False
             if tokens[i][0] in ("otherwise", "alternatively"):
                 return True
-            for tok in tokens[i + 1:]:
+            for k, tok in enumerate(tokens[i + 1:], i + 1):
                 if tok[0] in ".;!?":
                     return False
-                if tok[0] == "instead" or ((not mid_sentence or tokens[i - 1][1] == "but") and (
-                        tok[1] in ("neg", "negshort", "negafter") or tok[0] in _FALLBACK_WORDS)):  # (', but if shut')
+                # (', but if shut'; ', and if it isn't, ...': the state of what was named, said right after 'if')
+                if tok[0] == "instead" or ((not mid_sentence or tokens[i - 1][1] == "but" or (
+                        k <= i + 2 and tokens[i + 1][0] in ("it", "not", "they"))) and (
+                        tok[1] in ("neg", "negshort", "negafter") or tok[0] in _FALLBACK_WORDS)):
                     return True
             return False
 
@@ -1200,14 +1242,6 @@ class RuleBasedExtractor(LandmarkExtractor):
             referent = memory["last"]
             goes_there = kind == "way" and text in ("go there", "get there", "head there") and not clause().phrases
             refers_back = (text in ("it", "them", "there") and st.introduced) or goes_there
-            if text in ("them", "him", "her") and st.introduced and not (st.neg or np) and story["people_at"] \
-                    and tokens[i - 1][0] not in _TELLING:  # ('... and tell them it's lunchtime': no visit)
-                add_landmark(story["people_at"])  # 'the kids are at the slide; go past the statue and meet them'
-                memory["last"] = memory["positive"] = story["people_at"]
-                continue
-            introduced_only = referent is not None and (referent.soft_avoid or any(referent is m for m in scene))
-            # ('... my gloves by the bin. Fetch them': the gloves, not the bin)
-            fetched = referent is not None and text == "them" and _is_thing(referent.head.split()[-1])
             thing = left_thing["thing"]
             if text in ("it", "them") and i and tokens[i - 1][0] in THING_VERBS and thing is not None \
                     and not (st.neg or np) and not any(thing is m for c in segments[-1] for _, m in c.phrases):
@@ -1216,6 +1250,14 @@ class RuleBasedExtractor(LandmarkExtractor):
                 memory["last"] = memory["positive"] = thing
                 left_thing["thing"] = None
                 continue
+            if text in ("them", "him", "her") and st.introduced and not (st.neg or np) and story["people_at"] \
+                    and tokens[i - 1][0] not in _TELLING:  # ('... and tell them it's lunchtime': no visit)
+                add_landmark(story["people_at"])  # 'the kids are at the slide; go past the statue and meet them'
+                memory["last"] = memory["positive"] = story["people_at"]
+                continue
+            introduced_only = referent is not None and (referent.soft_avoid or any(referent is m for m in scene))
+            # ('... my gloves by the bin. Fetch them': the gloves, not the bin)
+            fetched = referent is not None and text == "them" and _is_thing(referent.head.split()[-1])
             if refers_back and text != "it" and not fetched and introduced_only \
                     and self._place_of(referent) is not None:
                 referent = self._place_of(referent)  # 'She left her scarf at the picnic table. Go there.'
@@ -1238,8 +1280,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.existential = True
                 continue
             # ('park it by the bench': 'it' is an object there, not the subject of a description)
-            if text in _DESCRIBERS and memory["positive"] is not None and not np \
-                    and not (i and tokens[i - 1][1] == "verb"):
+            if text in _DESCRIBERS and memory["positive"] is not None and not np and not plan_b["on"] \
+                    and not (i and tokens[i - 1][1] == "verb"):  # (not the fallback's '..., stack it by X instead')
                 j = i + 1  # 'It's next to the fountain.': a qualifier of the landmark just named
                 while j < len(tokens) and (tokens[j][0] in _BEING | _HEDGES | {"there"} or (
                         tokens[j][1] == "comma" and tokens[j - 1][0] == "there")):
@@ -1709,12 +1751,18 @@ class RuleBasedExtractor(LandmarkExtractor):
         return not self._names_object(name) and (_is_thing(name[-1]) or thing_object or (
             name[-1] in NO_PLACES and not set(name) & self._lexicon_words))
 
+    def _carried(self, name: list[str]) -> bool:
+        """Whether a phrase is headed by a thing's word that the catalogue also has, with no catalogue word before
+        it: 'the cool box', 'the cash box', 'a crate' are carried (not 'the phone box'), unless a way's word leads
+        to it."""
+        return _is_thing(name[-1]) and not set(name[:-1]) & self._lexicon_words
+
     def _placed_thing(self, name: list[str], qualifier: list[str]) -> bool:
         """Whether a phrase naming no park object is at or on one the catalogue names ('the balloons at the slide',
         'the tarp on the hay bale', 'the shelf in the hut'); a relation that places, 'the gazebo near the pond',
         keeps the phrase."""
         if qualifier[:1] not in (["at"], ["on"], ["in"], ["inside"], ["under"], ["between"]) \
-                or self._names_object(name) or set(name) & self._lexicon_words:
+                or ((self._names_object(name) or set(name) & self._lexicon_words) and not self._carried(name)):
             return False
         related = self._related_object(qualifier)
         return related is not None and self._names_object(related[0])
@@ -1732,6 +1780,9 @@ class RuleBasedExtractor(LandmarkExtractor):
         if not rest:
             return None
         name, own = self._split(rest)
+        if qualifier[:1] == ["with"] and name and (name[-1] in EVENTS or (
+                "of" in name and _is_thing(name[name.index("of") - 1]))):
+            return None  # 'the archway with the delivery', 'the stall with a box of cupcakes': what is brought
         if not name or (not self._names_object(name) and (
                 name[-1] in NO_PLACES or name[-1].isdigit()
                 or (qualifier[:1] == ["with"] and (name[-1] in PERSONS or _is_thing(name[-1]))))):
