@@ -132,6 +132,9 @@ def test_peak_weight_keeps_a_lone_strong_match_the_mean_dilutes():
     mean, blend = (RouteConfig(scores="cosine", beta=1e-4, neighbourhood_hops=2, peak_weight=w) for w in (0.0, 0.5))
     assert plan_route(adj, S, 10, mean).landmark_nodes == [5]
     assert plan_route(adj, S, 10, blend).landmark_nodes == [15]
+    # A landmark to avoid is located the same way: its full charge falls on the lone peak with the blend.
+    assert np.argmax(avoidance_penalty(S, 0.2, 100.0, adj, hops=2)) == 5
+    assert np.argmax(avoidance_penalty(S, 0.2, 100.0, adj, hops=2, peak_weight=0.5)) == 15
     # The blend is w S + (1 - w) mean; w = 1 is the node's own S; a node without images keeps its neighbours' mean.
     S[4, 0] = -np.inf
     m = neighbourhood_mean(adj, S, 2)
@@ -141,7 +144,8 @@ def test_peak_weight_keeps_a_lone_strong_match_the_mean_dilutes():
     own = matching_scores(S, RouteConfig(scores="cosine", neighbourhood_hops=2, peak_weight=1.0), adj)
     np.testing.assert_allclose(np.delete(own, 4), np.delete(S, 4))
     lonely = sparse.csr_matrix((2, 2))
-    assert matching_scores(np.array([[-np.inf], [0.3]]), RouteConfig(scores="cosine", peak_weight=1.0), lonely)[0] == -np.inf
+    lone = matching_scores(np.array([[-np.inf], [0.3]]), RouteConfig(scores="cosine", peak_weight=1.0), lonely)
+    assert lone[0] == -np.inf
 
 
 def test_zscore_lets_distinctive_evidence_win_over_a_high_baseline():

@@ -120,19 +120,28 @@ def neighbourhood_mean(adjacency: sparse.spmatrix, similarity: np.ndarray, hops:
         return np.where(count > 0, total / np.maximum(count, 1.0), -np.inf)
 
 
+def neighbourhood_score(adjacency: sparse.spmatrix | None, similarity: np.ndarray, hops: int,
+                        peak_weight: float = 0.0) -> np.ndarray:
+    """S' = w S + (1 - w) mean over the nodes within `hops` edges (step 1 of the module docstring; hops 0: S). A
+    node without images (-inf in S) has no S of its own: its neighbours' mean alone."""
+    S = np.asarray(similarity, dtype=np.float64)
+    if not hops:
+        return S
+    if adjacency is None:
+        raise ConfigError("a neighbourhood score needs the graph's adjacency")
+    mean = neighbourhood_mean(adjacency, S, hops)
+    if not peak_weight:
+        return mean
+    own = np.where(np.isfinite(S), S, mean)
+    with np.errstate(invalid="ignore"):  # -inf in both: 0 * -inf at w = 1, put back below
+        blend = peak_weight * own + (1 - peak_weight) * mean
+    return np.where(np.isfinite(mean), blend, -np.inf)
+
+
 def matching_scores(similarity: np.ndarray, config: RouteConfig, adjacency: sparse.spmatrix | None = None) -> np.ndarray:
     """M from S (see the module docstring); nodes without images (-inf in S) stay -inf unless a neighbour has
     images. `adjacency` is needed when config.neighbourhood_hops > 0."""
-    S = np.asarray(similarity, dtype=np.float64)
-    if config.neighbourhood_hops:
-        if adjacency is None:
-            raise ConfigError("a neighbourhood score needs the graph's adjacency")
-        mean = neighbourhood_mean(adjacency, S, config.neighbourhood_hops)
-        # A node without images has no S of its own: its neighbours' mean alone.
-        own = np.where(np.isfinite(S), S, mean)
-        with np.errstate(invalid="ignore"):
-            blend = config.peak_weight * own + (1 - config.peak_weight) * mean
-        S = np.where(np.isfinite(mean), blend, -np.inf)
+    S = neighbourhood_score(adjacency, similarity, config.neighbourhood_hops, config.peak_weight)
     if config.scores == "cosine":
         return S
     finite = np.isfinite(S)
@@ -149,20 +158,18 @@ def matching_scores(similarity: np.ndarray, config: RouteConfig, adjacency: spar
 
 
 def avoidance_penalty(avoid_similarity: np.ndarray, threshold: float, penalty_m: float,
-                      adjacency: sparse.spmatrix | None = None, hops: int = 0) -> np.ndarray:
+                      adjacency: sparse.spmatrix | None = None, hops: int = 0, peak_weight: float = 0.0
+                      ) -> np.ndarray:
     """Per node, the metres charged for entering it: for each avoided landmark (columns of `avoid_similarity`,
-    cosines [N, k], averaged over `hops` edges like the landmarks' scores), penalty_m at its best node, falling
-    linearly to 0 at `threshold`; the largest over the avoided landmarks. A landmark no node matches above the
-    threshold charges nothing."""
+    cosines [N, k], made a neighbourhood score like the landmarks' by `neighbourhood_score`), penalty_m at its best
+    node, falling linearly to 0 at `threshold`; the largest over the avoided landmarks. A landmark no node matches
+    above the threshold charges nothing."""
     A = np.asarray(avoid_similarity, dtype=np.float64)
     if A.ndim != 2:
         raise ConfigError(f"avoid similarity must be [N, k], got {A.shape}")
     if A.shape[1] == 0:
         return np.zeros(A.shape[0])
-    if hops:
-        if adjacency is None:
-            raise ConfigError("a neighbourhood score needs the graph's adjacency")
-        A = neighbourhood_mean(adjacency, A, hops)
+    A = neighbourhood_score(adjacency, A, hops, peak_weight)
     A = np.where(np.isfinite(A), A, -np.inf)
     best = A.max(axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):

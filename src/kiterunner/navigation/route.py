@@ -107,7 +107,8 @@ def route_for_landmarks(graph: TopologicalGraph | None, landmarks: Sequence[str]
             raise KiterunnerError(f"the similarity of the {len(avoid)} landmark(s) to avoid must be "
                                   f"[{S.shape[0]}, {len(avoid)}], got {np.shape(avoid_similarity)}")
         threshold = DEFAULT_MIN_MATCH_SCORE if min_match_score is None else min_match_score
-        penalty = avoidance_penalty(avoid_similarity, threshold, cfg.avoid_penalty_m, own, cfg.neighbourhood_hops)
+        penalty = avoidance_penalty(avoid_similarity, threshold, cfg.avoid_penalty_m, own, cfg.neighbourhood_hops,
+                                    cfg.peak_weight)
     M = matching_scores(S, cfg, own)
     plan = plan_route(adjacency, M, start, replace(cfg, scores="cosine", neighbourhood_hops=0), penalty)
     plan.landmark_scores = [float(S[v, j]) for j, v in enumerate(plan.landmark_nodes)]
