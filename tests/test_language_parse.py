@@ -2061,3 +2061,44 @@ def test_seventeenth_round_constructions(parser, instruction, landmarks, avoid):
     batch 72, ids 6994-7187) and its other failures, tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # what is passed after a step that only says where to start comes after the start
+    ("Begin at the hut. Via the kiosk. Finish at the gate.", ["hut", "kiosk", "gate"], []),
+    ("origin: shed; via: bench; goal: slide", ["shed", "bench", "slide"], []),
+    ("Go to the gate. But go via the cabin.", ["cabin", "gate"], []),  # guard: a later 'via' is on the way
+    # a landmark said again more exactly: a size said two ways, a name said whole, a sentence of the name alone
+    ("go to the, um, the tank, the small one, yeah the little tank, and then the shed", ["little tank", "shed"], []),
+    ("head for the hay, the hay bale, yeah, then the gate", ["hay bale", "gate"], []),
+    ("Head to the bench. The bench near the kiosk. Then the gate.", ["bench near the kiosk", "gate"], []),
+    ("um the hut... green hut. then the tank.", ["green hut", "tank"], []),
+    ("Tank. Gate. Tank.", ["tank", "gate", "tank"], []),  # guard: a name said twice is two stops
+    # 'sorry' between two names corrects the first; a greeting's 'sorry' corrects nothing
+    ("take me to the statue sorry the fountain and then the kiosk", ["fountain", "kiosk"], []),
+    ("Sorry, could you take me to the kiosk?", ["kiosk"], []),
+    # 'change that to' replaces the list of the sentence before
+    ("kiosk then bench. hmm no, change that to gate then tank", ["gate", "tank"], []),
+    # a place put off to another day is no stop and not avoided; one put off 'until after' is a later stop
+    ("Go to the kiosk and then the bench, the tank can wait till Monday.", ["kiosk", "bench"], []),
+    ("The kiosk first; the tank can wait until after.", ["kiosk", "tank"], []),
+    # what is told before a sentence opening with 'anyway' is a story, unless the request refers to it
+    ("We used to fly kites by the big tank, good times. Anyway, could you go to the bench?", ["bench"], []),
+    ("The kiosk on the corner is where my dad met my mum, sweet story. Anyway, head to the slide.", ["slide"], []),
+    ("Who's at the kiosk now? Anyway, go there.", ["kiosk"], []),
+    # what a job checks on an object names no place
+    ("Drive to the red car and test its lights.", ["red car"], []),
+    ("Go to the picnic table and wipe the seats.", ["picnic table"], []),
+    # a sentence of 'backwards' reverses the list before it; 'the route' before a list is the list
+    ("The normal order is hut, tank, gate. Backwards today, thanks.", ["gate", "tank", "hut"], []),
+    ("Drive the route kiosk, bench, gate in reverse order.", ["gate", "bench", "kiosk"], []),
+    # a remark after the avoided place, past a comma, names nothing to avoid; a list of avoided things stays
+    ("Keep away from the tank, the ground's soggy there. Then go to the bench.", ["bench"], ["tank"]),
+    ("Go to the hut, avoiding the statue, the rocks and the bushes.", ["hut"], ["statue", "rocks", "bushes"]),
+])
+def test_eighteenth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the eighteenth round's look at the tuning set's failures (batch 73, ids 7188-7383,
+    spoken restatements, stories before 'anyway', labelled routes, corrections), tried on sentences in no
+    instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

@@ -61,7 +61,8 @@ _cue("correct", None, "no wait", "no , wait", "wait , no", "wait no", "i mean", 
      "i meant to say", "meant", "oh no", "on second thought", "on second thoughts", "change of plan", "or actually",
      "or rather", "or better", "actually , make it", "actually make it", "no , make it", "no make it",
      "or make it", "i misspoke", "sorry , i misspoke", "i've got that wrong", "i got that wrong", "got that wrong",
-     "hold on , i've got that wrong", "my bad")
+     "hold on , i've got that wrong", "my bad",
+     "change that to", "change it to", "change this to")  # 'red cabin then green tank. hmm no, change that to ...'
 _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
      "preceded by", "not before", "but not before", "not until", "but not until", "not till", "on arrival at",
      "upon arrival at", "on arriving at", "upon arriving at", "upon reaching", "on reaching",
@@ -401,7 +402,10 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           "mattresses", "pumpkins", "flowers", "sleeping bags", "parcels", "sticker", "stickers", "float",
           # round 17: food, supplies and tools of an errand, and the parts a job checks
           "bread", "cupcakes", "milk", "chalk", "hopscotch", "horseshoes", "cushion", "fuel", "leftovers", "cutters",
-          "whiteboard", "filter", "feeder", "item"}
+          "whiteboard", "filter", "feeder", "item",
+          # round 18: what a job checks, flashes or fills on an object (its lights, its seats, the planters by it)
+          "lights", "headlights", "seats", "planters", "handset", "slot", "latch", "display", "cables",
+          "cable"}
 # Parts of an object: 'the roof of the cabin', 'the door of the shed' name the object.
 PARTS = {"roof", "roofs", "door", "doors", "wall", "walls", "window", "windows", "base", "foot", "porch", "steps",
          "corner", "front", "back", "top", "bottom"}
@@ -987,6 +991,11 @@ _NOT_PLACES = [(re.compile(r"\buntil further notice\b|,? and (?:nothing|nowhere)
                            r"\bmy bad\b|\bgive (?:it|them) a (?:wide|good|big) berth\b"), lambda m: (
                                "avoid it" if "berth" in m.group(0) else "")),
                (re.compile(r", keep (?:well )?clear(?= ?[.;!?]|$)"), lambda m: ", avoid it"),
+               # '..., the shed can wait till tomorrow': a place put off to another day is no stop of this route,
+               # nor avoided ('the fountain can wait until after' is a later stop)
+               (re.compile(r"(?<=[,;] )(?:the|a|an|that|this) (?:[a-z'-]+ ){0,3}?[a-z'-]+ (?:can|will have to|could) "
+                           r"wait (?:till|until|for) (?:tomorrow|another day|next [a-z]+|the weekend|"
+                           + _DAYS + r")(?=\s*[,.;!?]|$)"), lambda m: ""),
                # 'is closed for repairs'; 'don't stop at the phone box, someone's in it': a remark, no place
                (re.compile(r"\bfor (?:repairs?|maintenance|cleaning|works)\b|, (?:no one|nobody|someone|somebody|"
                            r"people|everyone)(?:'s| is| are) [^,.;!?]*|\b[a-z]{1,2}-\d{1,3}\b"), lambda m: ""),
@@ -1541,6 +1550,20 @@ def _formats(text: str) -> str:
     return _timetable(_legends(_csv(text)))
 
 
+# 'My cousin runs the kiosk, funny story. Anyway, go to the gate.': what is told before a sentence opening with
+# 'anyway' is a story, when the request after it names a place of its own ('Who's at the kiosk? Anyway, go there.'
+# keeps the kiosk)
+_ANYWAY = re.compile(r"(?:^|(?<=[.!?] ))(?:so |but |and )?anyway\b\s*(?:[,.;:!\u2013\u2014-]|(?=\s))")
+
+
+def _after_anyway(text: str) -> str:
+    found = list(_ANYWAY.finditer(text))
+    if not found:
+        return text
+    tail = text[found[-1].end():]
+    return tail if set(re.findall(r"[a-z]+", tail)) & _heads() else text
+
+
 def clean_text(instruction: str) -> str:
     """The instruction lower-cased, with tables, list markers, bullets, line breaks and arrows as sentence steps,
     dashes as commas, and chat shorthand spelt out."""
@@ -1549,7 +1572,7 @@ def clean_text(instruction: str) -> str:
     text = _chat_edits(_symbols(_json_like(_tables(text))))
     text = _NAMED_PERSON.sub(_named_person, text)
     text = _by_numbers(_unnickname(text))
-    text = _by_ranks(_copied_route(_WHEN_SAID.sub(" ", text.lower().replace("\u201c", '"'))))
+    text = _by_ranks(_copied_route(_WHEN_SAID.sub(" ", _after_anyway(text.lower().replace("\u201c", '"')))))
     text = _DO_REVERSED.sub(r"\1 , the other way round", _INVERTED_SCENE.sub(_inverted_scene, text))
     text = _STATE_REMARK.sub(_state_remark, text)
     for pattern, repl in _READ_AS:

@@ -199,6 +199,18 @@
    fenced off, X will do', and in a fallback 'stack it by X' describes nothing. 'Stop 3 is X' and 'number three is
    X' rank; a remark between dashes or after a comma with a contracted 'is' ("the ladder's loose") names no place;
    praise ('the famous sculpture', 'a lovely stall') is no part of a name.
+19. Also (the eighteenth round, on batch 73 and older families): a 'via' sentence after a step that only says where
+   to start is passed after the start ('Start: bus stop. Via: signpost.', 'origin X; via Y; goal Z'), not on the way
+   to it. A landmark said again more exactly replaces the first saying: a size said two ways ('the big one, yeah
+   the large fountain'), a name said whole ('the hay, the hay bale'), a sentence of the name alone ('then the
+   kiosk. The red kiosk.', 'the gate... white gate.'), and 'sorry' between two names ('the solar panel sorry the
+   solar array'); 'hmm no, change that to X then Y' replaces the sentence before. 'The shed can wait till
+   tomorrow' puts a place off to another day: no stop, not avoided. What is told before a sentence that opens
+   with 'anyway' is a story when the request after it names a place. What a job checks on an object (its lights,
+   seats, latch, the planters) names no place. A sentence of 'Backwards today' reverses the list before it, and
+   'drive the route X, Y, Z' lists the route. In a negation's scope, a phrase naming no park object read past a
+   comma after the avoided landmark, in the same sentence, is a remark ("stay away from X, the ground's soft
+   there"), nothing to avoid.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
 """
@@ -261,6 +273,7 @@ _FALLBACK_WORDS = {"instead", "busy", "closed", "blocked", "shut", "locked", "fu
 _SUBJECTS = {"i", "we", "he", "she", "they"}
 _PERFECT_SUBJECTS = {"i've", "we've", "they've"}  # a subject with its 'have': "I've left my keys by the gate"
 # between a landmark and its restatement ('the slide, yeah the orange one')
+_SAME_SIZE = {"big": "large", "little": "small"}  # sizes said two ways
 _AFFIRMATIONS = {"yeah", "yes", "yep", "yup", "right", "i mean", "that is", "namely"}
 _PAST = {"left", "got", "lost", "saw", "went", "came", "forgot", "found", "took", "put", "had", "was", "were", "met",
          "sat", "ran", "drove", "dropped", "parked", "passed", "visited", "walked", "sold", "slept", "stood", "kept",
@@ -477,6 +490,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     and out[k - 1][1] in ("and", "comma", "hard") \
                     and not (k + 2 < len(out) and out[k + 2][0] in ("is", "was", "will")):  # ('fountain it is')
                 out[k] = (out[k][0], "verb", None)  # '... and bin them at the bus stop': a noun used as a verb
+            elif out[k][0] == "sorry" and out[k - 1][1] == "noun" and out[k + 1][1] == "det":
+                out[k] = ("sorry", "correct", None)  # 'go to the solar panel sorry the solar array': a correction
             elif out[k][0] in ("halfway", "midway") and out[k + 1][0] == "between" \
                     and out[k - 1][1] in ("noun", "word"):
                 out[k] = (out[k][0], "word", None)  # 'the bench halfway between X and Y': its relation
@@ -494,6 +509,13 @@ class RuleBasedExtractor(LandmarkExtractor):
             end -= 1  # 'fountain, statue, kiosk, backwards please.'
         if end > 1 and out[end][0] in ("backwards", "backward") and out[end - 1][1] == "comma":
             out[end] = (out[end][0], "reverse", None)  # 'phone box, kiosk, statue, backwards.'
+        for k in range(1, len(out)):
+            if out[k][0] in ("route", "loop", "circuit", "sequence") and out[k - 1][0] == "the" \
+                    and k + 1 < len(out) and out[k + 1][1] == "noun" and out[k][1] == "word":
+                out[k] = (out[k][0], "drop", None)  # 'drive the route red post, cistern, ...': the route is the list
+            if out[k][0] in ("backwards", "backward") and out[k - 1][0] in (".", "!", ";") \
+                    and (k + 1 == len(out) or out[k + 1][1] in ("comma", "hard")):
+                out[k] = (out[k][0], "reverse", None)  # '... gate, signpost, kiosk. Backwards today, please.'
         return out
 
     def _side_or_relation(self, match: re.Match) -> str:
@@ -839,7 +861,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                 scene.append(mention)  # 'there's a kiosk and a fountain': named, not yet visited
                 scene_sentence[id(mention)] = sentences["read"]
                 return
+            if (st.neg or st.offneg) and avoided_at["i"] and not self._names_object(name) \
+                    and not set(name) & self._lexicon_words and any(
+                        t[1] == "comma" for t in tokens[avoided_at["i"]:i]) and not any(
+                        t[0] in (".", "!", "?", ";") for t in tokens[avoided_at["i"]:i]):
+                return  # 'avoid the hut, a swarm of bees has moved in': a remark after the avoided place
             if st.neg or st.offneg:  # 'keep off the slide': a landmark, kept away from
+                avoided_at["i"] = i
                 mention.soft_avoid = st.soft_neg
                 avoid.append(mention)
                 clause().avoided.append(mention)
@@ -857,7 +885,19 @@ class RuleBasedExtractor(LandmarkExtractor):
             # 'the booth, the phone booth', 'the bench, the bench by the hedge': the same landmark said more exactly
             appositive = closed_at["positive"] >= 0 and tokens[closed_at["positive"]][1] == "comma" and all(
                 tokens[k][1] in ("det", "noun", "word", "rel", "weak") or tokens[k][0] in _AFFIRMATIONS
+                or (tokens[k][1] == "comma" and tokens[k + 1][0] in _AFFIRMATIONS)  # ('the big one, yeah the ...')
                 for k in range(closed_at["positive"] + 1, i))
+            # 'then the kiosk. The red kiosk.', 'the gate... white gate.': a sentence that only names the landmark
+            # just named, with more words, says it again more exactly
+            fragment = closed_at["positive"] >= 0 and tokens[closed_at["positive"]][0] == "." and all(
+                tokens[k][1] in ("det", "noun", "word", "rel", "weak") or tokens[k][0] == "."
+                or tokens[k][0] in _AFFIRMATIONS
+                for k in range(closed_at["positive"] + 1, i)) and (
+                i >= len(tokens) or tokens[i][0] in (".", "!", "?") or tokens[i][0] in _AFFIRMATIONS)
+            if fragment and previous is not None and mention.name == previous.name \
+                    and mention.qualifier == previous.qualifier:
+                fragment = False  # 'Tank. Tank.': named twice
+            appositive = appositive or fragment
             said_again = previous is not None and mention.name == previous.name  # '..., statue first': an order
             if said_again and (nxt := next_significant(i - 1)) is not None and nxt[0] in _POSITIONS:
                 appositive = False
@@ -868,6 +908,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             memory["positive"] = mention
             closed_at["positive"] = i
             add_landmark(mention)
+
+        avoided_at = {"i": 0}  # where the last avoided landmark was read
 
         def add_landmark(mention: _Mention) -> None:
             role = st.role
@@ -1408,7 +1450,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()
                 wrong = memory["positive"]
                 j = i - 1
-                while j >= 0 and (tokens[j][1] in ("drop", "comma") or tokens[j][0] == "actually"):
+                while j >= 0 and (tokens[j][1] in ("drop", "comma") or tokens[j][0] in ("actually", "no")):
                     j -= 1
                 ahead = next((k for k in range(i + 1, len(tokens)) if tokens[k][0] in ".;!?"), len(tokens))
                 if wrong is not None and (j < 0 or tokens[j][0] in ".;!?") and wrong.sentence < sentences["read"] \
@@ -1825,9 +1867,10 @@ class RuleBasedExtractor(LandmarkExtractor):
         """Whether `mention` names `previous` again: with more words (its name holds previous's and its head is
         previous's: 'phone booth' after 'booth'), with a qualifier added to the same name, or word for word, as a
         speaker repeats a name while finding the next words ('the statue, the statue, yes the grey one')."""
-        words, earlier = mention.name.split(), previous.name.split()
-        if not set(earlier) <= set(words) or words[-1] != earlier[-1]:
-            return False
+        words = [_SAME_SIZE.get(w, w) for w in mention.name.split()]  # 'the big one, yeah the large fountain'
+        earlier = [_SAME_SIZE.get(w, w) for w in previous.name.split()]
+        if not set(earlier) <= set(words) or (words[-1] != earlier[-1] and words[:len(earlier)] != earlier):
+            return False  # (not 'the hay, the hay bale': a name said whole)
         return len(words) > len(earlier) or bool(mention.qualifier and not previous.qualifier) or (
             words == earlier and mention.qualifier == previous.qualifier)
 
@@ -1897,12 +1940,19 @@ class RuleBasedExtractor(LandmarkExtractor):
         pinned: list[_Mention] = []
         before_in_text: dict[int, list[_Mention]] = {}  # per clause, the landmarks of the last clause before it
         last: list[_Mention] = []
+        last_roles: list[str] = []  # the roles of the last step with landmarks
         for k, segment in enumerate(segments):
             for c in segment:
                 before_in_text[id(c)] = last
                 last = c.ordered() or last
             with_landmarks = [c for c in segment if c.phrases]
-            if k and segment[0].sentence and with_landmarks and all(
+            # '... the gate. But go via the cabin.'; not after a step that only says where to start ('Start at the
+            # bus stop. Via the signpost.'): what is passed comes after the start
+            after_start = bool(last_roles) and all(r == START for r in last_roles)
+            if with_landmarks:
+                last_roles = [r for c in with_landmarks for r, _ in c.phrases]
+            after_start = after_start and not any(c.refers for c in segment)  # '...; get me there via X'
+            if k and segment[0].sentence and with_landmarks and not after_start and all(
                     c.opener == "via" and not c.rel and all(r != GOAL for r, _ in c.phrases) for c in with_landmarks):
                 for c in with_landmarks:  # '... the gate. But go via the cabin.'
                     c.rel = "way"
