@@ -62,8 +62,10 @@ def env_and_task(small_park):
 def test_harness_refuses_training_seeds():
     with pytest.raises(ConfigError, match="training seed"):
         HarnessConfig(park_seed=12)
-    with pytest.raises(ConfigError, match="unknown methods"):
+    with pytest.raises(ConfigError, match="unknown navigation method"):
         HarnessConfig(methods=("nope",))
+    with pytest.raises(ConfigError, match="given twice"):
+        HarnessConfig(methods=("kiterunner", "kiterunner"))
 
 
 def test_registry_builds_every_method_and_refuses_unknown_ones():
@@ -72,6 +74,31 @@ def test_registry_builds_every_method_and_refuses_unknown_ones():
         make_policy("does-not-exist")
     with pytest.raises(ConfigError, match="cannot be overridden"):
         make_policy("gp-only", candidates="local_planner")
+
+
+def test_a_method_spec_sets_config_fields_so_a_run_can_compare_a_method_with_itself():
+    """name[field=value;...] builds the registered method with those fields (nested ones dotted; they win over
+    the harness-wide settings) and keeps the spec as its name; malformed specs are refused naming the problem."""
+    from kiterunner.navigation.registry import parse_method
+
+    assert parse_method("kiterunner") == ("kiterunner", {})
+    assert parse_method("gp-only[min_traversability=0.5; follower.arrive_m=2.5;sampler='ddim']") == (
+        "gp-only", {"min_traversability": 0.5, "follower": {"arrive_m": 2.5}, "sampler": "ddim"})
+    spec = "kiterunner[min_traversability=0.2;follower.arrive_m=2.5]"
+    policy = make_policy(spec, sampler="ddpm", min_traversability=0.5, follower={"view_m": 7.0})
+    cfg = policy.config
+    assert policy.name == spec and cfg.min_traversability == 0.2 and cfg.sampler == "ddpm"
+    assert cfg.follower.arrive_m == 2.5 and cfg.follower.view_m == 7.0
+    assert HarnessConfig(park_seed=1000, methods=("kiterunner", spec)).methods == ("kiterunner", spec)
+    for bad, why in (("kiterunner[", "not a name"), ("kiterunner[x]", "not field=value"),
+                     ("kiterunner[sampler=ddim]", "not a Python literal"), ("kiterunner[]", "sets no field"),
+                     ("kiterunner[seed=1;seed=2]", "twice"), ("nope[seed=1]", "unknown navigation method")):
+        with pytest.raises(ConfigError, match=why):
+            parse_method(bad)
+    with pytest.raises(ConfigError, match="no_such_field"):
+        make_policy("kiterunner[no_such_field=1]")
+    with pytest.raises(ConfigError, match="cannot be overridden"):
+        make_policy("gp-only[candidates='local_planner']")
 
 
 @pytest.mark.parametrize("name", policy_names())

@@ -79,11 +79,12 @@ class HarnessConfig:
         object.__setattr__(self, "methods", tuple(self.methods))
         if not self.methods:
             raise ConfigError("give at least one method")
-        from kiterunner.navigation.registry import policy_names
+        from kiterunner.navigation.registry import parse_method
 
-        unknown = [m for m in self.methods if m not in policy_names()]
-        if unknown:
-            raise ConfigError(f"unknown methods {unknown}: choose from {', '.join(policy_names())}")
+        for method in self.methods:
+            parse_method(method)  # an unknown name or a malformed spec raises, naming it
+        if len(set(self.methods)) != len(self.methods):
+            raise ConfigError(f"a method is given twice in {list(self.methods)}")
         for name in ("trials", "tasks", "workers"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:

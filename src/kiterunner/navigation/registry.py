@@ -1,8 +1,15 @@
 """Every navigation method by name: `make_policy(name, **config)` builds it, whatever it is, so the evaluation
-harness, the demo and the command line never branch on the method."""
+harness, the demo and the command line never branch on the method.
+
+A name may also set some of its method's config fields, `name[field=value;field=value]` (values are Python
+literals: numbers, True / False, None, quoted strings), so one run of the harness compares a method with itself
+under another setting, trial for trial (`kiterunner eval --methods 'kiterunner,kiterunner[plan_period_s=0.8]'`).
+A nested config's field is set as `follower.arrive_m=2.5`."""
 
 from __future__ import annotations
 
+import ast
+import re
 from typing import Callable
 
 from kiterunner.errors import ConfigError
@@ -68,10 +75,52 @@ def policy_names() -> list[str]:
     return list(POLICIES)
 
 
-def make_policy(name: str, **config) -> NavigationPolicy:
-    """The policy registered as `name`, configured by keyword arguments (its config's fields)."""
+_SPEC = re.compile(r"^([a-z0-9-]+)(?:\[(.*)\])?$", re.S)
+_FIELD = re.compile(r"^[a-z_][a-z0-9_]*(\.[a-z_][a-z0-9_]*)?$")
+
+
+def parse_method(spec: str) -> tuple[str, dict]:
+    """'name' or 'name[field=value;...]' -> (the registered name, the config fields it sets, nested ones as
+    {'follower': {'arrive_m': 2.5}}). ConfigError names what is wrong with a malformed spec."""
+    m = _SPEC.match(spec.strip()) if isinstance(spec, str) else None
+    if m is None:
+        raise ConfigError(f"method {spec!r} is not a name or name[field=value;...]")
+    name, body = m.group(1), m.group(2)
     if name not in POLICIES:
         raise ConfigError(f"unknown navigation method {name!r}: choose one of {', '.join(POLICIES)}")
-    policy = POLICIES[name][0](**config)
-    policy.name = name
+    fields: dict = {}
+    for item in ([] if body is None else [x for x in body.split(";") if x.strip()]):
+        key, eq, text = item.partition("=")
+        key = key.strip()
+        if not eq or not _FIELD.match(key):
+            raise ConfigError(f"method {spec!r}: {item.strip()!r} is not field=value")
+        try:
+            value = ast.literal_eval(text.strip())
+        except (ValueError, SyntaxError):
+            raise ConfigError(f"method {spec!r}: the value of {key} ({text.strip()!r}) is not a Python literal "
+                              "(a number, True, False, None or a quoted string)") from None
+        outer, _, inner = key.partition(".")
+        target = fields.setdefault(outer, {}) if inner else fields
+        if not isinstance(target, dict) or (inner or key) in target:
+            raise ConfigError(f"method {spec!r} sets {key} twice")
+        target[inner or key] = value
+    if body is not None and not fields:
+        raise ConfigError(f"method {spec!r} sets no field between its brackets")
+    return name, fields
+
+
+def make_policy(name: str, **config) -> NavigationPolicy:
+    """The policy registered as `name` (or a `name[field=value;...]` spec, whose fields win over `config`),
+    configured by keyword arguments (its config's fields); its `name` is the spec as given."""
+    base, fields = parse_method(name)
+    merged = dict(config)
+    for key, value in fields.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            value = {**merged[key], **value}
+        merged[key] = value
+    try:
+        policy = POLICIES[base][0](**merged)
+    except TypeError as e:  # an unknown field
+        raise ConfigError(f"method {name!r}: {e}") from None
+    policy.name = name.strip()
     return policy
