@@ -2102,3 +2102,46 @@ def test_eighteenth_round_constructions(parser, instruction, landmarks, avoid):
     instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # the faults a check looks for and the kit of a job name no place
+    ("Go to the red hut and look for any holes, then the tank.", ["red hut", "tank"], []),
+    ("Stop at the water tank and see if the lid is shut, then go to the bench.", ["water tank", "bench"], []),
+    # 'someone else' names no one's place; a person named after 'from' is met, nowhere
+    ("Go to the van. The white one - the grey one belongs to someone else, keep away from it.", ["white van"],
+     ["grey van"]),
+    ("Go to the gate and collect the spare rope from Priya, then bring it to the shed.", ["gate", "shed"], []),
+    # an intensifier of a state is no place to avoid
+    ("go to the bench then the hut. not near the slide its mad crowded", ["bench", "hut"], ["slide"]),
+    # stress without a comma
+    ("Go to the shed. Do not go near the statue under any circumstances.", ["shed"], ["statue"]),
+    ("Under no circumstances go near the tank. Go to the hut.", ["hut"], ["tank"]),  # guard
+    # a speaker introducing themself by where they work; where they are is still a place
+    ("Hi, it's Tom from the bus company. Please go to the shed and then the bench.", ["shed", "bench"], []),
+    ("Hi, I'm at the kiosk. Come to me, then go to the bench.", ["kiosk", "bench"], []),  # guard
+    # a surface's state told as a remark is no landmark
+    ("Go to the bench and wait at the kiosk. Stay on the tarmac path, the gravel's wet.", ["bench", "kiosk"], []),
+    ("Go to the hut. Keep off the lawn, the ground's soft there.", ["hut"], []),
+    # numbers after the items rank them; a numbered list after a time is still the list
+    ("bench (3), kiosk (1), shed (2)", ["kiosk", "shed", "bench"], []),
+    ("Collect the cones before 2. My list: (3) the slide, (1) the hut, (2) the gate.", ["hut", "gate", "slide"], []),
+    # 'in the reverse of that order' reverses the list before it, and a goal said after it stays last
+    ("Sensors are at the red hut, the bench and the slide. Visit them in the reverse of that order and finish at "
+     "the gate.", ["slide", "bench", "red hut", "gate"], []),
+    ("Visit the hut, the tank and the bench, in reverse order.", ["bench", "tank", "hut"], []),  # guard
+    # punctuation said aloud by dictation
+    ("go to the bench full stop then the kiosk full stop thanks", ["bench", "kiosk"], []),
+    # 'as you go' after an unknown verb says how, not where; after a landmark it is on the way
+    ("Drive past the red car and then the bench and film it all as you go.", ["red car", "bench"], []),
+    ("Go to the kiosk, then pass the hut as you go.", ["hut", "kiosk"], []),  # guard
+    # something of the whole park names no place
+    ("We're painting a picture of the park. Go to the kiosk.", ["kiosk"], []),
+    ("Go to the gate by the fence.", ["gate by the fence"], []),  # guard: the fence stays a place
+])
+def test_nineteenth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the nineteenth round's look at the tuning set's failures (batch 74, ids 7384-7582, a
+    new writer's realistic mix: self-introductions, dictation, remarks, numbered and reversed lists), tried on
+    sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

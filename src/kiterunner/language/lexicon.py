@@ -229,7 +229,9 @@ _cue("drop", None, "which means", "that means", "meaning", "which is to say", "o
      "for crying out loud", "too far", "gone too far", "way too far", "do me a favour",
      "do me a favor", "at any point", "at any time", "at all", "at any stage", "a quick look", "a quick visit",
      "a quick stop", "a short stop",
-     "a brief stop", "a look", "touch base", "do the needful", "a visit", "a call", "over yonder", "yonder")
+     "a brief stop", "a look", "touch base", "do the needful", "a visit", "a call", "over yonder", "yonder",
+     # round 19: stress without a comma before it ("don't go past the red post under any circumstances")
+     "under any circumstances", "whatever happens")
 
 VERB_ROLES: dict[str, int | None] = {}
 for _w in ("pass", "passes", "passed", "cross", "crossing", "crossed", "circle", "circling", "skirt", "skirting",
@@ -267,7 +269,8 @@ for _w in ("go", "goes", "going", "gone", "went", "head", "heading", "walk", "wa
            "ridden", "rolled", "moved", "headed", "travelled", "traveled", "returned", "continued", "followed",
            "grab", "grabbing", "fetch", "fetching", "collect", "collecting", "deliver", "delivering", "bringing",
            "carrying", "buying", "picking", "touch", "touching", "lost", "forgot", "pick up", "picking up",
-           "needs", "wants", "has to", "have to", "give", "gives", "giving"):
+           "needs", "wants", "has to", "have to", "give", "gives", "giving",
+           "belongs", "belong", "belonged"):  # round 19: 'the black one belongs to someone else'
     VERB_ROLES.setdefault(_w, None)
 
 DIRECTIONS = {"left", "right", "straight", "ahead", "forward", "forwards", "onward", "onwards", "backward",
@@ -300,7 +303,9 @@ FILLER = {"please", "kindly", "together", "just", "now", "also", "again", "still
           "roundabout", "clearing", "they're", "we're", "they've", "there're", "robot's", "free", "busy", "empty",
           "crowded", "quiet", "halfway", "midway", "already", "anyway", "anyhow", "sharpish", "pronto", "asap",
           # round 17: praise, which says how a landmark is liked, not how it looks ('the famous sculpture')
-          "famous", "lovely", "beautiful", "gorgeous", "wonderful"}
+          "famous", "lovely", "beautiful", "gorgeous", "wonderful",
+          # round 19: an intensifier of a state ('its mad busy')
+          "mad"}
 ARTICLES = {"the", "a", "an", "this", "that", "these", "those", "your", "my", "our", "their", "his", "its", "another",
             "each", "teh", "whichever", "any"}
 # Words that name no landmark on their own ('the path', 'the second left', 'the far end').
@@ -377,7 +382,9 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            "cashier", "groundskeeper", "gentleman", "lecturer", "volunteer", "assessor", "host", "receptionist",
            "porter",
            # round 17: the animals and trades of farm errands
-           "farrier", "sheepdog", "donkey", "donkeys", "goat", "ewes"}
+           "farrier", "sheepdog", "donkey", "donkeys", "goat", "ewes",
+           # round 19: 'someone else' (its head is 'else'), the scouts
+           "else", "scout", "scouts"}
 # Things carried, eaten or done, which name no place ('a photo at the statue', 'see the fish': where they are does).
 THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
@@ -405,7 +412,9 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           "whiteboard", "filter", "feeder", "item",
           # round 18: what a job checks, flashes or fills on an object (its lights, its seats, the planters by it)
           "lights", "headlights", "seats", "planters", "handset", "slot", "latch", "display", "cables",
-          "cable"}
+          "cable",
+          # round 19: faults a check looks for, a job's kit ('any holes or loose wire', 'the lid', 'his gear')
+          "hole", "holes", "wire", "lid", "gear", "pipe"}
 # Parts of an object: 'the roof of the cabin', 'the door of the shed' name the object.
 PARTS = {"roof", "roofs", "door", "doors", "wall", "walls", "window", "windows", "base", "foot", "porch", "steps",
          "corner", "front", "back", "top", "bottom"}
@@ -828,7 +837,11 @@ def _inverted_scene(match: re.Match) -> str:
 # order.') reverses it, as 'the other way round' does.
 _DO_REVERSED = re.compile(r"(?:^|(?<=[.;!?] ))((?:now |so |please |and |but )*(?:do|visit|take|go to|run|drive) "
                           r"(?:them|those|these|it|that|the list|that list|the lot)(?: all)?) (?:backwards?|in reverse"
-                          r"(?: order)?|in the opposite order|in reversed? order)(?:,? please)?(?=\s*[.!?]|\s*$)")
+                          r"(?: order)?|in the opposite order|in reversed? order|in the reverse order|"
+                          # round 19: 'in the reverse of that order', and a goal after it ('... and end at X')
+                          r"in the (?:reverse|opposite) of (?:that|this|the|my|our|your|the same) order)(?:,? please)?"
+                          r"(?P<then>(?=\s*[.!?]|\s*$)|,? and (?=(?:then )?(?:end|finish|stop|wait|come back|return|"
+                          r"park)\b))")
 
 
 def _copied_route(text: str) -> str:
@@ -926,7 +939,10 @@ _STATE_REMARK = re.compile(r"(?:(?<=[,;.!?] )|(?<=[\u2013\u2014] )|(?<= - ))(?:s
 
 def _state_remark(match: re.Match) -> str:
     words = set(match.group("what").split())
-    said = _catalogue_words() | set(PARK_NOUNS) | SURFACES | COLOUR_WORDS | SIZE_WORDS | {"one", "ones"}
+    said = _catalogue_words() | set(PARK_NOUNS) | COLOUR_WORDS | SIZE_WORDS | {"one", "ones"}
+    if words & SURFACES and not re.search(r"(?:wet|slippery|flooded|soft|muddy|icy|boggy|waterlogged|frozen)"
+                                          r"(?: there| today| now)?$", match.group(0)):
+        return match.group(0)  # round 19: "the gravel's muddy" is a remark, as "the ladder's loose" is
     return match.group(0) if words & said else ""
 
 
@@ -1062,8 +1078,11 @@ _PAREN = re.compile(r"\(([^()]*)\)")
 _NAMED_PERSON = re.compile(r"(?:\b(?P<title>Mr|Mrs|Ms|Dr|Prof)\.?\s+)?\b(?P<name>[A-Z][a-z]+)"
                            r"(?=\s+(?:at|by|near|beside|next to)\s+(?:the|a|an)\b)"
                            # 'wait for Lisa there': someone met, no place
-                           r"|(?:(?<=\bfor )|(?<=\bmeet )|(?<=\bfind ))(?P<met>[A-Z][a-z]+)"
+                           r"|(?:(?<=\bfor )|(?<=\bmeet )|(?<=\bfind )|(?<=\bfrom ))(?P<met>[A-Z][a-z]+)"
                            r"(?=\s+(?:there|here)\b|\s*[.,;!?]|$)")
+# Round 19: a speaker introducing themself by where they work ("Hi, it's Jen from the riding school") names no place
+_FROM_WORK = re.compile(r"\b((?:[Ii]t's|[Ii]t is|[Tt]his is|I'm|I am) (?!I\b)[A-Z][a-z]+(?: [A-Z][a-z]+)?) from "
+                        r"(?:the |our )?[^,.;!?\n]+")
 # 'Plan was X, then Y. Change of plan: Z.': what came before the new plan is dropped
 _NEW_PLAN = re.compile(r"^.*(?:^|[.;!?]\s*|,\s*but\s+)(?:(?:a |but )?change of plans?|(?:the |a |my |our )?new plan|"
                        r"plan change|(?:the |a )?different plan|plan b)\b\s*(?:is\b)?\s*[:,-]?\s*", re.DOTALL)
@@ -1096,7 +1115,7 @@ _NUMBERED = re.compile(r"(?:^|(?<=[\s:]))(?:\((?P<a>[1-9])\)|(?P<b>[1-9])[.):]|(
                        r"(?P<sep>\s*[,;\n]\s*|\s*\.\s+|\s+(?=\(?[1-9][.):]\s|(?i:wp)[1-9]\s*[=:]|(?i:step)\s+[1-9])|"
                        r"\s*$|(?=\.))")
 # 'the cabin is (3), the tank is (1)': the number after its item
-_NUMBER_AFTER = re.compile(r"(?:^|(?<=[,;:.]\s)|(?<=[,;]))\s*(?P<item>[A-Za-z][A-Za-z ]*?)\s+(?:is|=)\s*"
+_NUMBER_AFTER = re.compile(r"(?:^|(?<=[,;:.]\s)|(?<=[,;]))\s*(?P<item>[A-Za-z][A-Za-z ]*?)\s+(?:(?:is|=)\s*)?"
                            r"\((?P<n>[1-9])\)(?=\s*[,;.]|\s*$)")
 _WAYPOINT_LABEL = re.compile(r"(?i)\bwp[1-9]\s*[=:]\s*")
 _HOLD_AT_WAYPOINT = re.compile(r"(?i)\b(?:hold|stop|wait|end|finish|park)\s+(?:at\s+)?wp[1-9]\b")
@@ -1106,6 +1125,17 @@ def _by_numbers(text: str) -> str:
     text = _HOLD_AT_WAYPOINT.sub("", _NUMBER_AFTER.sub(lambda m: f" ({m.group('n')}) {m.group('item')}", text))
     found = list(_NUMBERED.finditer(text))
     numbers = [int(m.group("a") or m.group("b") or m.group("c") or m.group("d")) for m in found]
+    runs: list[list[int]] = []  # round 19: the numbered list is one unbroken run ('set out before 2. (2) X, (1) Y')
+    for k in range(len(found)):
+        if runs and found[runs[-1][-1]].end() == found[k].start():
+            runs[-1].append(k)
+        else:
+            runs.append([k])
+    listed = [r[j:] for r in runs for j in range(len(r) - 1)  # the longest tail of a run that is the list
+              if sorted(numbers[k] for k in r[j:]) == list(range(1, len(r) - j + 1))
+              and not any(sorted(numbers[k] for k in r[i:]) == list(range(1, len(r) - i + 1)) for i in range(j))]
+    if (len(runs) > 1 or len(listed[0] if listed else found) < len(found)) and len(listed) == 1:
+        found, numbers = [found[k] for k in listed[0]], [numbers[k] for k in listed[0]]
     if len(found) < 2 or sorted(numbers) != list(range(1, len(found) + 1)) or numbers == sorted(numbers) \
             or any(a.end() != b.start() for a, b in zip(found, found[1:])):
         return _WAYPOINT_LABEL.sub(" ", text)  # in order already: 'WP1=kiosk, WP2=gate' is 'kiosk, gate'
@@ -1391,6 +1421,9 @@ _TIMED = re.compile(r"(?:^|(?<=[.;,:] ))(?:(?i:at) )?(?P<h>\d{1,2})[:.](?P<m>\d{
 _READ_AS = [(re.compile(r"\bi'?d (?:prefer|rather|be happier|like it)(?: it)?(?: if)? you "
                         r"(?:stayed|kept|steered)\b"), "keep"),
             (re.compile(r"\bno stopping at\b"), "don't stop at"),
+            # round 19: punctuation said aloud by dictation ('go to the cabin full stop then the gate full stop')
+            (re.compile(r"(?<=[a-z]) (?:full ?stop|period)(?= (?:then|next|and|after|that's|that is|thanks|"
+                        r"thank|please|go|head|stop|finish|end)\b|\s*$)"), " ."),
             # round 14: the robot named between the verb and its way ('keep the robot away from X', 'make sure it
             # doesn't go near X'), and 'leave X alone', avoid as the plain phrasings do
             (re.compile(r"\b(keep|keeping) (?:the robot|the bot|the rover|yourself) ((?:well |far )?(?:away from|"
@@ -1570,10 +1603,11 @@ def clean_text(instruction: str) -> str:
     text = _HASH_NUMBER.sub(r"(\1)", instruction.replace("\u2019", "'").replace("\u2018", "'"))
     text = _ORDINAL_NUMBER.sub(lambda m: _ORDINAL_WORDS[m.group(1)], _formats(text))
     text = _chat_edits(_symbols(_json_like(_tables(text))))
-    text = _NAMED_PERSON.sub(_named_person, text)
+    text = _NAMED_PERSON.sub(_named_person, _FROM_WORK.sub(r"\1", text))
     text = _by_numbers(_unnickname(text))
     text = _by_ranks(_copied_route(_WHEN_SAID.sub(" ", _after_anyway(text.lower().replace("\u201c", '"')))))
-    text = _DO_REVERSED.sub(r"\1 , the other way round", _INVERTED_SCENE.sub(_inverted_scene, text))
+    text = _DO_REVERSED.sub(lambda m: m.group(1) + " , the other way round" + (" . then " if m.group("then") else ""),
+                            _INVERTED_SCENE.sub(_inverted_scene, text))
     text = _STATE_REMARK.sub(_state_remark, text)
     for pattern, repl in _READ_AS:
         text = pattern.sub(repl, text)

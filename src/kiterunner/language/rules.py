@@ -211,6 +211,15 @@
    'drive the route X, Y, Z' lists the route. In a negation's scope, a phrase naming no park object read past a
    comma after the avoided landmark, in the same sentence, is a remark ("stay away from X, the ground's soft
    there"), nothing to avoid.
+20. Also (the nineteenth round, on batch 74, a new writer's realistic mix): a speaker introducing themself by where
+   they work ("Hi, it's Jen from the riding school") names no place; the faults a check looks for and the kit of a
+   job (holes, wire, a lid, gear, a pipe), 'someone else', the scouts and a person named after 'from' name none;
+   'belongs' is a verb; 'mad busy' is a state; 'under any circumstances' without a comma stresses; a surface's
+   state told as a remark ("stay on the path, the gravel's muddy") names no landmark; numbers after the items ('phone booth (2), statue (1)') rank them, and a numbered list is the one
+   unbroken run of numbers that counts from one ('... before 2. (2) X, (1) Y, (3) Z'); 'visit them in the reverse
+   of that order and end at X' reverses the list before it and keeps X last; 'full stop' said aloud ends a
+   sentence; 'and record video as you go' after a landmark says how, not that the landmark is on the way; and
+   something of the whole park ('a calendar of the park') names no place.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
 """
@@ -337,6 +346,14 @@ def _plural(name: str, lexicon_words: set[str]) -> bool:
     """Whether a landmark phrase names several ('the hay bales'), by its last word's '-s' or '-es' plural."""
     last = name.split()[-1]
     return last.endswith("s") and (last[:-1] in lexicon_words or last[:-2] in lexicon_words)
+
+
+def _activity_before(tokens: list[tuple[str, str, int | None]], i: int) -> bool:
+    """Whether an unknown verb's words, after an 'and', come just before token i ('and record video as you go')."""
+    j = i - 1
+    while j >= 0 and tokens[j][1] in ("word", "drop"):
+        j -= 1
+    return j >= 0 and j < i - 1 and tokens[j][1] == "and" and tokens[j + 1][1] == "word"
 
 
 def _is_thing(word: str) -> bool:
@@ -757,6 +774,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                 name, qualifier = self._split(words)
                 head = self._head(name)
             part = name.index("of") if "of" in name[1:-1] else 0
+            if part and all(w in GENERIC or w in ARTICLES for w in name[part + 1:]) and not qualifier \
+                    and not any(w in GENERIC or w in self._lexicon_words or w in PARK_NOUNS for w in name[:part]):
+                return  # round 19: 'the Friends of the Park', 'a calendar of the park': of the whole park, no place
             if part and all(w in GENERIC or w in ORDINALS or w in PARTS or _is_thing(w) for w in name[:part]) \
                     and any(w not in GENERIC and w not in ARTICLES for w in name[part + 1:]):
                 name, qualifier = self._split([w for w in name[part + 1:] if w not in ARTICLES] + qualifier)
@@ -1522,6 +1542,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     c.phrases for c in segments[-2]) and any(c.phrases for c in segments[-3]):
                 close_np()  # 'Head to the fountain. Go past the statue; it's on the way.': before the fountain
                 next(c for c in reversed(segments[-2]) if c.phrases).rel = "way"
+            elif kind == "way" and text.startswith("as you") and clause().phrases and _activity_before(tokens, i) \
+                    and (next_significant(i) is None or next_significant(i)[1] == "hard"):
+                close_np()  # round 19: '... then the white car and record video as you go': how, not where
             elif kind == "way" and text.startswith("as you") and (st.neg or st.offneg):
                 close_np()  # 'stay away from the fountain as you go to the kiosk': the negation ends there
                 st.neg, st.offneg = None, False
