@@ -2145,3 +2145,44 @@ def test_nineteenth_round_constructions(parser, instruction, landmarks, avoid):
     sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # a forwarded message's sender is a person
+    ("Forwarded from Tomas: 'go to the bench and then the shed.'", ["bench", "shed"], []),
+    # a ticket's summary of the fault, restated by the request
+    ("Job 48 - kiosk window smashed. Go to the kiosk, then the gate.", ["kiosk", "gate"], []),
+    # a part read or checked on a landmark, and a landmark reported as done
+    ("Morning checks: storage tank level, then the signpost, then bench hinges.", ["storage tank", "signpost", "bench"],
+     []),
+    ("Update: fountain done. Now the hut and then the bench.", ["hut", "bench"], []),
+    # 'the shed thing, the green one'
+    ("first the kiosk, then the shed thing, the green one", ["kiosk", "green shed"], []),
+    # 'the bigger of the two'
+    ("Head to the hut, the bigger of the two, then the gate.", ["bigger hut", "gate"], []),
+    # a hesitation before 'no' corrects the stop
+    ("Go to the statue. Um, no, go to the kiosk.", ["kiosk"], []),
+    # 'shelter' as a verb
+    ("Drop the box at the kiosk and then shelter inside the wooden hut.", ["kiosk", "wooden hut"], []),
+    # what someone is told is a message
+    ("Tell the guard at the black gate that the fountain is broken, then go to the shed.", ["black gate", "shed"], []),
+    # a couple and a dog are not places; a garden fork is a tool
+    ("Take the flask to the bench, the couple's spaniel needs water.", ["bench"], []),
+    ("Bring the hay fork from the shed to the hay bale.", ["shed", "hay bale"], []),
+    # guards: a name at a message's head, a summary whose place is named only there, a restated 'thing', 'fork'
+    # and 'shelter' as before, and 'Will' opening a question
+    ("Staff rota: Ines takes over at noon. Robot, do your usual loop: shed, bench, gate.", ["shed", "bench", "gate"],
+     []),  # guard
+    ("Ticket 9: graffiti on the bench. Photograph it, then go to the gate.", ["bench", "gate"], []),  # guard
+    ("that red hut thing, the shed, then the gate", ["red shed", "gate"], []),  # guard
+    ("Go to the signpost at the fork.", ["signpost"], []),  # guard
+    ("Take the tarp to the gate, then wait in the shelter by the kiosk.", ["gate", "shelter by the kiosk"],
+     []),  # guard
+    ("Go to the hut. Will you then go to the bench?", ["hut", "bench"], []),  # guard
+])
+def test_twentieth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the twentieth round's look at the tuning set's failures (batch 75, ids 7583-7782, a
+    new writer's mix: forwarded messages, tickets, checklists, changes of mind), tried on sentences in no
+    instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

@@ -62,7 +62,9 @@ _cue("correct", None, "no wait", "no , wait", "wait , no", "wait no", "i mean", 
      "or rather", "or better", "actually , make it", "actually make it", "no , make it", "no make it",
      "or make it", "i misspoke", "sorry , i misspoke", "i've got that wrong", "i got that wrong", "got that wrong",
      "hold on , i've got that wrong", "my bad",
-     "change that to", "change it to", "change this to")  # 'red cabin then green tank. hmm no, change that to ...'
+     "change that to", "change it to", "change this to",  # 'red cabin then green tank. hmm no, change that to ...'
+     # round 20: a hesitation before 'no' ('Go to the cabin. Hmm no, go to the gateway.')
+     "hmm no", "hmm , no", "hm no", "hm , no", "um no", "um , no", "uh no", "uh , no", "er no", "er , no")
 _cue("after", None, "after", "once", "when", "as soon as", "having", "whenever", "right after", "just after",
      "preceded by", "not before", "but not before", "not until", "but not until", "not till", "on arrival at",
      "upon arrival at", "on arriving at", "upon arriving at", "upon reaching", "on reaching",
@@ -384,7 +386,9 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            # round 17: the animals and trades of farm errands
            "farrier", "sheepdog", "donkey", "donkeys", "goat", "ewes",
            # round 19: 'someone else' (its head is 'else'), the scouts
-           "else", "scout", "scouts"}
+           "else", "scout", "scouts",
+           # round 20: a couple met at a place, and dog breeds ('the farmer's collie')
+           "couple", "couples", "collie", "collies", "spaniel", "terrier", "labrador", "puppy", "puppies"}
 # Things carried, eaten or done, which name no place ('a photo at the statue', 'see the fish': where they are does).
 THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
@@ -414,7 +418,9 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           "lights", "headlights", "seats", "planters", "handset", "slot", "latch", "display", "cables",
           "cable",
           # round 19: faults a check looks for, a job's kit ('any holes or loose wire', 'the lid', 'his gear')
-          "hole", "holes", "wire", "lid", "gear", "pipe"}
+          "hole", "holes", "wire", "lid", "gear", "pipe",
+          # round 20: hand tools carried on farm and park jobs ('the hay fork from the hut', 'a shovel')
+          "pitchfork", "pitchforks", "shovel", "spade", "crowbar", "wheelbarrow", "broom", "hose"}
 # Parts of an object: 'the roof of the cabin', 'the door of the shed' name the object.
 PARTS = {"roof", "roofs", "door", "doors", "wall", "walls", "window", "windows", "base", "foot", "porch", "steps",
          "corner", "front", "back", "top", "bottom"}
@@ -946,6 +952,62 @@ def _state_remark(match: re.Match) -> str:
     return match.group(0) if words & said else ""
 
 
+# Round 20: a ticket's or job card's summary of the fault ('Ticket 3390, 15:20: cistern overflow.', 'Job 12 - shed door
+# jammed.') reports what is wrong; the request follows it. The summary is dropped when it asks nothing itself and a
+# later sentence names a place and every place of the summary.
+_TICKET = re.compile(r"(?:^|(?<=[.!?] ))(?P<label>(?:ticket|job|job card|fault|incident|work order)\b[^.!?]*?"
+                     r"(?:\s[-\u2013\u2014]\s|:\s))(?P<summary>[^.!?]+)[.!?]\s+(?=\S)")
+_ASKS = {"go", "head", "take", "bring", "visit", "check", "drive", "walk", "move", "please", "then", "stop", "pick",
+         "collect", "deliver", "meet", "wait", "avoid", "start", "finish", "return", "come", "get", "fetch", "you",
+         "first", "route", "look", "inspect", "don't", "do", "not", "never", "via", "pass", "skip", "end"}
+
+
+def _ticket(match: re.Match) -> str:
+    words = set(re.findall(r"[a-z']+", match.group("summary")))
+    later = set(re.findall(r"[a-z]+", match.string[match.end():]))
+    if words & _ASKS or not later & _heads() or not words & _heads() <= later:
+        return match.group(0)  # a request, or a place named only there ('graffiti on the statue. Photograph it.')
+    return match.group("label").rstrip(" :-\u2013\u2014") + " . "
+
+
+# Round 20: a part read or checked on a landmark ('water tank gauge', 'hay bale count', 'gate padlock', 'the tank
+# level'), said as the last word of a list item, stands for the landmark itself
+_CHECKED_PART = re.compile(r"\b(?P<head>[a-z]+) (?:gauges?|counts?|padlocks?|locks?|levels?|readings?|meters?|"
+                           r"hinges?|latch|latches|valves?)(?=\s*(?:[,;.!?:]|$)|\s+(?:and|then|done)\b)")
+# Round 20: 'Reminder: gate locks done.': a landmark reported as done, in a sentence of its own, is off the list
+_REPORTED_DONE = re.compile(r"(?:^|(?<=[.!?:;] ))(?:the )?(?P<np>[a-z]+(?: [a-z]+){0,2}) (?:all |now |already )?"
+                            r"(?:done|finished|sorted|fixed|completed?)\s*(?=[.;!]|$)")
+# Round 20: 'the cabin thing, the red one': a catalogue head followed by 'thing' is that landmark ('the booth thing,
+# the kiosk' is left to the restatement)
+_HEAD_THING = re.compile(r"\b(?P<head>[a-z]+) (?:thing|thingy|thingie)\b(?! (?:that|which|with|where|by|near|at)\b)")
+# Round 20: 'the cabin, the smaller of the two': the comparative describes the landmark before it
+_OF_THE_TWO = re.compile(r"\b(?P<np>(?:the|a) (?:[a-z]+ )?(?P<head>[a-z]+)),? the (?P<adj>(?:small|larg|bigg|tall|"
+                         r"short|old|new|near|clos|far|wid|narrow|high|low)[a-z]*er) of the (?:two|three|pair)"
+                         r"(?: of them)?\b")
+# Round 20: 'then shelter in the large cabin': 'shelter' before where, after a connective, is a verb (wait)
+_SHELTER_VERB = re.compile(r"\b(?P<c>then|and|to|please|so) shelter(?= (?:in|inside|under|at|by|behind|beside)\b)")
+# Round 20: 'the hay fork', 'a garden fork': a tool (a 'fork' alone is where a path splits)
+_TOOL_FORK = re.compile(r"\b(?:hay|garden|digging|pitch|muck) fork(s?)\b")
+# Round 20: 'tell the ranger at the gate that the slide is broken': what is told is a message, not a request
+_TOLD_THAT = re.compile(r"\b(?P<told>(?:tell|remind|warn|inform|let) (?:the |a |my |our )?[a-z]+(?: know)?"
+                        r"(?: (?:at|by|near|in) (?:the|a) [a-z]+(?: [a-z]+)?)?) that [^,.;!?]*")
+
+
+def _round20(text: str) -> str:
+    heads = _heads()
+    text = _TICKET.sub(_ticket, text)
+    text = _CHECKED_PART.sub(lambda m: m.group("head") if m.group("head") in heads else m.group(0), text)
+    text = _REPORTED_DONE.sub(lambda m: "" if set(m.group("np").split()) <= _catalogue_words() | COLOUR_WORDS
+                              | SIZE_WORDS and m.group("np").split()[-1] in heads else m.group(0), text)
+    text = _HEAD_THING.sub(lambda m: m.group("head") if m.group("head") in heads and not re.match(
+        r",? (?:the|a) (?:[a-z]+ ){0,2}(?!one\b)[a-z]+(?=\s*[,.;!?]|\s+(?:then|and)\b|$)", m.string[m.end():])
+        else m.group(0), text)
+    text = _OF_THE_TWO.sub(lambda m: m.group("np").split()[0] + " " + m.group("adj") + " " + " ".join(
+        m.group("np").split()[1:]) if m.group("head") in heads else m.group(0), text)
+    text = _SHELTER_VERB.sub(r"\g<c> wait", _TOOL_FORK.sub(r"pitchfork\1", text))
+    return _TOLD_THAT.sub(r"\g<told>", text)
+
+
 def _glossed_nicknames(text: str) -> str:
     """Each glossed nickname replaced by its object, its gloss dropped."""
     aliases: dict[str, str] = {}
@@ -1079,7 +1141,10 @@ _NAMED_PERSON = re.compile(r"(?:\b(?P<title>Mr|Mrs|Ms|Dr|Prof)\.?\s+)?\b(?P<name
                            r"(?=\s+(?:at|by|near|beside|next to)\s+(?:the|a|an)\b)"
                            # 'wait for Lisa there': someone met, no place
                            r"|(?:(?<=\bfor )|(?<=\bmeet )|(?<=\bfind )|(?<=\bfrom ))(?P<met>[A-Z][a-z]+)"
-                           r"(?=\s+(?:there|here)\b|\s*[.,;!?]|$)")
+                           r"(?=\s+(?:there|here)\b|\s*[.,;!?:]|$)"
+                           # round 20: 'Colin will bring the feed', 'Ines takes over at 4': a name doing something
+                           r"|\b(?P<doer>[A-Z][a-z]+)(?=\s+(?:there\s+)?(?:will|'ll|takes|has|says|said|knows|wants|"
+                           r"needs|brings|gives|can|is bringing|is waiting|is expecting)\b)")
 # Round 19: a speaker introducing themself by where they work ("Hi, it's Jen from the riding school") names no place
 _FROM_WORK = re.compile(r"\b((?:[Ii]t's|[Ii]t is|[Tt]his is|I'm|I am) (?!I\b)[A-Z][a-z]+(?: [A-Z][a-z]+)?) from "
                         r"(?:the |our )?[^,.;!?\n]+")
@@ -1389,9 +1454,11 @@ def _named_person(match: re.Match) -> str:
     before = match.string[:match.start()].rstrip()
     sentence_start = not before or before[-1] in ".!?:;\n"
     words = _catalogue_words() | {w for n in PARK_NOUNS for w in n.split()}
-    name = match.group("name") or match.group("met")
+    name = match.group("name") or match.group("met") or match.group("doer")
+    if match.group("doer") and (name.lower() in FILLER or sentence_start and name.lower() in english_words()):
+        return match.group(0)  # 'Bench has a wobble': a word, not a name, opens the sentence
     if name.lower() in words | COLOUR_WORDS | SIZE_WORDS or (
-            sentence_start and not match.group("title")):
+            sentence_start and not match.group("title") and not match.group("doer")):
         return match.group(0)  # 'Stop at the kiosk', 'the Kiosk at the gate': no one's name
     return "the person"
 
@@ -1608,7 +1675,7 @@ def clean_text(instruction: str) -> str:
     text = _by_ranks(_copied_route(_WHEN_SAID.sub(" ", _after_anyway(text.lower().replace("\u201c", '"')))))
     text = _DO_REVERSED.sub(lambda m: m.group(1) + " , the other way round" + (" . then " if m.group("then") else ""),
                             _INVERTED_SCENE.sub(_inverted_scene, text))
-    text = _STATE_REMARK.sub(_state_remark, text)
+    text = _round20(_STATE_REMARK.sub(_state_remark, text))
     for pattern, repl in _READ_AS:
         text = pattern.sub(repl, text)
     text = _WILL_DO.sub(r"\1 instead", _SHOULD_IF.sub(r"if \1is", text))

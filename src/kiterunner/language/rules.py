@@ -220,6 +220,16 @@
    of that order and end at X' reverses the list before it and keeps X last; 'full stop' said aloud ends a
    sentence; 'and record video as you go' after a landmark says how, not that the landmark is on the way; and
    something of the whole park ('a calendar of the park') names no place.
+21. Also (the twentieth round, on batch 75, a new writer's mix of tickets, checklists, forwarded messages and
+   changes of mind): the sender of a forwarded message ('Forwarded from Anja:') and a name doing something ('Ines
+   takes over at 4', 'Colin will bring the feed') are people; a ticket's or job card's summary of the fault ('Ticket
+   3390, 15:20: cistern overflow.') is dropped when it asks nothing and the request after it names its places
+   again; a part read or checked on a landmark ('water tank gauge', 'gate padlock', 'the tank level') stands for
+   the landmark; a landmark reported done in a sentence of its own ('gate locks done.') is off the list; 'the cabin
+   thing, the red one' is the red cabin; 'the cabin, the smaller of the two' is the smaller cabin; 'hmm no' or 'um,
+   no' corrects the stop before it; 'then shelter in the cabin' is a verb; what someone is told ('tell the ranger
+   that the slide is broken') is a message, not a request; a couple and dog breeds are no places, and hand tools
+   (a hay fork, a shovel, a crowbar) are things.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
 """
