@@ -2175,7 +2175,7 @@ def test_nineteenth_round_constructions(parser, instruction, landmarks, avoid):
      []),  # guard
     ("Ticket 9: graffiti on the bench. Photograph it, then go to the gate.", ["bench", "gate"], []),  # guard
     ("that red hut thing, the shed, then the gate", ["red shed", "gate"], []),  # guard
-    ("Go to the signpost at the fork.", ["signpost"], []),  # guard
+    ("Go to the signpost at the fork.", ["signpost at the fork"], []),  # guard (round 21: the fork places it)
     ("Take the tarp to the gate, then wait in the shelter by the kiosk.", ["gate", "shelter by the kiosk"],
      []),  # guard
     ("Go to the hut. Will you then go to the bench?", ["hut", "bench"], []),  # guard
@@ -2184,5 +2184,34 @@ def test_twentieth_round_constructions(parser, instruction, landmarks, avoid):
     """Constructions found by the twentieth round's look at the tuning set's failures (batch 75, ids 7583-7782, a
     new writer's mix: forwarded messages, tickets, checklists, changes of mind), tried on sentences in no
     instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # a clause after a comma telling what goes on with a thing or a person there is why, not a stop
+    ("Go to the hut, the key is under the mat.", ["hut"], []),
+    ("Stop at the green bench, the van is coming down the path soon.", ["green bench"], []),
+    ("Wait by the kiosk, the gardener forgot his gloves on the gate.", ["kiosk"], []),
+    ("Go to the hut, the bench is behind it, then go to the gate.", ["hut", "gate"], []),
+    # a point of the way after 'at the' places the landmark before it
+    ("Go to the bench at the crossroads.", ["bench at the crossroads"], []),
+    ("Stop at the bin at the bend, then the hut.", ["bin at the bend", "hut"], []),
+    # what a carried thing is for, what a check looks for, what to meet with
+    ("Carry the flyers for the book sale to the gate, then the hut.", ["gate", "hut"], []),
+    ("chek the sttaue for moss", ["statue"], []),
+    ("Can you check the benhc for wasps", ["bench"], []),
+    ("Meet us there with the bunting.", [], []),
+    # guards: a placing clause after a comma, a description, a fork before the way, a hay fork, a person looked for
+    ("Go to the hut, the bench is next.", ["hut", "bench"], []),  # guard
+    ("Go to the statue, the tall one.", ["tall statue"], []),  # guard
+    ("At the fork, go left to the hut.", ["hut"], []),  # guard
+    ("Bring the hay fork to the hut.", ["hut"], []),  # guard
+    ("Check the hut for the ranger", ["hut"], []),  # guard
+    ("Look for the tank", ["tank"], []),  # guard
+])
+def test_twenty_first_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the twenty-first round's look at the tuning set's failures (batch 76, ids 7783-7981,
+    an ordinary week of a park's users), tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

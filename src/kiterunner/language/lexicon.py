@@ -554,7 +554,7 @@ _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "throu
               "danach": "then", "zuerst": "first",
               # texting without vowels ('gt 2 th fntn'); French 'va d'abord au', 'à la'
               "th": "the", "gt": "get", "t": "to", "avd": "avoid", "chk": "check", "cn": "can", "ty": "",
-              "va": "go", "d'abord": "first", "au": "to the", "aux": "to the", "à": "to"}
+              "chek": "check", "va": "go", "d'abord": "first", "au": "to the", "aux": "to the", "à": "to"}
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
 # a chat edit: '... the kiosk\n*fountain', 'EDIT: the black gate', 'nvm, the cabin' correct what came before
 _EDIT_LABEL = re.compile(r"(?i)\bedit(?: \d)?:\s*(?=(?:no,? )?(?:the|a)\b)|\b(?:actually )?nvm,?\s*(?=the\b)")

@@ -230,6 +230,13 @@
    no' corrects the stop before it; 'then shelter in the cabin' is a verb; what someone is told ('tell the ranger
    that the slide is broken') is a message, not a request; a couple and dog breeds are no places, and hand tools
    (a hay fork, a shovel, a crowbar) are things.
+22. Also (the twenty-first round, on batch 76, an ordinary week of a park's users): a clause after a comma that
+   tells what goes on with a thing or a person ('go to the hut, the key is under the mat', '..., the tractor is
+   coming through', '..., the driver forgot his keys on the bench') is why, not a stop, until a 'then' or 'and'
+   takes the route up again; a point of the way that is filler on its own ('at the fork, turn left') places a
+   landmark named just before it ('the signpost at the fork', 'the sign at the crossroads'); what a carried thing
+   is for ('take the leaflets for the summer fair to ...'), what a check looks for ('chek the fountain for
+   leaves') and what to meet someone there with ('meet me there with the shopping') are no places.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
 """
@@ -307,6 +314,9 @@ _POSSESSIVES = {"my", "our", "his", "her", "their"}
 _THINKING = {"think", "guess", "reckon", "believe", "suppose"}  # 'I think I left it by the gate': the story told
 _LEFT_VERBS = {"left", "dropped", "forgot", "lost", "misplaced", "blew"}  # 'I left my keys on the bench'
 # past tenses that tell what happened to a thing ('the signpost blew down'), never a name's words
+# Points of the way that are FILLER on their own ('at the fork, turn left') but place a landmark after it.
+_CHECK_VERBS = {"check", "inspect", "search", "examine", "scan"}  # 'check the bench for litter': what is looked for
+_WAY_POINTS = {"fork", "bend", "crossroads", "roundabout", "clearing"}
 _STORY_VERBS = {"blew", "broke", "fell", "drove", "gave", "knocked", "took", "came", "went", "ran", "saw", "stood",
                 "got", "built", "grew", "threw", "burnt", "burned", "collapsed", "crashed", "toppled", "flooded",
                 "stopped", "started", "happened", "used"}
@@ -517,6 +527,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     and out[k - 1][1] in ("and", "comma", "hard") \
                     and not (k + 2 < len(out) and out[k + 2][0] in ("is", "was", "will")):  # ('fountain it is')
                 out[k] = (out[k][0], "verb", None)  # '... and bin them at the bus stop': a noun used as a verb
+            elif out[k][0] in _WAY_POINTS and out[k][1] == "drop" and k > 2 and out[k - 1][0] == "the" \
+                    and out[k - 2][0] in ("at", "by", "near") and out[k - 3][1] == "noun":
+                out[k] = (out[k][0], "word", None)  # 'the signpost at the fork': where on the way it stands
             elif out[k][0] == "sorry" and out[k - 1][1] == "noun" and out[k + 1][1] == "det":
                 out[k] = ("sorry", "correct", None)  # 'go to the solar panel sorry the solar array': a correction
             elif out[k][0] in ("halfway", "midway") and out[k + 1][0] == "between" \
@@ -530,6 +543,20 @@ class RuleBasedExtractor(LandmarkExtractor):
             if word.endswith("'s") and len(word) > 3 and nxt[1] == "word" and nxt[0].endswith("ing") \
                     and word[:-2] not in self._lexicon_words:
                 out[k:k + 1] = [(word[:-2], self._word_kind(word[:-2]), None), ("is", "verb", None)]  # 'he's fixing'
+        for k in range(3, len(out)):
+            if not ((out[k][0] == "for" and out[k - 2][1] == "det" and (
+                    (out[k - 1][1] == "word" and out[k - 3][0] in GIVE_VERBS | THING_VERBS | {"carry", "take"})
+                    or (out[k - 1][1] == "noun" and out[k - 3][0] in _CHECK_VERBS)))
+                    or (out[k][0] == "with" and out[k - 1][0] in ("there", "here")
+                        and out[k - 2][0] in _OBJECT_PRONOUNS)):
+                continue
+            j = k + 1 + (k + 1 < len(out) and out[k + 1][1] == "det")
+            while j < len(out) and out[j][1] == "word" and out[j][0] not in self._lexicon_words:
+                j += 1
+            if j > k + 1 and out[j - 1][1] == "word" and (j == len(out) or out[j][1] in ("comma", "hard", "prep")):
+                # 'take the leaflets for the summer fair to ...', 'check the bench for leaves', 'meet me there with
+                # the shopping': what a thing is for, what to look for, what to bring; no place
+                out[k:j] = [(t[0], "drop", None) for t in out[k:j]]
         end = len(out) - 1 - (bool(out) and out[-1][0] in ".!")
         while end > 2 and (out[end][1] == "drop" or out[end][0] == "please") \
                 and out[end][0] not in ("backwards", "backward"):
@@ -733,7 +760,7 @@ class RuleBasedExtractor(LandmarkExtractor):
         plan_b = {"on": False}  # in a sentence giving a fallback ('if it is busy, go to the fountain instead')
         # where the people a story sentence is about are ('the kids are at the slide ... meet them there')
         # 'left': the story tells where something was left ('I dropped my gloves by the bin'), kept whole to fetch
-        story: dict[str, bool | _Mention | None] = {"on": False, "people_at": None, "left": False}
+        story: dict[str, bool | _Mention | None] = {"on": False, "people_at": None, "left": False, "mid": False}
         # the first thing a story left somewhere ('I left my thermos at the hut - silver, with a dent'): a later
         # 'fetch it' / 'get them' fetches it, whatever the story said after it
         left_thing: dict[str, _Mention | None] = {"thing": None}
@@ -1142,6 +1169,18 @@ class RuleBasedExtractor(LandmarkExtractor):
                         return nxt in _STORY_VERBS or (nxt.endswith("ed") and len(nxt) > 4)
             return False
 
+        def state_told(i: int) -> bool:
+            """Whether the clause opened at token i (a determiner) tells what is going on with a thing or a person:
+            'the key is under the mat', 'the tractor is coming through', 'the lads are playing by the bench'."""
+            k = i + 1
+            while k < len(tokens) and k <= i + 4 and tokens[k][1] in ("word", "noun"):
+                k += 1
+            if not (i + 1 < k < len(tokens) - 1 and tokens[k][0] in ("is", "are")):
+                return False
+            nxt = tokens[k + 1]
+            return (nxt[0].endswith("ing") and len(nxt[0]) > 4 and nxt[1] in ("word", "verb")) \
+                or (nxt[0] in _RELATIONS and nxt[0] not in ("of", "to", "at"))
+
         def imperative_at(i: int) -> bool:
             """Whether the verb at token i has no subject: a comma, 'and' or 'but' before it ('so', 'now' aside)."""
             j = i - 1
@@ -1207,7 +1246,7 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()  # a fallback ends with its sentence
                 sentences["read"] += 1
                 sentences["bidden"], sentences["start"] = self._bids(tokens, i + 1), i + 1
-                plan_b["on"] = story["on"] = False
+                plan_b["on"] = story["on"] = story["mid"] = False
             elif text == "instead" and plan_b["on"] and i + 1 < len(tokens) and (
                     tokens[i + 1][1] == "comma" or tokens[i + 1][0] in ("then", "and")):
                 close_np()  # '..., if it is closed, the green kiosk instead, then the bus stop': the route goes on
@@ -1218,6 +1257,16 @@ class RuleBasedExtractor(LandmarkExtractor):
                 # ('We had a picnic there and I think I left my sunglasses at the signpost')
                 ends = next((k for k in range(i, len(tokens)) if tokens[k][0] in ".;!?"), len(tokens))
                 story["left"] = any(t[0] in _LEFT_VERBS for t in tokens[i:ends])
+            elif i > 2 and tokens[i - 1][1] == "comma" and kind == "det" and not (st.neg or plan_b["on"]) \
+                    and any(m.sentence == sentences["read"] for segment in segments for c in segment
+                            for _, m in c.phrases) and (story_ahead(i) or state_told(i)):
+                close_np()  # 'Go to the hut, the key is under the mat': why, told after the stop; not the route
+                st.existential = story["on"] = story["mid"] = True
+                story["left"] = False
+            elif story["mid"] and story["on"] and kind in ("hard", "next", "and", "after", "before") \
+                    and text not in ".;!?" and tokens[i - 1][1] in ("comma", "and", "hard"):
+                close_np()  # '..., the bench is behind it, then the gate': the route goes on
+                story["on"] = story["mid"] = st.existential = False
             elif story["on"] and kind in ("verb", "way") and imperative_at(i):
                 close_np()
                 story["on"] = st.existential = False  # '..., so go there first': the request begins
