@@ -2215,3 +2215,22 @@ def test_twenty_first_round_constructions(parser, instruction, landmarks, avoid)
     an ordinary week of a park's users), tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # a sentence telling where a thing is, then 'fetch it': the thing is fetched from there
+    ("My scarf is on the red bench. Fetch it and take it to the hut.", ["scarf on the red bench", "hut"], []),
+    # a body part a story hurts, a drill a crew runs: no places
+    ("im at the bench near the hut, hurt my ankle. come to me", ["bench near the hut"], []),
+    ("Keep away from the tank, they use it for the fire drill.", [], ["tank"]),
+    # guards: a landmark placed by another, a thing with no park object, a picnic placed, a list of errands
+    ("The kiosk is by the gate. Go there.", ["kiosk by the gate"], []),  # guard
+    ("The keys are under the mat. Go to the hut.", ["hut"], []),  # guard
+    ("Our lunch is at the table by the slide. Bring the bag from the car.", ["car", "table by the slide"], []),  # guard
+    ("Drop the magazines at the hut, and the leaflets to the gate.", ["hut", "gate"], []),  # guard
+])
+def test_twenty_second_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the twenty-second round's look at the tuning set's failures (batch 77, ids 7982-8181,
+    a new writer's realistic mix), tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

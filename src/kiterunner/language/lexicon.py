@@ -341,7 +341,9 @@ NO_PLACES = {"day", "time", "while", "moment", "minute", "trip", "journey", "wal
 # Errands and events named by what is done: a phrase headed by one is the event, whatever object it names ('cabin
 # inspection', 'hay delivery', 'evening bin run'); where it happens is its qualifier's ('the check at the gate')
 EVENTS = {"inspection", "inspections", "delivery", "deliveries", "check", "checks", "run", "dance", "rush", "sleep",
-          "schedule", "set-up", "setup", "clean-up", "cleanup"}
+          "schedule", "set-up", "setup", "clean-up", "cleanup",
+          # round 22: what a crew rehearses or tries out ('the smoke test', 'a fire drill')
+          "drill", "drills"}
 # Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
@@ -420,7 +422,10 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           # round 19: faults a check looks for, a job's kit ('any holes or loose wire', 'the lid', 'his gear')
           "hole", "holes", "wire", "lid", "gear", "pipe",
           # round 20: hand tools carried on farm and park jobs ('the hay fork from the hut', 'a shovel')
-          "pitchfork", "pitchforks", "shovel", "spade", "crowbar", "wheelbarrow", "broom", "hose"}
+          "pitchfork", "pitchforks", "shovel", "spade", "crowbar", "wheelbarrow", "broom", "hose",
+          # round 22: what an errand buys, hands out or puts down, and the body's parts a story hurts
+          "pretzel", "pretzels", "magazine", "magazines", "newspapers",
+          "ankle", "ankles", "knee", "wrist", "vest"}
 # Parts of an object: 'the roof of the cabin', 'the door of the shed' name the object.
 PARTS = {"roof", "roofs", "door", "doors", "wall", "walls", "window", "windows", "base", "foot", "porch", "steps",
          "corner", "front", "back", "top", "bottom"}

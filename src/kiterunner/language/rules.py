@@ -237,6 +237,10 @@
    landmark named just before it ('the signpost at the fork', 'the sign at the crossroads'); what a carried thing
    is for ('take the leaflets for the summer fair to ...'), what a check looks for ('chek the fountain for
    leaves') and what to meet someone there with ('meet me there with the shopping') are no places.
+23. Also (the twenty-second round, on batch 77, a new writer's realistic mix): a sentence that only tells where a
+   thing is ('My coat is in the blue car.'), with a later 'bring it' / 'fetch it', is a story of a thing left
+   there, fetched with its place ('coat in the blue car'); a hurt ankle or knee, a vest worn, a pretzel or a
+   magazine bought or handed out are things, and a drill a crew runs is an event: no places.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
 """
@@ -760,7 +764,9 @@ class RuleBasedExtractor(LandmarkExtractor):
         plan_b = {"on": False}  # in a sentence giving a fallback ('if it is busy, go to the fountain instead')
         # where the people a story sentence is about are ('the kids are at the slide ... meet them there')
         # 'left': the story tells where something was left ('I dropped my gloves by the bin'), kept whole to fetch
-        story: dict[str, bool | _Mention | None] = {"on": False, "people_at": None, "left": False, "mid": False}
+        # 'placed': the sentence opens by telling where a thing is ('My coat is in the blue car.')
+        story: dict[str, bool | _Mention | None] = {"on": False, "people_at": None, "left": False, "mid": False,
+                                                    "placed": False}
         # the first thing a story left somewhere ('I left my thermos at the hut - silver, with a dent'): a later
         # 'fetch it' / 'get them' fetches it, whatever the story said after it
         left_thing: dict[str, _Mention | None] = {"thing": None}
@@ -911,8 +917,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     left = story["left"] and (_is_thing(name[-1]) or (
                         bool(qualifier) and not self._names_object(name)))  # ('my teddy at the slide')
                     story["people_at"] = mention if left else self._place_of(mention) or mention
-                    if left and left_thing["thing"] is None and any(
-                            t[0] in _LEFT_VERBS for t in tokens[sentences["start"]:i]):  # (not 'we had lunch by X')
+                    if left and left_thing["thing"] is None and (story["placed"] or any(
+                            t[0] in _LEFT_VERBS for t in tokens[sentences["start"]:i])):  # (not 'we had lunch by X')
                         left_thing["thing"] = mention
                 mention.presented = not story["on"]
                 scene.append(mention)  # 'there's a kiosk and a fountain': named, not yet visited
@@ -1169,6 +1175,26 @@ class RuleBasedExtractor(LandmarkExtractor):
                         return nxt in _STORY_VERBS or (nxt.endswith("ed") and len(nxt) > 4)
             return False
 
+        def thing_placed(i: int) -> bool:
+            """Round 22: whether the sentence opened at token i only tells where a thing is that a later 'bring it'
+            fetches: 'My coat is in the blue car.' (a thing, 'is', a relation, and no more than a landmark's words
+            up to the sentence's end)."""
+            j = i
+            if j >= len(tokens) or tokens[j][1] != "det":
+                return False
+            k = j + 1
+            while k < len(tokens) and k <= j + 4 and tokens[k][1] in ("word", "noun"):
+                k += 1
+            if not (j + 1 < k < len(tokens) - 2 and tokens[k][0] in ("is", "are") and _is_thing(tokens[k - 1][0])):
+                return False
+            if tokens[k + 1][0] not in _RELATIONS or tokens[k + 1][0] in ("of", "to", "with"):
+                return False
+            ends = next((m for m in range(k, len(tokens)) if tokens[m][0] in ".;!?"), len(tokens))
+            fetched = any(tokens[m][0] in THING_VERBS and tokens[m + 1][0] in ("it", "them")
+                          for m in range(ends, len(tokens) - 1))  # ('... Bring it to the fountain')
+            return ends < len(tokens) and fetched and all(
+                t[1] in ("det", "noun", "word", "rel", "weak") or t[0] in _RELATIONS for t in tokens[k + 1:ends])
+
         def state_told(i: int) -> bool:
             """Whether the clause opened at token i (a determiner) tells what is going on with a thing or a person:
             'the key is under the mat', 'the tractor is coming through', 'the lads are playing by the bench'."""
@@ -1246,17 +1272,18 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()  # a fallback ends with its sentence
                 sentences["read"] += 1
                 sentences["bidden"], sentences["start"] = self._bids(tokens, i + 1), i + 1
-                plan_b["on"] = story["on"] = story["mid"] = False
+                plan_b["on"] = story["on"] = story["mid"] = story["placed"] = False
             elif text == "instead" and plan_b["on"] and i + 1 < len(tokens) and (
                     tokens[i + 1][1] == "comma" or tokens[i + 1][0] in ("then", "and")):
                 close_np()  # '..., if it is closed, the green kiosk instead, then the bus stop': the route goes on
                 plan_b["on"] = False
-            elif (i == 0 or tokens[i - 1][0] in ".;!?") and story_ahead(i):
+            elif (i == 0 or tokens[i - 1][0] in ".;!?") and (story_ahead(i) or thing_placed(i)):
                 st.existential = True  # 'Yesterday I parked my car near the kiosk.': the scene, not the route
                 story["on"] = True
                 # ('We had a picnic there and I think I left my sunglasses at the signpost')
                 ends = next((k for k in range(i, len(tokens)) if tokens[k][0] in ".;!?"), len(tokens))
-                story["left"] = any(t[0] in _LEFT_VERBS for t in tokens[i:ends])
+                story["placed"] = thing_placed(i)
+                story["left"] = story["placed"] or any(t[0] in _LEFT_VERBS for t in tokens[i:ends])
             elif i > 2 and tokens[i - 1][1] == "comma" and kind == "det" and not (st.neg or plan_b["on"]) \
                     and any(m.sentence == sentences["read"] for segment in segments for c in segment
                             for _, m in c.phrases) and (story_ahead(i) or state_told(i)):
