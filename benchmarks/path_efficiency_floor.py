@@ -23,11 +23,6 @@ import sys
 import numpy as np
 
 
-def seed_range(text: str) -> list[int]:
-    lo, _, hi = text.partition("-")
-    return list(range(int(lo), int(hi or lo) + 1))
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", default="1000-1003", help="held-out park seeds (>= 1000), e.g. 1000-1003")
@@ -39,12 +34,13 @@ def main(argv: list[str] | None = None) -> int:
 
     from tqdm import tqdm
 
+    from kiterunner.data.collect import parse_seed_range
     from kiterunner.errors import ConfigError
     from kiterunner.evaluation.navigation import HELD_OUT_MIN_SEED, HarnessConfig
     from kiterunner.evaluation.tasks import TaskConfig, make_tasks, optimal_route
     from kiterunner.world import ParkConfig, generate_park, traversability_map
 
-    seeds = seed_range(args.seeds)
+    seeds = list(parse_seed_range(args.seeds))
     if min(seeds) < HELD_OUT_MIN_SEED:
         raise ConfigError(f"seeds below {HELD_OUT_MIN_SEED} are training parks; give held-out ones")
     radii = [float(r) for r in args.radii.split(",") if r.strip()]
@@ -79,23 +75,25 @@ def closest_approaches(run: str) -> dict:
     from pathlib import Path
 
     from kiterunner.evaluation.navigation import read_records
+    from kiterunner.evaluation.tasks import task_from_json
 
     tasks = {}
-    for f in Path(run).glob("parks/*/tasks.json"):
+    for f in Path(run).glob("parks/*/tasks.json"):  # as prepare_park wrote them
         saved = json.loads(f.read_text())
-        tasks[(saved["park"]["kind"], saved["park"]["seed"])] = saved["tasks"]
+        tasks[(saved["park"]["kind"], saved["park"]["seed"])] = [task_from_json(t) for t in saved["tasks"]]
     near: dict[str, list[float]] = {}
     for r in read_records(Path(run)):
         spec = tasks.get((r["kind"], r["park_seed"]), [])
         if not r.get("success") or r["task"] >= len(spec) or not r.get("path"):
             continue
         path = np.asarray(r["path"], dtype=float)
-        for xy in spec[r["task"]]["landmark_xy"]:
+        for xy in spec[r["task"]].landmark_xy:
             near.setdefault(r["method"], []).append(float(np.hypot(*(path - np.asarray(xy)).T).min()))
     out = {}
     for method, d in near.items():
         q1, med, q3 = np.percentile(d, [25, 50, 75])
-        out[method] = {"median": round(float(med), 2), "q1": round(float(q1), 2), "q3": round(float(q3), 2), "n": len(d)}
+        out[method] = {"median": round(float(med), 2), "q1": round(float(q1), 2), "q3": round(float(q3), 2),
+                       "n": len(d)}
         print(f"{run}: {method:22s} closest approach to the landmarks {med:.1f} m (median of {len(d)}; "
               f"quartiles {q1:.1f}-{q3:.1f} m)")
     return out

@@ -61,7 +61,7 @@ def test_summary_groups(records):
     assert gnm["spl_mean"] == pytest.approx(0.6 * 4 / 6)  # failed and crashed trials score 0
 
 
-def test_collisions_counted_by_what_was_hit():
+def test_interventions_counted_by_cause_and_collisions_by_what_was_hit():
     events = [{"t": 1.0, "kind": "collision", "x": 0.0, "y": 0.0, "with": "static"},
               {"t": 2.0, "kind": "off_route", "x": 0.0, "y": 0.0},
               {"t": 3.0, "kind": "collision", "x": 0.0, "y": 0.0, "with": "pedestrian"},
@@ -70,7 +70,8 @@ def test_collisions_counted_by_what_was_hit():
            "intervention_events": [{"t": 1.0, "kind": "collision", "x": 0.0, "y": 0.0}]}  # written before "with"
     rs = [{**record("kiterunner", "structured", 0, ic=4, pe=1.1, et=100.0), "intervention_events": events}, old]
     stats = summarise(rs)["groups"]["structured"]["kiterunner"]
-    assert stats["collisions_by_what"] == {"pedestrian": 1, "static": 2, "unknown": 1}
+    assert stats["interventions_by_cause"] == {"collision: pedestrian": 1, "collision: static": 2,
+                                               "collision: unknown": 1, "off_route": 1}
 
 
 def test_summary_tests_pair_trials(records):

@@ -79,14 +79,14 @@ def _std(v: Sequence[float]) -> float:
     return float(np.std(v, ddof=1)) if len(v) >= 2 else math.nan
 
 
-def _collisions_by_what(rs: list[dict]) -> dict[str, int]:
-    """Collision interventions counted by what was hit (records written before it was recorded: "unknown")."""
+def _interventions_by_cause(rs: list[dict]) -> dict[str, int]:
+    """Interventions counted by cause: 'collision: <what was hit>' (records written before it was recorded:
+    'collision: unknown'), 'off_route', 'no_progress'."""
     counts: dict[str, int] = {}
     for r in rs:
         for e in r.get("intervention_events", []):
-            if e["kind"] == "collision":
-                what = e.get("with") or "unknown"
-                counts[what] = counts.get(what, 0) + 1
+            cause = f"collision: {e.get('with') or 'unknown'}" if e["kind"] == "collision" else e["kind"]
+            counts[cause] = counts.get(cause, 0) + 1
     return dict(sorted(counts.items()))
 
 
@@ -100,7 +100,7 @@ def _group_stats(rs: list[dict]) -> dict:
             "et_mean": _mean(et), "et_std": _std(et),
             "spl_mean": _mean([float(r["spl"]) if succeeded(r) else 0.0 for r in rs]),
             "collisions_mean": _mean([r["collisions"] for r in rs]),
-            "collisions_by_what": _collisions_by_what(rs),
+            "interventions_by_cause": _interventions_by_cause(rs),
             "compute_ms_median": float(np.median(ms)) if ms else math.nan,
             "crashed": sum(r["status"] == "crashed" for r in rs)}
 

@@ -120,7 +120,9 @@ def make_policy(name: str, **config) -> NavigationPolicy:
         merged[key] = value
     try:
         policy = POLICIES[base][0](**merged)
-    except TypeError as e:  # an unknown field
-        raise ConfigError(f"method {name!r}: {e}") from None
+    except TypeError as e:
+        if "unexpected keyword argument" not in str(e):
+            raise
+        raise ConfigError(f"method {name!r} has no such config field: {e}") from None
     policy.name = name.strip()
     return policy
