@@ -2234,3 +2234,42 @@ def test_twenty_second_round_constructions(parser, instruction, landmarks, avoid
     a new writer's realistic mix), tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # a thing left or fallen somewhere, fetched 'for her', with an unsure 'perhaps': fetched with its place
+    ("Mum left her scarf on the red bench, could you fetch it for her? She's at the hut.",
+     ["scarf on the red bench", "hut"], []),
+    ("I think my gloves fell near the statue. Please fetch them and bring them to the gate.",
+     ["gloves near the statue", "gate"], []),
+    ("i dropped my phone perhaps at the bench can you bring it to the hut", ["phone at the bench", "hut"], []),
+    # 'im' texted; 'the green.' after 'not the red one'; a person's looks; a carried thing the catalogue lacks
+    ("take me to the bench im tired", ["bench"], []),
+    ("Go to the green kiosk. Not the red one, the green.", ["green kiosk"], ["red kiosk"]),
+    ("Meet my sister at the gate, she's the short one with a dog.", ["gate"], []),
+    ("Take the water bottles to the kiosk.", ["kiosk"], []),
+    # a check of a state, a remark's 'it' after an avoided place, a fault looked at, a compass word's gate
+    ("Check whether the kiosk is locked, then go to the bench.", ["kiosk", "bench"], []),
+    ("Drive to the slide but don't go past the statue, the ground is soft around it.", ["slide"], ["statue"]),
+    ("The bench by the kiosk is broken, go and look at it.", ["bench by the kiosk"], []),
+    ("Visit the bench by the east gate.", ["bench by the east gate"], []),
+    # where a placed thing is (a subject read as verbs, a comma), and why said after a stop ("needs fixing")
+    ("The blanket is in the red hut. Bring it to the bench.", ["blanket in the red hut", "bench"], []),
+    ("My walking stick is by the statue, bring it to the bench.", ["walking stick by the statue", "bench"], []),
+    ("Go to the kiosk, the generator needs fixing.", ["kiosk"], []),
+    # guards: a fault avoided, a closed kiosk, "not the blue one", a heading, a cool box, a person who fell
+    ("The gate is broken, so avoid it.", [], ["gate"]),  # guard
+    ("The kiosk is closed, go to the bench.", ["bench"], ["kiosk"]),  # guard
+    ("Stop at the red kiosk, not the blue one.", ["red kiosk"], ["blue kiosk"]),  # guard
+    ("Go north to the gate.", ["gate"], []),  # guard
+    ("Take the cool box to the hut.", ["hut"], []),  # guard
+    ("Go to the phone box.", ["phone box"], []),  # guard
+    ("My son fell near the slide. Go to the slide.", ["slide"], []),  # guard
+    ("Don't stop at the kiosk, go past it.", ["kiosk"], []),  # guard
+    ("Go to the hut, the key is under the mat.", ["hut"], []),  # guard
+])
+def test_twenty_third_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the twenty-third round's look at the tuning set's failures (batch 78, ids 8182-8377,
+    then batch 77), tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

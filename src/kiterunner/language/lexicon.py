@@ -425,7 +425,9 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           "pitchfork", "pitchforks", "shovel", "spade", "crowbar", "wheelbarrow", "broom", "hose",
           # round 22: what an errand buys, hands out or puts down, and the body's parts a story hurts
           "pretzel", "pretzels", "magazine", "magazines", "newspapers",
-          "ankle", "ankles", "knee", "wrist", "vest"}
+          "ankle", "ankles", "knee", "wrist", "vest",
+          # round 23: what an errand carries and what a story's someone rides
+          "bottle", "bottles", "bike", "bikes", "stick"}
 # Parts of an object: 'the roof of the cabin', 'the door of the shed' name the object.
 PARTS = {"roof", "roofs", "door", "doors", "wall", "walls", "window", "windows", "base", "foot", "porch", "steps",
          "corner", "front", "back", "top", "bottom"}
@@ -559,7 +561,8 @@ _SHORTHAND = {"u": "you", "ur": "your", "n": "and", "teh": "the", "thru": "throu
               "danach": "then", "zuerst": "first",
               # texting without vowels ('gt 2 th fntn'); French 'va d'abord au', 'à la'
               "th": "the", "gt": "get", "t": "to", "avd": "avoid", "chk": "check", "cn": "can", "ty": "",
-              "chek": "check", "va": "go", "d'abord": "first", "au": "to the", "aux": "to the", "à": "to"}
+              "chek": "check", "va": "go", "d'abord": "first", "au": "to the", "aux": "to the", "à": "to",
+              "im": "i'm"}  # round 23: 'bring them to the kiosk im there'
 TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|[,;.!?:&@]|w/o|-")
 # a chat edit: '... the kiosk\n*fountain', 'EDIT: the black gate', 'nvm, the cabin' correct what came before
 _EDIT_LABEL = re.compile(r"(?i)\bedit(?: \d)?:\s*(?=(?:no,? )?(?:the|a)\b)|\b(?:actually )?nvm,?\s*(?=the\b)")
@@ -1119,6 +1122,8 @@ _ROLE_PASS = re.compile(r"\s+,\s+(?:pass|stop|visit|waypoint|goal|via|end|start|
 _THING_AT = re.compile(r"\b(?:the|your) ((?:[a-z]+ )?[a-z]+) (?:is|are|lies|lie|waits|wait|sits|hides|was left)"
                        r"(?: hidden| buried| hid)? (?:at|by|near|under|behind|beside|in|on|next to|inside|underneath)"
                        r"(?: the (?:foot|base|bottom) of)? (?=(?:the|a) )")
+# round 23: a later 'bring it' / 'fetch them' fetches a thing said to be somewhere ('the toolbox is in the shed')
+_FETCHED_LATER = re.compile(r"\b(?:" + "|".join(sorted(THING_VERBS, key=len, reverse=True)) + r") (?:it|them)\b")
 # 'fetch the axe Tom left at the bale': a thing fetched from where someone left it is told as that story first
 # ('tom left the axe at the bale . fetch it'), which keeps its place as the parser reads a left thing
 _FETCHING = (r"(?P<lead>^|(?<=[.;!?)])\s+)(?P<pre>{pre})(?P<verb>fetch|get|grab|collect|bring|retrieve|pick up)"
@@ -1234,6 +1239,9 @@ def _thing_at(match: re.Match) -> str:
     place = set(re.split(r"[,;.!?]", match.string[match.end():], maxsplit=1)[0].split())
     if not place & _park_words():
         return match.group(0)  # 'the keys are under the mat': where a thing is, in no park object, is no stop
+    thing = match.group(1).split()[-1]
+    if (thing in THINGS or thing.rstrip("s") in THINGS) and _FETCHED_LATER.search(match.string, match.end()):
+        return match.group(0)  # round 23: 'the toolbox is in the shed. bring it to X': a thing placed, fetched
     return "go to "
 
 
@@ -1257,6 +1265,9 @@ def _for(match: re.Match) -> str:
 
 def _vague(match: re.Match) -> str:
     named = match.string[match.end():].split()[:3]  # ('the red post thing, the red road post': red once)
+    said = re.match(r"[a-z ]*", match.string[match.end():]).group(0).split()
+    if said and all(w in COLOUR_WORDS or w in SIZE_WORDS for w in said):
+        return match.group(0)  # round 23: 'not the blue one, the red.': a colour alone names nothing
     kept = [w for w in match.group(1).split() if (w in COLOUR_WORDS or w in SIZE_WORDS or w in _MATERIALS)
             and w not in named]
     if match.group(2).startswith("one") and not kept:
@@ -1503,9 +1514,11 @@ _READ_AS = [(re.compile(r"\bi'?d (?:prefer|rather|be happier|like it)(?: it)?(?:
             (re.compile(r"\b(?:make sure|ensure|be sure|see to it)(?: that)? (?:it|you|the robot|the bot) "
                         r"(?:doesn't|does not|don't|do not|never|won't|will not) "), "don't "),
             (re.compile(r"\bleave (it|them|that|the [a-z ]+?) (?:alone|be)\b"), r"stay away from \1"),
-            # how a person waiting there looks ("I'll be the one in the red coat") is no place
+            # how a person waiting there looks ("I'll be the one in the red coat", round 23: "he's the tall one with
+            # the umbrella") is no place
             (re.compile(r"[,;]?\s*\b(?:i'll be|i will be|i'm|i am|he's|he is|she's|she is|they're|they are|we're|"
-                        r"we'll be) (?:the (?:one|ones|guy|girl|man|woman|lady|person) (?:in|with|wearing|holding)|"
+                        r"we'll be) (?:the (?:[a-z]+ ){0,2}?(?:one|ones|guy|girl|man|woman|lady|person) "
+                        r"(?:in|with|wearing|holding)|"
                         r"wearing|dressed in)\b[^,;.!?]*"), ""),
             # 'the solar panel must not come before the hay bale': an order, as "don't go to X before Y"
             (re.compile(r"\b(the [a-z ]+?) (?:must|should|can|may)(?: not|n't) (?:come|be visited|be done|go) "

@@ -241,6 +241,18 @@
    thing is ('My coat is in the blue car.'), with a later 'bring it' / 'fetch it', is a story of a thing left
    there, fetched with its place ('coat in the blue car'); a hurt ankle or knee, a vest worn, a pretzel or a
    magazine bought or handed out are things, and a drill a crew runs is an event: no places.
+24. Also (the twenty-third round, on batch 78 and then batch 77): a thing that fell somewhere was left there ('I
+   think my glasses fell near the statue. Fetch them'), and 'maybe' / 'perhaps' between a thing and its place keep
+   them one phrase ('my keys maybe at the shelter'); 'fetch it for him' brings the thing, 'him' is no one to visit;
+   fetching the left thing ends the story, punctuated or not; a sentence telling where a thing is ends at its comma
+   too, its subject's words are no verbs ('My walking stick is by X, ...'), and lexicon.clean_text no longer turns
+   it into a stop when a later 'bring it' fetches it ('The toolbox is in the shed. Bring it to X'). A state after
+   'check whether' / 'see if' ('whether the gate is closed') and a fault the sentence then asks to look at ('the
+   sign is broken, go look at it') are no avoidance; in a remark after an avoided place, with its own 'is'
+   ("don't go past X, the ground is wet around it"), 'it' is no visit; '..., the pump needs fixing' is why. 'the
+   west gate' keeps its compass word; 'not the blue one, the red.' refines with a colour alone; "he's the tall one
+   with the umbrella" is a person's looks; a thing's word the catalogue lacks is carried whatever is before it ('the
+   water bottles'); 'im' is "I'm"; a bottle, a bike and a stick are things.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
 """
@@ -273,6 +285,10 @@ _SURFACE_RELATIONS = {"through", "around", "over"}
 _DANGLING = {r for r in _RELATIONS | _SURFACE_RELATIONS if not r.endswith(END_WAYS)}
 _DESCRIBERS = {"it's", "it", "which", "that", "that's", "which's", "they're", "they", "this"}
 _COPULAS = {"is", "are", "was", "were", "be", "been", "being", "looks", "seems"}
+_FAULTS = {"broken", "stuck", "flooded", "locked", "blocked", "repair", "order"}  # 'is broken', 'is out of order'
+_MENDING = {"look", "fix", "repair", "mend", "see", "sort", "photograph"}  # 'go look at it', 'fix it'
+_COMPASS = {"north", "south", "east", "west", "northeast", "northwest", "southeast", "southwest"}
+_UNSURE = {"maybe", "perhaps", "possibly"}  # round 23: 'my keys maybe at X': where, unsure
 _AUXILIARIES = {"have", "has", "had", "having", "is", "are", "was", "were", "be", "been", "do", "did", "does", "can",
                 "could", "will", "would", "should", "must", "may", "need"}
 # 'is', 'stands', 'located' between a relative pronoun and a relation: 'the bench that is located near the gate'
@@ -316,7 +332,8 @@ _REPORTING = {"told", "said", "says", "asked", "asks", "wants", "wanted"}  # 'sh
 _GROUP_VERBS = {"gather", "meet", "wait", "eat", "sit", "stand", "play", "work"}  # 'the guests gather at the cabin'
 _POSSESSIVES = {"my", "our", "his", "her", "their"}
 _THINKING = {"think", "guess", "reckon", "believe", "suppose"}  # 'I think I left it by the gate': the story told
-_LEFT_VERBS = {"left", "dropped", "forgot", "lost", "misplaced", "blew"}  # 'I left my keys on the bench'
+# 'I left my keys on the bench'; round 23: a thing that fell somewhere was left there ('my glasses fell near X')
+_LEFT_VERBS = {"left", "dropped", "forgot", "lost", "misplaced", "blew", "fell"}
 # past tenses that tell what happened to a thing ('the signpost blew down'), never a name's words
 # Points of the way that are FILLER on their own ('at the fork, turn left') but place a landmark after it.
 _CHECK_VERBS = {"check", "inspect", "search", "examine", "scan"}  # 'check the bench for litter': what is looked for
@@ -534,6 +551,15 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif out[k][0] in _WAY_POINTS and out[k][1] == "drop" and k > 2 and out[k - 1][0] == "the" \
                     and out[k - 2][0] in ("at", "by", "near") and out[k - 3][1] == "noun":
                 out[k] = (out[k][0], "word", None)  # 'the signpost at the fork': where on the way it stands
+            elif out[k][1] == "verb" and out[k - 1][1] == "det" and " " not in out[k][0] and (
+                    out[k + 1][0] in ("is", "are") or (k + 2 < len(out) and out[k + 1][1] in ("verb", "word")
+                                                       and " " not in out[k + 1][0]
+                                                       and out[k + 2][0] in ("is", "are"))):
+                out[k] = (out[k][0], "word", None)  # round 23: 'my walking stick is by X': a subject, no verbs
+                if out[k + 1][1] == "verb" and out[k + 1][0] not in ("is", "are"):
+                    out[k + 1] = (out[k + 1][0], "word", None)
+            elif out[k][0] in _COMPASS and out[k - 1][0] == "the" and out[k + 1][1] == "noun":
+                out[k] = (out[k][0], "word", None)  # round 23: 'the west gate': which gate, part of its name
             elif out[k][0] == "sorry" and out[k - 1][1] == "noun" and out[k + 1][1] == "det":
                 out[k] = ("sorry", "correct", None)  # 'go to the solar panel sorry the solar array': a correction
             elif out[k][0] in ("halfway", "midway") and out[k + 1][0] == "between" \
@@ -1189,11 +1215,39 @@ class RuleBasedExtractor(LandmarkExtractor):
                 return False
             if tokens[k + 1][0] not in _RELATIONS or tokens[k + 1][0] in ("of", "to", "with"):
                 return False
-            ends = next((m for m in range(k, len(tokens)) if tokens[m][0] in ".;!?"), len(tokens))
+            # (round 23: or its comma: 'The cake box is in the black car, could you fetch it ...')
+            ends = next((m for m in range(k, len(tokens)) if tokens[m][0] in ".;!?" or tokens[m][1] == "comma"),
+                        len(tokens))
             fetched = any(tokens[m][0] in THING_VERBS and tokens[m + 1][0] in ("it", "them")
                           for m in range(ends, len(tokens) - 1))  # ('... Bring it to the fountain')
             return ends < len(tokens) and fetched and all(
                 t[1] in ("det", "noun", "word", "rel", "weak") or t[0] in _RELATIONS for t in tokens[k + 1:ends])
+
+        def remark_after_avoided(i: int) -> bool:
+            """Round 23: whether token i is in a remark with its own 'is' / 'are' said after a comma that follows
+            the landmark just avoided, in its sentence ("don't go past X, the ground is all wet around it")."""
+            start = avoided_at["i"]
+            if not start or any(t[0] in ".;!?" for t in tokens[start:i]):
+                return False
+            comma = next((k for k in range(i - 1, start - 1, -1) if tokens[k][1] == "comma"), None)
+            return comma is not None and any(t[0] in _COPULAS for t in tokens[comma + 1:i])
+
+        def looked_at_after(i: int) -> bool:
+            """Round 23: whether the fault at token i ('is broken', 'is stuck') is what the same sentence then asks
+            to look at or fix: 'The sign is broken, go look at it' (a visit, not a place to avoid)."""
+            if tokens[i][0].split()[-1] not in _FAULTS:
+                return False
+            rest = list(itertools.takewhile(lambda t: t[0] not in ".;!?", tokens[i + 1:]))
+            return any(t[0] in _CHECK_VERBS | _MENDING and any(u[0] in ("it", "them") for u in rest[k + 1:k + 4])
+                       for k, t in enumerate(rest))
+
+        def asked_whether(i: int) -> bool:
+            """Round 23: whether the state word at token i is what a check asks about: 'check whether the gate is
+            closed', 'see if the hut is locked' (a check verb, then 'whether' / 'if', in the sentence before it)."""
+            j = i - 1
+            while j > 0 and tokens[j][0] not in ("whether", "if") and tokens[j][0] not in ".;!?":
+                j -= 1
+            return j > 0 and tokens[j][0] in ("whether", "if") and tokens[j - 1][0] in _CHECK_VERBS | {"see"}
 
         def state_told(i: int) -> bool:
             """Whether the clause opened at token i (a determiner) tells what is going on with a thing or a person:
@@ -1201,6 +1255,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             k = i + 1
             while k < len(tokens) and k <= i + 4 and tokens[k][1] in ("word", "noun"):
                 k += 1
+            if i + 1 < k < len(tokens) - 1 and tokens[k][0] in ("needs", "need") and tokens[k + 1][0].endswith("ing") \
+                    and all(t[1] == "word" for t in tokens[i + 1:k]):
+                return True  # round 23: '..., the pump needs fixing': why, said of a thing no park object
             if not (i + 1 < k < len(tokens) - 1 and tokens[k][0] in ("is", "are")):
                 return False
             nxt = tokens[k + 1]
@@ -1311,6 +1368,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif text in ("while", "whilst") and i + 1 < len(tokens) and tokens[i + 1][0] in _SUBJECTS:
                 close_np()
                 st.existential = True  # 'take the little one to the slide while I wait at the bench': not the route
+            if text in ("fell", "fallen") and story["on"] and np and _is_thing(np[-1]) and i + 1 < len(tokens) \
+                    and tokens[i + 1][0] in _RELATIONS:
+                continue  # round 23: 'my glasses fell near the statue': the thing, where it fell, one phrase
             if text in ("is", "are") and np and i + 2 < len(tokens) and tokens[i + 1][0] in _PLACE_HEDGES \
                     and tokens[i + 2][0] in _RELATIONS:
                 i += 1  # 'the shed is over by the big rock': the relation belongs to the phrase
@@ -1380,6 +1440,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     i + 1 == len(tokens) or tokens[i + 1][1] in ("hard", "comma") or tokens[i + 1][0] == "at all"):
                 avoid.append(self._place_of(memory["last"]) or memory["last"])  # 'the slide is wet; don't go there'
                 continue
+            if text in ("it", "them") and avoid and memory["last"] is avoid[-1] and not np \
+                    and remark_after_avoided(i):
+                continue  # round 23: "don't go past X, the ground is wet around it": the remark's 'it', no visit
             if text in ("it", "them") and (st.keep_away or st.offneg or (
                     tokens[i - 1][1] == "neg" and tokens[i - 1][0] in _LEAVE_OUT and not plan_b["on"])) \
                     and memory["last"] is not None and not np:
@@ -1397,9 +1460,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                 thing.bidden = True  # ('Fetch it.' asks to go there, even as a sentence of its own)
                 memory["last"] = memory["positive"] = thing
                 left_thing["thing"] = None
+                story["on"] = st.existential = False  # round 23: the request has begun ('... can you bring it to X')
                 continue
             if text in ("them", "him", "her") and st.introduced and not (st.neg or np) and story["people_at"] \
-                    and tokens[i - 1][0] not in _TELLING:  # ('... and tell them it's lunchtime': no visit)
+                    and tokens[i - 1][0] not in _TELLING | {"for"}:  # ('tell them it's lunchtime', 'grab it for him')
                 add_landmark(story["people_at"])  # 'the kids are at the slide; go past the statue and meet them'
                 memory["last"] = memory["positive"] = story["people_at"]
                 continue
@@ -1691,6 +1755,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 st.introduced = True
                 clause().negated = True
                 clause().started = True
+            elif kind == "negafter" and (asked_whether(i) or looked_at_after(i)):
+                close_np()  # round 23: 'check whether the gate is closed': the state checked, the gate visited
             elif kind == "negafter":
                 close_np()  # 'the fountain is off limits': what was named since the clause's last verb
                 since = clause().phrases[clause().verb_mark:]
@@ -1775,8 +1841,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     clause().pin = True
                 clause().verb_mark = len(clause().phrases)
                 clause().started = True
-            elif kind == "drop" and np and text in _HEDGES and i + 1 < len(tokens) and tokens[i + 1][0] in _RELATIONS:
-                continue  # 'the shed right behind the bales', 'the bench just by the gate': one phrase
+            elif kind == "drop" and np and text in _HEDGES | _UNSURE and i + 1 < len(tokens) \
+                    and tokens[i + 1][0] in _RELATIONS:
+                continue  # 'the shed right behind the bales', 'my keys maybe at the shelter': one phrase
             elif kind == "drop":
                 # 'the second right' is a turn, 'the other side' a side: neither is 'the second / other kiosk'
                 close_np(before_word=text in DIRECTIONS or text in GENERIC)
@@ -1905,8 +1972,9 @@ class RuleBasedExtractor(LandmarkExtractor):
     def _carried(self, name: list[str]) -> bool:
         """Whether a phrase is headed by a thing's word that the catalogue also has, with no catalogue word before
         it: 'the cool box', 'the cash box', 'a crate' are carried (not 'the phone box'), unless a way's word leads
-        to it."""
-        return _is_thing(name[-1]) and not set(name[:-1]) & self._lexicon_words
+        to it. Round 23: a thing's word the catalogue lacks is carried whatever is before it ('the water bottles')."""
+        return _is_thing(name[-1]) and (not set(name[:-1]) & self._lexicon_words
+                                        or not {name[-1], name[-1].rstrip("s")} & self._lexicon_words)
 
     def _placed_thing(self, name: list[str], qualifier: list[str]) -> bool:
         """Whether a phrase naming no park object is at or on one the catalogue names ('the balloons at the slide',
