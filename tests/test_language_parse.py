@@ -2273,3 +2273,48 @@ def test_twenty_third_round_constructions(parser, instruction, landmarks, avoid)
     then batch 77), tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # 'end' as a part of the park ('at the north end', 'at our end'), not 'end at'
+    ("Go to the bench at the north end, then the kiosk.", ["bench", "kiosk"], []),
+    ("The party is at our end, so go to the kiosk and then the bench.", ["kiosk", "bench"], []),
+    # what has run out, and a sentence telling what has happened to a landmark: no stops
+    ("The kiosk has run out of ice. Go to the bench.", ["bench"], []),
+    # a comma said aloud; 'the bigger one of the two'; a short typo alone as a list's item
+    ("visit the fountain comma then the statue comma then the hut", ["fountain", "statue", "hut"], []),
+    ("Go to the cabin, the bigger one of the two.", ["bigger cabin"], []),
+    ("slide, hut, tnak, gate", ["slide", "hut", "tank", "gate"], []),
+    # a carried thing whose word follows a catalogue noun ('bin bags')
+    ("Carry the bin bags from the kiosk to the gate.", ["kiosk", "gate"], []),
+    # "don't go that way" after a 'there is' placed by a landmark; 'route round it'
+    ("There's a puddle across the path by the statue, so don't go that way; go to the hut.", ["hut"], ["statue"]),
+    ("They're painting the bench, so please route round it: go to the kiosk.", ["kiosk"], ["bench"]),
+    # a subject glossed between dashes by a catalogue name
+    ("That odd metal drum - the water tank - is where you finish. Before that, pass the gate.",
+     ["gate", "water tank"], []),
+    # 'take them both' after a story listing two places; a thing lost, then said to be left somewhere
+    ("We've got a poster to put up at the gate and another at the hut. Take them both, hut first.",
+     ["hut", "gate"], []),
+    ("My son's lost his ball, he thinks he left it by the bench. Please fetch it.", ["ball by the bench"], []),
+    # a story after a speaker's opener; where a person is parked
+    ("Right, so the wind knocked a sign over. Go and check the sign board by the gate.",
+     ["sign board by the gate"], []),
+    ("My friend says she's parked right behind the red car, take her the keys.", ["red car"], []),
+    # guards: 'at the end', 'the far end of the path', "don't go there", a thing fetched, a car parked by a place,
+    # a change said with a colon, a vague thing glossed, a list, bags carried
+    ("Stop at the gate at the end.", ["gate"], []),  # guard
+    ("Go to the far end of the path, then the kiosk.", ["kiosk"], []),  # guard
+    ("The slide is wet, don't go there.", [], ["slide"]),  # guard
+    ("I left my hat at the bench. Fetch it and bring it to the hut.", ["hat at the bench", "hut"], []),  # guard
+    ("The red car is parked by the kiosk. Go there.", ["red car parked by the kiosk"], []),  # guard
+    ("The drop-off has moved: go to the hut instead of the gate.", ["hut"], ["gate"]),  # guard
+    ("The big blue thing, the solar panel, is where you stop.", ["big blue solar panel"], []),  # guard
+    ("The kiosk, the statue, the hut.", ["kiosk", "statue", "hut"], []),  # guard
+    ("Take the bags to the hut.", ["hut"], []),  # guard
+])
+def test_twenty_fourth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the twenty-fourth round's look at the tuning set's failures (batch 79, ids 8378-8576),
+    tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

@@ -144,6 +144,8 @@ _cue("neg", None, "avoid", "avoiding", "avoids", "stay away from", "staying away
      "don't stop at", "do not stop at", "give a wide berth to",
      "avoid going by", "dodge", "dodging", "evade", "evading", "bypass", "ignore", "ignoring", "detour around",
      "detouring around", "make a detour around", "making a detour around",
+     # round 24: 'we're relaying the slabs round the fountain, so route round it'
+     "route round", "route around", "routing round", "routing around",
      "under no circumstances", "on no account", "in no case",
      "bypassing", "watch out for", "watching out for", "looking out for", "beware of", "be careful of",
      "careful of", "be careful around", "careful around", "careful near", "be careful near", "careful with",
@@ -705,6 +707,13 @@ class Speller:
                 near = {n for n in self._single_names if within_one_edit(out[i], n)}
                 if len(near) == 1:
                     out[i] = near.pop()
+        for i, w in enumerate(out):  # round 24: 'sign, hut, bael, tank': a short word alone as a list's item
+            listed = (i == 0 or out[i - 1] in (",", ";")) and (i + 1 == len(out) or out[i + 1] in _PHRASE_ENDS)
+            if listed and len(w) == 4 and w.isalpha() and w not in self._known \
+                    and any(t in (",", ";") for t in out[max(i - 1, 0):i + 2]):
+                near = {n for n in self._words if within_one_edit(w, n) and len(n) == 4}
+                if len(near) == 1:
+                    out[i] = near.pop()
         for i, w in enumerate(out):  # 'th rd pst', 'hy bl': a colour before a noun, else the name the two make
             nxt = out[i + 1] if i + 1 < len(out) else ""
             prev = out[i - 1] if i else ""
@@ -988,9 +997,10 @@ _REPORTED_DONE = re.compile(r"(?:^|(?<=[.!?:;] ))(?:the )?(?P<np>[a-z]+(?: [a-z]
 # Round 20: 'the cabin thing, the red one': a catalogue head followed by 'thing' is that landmark ('the booth thing,
 # the kiosk' is left to the restatement)
 _HEAD_THING = re.compile(r"\b(?P<head>[a-z]+) (?:thing|thingy|thingie)\b(?! (?:that|which|with|where|by|near|at)\b)")
-# Round 20: 'the cabin, the smaller of the two': the comparative describes the landmark before it
+# Round 20: 'the cabin, the smaller of the two' (round 24: 'the smaller one of the two'): the comparative describes
+# the landmark before it
 _OF_THE_TWO = re.compile(r"\b(?P<np>(?:the|a) (?:[a-z]+ )?(?P<head>[a-z]+)),? the (?P<adj>(?:small|larg|bigg|tall|"
-                         r"short|old|new|near|clos|far|wid|narrow|high|low)[a-z]*er) of the (?:two|three|pair)"
+                         r"short|old|new|near|clos|far|wid|narrow|high|low)[a-z]*er)(?: one)? of the (?:two|three|pair)"
                          r"(?: of them)?\b")
 # Round 20: 'then shelter in the large cabin': 'shelter' before where, after a connective, is a verb (wait)
 _SHELTER_VERB = re.compile(r"\b(?P<c>then|and|to|please|so) shelter(?= (?:in|inside|under|at|by|behind|beside)\b)")
@@ -1059,6 +1069,21 @@ _PURPOSE = re.compile(r"(?<=[a-z]) to (?:check|see if|see whether|see how|look a
 _VAGUE = re.compile(r"\b(?:the|that|this|those|these) ((?:[a-z]+ ){0,3}?)(thing|things|one|ones)(?: (?:that|which|the|"
                     r"you|they|people|kids|cows|animals|we|for|with|on|up)\b[^,;.!?]{0,60}?)? ?[,?] (?:the|a|an) "
                     r"(?!(?:[a-z]+ )?ones?\b)")
+# Round 24: 'That tall drum on stilts - the water tower - is where you stop': a subject of no park object's words,
+# glossed between commas (or dashes) by a catalogue name before its verb, is that object
+_GLOSSED_SUBJECT = re.compile(r"(?:^|(?<=[.!?;] ))(?:the|that|this|those|these) (?P<desc>(?:[a-z'-]+ ){0,5}?[a-z'-]+)"
+                              r"\s*,\s*(?P<obj>(?:the|a|an) (?:[a-z-]+ ){0,3}?[a-z-]+)\s*,\s*(?=(?:is|are|was|were)\b)")
+
+
+def _glossed_subject(match: re.Match) -> str:
+    desc = match.group("desc").split()
+    if set(desc) & (_heads() | {w for n in PARK_NOUNS for w in n.split()}) or desc[-1] in ("thing", "things", "one",
+                                                                                       "ones") \
+            or match.group("obj").split()[-1] not in _heads():  # (a vague 'thing' is _VAGUE's)
+        return match.group(0)
+    return match.group("obj") + " "
+
+
 _MATERIALS = {"wooden", "metal", "stone", "brick", "glass", "concrete", "plastic", "iron", "steel"}
 _RESTATED = re.compile(r"\b(?:i mean|i meant)(?=\s*(?:[,;.!?]|$))")  # 'the solar panels i mean, and then'
 # What the robot takes somewhere is no place: 'take the crate to the signpost', 'collect crate at bus shelter'.
@@ -1077,6 +1102,10 @@ _NOT_PLACES = [(re.compile(r"\buntil further notice\b|,? and (?:nothing|nowhere)
                            r"\bmy bad\b|\bgive (?:it|them) a (?:wide|good|big) berth\b"), lambda m: (
                                "avoid it" if "berth" in m.group(0) else "")),
                (re.compile(r", keep (?:well )?clear(?= ?[.;!?]|$)"), lambda m: ", avoid it"),
+               # round 24: 'we've run out of tables', 'the stall has run out of cones': what is lacking, no place
+               (re.compile(r"\b(run|ran|running|runs) out of (?:(?:the|our|any|some|all the|all our) )?(?:[a-z]+ )??"
+                           r"[a-z]+(?=\s*(?:[,.;!?]|$|\b(?:at|and|so|in|on|by|again|today|now|here|there)\b))"),
+                lambda m: m.group(1) + " out"),
                # '..., the shed can wait till tomorrow': a place put off to another day is no stop of this route,
                # nor avoided ('the fountain can wait until after' is a later stop)
                (re.compile(r"(?<=[,;] )(?:the|a|an|that|this) (?:[a-z'-]+ ){0,3}?[a-z'-]+ (?:can|will have to|could) "
@@ -1137,6 +1166,14 @@ _FETCH_LEFT = re.compile(_FETCHING.format(pre=r"(?:(?:can|could|would|will) you 
 _FETCH_THEN_LEFT = re.compile(_FETCHING.format(pre=r"(?:[a-z']+ ){0,8}?") + r"\s*[.?!]\s+(?P<who>i|we|he|she|they)"
                               r"(?: (?:think|believe|guess) (?:i|we|he|she|they))? (?P<left>left|dropped|forgot) "
                               r"(?P<pron>it|them) " + _LEFT_AT + r"(?P<place>[^,.;!?]+)")
+# Round 24: a thing lost, then said to be dropped somewhere ('my daughter's lost her teddy, she thinks she dropped it
+# near the slide'): the thing lost at that place
+_LOST_THEN_PLACED = re.compile(r"\b(?P<lost>(?:lost|left|forgot|misplaced) (?:my|her|his|their|our|the) "
+                               r"(?:[a-z-]+ ){0,2}?[a-z-]+)\s*(?:,|and|, and)\s*(?:(?:i|we|she|he|they) "
+                               r"(?:think|thinks|reckon|reckons|says|said|thought|believe|believes)(?: that)? )?"
+                               r"(?:i|we|she|he|they) "
+                               r"(?:must have |might have |may have )?(?:dropped|left|lost|put) (?:it|them) "
+                               r"(?=(?:somewhere )?" + _LEFT_AT + r")")
 _TOLD_LEFT = r"\g<lead>\g<who> \g<left> \g<det> \g<thing> \g<rel> \g<place> . \g<pre>\g<verb>\g<back> "
 # 'sitting on the steps of the monument reading', 'at the sign board fixing the lettering': a participle after a
 # landmark's noun says what someone does there, no part of its name
@@ -1392,11 +1429,12 @@ def _restructure(text: str) -> str:
     for pattern, repl in _NOT_PLACES:
         text = pattern.sub(repl, text)
     text = _ROLE_PASS.sub("", _ROLE_AVOID.sub(r" avoid \1", text))
+    text = _LOST_THEN_PLACED.sub(r"\g<lost> ", text)
     text = _FETCH_THEN_LEFT.sub(_TOLD_LEFT + r"\g<pron>", _FETCH_LEFT.sub(_TOLD_LEFT + "it", text))
     text = _THING_AT.sub(_thing_at, text)
     text = _DOING_THERE.sub(lambda m: f"{m.group(1)} , {m.group(2)}" if m.group(1) in _heads()
                             and m.group(2) not in _NOT_DOING and m.group(2) not in CUES else m.group(0), text)
-    text = _RESTATED.sub("", _VAGUE.sub(_vague, text))
+    text = _RESTATED.sub("", _GLOSSED_SUBJECT.sub(_glossed_subject, _VAGUE.sub(_vague, text)))
     text = _CARRY.sub(_carry, _OR_NO.sub("no wait", text))
     text = _BACK_TO_START.sub(" and back", _REVERSED_LIST.sub(_reverse_list, text))
     for pattern, repl in _REPHRASED:
@@ -1507,6 +1545,8 @@ _READ_AS = [(re.compile(r"\bi'?d (?:prefer|rather|be happier|like it)(?: it)?(?:
             # round 19: punctuation said aloud by dictation ('go to the cabin full stop then the gate full stop')
             (re.compile(r"(?<=[a-z]) (?:full ?stop|period)(?= (?:then|next|and|after|that's|that is|thanks|"
                         r"thank|please|go|head|stop|finish|end)\b|\s*$)"), " ."),
+            # round 24: a comma said aloud ('go to the statue comma then the slide comma then ...')
+            (re.compile(r"(?<=[a-z]) comma(?= (?:then|next|and|after|please|go|head|stop|finish|end)\b)"), " ,"),
             # round 14: the robot named between the verb and its way ('keep the robot away from X', 'make sure it
             # doesn't go near X'), and 'leave X alone', avoid as the plain phrasings do
             (re.compile(r"\b(keep|keeping) (?:the robot|the bot|the rover|yourself) ((?:well |far )?(?:away from|"

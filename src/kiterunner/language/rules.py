@@ -253,6 +253,18 @@
    west gate' keeps its compass word; 'not the blue one, the red.' refines with a colour alone; "he's the tall one
    with the umbrella" is a person's looks; a thing's word the catalogue lacks is carried whatever is before it ('the
    water bottles'); 'im' is "I'm"; a bottle, a bike and a stick are things.
+25. Also (the twenty-fourth round, on batch 79): 'end' after a possessive or a compass word ('at the north end',
+   'at our end') is a part of the park, not 'end at'; what has run out ('we've run out of tables') names no place,
+   and a sentence that only tells what has happened to a landmark ('The stall has run out.') sets the scene; a
+   comma said aloud ends a clause; 'the smaller one of the two' is 'the smaller of the two'; a four-letter typo
+   standing alone as a list's item is the one catalogue word it is one letter from ('hut, bael, tank'); a thing's
+   word after a catalogue noun, as a carrying verb's object ('take these bin bags'), is the carried thing, not the
+   noun's verb; "don't go that way" avoids as "don't go there" does, and after "there's a branch across the trail
+   by the cabin" it is the cabin; 'route round it' avoids; a subject of no park object's words glossed between
+   commas or dashes by a catalogue name ('That tall drum on stilts - the water tower - is ...') is that object;
+   'take them both' after a story listing two places takes both, not the people at the last; 'lost her teddy, she
+   thinks she dropped it near X' is the teddy near X; a speaker's opener ('Right, so ...') before a story keeps it
+   a story; "he's parked behind the car" places him, 'parked' no part of a name.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
 """
@@ -289,6 +301,11 @@ _FAULTS = {"broken", "stuck", "flooded", "locked", "blocked", "repair", "order"}
 _MENDING = {"look", "fix", "repair", "mend", "see", "sort", "photograph"}  # 'go look at it', 'fix it'
 _COMPASS = {"north", "south", "east", "west", "northeast", "northwest", "southeast", "southwest"}
 _UNSURE = {"maybe", "perhaps", "possibly"}  # round 23: 'my keys maybe at X': where, unsure
+# round 24: verbs whose object is carried ('take these bin bags to X': bags, no verb 'bags' of the bin)
+_CARRYING = THING_VERBS | {"take", "taking", "carry", "carrying", "move", "moving", "leave", "drop", "return"}
+_OPENERS = {"right", "ok", "okay", "so", "well", "alright", "now", "um", "erm", "hmm"}  # round 24: 'Right, so ...'
+_PARKED = {"parked", "stopped", "waiting", "sat", "stood", "stationed", "camped"}  # 'is parked by X': where it is
+_OWNERS = {"our", "your", "their", "my", "his", "her"}  # round 24: 'at our end': whose part of the park
 _AUXILIARIES = {"have", "has", "had", "having", "is", "are", "was", "were", "be", "been", "do", "did", "does", "can",
                 "could", "will", "would", "should", "must", "may", "need"}
 # 'is', 'stands', 'located' between a relative pronoun and a relation: 'the bench that is located near the gate'
@@ -560,6 +577,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     out[k + 1] = (out[k + 1][0], "word", None)
             elif out[k][0] in _COMPASS and out[k - 1][0] == "the" and out[k + 1][1] == "noun":
                 out[k] = (out[k][0], "word", None)  # round 23: 'the west gate': which gate, part of its name
+            elif out[k][0] == "end" and out[k][1] == "verb" and (out[k - 1][0] in _OWNERS or (
+                    out[k - 1][0] in _COMPASS and out[k - 2][0] in ("the", *_OWNERS))):
+                out[k] = ("end", "drop", None)  # round 24: 'at the north end', 'at our end': a part, no 'end at'
             elif out[k][0] == "sorry" and out[k - 1][1] == "noun" and out[k + 1][1] == "det":
                 out[k] = ("sorry", "correct", None)  # 'go to the solar panel sorry the solar array': a correction
             elif out[k][0] in ("halfway", "midway") and out[k + 1][0] == "between" \
@@ -859,6 +879,12 @@ class RuleBasedExtractor(LandmarkExtractor):
                 if not (st.neg or st.offneg or state):  # ('the lawn is wet': no way to keep to)
                     stay_on.append(" ".join(name) if joined else phrase)
                 if not (set(joined) & self._lexicon_words):
+                    related = self._related_object(qualifier) if st.existential and qualifier else None
+                    if related is not None and self._names_object(related[0]):
+                        # round 24: "there's a branch across the trail by the cabin, so don't go that way": the
+                        # cabin is what 'there' or 'that way' then points at
+                        memory["last"] = _Mention(" ".join(related[0]), " ".join(related[1]),
+                                                  " ".join(self._head(related[0])))
                     return
                 name, qualifier = self._split(joined)  # 'join the trail at the fence': the fence is where it starts
                 head = self._head(name)
@@ -1153,8 +1179,11 @@ class RuleBasedExtractor(LandmarkExtractor):
             if j + 2 < len(tokens) and j == i and tokens[j][1] == "word" and tokens[j][0].isalpha() \
                     and tokens[j + 1][0] == ":":
                 j += 2  # a speaker's name ('Sam: Jo left her umbrella in the booth')
-            elif j + 1 < len(tokens) and j > i and tokens[j][0] == "," and left_told(j):
-                j += 1  # a greeting or an address ('Excuse me, my daughter left her hat on the slide')
+            elif j + 1 < len(tokens) and j > i and tokens[j][0] == "," and (left_told(j) or all(
+                    t[0] in _OPENERS for t in tokens[i:j])):
+                # a greeting or an address ('Excuse me, my daughter left her hat on the slide'); round 24: a
+                # speaker's opener ('Right, so the sheep got out ...')
+                j += 1
             while j < len(tokens) and tokens[j][1] == "drop" and tokens[j][0] not in _SUBJECTS | {"you"} | PERSONS:
                 j += 1
             if j + 1 < len(tokens) and tokens[j][0] in _LEFT_VERBS and tokens[j + 1][0] in _POSSESSIVES:
@@ -1196,6 +1225,13 @@ class RuleBasedExtractor(LandmarkExtractor):
                     if verb in ("is", "has", "have") and k + 1 < len(tokens) and tokens[k + 1][0] == "been":
                         k += 1  # "the fountain's been drained", 'the bales have been moved'
                         verb = "was"
+                    elif verb in ("has", "have") and k + 1 < len(tokens) and (
+                            tokens[k + 1][0] in ("run", "gone", "broken", "fallen", "blown")
+                            or (tokens[k + 1][0].endswith("ed") and len(tokens[k + 1][0]) > 4)):
+                        # round 24: 'the ice cream stall has run out.': what has happened to it, a sentence that
+                        # ends there (not 'the drop-off has moved: ...', which goes on to say where)
+                        end = k + 2 + (k + 2 < len(tokens) and tokens[k + 2][0] in ("out", "off", "down", "away"))
+                        return end >= len(tokens) or tokens[end][0] in (".", "!")
                     if verb in ("was", "were") and k + 1 < len(tokens):
                         nxt = tokens[k + 1][0]
                         return nxt in _STORY_VERBS or (nxt.endswith("ed") and len(nxt) > 4)
@@ -1434,11 +1470,17 @@ class RuleBasedExtractor(LandmarkExtractor):
                     add_landmark(_Mention(earlier.name, earlier.qualifier, earlier.head))
                     memory["positive"] = memory["last"] = earlier
                     continue
+            # round 24: "don't go that way" after a place just named avoids it as "don't go there" does
+            that_way = text == "that" and i + 1 < len(tokens) and tokens[i + 1][0] == "way"
             going_there = text in ("go there", "head there", "get there") or (
-                text == "there" and i and tokens[i - 1][0] in ("go", "drive", "walk", "head", "come", "going"))
+                text in ("there", "that") and i and tokens[i - 1][0] in ("go", "drive", "walk", "head", "come", "going")
+                and (text == "there" or that_way))
+            after = i + 1 + that_way
             if going_there and st.neg and not st.keep_away and memory["last"] is not None and not np and (
-                    i + 1 == len(tokens) or tokens[i + 1][1] in ("hard", "comma") or tokens[i + 1][0] == "at all"):
+                    after == len(tokens) or tokens[after][1] in ("hard", "comma") or tokens[after][0] == "at all"):
                 avoid.append(self._place_of(memory["last"]) or memory["last"])  # 'the slide is wet; don't go there'
+                if that_way:
+                    i += 1  # ('way' said with it)
                 continue
             if text in ("it", "them") and avoid and memory["last"] is avoid[-1] and not np \
                     and remark_after_avoided(i):
@@ -1462,8 +1504,14 @@ class RuleBasedExtractor(LandmarkExtractor):
                 left_thing["thing"] = None
                 story["on"] = st.existential = False  # round 23: the request has begun ('... can you bring it to X')
                 continue
+            # round 24: 'a banner for the archway and another for the news stand. Take them both': what is carried
+            # is all the story's list, not the people at its last place
+            carried_all = text == "them" and referent is not None and tokens[i - 1][0] in _CARRYING and sum(
+                scene_sentence[id(m)] == scene_sentence.get(id(referent)) for m in scene) > 1 and not any(
+                referent is m for seg in segments for c in seg for _, m in c.phrases)  # (not once fetched)
             if text in ("them", "him", "her") and st.introduced and not (st.neg or np) and story["people_at"] \
-                    and tokens[i - 1][0] not in _TELLING | {"for"}:  # ('tell them it's lunchtime', 'grab it for him')
+                    and tokens[i - 1][0] not in _TELLING | {"for"} and not carried_all:
+                # ('tell them it's lunchtime', 'grab it for him')
                 add_landmark(story["people_at"])  # 'the kids are at the slide; go past the statue and meet them'
                 memory["last"] = memory["positive"] = story["people_at"]
                 continue
@@ -1749,7 +1797,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                 close_np()
                 st.neg = "long" if kind == "neg" else (st.neg or "short")
                 st.existential = False  # 'there is no need to visit the fountain'
-                st.keep_away = kind == "neg" and any(w in text for w in ("avoid", "away", "clear", "distance", "near"))
+                st.keep_away = kind == "neg" and any(w in text for w in ("avoid", "away", "clear", "distance", "near",
+                                                                         "detour", "rout"))  # ('route round it')
                 # "don't stop at X", "don't go past X": a later 'stop there' makes X where the route ends
                 st.soft_neg = kind == "neg" and any(w in text.split() for w in _STOP_VERBS | {"past", "beyond"})
                 st.introduced = True
@@ -1862,7 +1911,8 @@ class RuleBasedExtractor(LandmarkExtractor):
             elif kind == "word" and st.det and np and (np[-1] in self._nouns or text in _EVENT_VERBS) \
                     and text.endswith("s") \
                     and not text.endswith(("ss", "'s")) and text[:-1] not in self._lexicon_words \
-                    and text[:-2] not in self._lexicon_words:
+                    and text[:-2] not in self._lexicon_words \
+                    and not (_is_thing(text) and i - len(np) >= 2 and tokens[i - len(np) - 2][0] in _CARRYING):
                 if text in _EVENT_VERBS and not set(np) & self._lexicon_words:
                     np.clear()  # 'the bus leaves at five': a subject, no landmark
                 close_np(before_word=True)  # 'the red car belongs to my wife', 'the gate closes at six': its verb
@@ -1881,6 +1931,9 @@ class RuleBasedExtractor(LandmarkExtractor):
                     st.thing = st.introduced = True
                     clause().started = True
                     continue
+                if kind == "word" and not np and not st.det and st.copula and text in _PARKED \
+                        and i + 1 < len(tokens) and tokens[i + 1][1] in ("weak", "prep", "drop"):
+                    continue  # round 24: "he's parked right behind the car": where he is, 'parked' no name
                 opens = not clause().started or (i > 0 and tokens[i - 1][0] in (":", ";"))  # ('Job: lock the gate')
                 if kind == "word" and not np and not st.det and (
                         st.expect_verb or (not clause().started and nxt in ("det", "prep", "weak", "drop", "lead"))
