@@ -2318,3 +2318,49 @@ def test_twenty_fourth_round_constructions(parser, instruction, landmarks, avoid
     tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # a job's title heading the request, a title reporting the job done, a stop reported done before 'now', and the
+    # speaker's own work that 'after that' waits for
+    ("Bench check: the green bench, then the red bench.", ["green bench", "red bench"], []),
+    ("Kiosk repair job. Go to the blue kiosk and then the hut.", ["blue kiosk", "hut"], []),
+    ("Slide cleaning done. Now go to the bench and the gate.", ["bench", "gate"], []),
+    ("Sign fault near the hut. Go to the hut and wait there.", ["hut"], []),
+    ("Did the kiosk. Now the statue, then the hut.", ["statue", "hut"], []),
+    ("I'm sweeping the leaves round the bench. After that go to the gate.", ["gate"], []),
+    # a thing said to be left somewhere and then fetched: 'left' with no subject, lost then placed across a sentence
+    # end, a story reported by someone, a passive after a greeting, what is needed as 'it', where it fell from
+    ("Left my scarf by the red bench, can you fetch it? I'm at the hut.", ["scarf by the red bench", "hut"], []),
+    ("We've lost a kite! Sam thinks he left it at the bench. Please fetch it.", ["kite at the bench"], []),
+    ("Mia's lost her gloves. She thinks they were by the statue. Bring them to the gate.",
+     ["gloves by the statue", "gate"], []),
+    ("The boy says they threw a frisbee behind the hut. Fetch it please.", ["frisbee behind the hut"], []),
+    ("Hi all, a blue scarf was left at the kiosk. Could you bring it to the gate?",
+     ["blue scarf at the kiosk", "gate"], []),
+    ("Need charcoal. It's in the hut. Take it to the fountain.", ["charcoal in the hut", "fountain"], []),
+    ("My keys fell out of my pocket somewhere by the bench. Please bring them to the gate.",
+     ["keys by the bench", "gate"], []),
+    ("I dropped my car keys by the fountain. Bring them to the hut.", ["car keys by the fountain", "hut"], []),
+    # the things of a job read as no place: at both stops, what the speaker comes with, a thing fetched 'for', a role
+    ("Go to the kiosk and the hut. Bins full at both.", ["kiosk", "hut"], []),
+    ("Go to the hut and wait there till I come with the tractor.", ["hut"], []),
+    ("Go to the bench, then the kiosk for the cool box.", ["bench", "kiosk"], []),
+    ("Go to the gate and stay there as a marker.", ["gate"], []),
+    # guards: what the speaker looks for, a thing 'for' at a stop, 'take it easy', a thing left, 'until I come', a
+    # catalogue 'box', a title with no later mention of its head
+    ("I'm looking for the picnic tables. After that I'd like to see the slide.", ["picnic tables", "slide"],
+     []),  # guard
+    ("Go to the bench and then the kiosk for a coffee.", ["bench", "kiosk"], []),  # guard
+    ("Take it easy and go to the hut.", ["hut"], []),  # guard
+    ("I left my hat at the bench. Fetch it and bring it to the hut.", ["hat at the bench", "hut"], []),  # guard
+    ("Wait at the hut until I come.", ["hut"], []),  # guard
+    ("Go to the red car, then the phone box.", ["red car", "phone box"], []),  # guard
+    ("Go to the gate and then the phone box for the map.", ["gate", "phone box"], []),  # guard
+    ("Cabin inspection: the red cabin, then the gate.", ["red cabin", "gate"], []),  # guard
+])
+def test_twenty_fifth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the twenty-fifth round's look at the tuning set's failures (batch 80, ids 8577-8776),
+    tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

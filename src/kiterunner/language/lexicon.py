@@ -429,7 +429,9 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           "pretzel", "pretzels", "magazine", "magazines", "newspapers",
           "ankle", "ankles", "knee", "wrist", "vest",
           # round 23: what an errand carries and what a story's someone rides
-          "bottle", "bottles", "bike", "bikes", "stick"}
+          "bottle", "bottles", "bike", "bikes", "stick",
+          # round 25: what a day's jobs fetch and carry ('the charcoal's in the shed', 'need ice')
+          "ice", "charcoal", "wrench", "football", "urn", "sprayer"}
 # Parts of an object: 'the roof of the cabin', 'the door of the shed' name the object.
 PARTS = {"roof", "roofs", "door", "doors", "wall", "walls", "window", "windows", "base", "foot", "porch", "steps",
          "corner", "front", "back", "top", "bottom"}
@@ -1026,6 +1028,59 @@ def _round20(text: str) -> str:
     return _TOLD_THAT.sub(r"\g<told>", text)
 
 
+
+# Round 25: a job's title at the head of the request ('PV panel check: ...', 'Gate hinge job.', 'Cistern top-up.',
+# 'Light pole fault near the guidepost.') names the job, not a stop; it is dropped when the request goes on to name
+# one of its objects. A title reporting the job done ('Solar panel washing done.') is dropped whatever follows.
+_JOB_TITLE = re.compile(r"^(?P<np>(?:[a-z-]+ ){0,2}?[a-z-]+) (?P<job>check|checks|job|top-up|top up|inspection|round|"
+                        r"washing|wash|clean|cleaning|repair|repairs|fault|sweep|refill)(?P<where> (?:near|at|by|on|"
+                        r"in|behind) (?:the|a) (?:[a-z-]+ ){0,2}?[a-z-]+)?(?P<done> done| finished| sorted)?"
+                        r"\s*[:.!]\s+")
+# Round 25: 'Did the fountain. Now the booth': a stop reported done before the request's 'now' / 'next' is off the list
+_DID_FIRST = re.compile(r"^(?:(?:i|we|i've|we've|i have|we have) )?(?:already )?(?:did|done|finished|checked|visited)"
+                        r" the (?P<np>(?:[a-z-]+ ){0,2}?[a-z-]+)(?: already)?\s*[.;!]\s+(?=(?:now|next|then)\b)")
+# Round 25: 'I'm emptying the bins round the statue. After that go to ...': the speaker's own work, which 'after
+# that' waits for, is no stop of the robot's
+_OWN_WORK = re.compile(r"^(?:i'm|i am|we're|we are) (?:just |still )?(?:emptying|cleaning|fixing|mending|painting|"
+                       r"repairing|clearing|sweeping|mowing|raking|loading|unloading|setting up|packing|stacking|"
+                       r"filling|watering|tidying|sorting|washing|digging|doing|finishing)\b[^.!?]*[.!?]\s+"
+                       r"(?=after that\b|(?:when|once) (?:i'm|we're) (?:done|finished)\b)")
+
+
+def _job_title(match: re.Match) -> str:
+    words = set((match.group("np") + (match.group("where") or "")).split())
+    if match.group("done"):
+        return "" if set(match.group("np").split()) <= _catalogue_words() | COLOUR_WORDS | SIZE_WORDS else \
+            match.group(0)
+    later = set(re.findall(r"[a-z]+", match.string[match.end():]))
+    return "" if words & _heads() & later else match.group(0)
+
+
+# Round 25: 'BBQ update: the charcoal's in the shed': a message's title with no park object names nothing
+_NEWS_TITLE = re.compile(r"^(?:[a-z-]+ ){0,2}?(?:update|news|note|fyi|heads up)\s*:\s+")
+
+
+# Round 25: the things of a job said to be at the stops just named ('bins full at both', 'I need bin bags dropped at
+# both'), a role the robot plays ('stay there as a marker'), what the speaker does until ('till I come with the
+# van') and 'in circles' name no stop
+_AT_BOTH = re.compile(r"(?:^|(?<=[.!?,] ))(?:i |we )?(?:need |want )?(?:some |the |more |all )?(?P<np>(?:[a-z-]+ ){0,2}"
+                      r"[a-z-]+) (?:is |are )?(?:full|empty|overflowing|dropped|left|put|delivered|emptied|checked|"
+                      r"needed|wanted|topped up)(?: off)? (?:at|in|to) (?:both|each|all of them|them all|all three)"
+                      r"(?: of them)?(?=\s*[.!?,;]|$)")
+_ROLE_PLAYED = re.compile(r"\bas (?:a|an|the) (?:marker|beacon|guide|lookout|reference point|signal)\b")
+_UNTIL_I_COME = re.compile(r"\b(?:till|until) (?:i|we|he|she|they) (?:come|comes|get|gets|arrive|arrives|turn up|"
+                           r"show up|come back|get back) (?:with|in|on) (?:the|a|my|our|his|her) [a-z]+(?: [a-z]+)?"
+                           r"(?=\s*[.!?,;]|$)")
+_IN_CIRCLES = re.compile(r"\b(?:round |around )?in circles\b")
+
+
+def _round25(text: str) -> str:
+    text = _AT_BOTH.sub(lambda m: "" if not set(m.group("np").split()) & _heads() else m.group(0), text)
+    text = _IN_CIRCLES.sub("", _UNTIL_I_COME.sub("", _ROLE_PLAYED.sub("", text)))
+    text = _NEWS_TITLE.sub(lambda m: "" if not set(m.group(0).split()) & _park_words() else m.group(0), text)
+    text = _OWN_WORK.sub("", _JOB_TITLE.sub(_job_title, text))
+    return _DID_FIRST.sub(lambda m: "" if m.group("np").split()[-1] in _heads() else m.group(0), text)
+
 def _glossed_nicknames(text: str) -> str:
     """Each glossed nickname replaced by its object, its gloss dropped."""
     aliases: dict[str, str] = {}
@@ -1152,7 +1207,9 @@ _THING_AT = re.compile(r"\b(?:the|your) ((?:[a-z]+ )?[a-z]+) (?:is|are|lies|lie|
                        r"(?: hidden| buried| hid)? (?:at|by|near|under|behind|beside|in|on|next to|inside|underneath)"
                        r"(?: the (?:foot|base|bottom) of)? (?=(?:the|a) )")
 # round 23: a later 'bring it' / 'fetch them' fetches a thing said to be somewhere ('the toolbox is in the shed')
-_FETCHED_LATER = re.compile(r"\b(?:" + "|".join(sorted(THING_VERBS, key=len, reverse=True)) + r") (?:it|them)\b")
+# (round 25: and 'take it to X', not 'take it easy')
+_FETCHED_LATER = re.compile(r"\b(?:" + "|".join(sorted(THING_VERBS, key=len, reverse=True)) + r") (?:it|them)\b"
+                            r"|\btake (?:it|them) (?:over |back |round )?(?:to|over|back)\b")
 # 'fetch the axe Tom left at the bale': a thing fetched from where someone left it is told as that story first
 # ('tom left the axe at the bale . fetch it'), which keeps its place as the parser reads a left thing
 _FETCHING = (r"(?P<lead>^|(?<=[.;!?)])\s+)(?P<pre>{pre})(?P<verb>fetch|get|grab|collect|bring|retrieve|pick up)"
@@ -1168,12 +1225,48 @@ _FETCH_THEN_LEFT = re.compile(_FETCHING.format(pre=r"(?:[a-z']+ ){0,8}?") + r"\s
                               r"(?P<pron>it|them) " + _LEFT_AT + r"(?P<place>[^,.;!?]+)")
 # Round 24: a thing lost, then said to be dropped somewhere ('my daughter's lost her teddy, she thinks she dropped it
 # near the slide'): the thing lost at that place
-_LOST_THEN_PLACED = re.compile(r"\b(?P<lost>(?:lost|left|forgot|misplaced) (?:my|her|his|their|our|the) "
-                               r"(?:[a-z-]+ ){0,2}?[a-z-]+)\s*(?:,|and|, and)\s*(?:(?:i|we|she|he|they) "
+# (round 25: also across a sentence's end, with 'a', anyone thinking it, and 'it was by X': "We've lost a lunchbox!
+# Lily thinks she left it at the bench", "Oliver's lost his glove. He thinks it was by the panels")
+_LOST_THEN_PLACED = re.compile(r"\b(?P<lost>(?:lost|left|forgot|misplaced) (?:my|her|his|their|our|the|a|an) "
+                               r"(?:[a-z-]+ ){0,2}?[a-z-]+)\s*(?:,|and|, and|[.!])\s*(?:[a-z]+ "
                                r"(?:think|thinks|reckon|reckons|says|said|thought|believe|believes)(?: that)? )?"
-                               r"(?:i|we|she|he|they) "
-                               r"(?:must have |might have |may have )?(?:dropped|left|lost|put) (?:it|them) "
+                               r"(?:(?:i|we|she|he|they) (?:must have |might have |may have )?(?:dropped|left|lost|put)"
+                               r" (?:it|them)|(?:it|they) (?:was|were|is|are|must be|might be|could be)) "
                                r"(?=(?:somewhere )?" + _LEFT_AT + r")")
+_REL_AHEAD = r"(?=(?:at|on|by|near|under|beside|next to|in|behind|inside) )"
+# Round 25: the ways a story tells that a thing was left somewhere, said as 'someone left the X at Y' so the parser
+# reads them as a left thing. A sentence opened by 'left' ('Left my clipboard at the kiosk') has 'i' left out;
+# 'a child's coat was left at X' / 'the crates will be left at X' is passive; 'one of our pupils left' is someone.
+_LEFT_NO_SUBJECT = re.compile(r"(?:^|(?<=[.!?] ))(?=(?:left|forgot) (?:my|our|the) (?:[a-z-]+ ){0,2}?[a-z-]+ "
+                              + _REL_AHEAD[3:-1] + r")")
+_LEFT_PASSIVE = re.compile(r"\b(?:a|an|the|my|our|your|his|her|their) (?:[a-z]+'s )?(?P<thing>(?:[a-z-]+ ){0,2}?"
+                           r"[a-z-]+) (?:was|were|has been|have been|had been|will be|is being|are being|got) "
+                           r"(?:left|dropped|forgotten)\b(?: behind)? " + _REL_AHEAD)
+_ONE_OF_THEM = re.compile(r"\b(?:one|some|two|a few) of (?:our|the|my|their|his|her) [a-z]+ (?=(?:left|dropped|lost|"
+                          r"forgot)\b)")
+# 'they kicked a football behind the bollard. Fetch it': a thing sent somewhere and fetched is left there
+_SENT_THERE = re.compile(r"\b(?:kicked|threw|thrown|chucked|tossed|hit|knocked)\b(?= (?:a|an|the|my|our|his|her|"
+                         r"their) (?:[a-z-]+ ){0,2}?[a-z-]+ (?:over |into |onto )?" + _REL_AHEAD[3:-1] + r")")
+# 'kid says they left ...', 'we think someone left ...': who tells the story is no part of it
+_TELLS_LEFT = re.compile(r"(?:^|(?<=[.!?] )|(?<=, ))(?:(?:the|my|a|our) )?[a-z]+ (?:says|said|thinks|reckons|"
+                         r"think|reckon)(?: that)? (?=(?:someone|they|he|she) (?:left|dropped|lost|forgot)\b)")
+# 'my phone fell out of my apron somewhere by the kiosk': where it fell from, and 'somewhere', are no part of where
+_FELL_OUT = re.compile(r"\b(fell|dropped|slipped)(?: out of (?:my|his|her|their|our|the) [a-z]+)?(?: somewhere)? "
+                       + _REL_AHEAD)
+# 'Need ice. It's in the large cabin.': what is needed is what 'it' is
+_NEEDED_IS = re.compile(r"\b(?:i |we )?need (?:some |the |more )?(?P<x>[a-z-]+(?: [a-z-]+)?)\s*[.!]\s+(?:it|they) "
+                        r"(?:is|are) " + _REL_AHEAD)
+
+
+def _left_told(text: str) -> str:
+    """The round-25 readings of a left thing (see _LEFT_NO_SUBJECT), when a later 'bring it' fetches it."""
+    if not _FETCHED_LATER.search(text):
+        return text
+    text = _LEFT_NO_SUBJECT.sub("i ", _FELL_OUT.sub(r"\1 ", text))
+    text = _LEFT_PASSIVE.sub(lambda m: "someone left the " + m.group("thing") + " ", text)
+    text = _SENT_THERE.sub("left", _ONE_OF_THEM.sub("someone ", text))
+    text = _NEEDED_IS.sub(lambda m: "the " + m.group("x") + " is ", text)
+    return _TELLS_LEFT.sub("", text)
 _TOLD_LEFT = r"\g<lead>\g<who> \g<left> \g<det> \g<thing> \g<rel> \g<place> . \g<pre>\g<verb>\g<back> "
 # 'sitting on the steps of the monument reading', 'at the sign board fixing the lettering': a participle after a
 # landmark's noun says what someone does there, no part of its name
@@ -1277,7 +1370,8 @@ def _thing_at(match: re.Match) -> str:
     if not place & _park_words():
         return match.group(0)  # 'the keys are under the mat': where a thing is, in no park object, is no stop
     thing = match.group(1).split()[-1]
-    if (thing in THINGS or thing.rstrip("s") in THINGS) and _FETCHED_LATER.search(match.string, match.end()):
+    if (thing in THINGS or thing.rstrip("s") in THINGS or not words & _park_words()) \
+            and _FETCHED_LATER.search(match.string, match.end()):
         return match.group(0)  # round 23: 'the toolbox is in the shed. bring it to X': a thing placed, fetched
     return "go to "
 
@@ -1297,7 +1391,10 @@ def _paren(match: re.Match) -> str:
 
 
 def _for(match: re.Match) -> str:
-    return match.group(0) if set(match.group(1).split()) & (_catalogue_words() | SURFACES) else ""
+    words = match.group(1).split()
+    if words[-1] in THINGS and not set(words[:-1]) & _catalogue_words():
+        return ""  # round 25: 'the green kiosk for the cash box': a thing fetched there (not 'for the phone box')
+    return match.group(0) if set(words) & (_catalogue_words() | SURFACES) else ""
 
 
 def _vague(match: re.Match) -> str:
@@ -1429,7 +1526,7 @@ def _restructure(text: str) -> str:
     for pattern, repl in _NOT_PLACES:
         text = pattern.sub(repl, text)
     text = _ROLE_PASS.sub("", _ROLE_AVOID.sub(r" avoid \1", text))
-    text = _LOST_THEN_PLACED.sub(r"\g<lost> ", text)
+    text = _LOST_THEN_PLACED.sub(r"\g<lost> ", _left_told(text))
     text = _FETCH_THEN_LEFT.sub(_TOLD_LEFT + r"\g<pron>", _FETCH_LEFT.sub(_TOLD_LEFT + "it", text))
     text = _THING_AT.sub(_thing_at, text)
     text = _DOING_THERE.sub(lambda m: f"{m.group(1)} , {m.group(2)}" if m.group(1) in _heads()
@@ -1722,10 +1819,14 @@ def _after_anyway(text: str) -> str:
     return tail if set(re.findall(r"[a-z]+", tail)) & _heads() else text
 
 
+_QUOTE_MARK = re.compile(r"(?m)^[ \t]*>+[ \t]*(?=[A-Za-z])")
+
+
 def clean_text(instruction: str) -> str:
     """The instruction lower-cased, with tables, list markers, bullets, line breaks and arrows as sentence steps,
     dashes as commas, and chat shorthand spelt out."""
     text = _HASH_NUMBER.sub(r"(\1)", instruction.replace("\u2019", "'").replace("\u2018", "'"))
+    text = _QUOTE_MARK.sub("", text)  # round 25: a forwarded mail's '> ' quotes its lines, no arrow
     text = _ORDINAL_NUMBER.sub(lambda m: _ORDINAL_WORDS[m.group(1)], _formats(text))
     text = _chat_edits(_symbols(_json_like(_tables(text))))
     text = _NAMED_PERSON.sub(_named_person, _FROM_WORK.sub(r"\1", text))
@@ -1733,7 +1834,7 @@ def clean_text(instruction: str) -> str:
     text = _by_ranks(_copied_route(_WHEN_SAID.sub(" ", _after_anyway(text.lower().replace("\u201c", '"')))))
     text = _DO_REVERSED.sub(lambda m: m.group(1) + " , the other way round" + (" . then " if m.group("then") else ""),
                             _INVERTED_SCENE.sub(_inverted_scene, text))
-    text = _round20(_STATE_REMARK.sub(_state_remark, text))
+    text = _round25(_round20(_STATE_REMARK.sub(_state_remark, text)))
     for pattern, repl in _READ_AS:
         text = pattern.sub(repl, text)
     text = _WILL_DO.sub(r"\1 instead", _SHOULD_IF.sub(r"if \1is", text))

@@ -265,6 +265,18 @@
    'take them both' after a story listing two places takes both, not the people at the last; 'lost her teddy, she
    thinks she dropped it near X' is the teddy near X; a speaker's opener ('Right, so ...') before a story keeps it
    a story; "he's parked behind the car" places him, 'parked' no part of a name.
+26. Also (the twenty-fifth round, on batch 80: one day's requests in two parks): a job's title heading the request
+   ('PV panel check: ...', 'Gate hinge job.', 'Light pole fault near the guidepost.') names the job, and is dropped
+   when the request goes on to name one of its objects; a title reporting the job done ('Solar panel washing
+   done.'), a stop reported done before 'now' ('Did the fountain. Now ...') and the speaker's own work that 'after
+   that' waits for ('I'm emptying the bins round the statue. After that ...') are no stops; a message's title of no
+   park object ('BBQ update:') and a forwarded mail's '>' say nothing. A thing said to be somewhere and then
+   fetched keeps its place in more of the ways a story tells it: 'left' with no subject, a passive ('a coat was
+   left at X', 'will be left at X'), 'one of our pupils left', 'kicked a ball behind X', a teller ('the kid says
+   they ...'), a greeting before it ('Hi team, ...'), 'lost a lunchbox! Lily thinks she left it at X', 'lost his
+   glove. He thinks it was by X', 'fell out of my apron somewhere by X', 'Need ice. It's in X', 'take it to Y' as
+   the fetch, and 'dropped my car keys' (the keys, not the car's verb). The things of a job name no stop: 'bins full
+   at both', 'bin bags dropped at both', 'for the cash box', 'till I come with the van', 'as a marker', 'in circles'.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
 """
@@ -303,6 +315,7 @@ _COMPASS = {"north", "south", "east", "west", "northeast", "northwest", "southea
 _UNSURE = {"maybe", "perhaps", "possibly"}  # round 23: 'my keys maybe at X': where, unsure
 # round 24: verbs whose object is carried ('take these bin bags to X': bags, no verb 'bags' of the bin)
 _CARRYING = THING_VERBS | {"take", "taking", "carry", "carrying", "move", "moving", "leave", "drop", "return"}
+_GREETINGS = {"hi", "hello", "hey", "dear", "morning", "afternoon", "evening"}  # round 25: 'Hi team, ...'
 _OPENERS = {"right", "ok", "okay", "so", "well", "alright", "now", "um", "erm", "hmm"}  # round 24: 'Right, so ...'
 _PARKED = {"parked", "stopped", "waiting", "sat", "stood", "stationed", "camped"}  # 'is parked by X': where it is
 _OWNERS = {"our", "your", "their", "my", "his", "her"}  # round 24: 'at our end': whose part of the park
@@ -1179,6 +1192,9 @@ class RuleBasedExtractor(LandmarkExtractor):
             if j + 2 < len(tokens) and j == i and tokens[j][1] == "word" and tokens[j][0].isalpha() \
                     and tokens[j + 1][0] == ":":
                 j += 2  # a speaker's name ('Sam: Jo left her umbrella in the booth')
+            elif tokens[i][0] in _GREETINGS and left_told(i):
+                # round 25: a greeting with its address ('Hi team, someone left the crates at X')
+                j = next((k + 1 for k in range(i + 1, min(i + 4, len(tokens))) if tokens[k][0] == ","), j)
             elif j + 1 < len(tokens) and j > i and tokens[j][0] == "," and (left_told(j) or all(
                     t[0] in _OPENERS for t in tokens[i:j])):
                 # a greeting or an address ('Excuse me, my daughter left her hat on the slide'); round 24: a
@@ -1254,8 +1270,10 @@ class RuleBasedExtractor(LandmarkExtractor):
             # (round 23: or its comma: 'The cake box is in the black car, could you fetch it ...')
             ends = next((m for m in range(k, len(tokens)) if tokens[m][0] in ".;!?" or tokens[m][1] == "comma"),
                         len(tokens))
-            fetched = any(tokens[m][0] in THING_VERBS and tokens[m + 1][0] in ("it", "them")
-                          for m in range(ends, len(tokens) - 1))  # ('... Bring it to the fountain')
+            fetched = any((tokens[m][0] in THING_VERBS or (tokens[m][0] == "take" and m + 2 < len(tokens)
+                                                            and tokens[m + 2][0] in ("to", "back", "over")))
+                          and tokens[m + 1][0] in ("it", "them")
+                          for m in range(ends, len(tokens) - 1))  # ('... Bring it / take it to the fountain')
             return ends < len(tokens) and fetched and all(
                 t[1] in ("det", "noun", "word", "rel", "weak") or t[0] in _RELATIONS for t in tokens[k + 1:ends])
 
@@ -1912,7 +1930,8 @@ class RuleBasedExtractor(LandmarkExtractor):
                     and text.endswith("s") \
                     and not text.endswith(("ss", "'s")) and text[:-1] not in self._lexicon_words \
                     and text[:-2] not in self._lexicon_words \
-                    and not (_is_thing(text) and i - len(np) >= 2 and tokens[i - len(np) - 2][0] in _CARRYING):
+                    and not (_is_thing(text) and i - len(np) >= 2
+                             and tokens[i - len(np) - 2][0] in _CARRYING | _LEFT_VERBS):  # ('dropped my car keys')
                 if text in _EVENT_VERBS and not set(np) & self._lexicon_words:
                     np.clear()  # 'the bus leaves at five': a subject, no landmark
                 close_np(before_word=True)  # 'the red car belongs to my wife', 'the gate closes at six': its verb
