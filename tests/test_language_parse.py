@@ -2364,3 +2364,47 @@ def test_twenty_fifth_round_constructions(parser, instruction, landmarks, avoid)
     tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # reports of stops done before the request, a job sheet's labelled title, a radio call's header
+    ("I've done the bench and the kiosk. Next, can you go to the hut?", ["hut"], []),
+    ("Cleaned the slide and the bench. Please go to the gate.", ["gate"], []),
+    ("Checked the statue and the fountain earlier. Now go to the cabin.", ["cabin"], []),
+    ("Task: leaf blowing. The bench first, then the kiosk.", ["bench", "kiosk"], []),
+    ("Job: bench check (east side). Start at the gate, then the hut.", ["gate", "hut"], []),
+    ("Warden to unit two, go to the kiosk then the gate, over.", ["kiosk", "gate"], []),
+    # minding a park object, 'last seen', a fallback when it has moved, a wish reported, 'whichever's'
+    ("Go to the hut, then the gate. Mind the bench!", ["hut", "gate"], ["bench"]),
+    ("Last seen near the shed. Check there, then the gate.", ["shed", "gate"], []),
+    ("My son lost his ball. Last seen near the hut. Can you fetch it?", ["ball near the hut"], []),
+    ("Go to the bench. If it's been moved, try the kiosk.", ["bench"], []),
+    ("The kids want to see the kiosk then the bench then the kiosk again.", ["kiosk", "bench", "kiosk"], []),
+    ("Make for whichever's closer, the hut or the kiosk.", ["hut"], []),
+    # a refinement then 'by', a person named before where she is, what people there are doing, a
+    # message told without 'that', an apology, 'call in at', a paddock crossed
+    ("Go to the bench, the red one, by the fountain.", ["red bench by the fountain"], []),
+    ("Take the flask to Imogen, she's at the kiosk.", ["kiosk"], []),
+    ("Take the ladder to the men at the hut, they're painting the windows.", ["hut"], []),
+    ("Tell the woman at the kiosk her dog's chasing the ducks by the fountain.", ["kiosk"], []),
+    ("Sorry to bother - go to the gate and then the hut.", ["gate", "hut"], []),
+    ("Start at the hut, go to the gate, and on your way back to the hut call in at the kiosk.",
+     ["hut", "gate", "kiosk", "hut"], []),
+    ("Go to the hut, then cut across the paddock to the gate.", ["hut", "gate"], []),
+    # guards: a single stop done, ', by X' with no refinement, a task label before stops, people minded,
+    # a wish with no 'to', a name at its place, people's state, a message with 'that', 'whichever is'
+    ("Finished the bench. Now go to the kiosk.", ["kiosk"], []),  # guard
+    ("Go to the gate, by the fountain.", ["gate", "fountain"], []),  # guard
+    ("Task: the bench, then the gate.", ["bench", "gate"], []),  # guard
+    ("Mind the cyclists, then go to the hut.", ["hut"], []),  # guard
+    ("The kids want the slide; go to the slide.", ["slide"], []),  # guard
+    ("Take the gloves to Tom at the shed.", ["shed"], []),  # guard
+    ("Take the tea to the lads at the hut, they're thirsty.", ["hut"], []),  # guard
+    ("Tell the ranger at the gate that the kiosk is shut.", ["gate"], []),  # guard
+    ("Go to the kiosk or the bench, whichever is closer.", ["kiosk"], []),  # guard
+])
+def test_twenty_sixth_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the twenty-sixth round's look at the tuning set's failures (batch 81, ids 8777-8976),
+    tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

@@ -348,6 +348,7 @@ EVENTS = {"inspection", "inspections", "delivery", "deliveries", "check", "check
           "drill", "drills"}
 # Surfaces a route keeps to or crosses: a phrase headed by one of these is a route constraint, not a landmark.
 SURFACES = {"path", "paths", "footpath", "footpaths", "trail", "trails", "track", "tracks", "road", "roads", "lawn",
+            "paddock", "paddocks",  # round 26: a field ('cut across the paddock')
             "lawns", "grass", "meadow", "meadows", "field", "fields", "sidewalk", "pavement", "walkway", "walkways",
             "woods", "forest", "line", "lane", "street", "driveway", "boardwalk", "towpath", "footway", "gravel",
             "tarmac", "asphalt", "turf", "route", "bank", "riverbank", "bridleway", "cycleway", "verge", "slope",
@@ -1010,7 +1011,9 @@ _SHELTER_VERB = re.compile(r"\b(?P<c>then|and|to|please|so) shelter(?= (?:in|ins
 _TOOL_FORK = re.compile(r"\b(?:hay|garden|digging|pitch|muck) fork(s?)\b")
 # Round 20: 'tell the ranger at the gate that the slide is broken': what is told is a message, not a request
 _TOLD_THAT = re.compile(r"\b(?P<told>(?:tell|remind|warn|inform|let) (?:the |a |my |our )?[a-z]+(?: know)?"
-                        r"(?: (?:at|by|near|in) (?:the|a) [a-z]+(?: [a-z]+)?)?) that [^,.;!?]*")
+                        r"(?: (?:at|by|near|in) (?:the|a) [a-z]+(?: [a-z]+)?)?)"
+                        # round 26: 'tell the guy at the news stand his van's blocking X': the message, no 'that'
+                        r"(?: that|(?= (?:his|her|their|he's|she's|they're|he is|she is|they are)\b)) [^,.;!?]*")
 
 
 def _round20(text: str) -> str:
@@ -1080,6 +1083,60 @@ def _round25(text: str) -> str:
     text = _NEWS_TITLE.sub(lambda m: "" if not set(m.group(0).split()) & _park_words() else m.group(0), text)
     text = _OWN_WORK.sub("", _JOB_TITLE.sub(_job_title, text))
     return _DID_FIRST.sub(lambda m: "" if m.group("np").split()[-1] in _heads() else m.group(0), text)
+
+# Round 26: 'I've done the bins at the shelter and the phone box. Next, ...', 'Checked the cistern and the PV panels
+# this morning. Now ...': a report of stops done, before the request, lists no stop of it (round 25 took one stop)
+_DONE_LIST = re.compile(r"^(?:(?:i|we|i've|we've|i have|we have) )?(?:already )?(?:did|done|finished|checked|visited|"
+                        r"cleaned|emptied|swept|inspected) (?P<np>the [a-z -]+?(?:,? and (?:the )?[a-z -]+?)+)"
+                        r"(?: already| this morning| earlier| today)?\s*[.;!]\s+(?=(?:now|next|then|please|can you|"
+                        r"could you)\b)")
+# Round 26: 'Task: meter reading.', 'Job: fence check (north paddock).': a job sheet's labelled title names the job;
+# after the label a title of no park object, or one naming the job ('fence check'), goes
+_TASK_TITLE = re.compile(r"^(?:task|job|next job|today's job|job sheet)\s*:\s*(?P<np>(?:[a-z-]+ ){0,3}?[a-z-]+)"
+                         r"(?P<job> (?:check|checks|inspection|round|repair|repairs|fault|reading|readings|count|"
+                         r"survey|service|clean|sweep|refill|top-up))?(?: \([^()]*\))?\s*[.!]\s+(?=[a-z])")
+# Round 26: a radio call's header ('Ranger to unit three, ...'): who calls whom, no stop (before a colon, a title)
+_RADIO_CALL = re.compile(r"^(?!(?:go|head|drive|move|proceed|return|come|get|walk|back|then|and|next|up|down|over|"
+                         r"out|straight|carry on|continue)\b)(?:[a-z0-9]+ ){1,2}to (?:unit|rover|robot|bot|team|"
+                         r"all units)(?: (?:one|two|three|four|five|six|seven|eight|nine|ten|\d+|[a-z]))?\s*,\s+")
+
+
+# Round 26: 'mind the solar panels!', '..., mind the red posts': minding a park object is keeping clear of it (a
+# thing or people minded, 'mind the tree roots near the bench', name no object to avoid)
+_MIND_THE = re.compile(r"(?:^|(?<=[.!?,;] )|(?<=\bthen )|(?<=\band ))mind the (?P<np>(?:[a-z-]+ ){0,2}[a-z-]+)"
+                       r"(?=\s*[.!?,;]|$)")
+
+
+# Round 26: 'last seen near the hay bales': 'last' says when it was seen, it pins no stop to the route's end
+_LAST_SEEN = re.compile(r"\blast (seen|spotted|sighted|heard)\b")
+
+
+# Round 26: 'call in at the blue signpost', 'drop in on the hut': a stop (no call made)
+_CALL_IN = re.compile(r"\b(?:call|calling|drop|dropping|pop|popping) in (?:at|on)\b")
+# Round 26: 'sorry to bother -': an apology, what it is sorry for no place
+_SORRY_TO = re.compile(r"\bsorry to (?:bother|trouble|disturb|interrupt|pester)(?: you)?\b")
+# Round 26: '..., they're fixing the roof': what the people there are doing, of no park object, names no place
+_PEOPLE_DOING = re.compile(r",\s*(?:they're|they are|he's|he is|she's|she is) (?:busy )?[a-z]{3,}ing\b[^,.;!?]*"
+                           r"(?=\s*[.;!?]|$)")
+
+
+def _task_title(match: re.Match) -> str:
+    words = set(match.group("np").split())
+    return "" if match.group("job") or not words & _park_words() else match.group(0)
+
+
+def _round26(text: str) -> str:
+    text = _DONE_LIST.sub(lambda m: "" if set(re.findall(r"[a-z-]+", m.group("np"))) & _heads() else m.group(0),
+                          text)
+    text = _RADIO_CALL.sub(lambda m: "" if not set(m.group(0).split()) & _heads() else m.group(0), text)
+    text = _MIND_THE.sub(lambda m: "avoid the " + m.group("np") if m.group("np").split()[-1] in _heads() else
+                         m.group(0), text)
+    text = _LAST_SEEN.sub(r"\1", _SORRY_TO.sub("sorry", _CALL_IN.sub("stop at", text)))
+    text = _PEOPLE_DOING.sub(lambda m: "" if not set(re.findall(r"[a-z-]+", m.group(0))) & _park_words() else
+                             m.group(0), text)
+    text = re.sub(r"\bwhichever's\b", "whichever is", text)  # 'head for whichever's closer, X or Y' as 'whichever is'
+    return _TASK_TITLE.sub(_task_title, text)
+
 
 def _glossed_nicknames(text: str) -> str:
     """Each glossed nickname replaced by its object, its gloss dropped."""
@@ -1231,7 +1288,9 @@ _LOST_THEN_PLACED = re.compile(r"\b(?P<lost>(?:lost|left|forgot|misplaced) (?:my
                                r"(?:[a-z-]+ ){0,2}?[a-z-]+)\s*(?:,|and|, and|[.!])\s*(?:[a-z]+ "
                                r"(?:think|thinks|reckon|reckons|says|said|thought|believe|believes)(?: that)? )?"
                                r"(?:(?:i|we|she|he|they) (?:must have |might have |may have )?(?:dropped|left|lost|put)"
-                               r" (?:it|them)|(?:it|they) (?:was|were|is|are|must be|might be|could be)) "
+                               r" (?:it|them)|(?:it|they) (?:was|were|is|are|must be|might be|could be)"
+                               # round 26: 'lost her hat. Last seen on the slide': where it was seen
+                               r"|(?:(?:it|they) (?:was|were) )?(?:last )?(?:seen|spotted)) "
                                r"(?=(?:somewhere )?" + _LEFT_AT + r")")
 _REL_AHEAD = r"(?=(?:at|on|by|near|under|beside|next to|in|behind|inside) )"
 # Round 25: the ways a story tells that a thing was left somewhere, said as 'someone left the X at Y' so the parser
@@ -1284,7 +1343,9 @@ _NAMED_PERSON = re.compile(r"(?:\b(?P<title>Mr|Mrs|Ms|Dr|Prof)\.?\s+)?\b(?P<name
                            r"(?=\s+(?:there|here)\b|\s*[.,;!?:]|$)"
                            # round 20: 'Colin will bring the feed', 'Ines takes over at 4': a name doing something
                            r"|\b(?P<doer>[A-Z][a-z]+)(?=\s+(?:there\s+)?(?:will|'ll|takes|has|says|said|knows|wants|"
-                           r"needs|brings|gives|can|is bringing|is waiting|is expecting)\b)")
+                           r"needs|brings|gives|can|is bringing|is waiting|is expecting)\b)"
+                           # round 26: 'bring the gloves to Priya, she's at X': the one it goes to is where she is
+                           r"|(?<=\bto )(?P<given>[A-Z][a-z]+)(?=\s*,\s*(?:she|he|they)(?:'s| is|'re| are)\b)")
 # Round 19: a speaker introducing themself by where they work ("Hi, it's Jen from the riding school") names no place
 _FROM_WORK = re.compile(r"\b((?:[Ii]t's|[Ii]t is|[Tt]his is|I'm|I am) (?!I\b)[A-Z][a-z]+(?: [A-Z][a-z]+)?) from "
                         r"(?:the |our )?[^,.;!?\n]+")
@@ -1605,7 +1666,7 @@ def _named_person(match: re.Match) -> str:
     before = match.string[:match.start()].rstrip()
     sentence_start = not before or before[-1] in ".!?:;\n"
     words = _catalogue_words() | {w for n in PARK_NOUNS for w in n.split()}
-    name = match.group("name") or match.group("met") or match.group("doer")
+    name = match.group("name") or match.group("met") or match.group("doer") or match.group("given")
     if match.group("doer") and (name.lower() in FILLER or sentence_start and name.lower() in english_words()):
         return match.group(0)  # 'Bench has a wobble': a word, not a name, opens the sentence
     if name.lower() in words | COLOUR_WORDS | SIZE_WORDS or (
@@ -1834,7 +1895,7 @@ def clean_text(instruction: str) -> str:
     text = _by_ranks(_copied_route(_WHEN_SAID.sub(" ", _after_anyway(text.lower().replace("\u201c", '"')))))
     text = _DO_REVERSED.sub(lambda m: m.group(1) + " , the other way round" + (" . then " if m.group("then") else ""),
                             _INVERTED_SCENE.sub(_inverted_scene, text))
-    text = _round25(_round20(_STATE_REMARK.sub(_state_remark, text)))
+    text = _round26(_round25(_round20(_STATE_REMARK.sub(_state_remark, text))))
     for pattern, repl in _READ_AS:
         text = pattern.sub(repl, text)
     text = _WILL_DO.sub(r"\1 instead", _SHOULD_IF.sub(r"if \1is", text))

@@ -279,6 +279,16 @@
    at both', 'bin bags dropped at both', 'for the cash box', 'till I come with the van', 'as a marker', 'in circles'.
    The offline backend then drops the landmarks this parser reads that name no park object it knows and that a
    learned filter finds unlikely places (language.place_filter).
+27. Also (the twenty-sixth round, on batch 81: job sheets, radio calls, reports of work done): a report listing
+   stops done before the request ('Checked the cistern and the PV panels this morning. Now ...', "I've done the
+   bins at X and Y. Next, ...") names none of its stops; a job sheet's labelled title ('Task: meter reading.', 'Job:
+   fence check (north paddock).') and a radio call's header ('Ranger to unit three, ...') name no stop; 'mind the X'
+   avoids a park object; 'last seen near X' says when, it pins nothing last, and after 'lost her hat' places the
+   hat; 'if it's been moved' gives a fallback; a wish reported with its verb ('the kids want to see X', 'would like
+   to visit X') is the request; 'the gate, the green one, by the bales' places the refined gate; a name before
+   ", she's at X" is the person there; ", they're fixing the roof" (no park object) is what people do there; 'tell
+   the guy at X his van's ...' says the message; 'sorry to bother', 'call in at X' (a stop), 'whichever's closer',
+   and a paddock is a surface.
 """
 
 from __future__ import annotations
@@ -344,7 +354,8 @@ _ON_THE_WAY = {"past", "after", "right after", "just after", "just past", "right
 _NEVER_NOUNS = {"go", "goes", "proceed", "continue", "come", "get", "reach", "find", "see", "approach", "move", "drive",
                 "head"}
 # A condition naming one of these gives a fallback plan ('if the kiosk is closed, ...').
-_FALLBACK_WORDS = {"instead", "busy", "closed", "blocked", "shut", "locked", "full", "crowded", "missing", "gone"}
+_FALLBACK_WORDS = {"instead", "busy", "closed", "blocked", "shut", "locked", "full", "crowded", "missing", "gone",
+                   "moved", "removed"}  # round 26: "if it's been moved, try the shed"
 # A story told around the request: its subject and past-tense verbs ('I parked', 'we got lost').
 _SUBJECTS = {"i", "we", "he", "she", "they"}
 _PERFECT_SUBJECTS = {"i've", "we've", "they've"}  # a subject with its 'have': "I've left my keys by the gate"
@@ -1210,8 +1221,11 @@ class RuleBasedExtractor(LandmarkExtractor):
 
             if j < len(tokens) and tokens[j][0] in ("she's", "he's", "they're", "she'll", "he'll", "they'll"):
                 return True  # 'she's wearing red': about someone else
-            if any(t[0] in _REPORTING for t in tokens[j:j + 4]):
-                return False  # 'the ranger told us to avoid X', 'my boss said to go to X': the request, reported
+            if any(t[0] in _REPORTING or (t[0] in ("want", "would like") and k + 1 < len(tokens)
+                                          and tokens[k + 1][0] == "to") for k, t in enumerate(tokens[j:j + 4], j)):
+                # 'the ranger told us to avoid X', 'my boss said to go to X'; round 26: 'the kids want to see X',
+                # 'the class would like to visit X': the request, reported
+                return False
             if j + 2 < len(tokens) and tokens[j][1] == "word" and tokens[j + 1][0] in _LEFT_VERBS \
                     and (tokens[j + 2][1] == "det" or (tokens[j + 2][0] in _POSSESSIVES)):
                 return True  # 'Jo left the ladder at the gate': someone named, who left a thing somewhere
@@ -1573,8 +1587,10 @@ class RuleBasedExtractor(LandmarkExtractor):
                     continue
             counting = tokens[i + 1][0] == "next to" if i + 1 < len(tokens) else False
             counting = counting and any(t[0] in ("first", "firstly") for t in tokens[:i])  # 'first to X, next to Y'
-            if kind == "comma" and i + 1 < len(tokens) and tokens[i + 1][0] in _PLACING_RELATIONS - {"by"} \
-                    and not st.neg and not counting:
+            # round 26: 'the gate, the green one, by the hay bales': after a refinement 'by' places the landmark too
+            refined = i >= 3 and tokens[i - 1][0] == "one" and "the" in (tokens[i - 2][0], tokens[i - 3][0])
+            if kind == "comma" and i + 1 < len(tokens) and tokens[i + 1][0] in _PLACING_RELATIONS - (
+                    set() if refined else {"by"}) and not st.neg and not counting:
                 close_np()
                 if any(memory["positive"] is m for _, m in clause().phrases):
                     i = describe(memory["positive"], i + 1)  # 'park by the fence, next to the container'
