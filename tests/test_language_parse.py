@@ -2408,3 +2408,39 @@ def test_twenty_sixth_round_constructions(parser, instruction, landmarks, avoid)
     tried on sentences in no instruction set."""
     result = parser.parse(instruction)
     assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)
+
+
+@pytest.mark.parametrize("instruction, landmarks, avoid", [
+    # errands handed to a show's roles, things that came to rest or were left (somewhere) and fetched, 'get my
+    # X i left it on Y' unpunctuated, 'theyre', a round's title, where a met person sits, what a person wears
+    ('Give this badge to the steward at the kiosk, then go to the gate.', ['kiosk', 'gate'], []),
+    ('Take the script to the usher by the arch.', ['arch'], []),
+    ("My son's ball came down near the hut. Can you fetch it and bring it to the bench?",
+     ['ball near the hut', 'bench'], []),
+    ('our kite landed by the shed, can you bring it back to us at the gate?', ['kite by the shed', 'gate'], []),
+    ('my keys fell out at the kiosk can u grab them and bring them to the bench', ['keys at the kiosk', 'bench'], []),
+    ('we lost the ball it went over by the shed. get it and bring it to the bench', ['ball by the shed', 'bench'], []),
+    ('I dropped my gloves somewhere near the statue, get them and take them to the hut.',
+     ['gloves near the statue', 'hut'], []),
+    ('I left my walking stick by the gate. Bring it to the hut.', ['walking stick by the gate', 'hut'], []),
+    ('can u get my bag i left it on the bench by the kiosk', ['bag on the bench by the kiosk'], []),
+    ('go to the kiosk then the hut, skip the bench theyre wet', ['kiosk', 'hut'], ['bench']),
+    ('Bin run: hut, kiosk, bench.', ['hut', 'kiosk', 'bench'], []),
+    ("Meet Gran at the kiosk, she'll be sitting on the bench there, then walk her to the hut.", ['kiosk', 'hut'], []),
+    ("Check the hut, then the shed - we're looking for a girl in a red coat.", ['hut', 'shed'], []),
+    # guards: a thing lost somewhere (where to look), a person at a stop, a closed stop avoided, a bare title,
+    # a meeting with no seat, a person's coat before where they are, a thing dropped at a stop
+    ('My son lost his cap somewhere near the slide. Please look, then bring it to me at the hut.',
+     ['slide', 'hut'], []),  # guard
+    ('Take the flask to the lady at the kiosk.', ['kiosk'], []),  # guard
+    ('Go to the kiosk. The gate is closed.', ['kiosk'], ['gate']),  # guard
+    ('Round: gate, kiosk, bench.', ['gate', 'kiosk', 'bench'], []),  # guard
+    ('Meet Gran at the kiosk, then walk her to the hut.', ['kiosk', 'hut'], []),  # guard
+    ('Look for the man in the red coat by the kiosk.', ['kiosk'], []),  # guard
+    ('I dropped my glove at the bench. Bring it to the gate.', ['glove at the bench', 'gate'], []),  # guard
+])
+def test_twenty_seventh_round_constructions(parser, instruction, landmarks, avoid):
+    """Constructions found by the twenty-seventh round's look at the tuning set's failures (batch 82, ids 8977-9174),
+    tried on sentences in no instruction set."""
+    result = parser.parse(instruction)
+    assert (result.phrases, list(result.avoid_phrases)) == (landmarks, avoid)

@@ -393,7 +393,9 @@ PERSONS = {"man", "men", "woman", "women", "guy", "guys", "lady", "ladies", "kid
            # round 19: 'someone else' (its head is 'else'), the scouts
            "else", "scout", "scouts",
            # round 20: a couple met at a place, and dog breeds ('the farmer's collie')
-           "couple", "couples", "collie", "collies", "spaniel", "terrier", "labrador", "puppy", "puppies"}
+           "couple", "couples", "collie", "collies", "spaniel", "terrier", "labrador", "puppy", "puppies",
+           # round 27: the roles of a wedding, a shoot or a show that an errand is handed to
+           "steward", "stewards", "usher", "ushers", "director", "directors", "organisers", "organizers"}
 # Things carried, eaten or done, which name no place ('a photo at the statue', 'see the fish': where they are does).
 THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor", "coffee", "tea", "drink", "drinks",
           "snack", "snacks", "lunch", "breakfast", "dinner", "sandwich", "ice cream", "cream", "food", "fish", "ducks",
@@ -413,6 +415,8 @@ THINGS = {"photo", "photos", "picture", "pictures", "selfie", "favour", "favor",
           # round 16: the ordinary things of an errand, carried, set up, checked or fetched
           "leaflets", "croissants", "bonnet", "mat", "balloons", "tape", "sensors", "pressure", "teddy", "kite",
           "axe", "basket", "blanket",
+          # round 27: what a park's weekend visitors leave behind or hand over
+          "stick", "walking stick", "lanyard", "programmes", "programs",
           "chairs", "seed", "tarp", "telescope", "tablecloths", "cutlery", "cake", "speaker", "juice", "trays",
           "apron", "aprons", "cups", "letters", "sandwiches", "plaster", "gauge", "padlock", "key", "valve",
           "mattresses", "pumpkins", "flowers", "sleeping bags", "parcels", "sticker", "stickers", "float",
@@ -1138,6 +1142,26 @@ def _round26(text: str) -> str:
     return _TASK_TITLE.sub(_task_title, text)
 
 
+# Round 27: 'Bin round: gate, kiosk, bus shelter.': a round's title names the job done at the stops listed after it
+_ROUND_TITLE = re.compile(r"^(?:[a-z-]+ ){0,1}[a-z-]+ (?:round|rounds|run|patrol)\s*:\s*(?=[a-z])")
+# Round 27: 'meet Grandad at the shelter, he'll be sitting on the bench there, then ...': where at that stop the
+# person waits is no stop of its own
+_WAITING_THERE = re.compile(r",\s*(?:he|she|they|he'll|she'll|they'll|he will|she will|they will) (?:be )?(?:sitting|"
+                            r"standing|waiting|sat|stood) (?:on|at|by|near|under|beside|next to|in) (?:the|a) "
+                            r"(?:[a-z-]+ ){0,2}?[a-z-]+ there\s*(?=[,.;!?]|$)")
+# Round 27: '... looking for a little boy in a yellow raincoat.': what a person wears is not where they are
+_WEARING = re.compile(r"\b(lady|man|woman|guy|girl|boy|person|kid|child|chap|gentleman|fellow|lad|bloke|toddler) "
+                      r"(?:in|wearing) (?:the|a|an|his|her|their) (?:[a-z-]+ ){0,2}?(?P<worn>[a-z-]+)(?=\s*[.;!?]|$)")
+
+
+def _round27(text: str) -> str:
+    text = re.sub(r"\btheyre\b", "they're", text)  # 'skip the panels theyre ugly': chat spelling of "they're"
+    text = _ROUND_TITLE.sub(lambda m: "" if len(set(re.findall(r"[a-z-]+", m.string[m.end():])) & _heads()) >= 2
+                            else m.group(0), text)
+    text = _WAITING_THERE.sub("", text)
+    return _WEARING.sub(lambda m: m.group(0) if m.group("worn") in _heads() else m.group(1), text)
+
+
 def _glossed_nicknames(text: str) -> str:
     """Each glossed nickname replaced by its object, its gloss dropped."""
     aliases: dict[str, str] = {}
@@ -1276,8 +1300,9 @@ _FETCH_LEFT = re.compile(_FETCHING.format(pre=r"(?:(?:can|could|would|will) you 
                          + r" (?:that |which )?(?P<who>[a-z]+) (?P<left>left|dropped|forgot|lost) " + _LEFT_AT
                          + r"(?P<place>(?:the|a) (?:[a-z-]+ ){0,3}?[a-z-]+)(?=\s*[,.;!?]|\s+(?:and|then)\b|$)")
 # ... and so is one asked for first and said to be left somewhere next ('fetch my glasses? I left them on the
-# bench': 'i left my glasses on the bench . fetch them')
-_FETCH_THEN_LEFT = re.compile(_FETCHING.format(pre=r"(?:[a-z']+ ){0,8}?") + r"\s*[.?!]\s+(?P<who>i|we|he|she|they)"
+# bench': 'i left my glasses on the bench . fetch them') (round 27: also unpunctuated, 'get my phone i left it on X')
+_FETCH_THEN_LEFT = re.compile(_FETCHING.format(pre=r"(?:[a-z']+ ){0,8}?") + r"(?:\s*[.?!,]\s+|\s+)"
+                              r"(?P<who>i|we|he|she|they)"
                               r"(?: (?:think|believe|guess) (?:i|we|he|she|they))? (?P<left>left|dropped|forgot) "
                               r"(?P<pron>it|them) " + _LEFT_AT + r"(?P<place>[^,.;!?]+)")
 # Round 24: a thing lost, then said to be dropped somewhere ('my daughter's lost her teddy, she thinks she dropped it
@@ -1317,10 +1342,32 @@ _NEEDED_IS = re.compile(r"\b(?:i |we )?need (?:some |the |more )?(?P<x>[a-z-]+(?
                         r"(?:is|are) " + _REL_AHEAD)
 
 
+# Round 27: 'my son's kite came down near the bales', 'my keys fell out at the phone box': a thing that came to rest
+# somewhere is a thing left there (where it fell from is no part of where)
+_CAME_TO_REST = re.compile(r"\b(?:a|an|the|my|our|your|his|her|their) (?:[a-z]+'s )?(?P<thing>(?:[a-z-]+ ){0,2}?"
+                           r"[a-z-]+) (?:has |have )?(?:came|come|landed|went|gone|ended up|blew|blown|rolled|fell|"
+                           r"fallen)(?: out| over| off| away| down| up)?(?: of (?:my|his|her|their|our|the) [a-z]+)?"
+                           r"(?: somewhere)? " + _REL_AHEAD)
+# Round 27: 'we lost the frisbee it went over by the car': the lost thing's resting place, told without a comma
+_LOST_WENT = re.compile(r"\b(?P<lost>(?:lost|dropped) (?:my|her|his|their|our|the|a|an) (?:[a-z-]+ ){0,2}?[a-z-]+)"
+                        r"\s*(?:,|and|, and|[.!])?\s*(?:it|they) (?:went|landed|came down|rolled|blew|fell)"
+                        r"(?: over| off| down| away)?(?: somewhere)? " + _REL_AHEAD)
+# Round 27: 'dropped her hat somewhere near the slide': 'somewhere' hedges the place, it is still where it was left
+# (a thing lost somewhere near X is not known to be there: X is where to look, 'lost his cap somewhere near X')
+_LEFT_SOMEWHERE = re.compile(r"\b((?:left|dropped|forgot) (?:my|her|his|their|our|the|a|an) (?:[a-z-]+ ){0,2}?"
+                             r"[a-z-]+) somewhere " + _REL_AHEAD)
+# Round 27: '..., it is a small pink one.' after the place a thing was left describes the thing, not the place
+_THING_DESCRIBED = re.compile(r"\s*,\s*(?:it is|they are) (?:a |an )?(?:[a-z-]+ ){1,3}(?:one|ones)(?=\s*[.;!?]|$)")
+
+
 def _left_told(text: str) -> str:
     """The round-25 readings of a left thing (see _LEFT_NO_SUBJECT), when a later 'bring it' fetches it."""
     if not _FETCHED_LATER.search(text):
         return text
+    text = _LEFT_SOMEWHERE.sub(r"\1 ", _LOST_WENT.sub(r"\g<lost> , it was ", text))
+    text = _CAME_TO_REST.sub(lambda m: "someone left the " + m.group("thing") + " ", text)
+    if re.search(r"\b(?:left|dropped|lost)\b", text):
+        text = _THING_DESCRIBED.sub("", text)
     text = _LEFT_NO_SUBJECT.sub("i ", _FELL_OUT.sub(r"\1 ", text))
     text = _LEFT_PASSIVE.sub(lambda m: "someone left the " + m.group("thing") + " ", text)
     text = _SENT_THERE.sub("left", _ONE_OF_THEM.sub("someone ", text))
@@ -1895,7 +1942,7 @@ def clean_text(instruction: str) -> str:
     text = _by_ranks(_copied_route(_WHEN_SAID.sub(" ", _after_anyway(text.lower().replace("\u201c", '"')))))
     text = _DO_REVERSED.sub(lambda m: m.group(1) + " , the other way round" + (" . then " if m.group("then") else ""),
                             _INVERTED_SCENE.sub(_inverted_scene, text))
-    text = _round26(_round25(_round20(_STATE_REMARK.sub(_state_remark, text))))
+    text = _round27(_round26(_round25(_round20(_STATE_REMARK.sub(_state_remark, text)))))
     for pattern, repl in _READ_AS:
         text = pattern.sub(repl, text)
     text = _WILL_DO.sub(r"\1 instead", _SHOULD_IF.sub(r"if \1is", text))

@@ -289,6 +289,15 @@
    ", she's at X" is the person there; ", they're fixing the roof" (no park object) is what people do there; 'tell
    the guy at X his van's ...' says the message; 'sorry to bother', 'call in at X' (a stop), 'whichever's closer',
    and a paddock is a surface.
+28. Also (the twenty-seventh round, on batch 82: a busy weekend's park users): an errand handed to a show's or a
+   wedding's role ('the steward at X', 'the usher by X', 'the director') goes to the place, not the person; a thing
+   that came to rest somewhere and is fetched ('my son's kite came down near X', 'our frisbee landed by X', 'my keys
+   fell out at X', 'we lost the frisbee it went over by X') is a thing left there, as is one dropped or left
+   'somewhere near X' (a thing lost somewhere near X is not: X is where to look); after the place, ', it's a small
+   pink one' describes the thing; 'get my phone i left it on X' needs no stop between; a verb after 'left his'
+   ('his walking stick') is the thing left; 'theyre' is "they're"; a round's title ('Bin round: X, Y, Z') names the
+   job at the stops listed; ", he'll be sitting on the bench there" says where at the stop a met person waits; and
+   what a person wears ('a little boy in a yellow raincoat') is no place.
 """
 
 from __future__ import annotations
@@ -598,6 +607,11 @@ class RuleBasedExtractor(LandmarkExtractor):
                                                        and out[k + 2][0] in ("is", "are"))):
                 out[k] = (out[k][0], "word", None)  # round 23: 'my walking stick is by X': a subject, no verbs
                 if out[k + 1][1] == "verb" and out[k + 1][0] not in ("is", "are"):
+                    out[k + 1] = (out[k + 1][0], "word", None)
+            elif out[k][1] == "verb" and k > 1 and out[k - 1][0] in _POSSESSIVES and out[k - 2][0] in _LEFT_VERBS \
+                    and " " not in out[k][0]:
+                out[k] = (out[k][0], "word", None)  # round 27: 'left his walking stick by X': the thing left
+                if out[k + 1][1] == "verb" and " " not in out[k + 1][0]:
                     out[k + 1] = (out[k + 1][0], "word", None)
             elif out[k][0] in _COMPASS and out[k - 1][0] == "the" and out[k + 1][1] == "noun":
                 out[k] = (out[k][0], "word", None)  # round 23: 'the west gate': which gate, part of its name
