@@ -2162,6 +2162,8 @@ def test_nineteenth_round_constructions(parser, instruction, landmarks, avoid):
     ("Head to the hut, the bigger of the two, then the gate.", ["bigger hut", "gate"], []),
     # a hesitation before 'no' corrects the stop
     ("Go to the statue. Um, no, go to the kiosk.", ["kiosk"], []),
+    # a name before a verb is a person doing something there, not a stop ('Ines takes over at X')
+    ("Head to the fountain, Ines takes over at the bronze statue at 4.", ["fountain"], []),
     # 'shelter' as a verb
     ("Drop the box at the kiosk and then shelter inside the wooden hut.", ["kiosk", "wooden hut"], []),
     # what someone is told is a message
